@@ -1,0 +1,108 @@
+# autograsp parameters. Each stage in dvc.yaml lists exactly the keys it reads.
+seed: 0
+
+sim:
+  out_dir: data/raw
+  train_sequences: 8
+  test_sequences: 3
+  logs_min: 9          # logs per pile (uniform integer range)
+  logs_max: 12
+  radius_m: [0.025, 0.042]
+  length_m: [0.22, 0.40]
+  taper: 0.15          # largest relative loss of radius from one end of a log to the other
+  spread_m: 0.11       # half-width of the square the logs are dropped into
+  depth_scale_m: 0.001
+  train_eye: [0.0, -0.30, 0.95]   # camera position (m), looking at the origin
+  test_eye: [0.28, 0.20, 0.88]    # the test split: another camera position, as in the seed
+  noise_sigma0_m: 0.0012          # sigma(z) = sigma0 + k (z - 0.4)^2
+  noise_k_per_m: 0.0019
+  random_dropout: 0.003
+  faults:              # per-step probabilities, train split only (the test split has none)
+    two_removed: 0.05
+    nothing_removed: 0.05
+    camera_bumped: 0.05
+
+ingest:
+  raw_dir: data/raw
+
+diff:
+  method: metric       # metric | paper
+  # metric: a pixel changed when depth grew by more than  min_m + a z^2 + b z + c  (z in m)
+  min_m: 0.004
+  a: 0.004
+  b: 0.0
+  c: 0.0
+  # paper: both depth images normalised to 0-255, |I1 - I2| > paper_threshold
+  paper_threshold: 8
+
+refine:
+  open_px: 5           # elliptical kernel sizes of the binary opening and closing
+  close_px: 7
+  sigma: 1.0           # Gaussian after the morphology (the seed: 1)
+  large_component_px: 400   # another component at least this big counts as a second object
+
+grasps:
+  per_object: 10
+  spread: 0.2          # std of centre positions along the spine, as a share of its length
+  end_margin: 0.1      # share of the spine kept free of centres at each end
+  open_margin: 0.15    # h = chord across the mask x (1 + open_margin)
+  jaw_width_m: 0.02    # w: jaw extent in metres, converted with local depth and fx
+  jaw_width_px: 12     # w when a recording has no intrinsics
+
+qa:
+  min_area_px: 500
+  max_area_px: 20000
+  max_large_components: 1
+  max_changed_share: 0.06     # changed share of the whole frame above this: camera moved
+  max_shrunk_share: 0.004     # share of the frame that came closer: object added or moved / camera moved
+  min_skeleton_px: 25
+  min_elongation: 2.0         # spine length / median opening
+  max_opening_dev: 0.35       # |h_pair / h_sequence_median - 1| above this is an outlier
+  min_largest_share: 0.75     # the largest component holds at least this share of the change
+  rejects_csv: qa/rejects.csv
+
+augment:
+  factor: 100
+  size: 227
+  crop_px: 480         # side of the square cut from the frame before resizing
+  max_shift_px: 60
+  shard_size: 1000
+  workers: 2
+
+model:
+  backbone: resnet18   # resnet18 | resnet50
+  backbone_weights: ""  # local ImageNet weights file; empty: torchvision cache, else random init
+  angle_bins: 19
+  input: rgb           # rgb | rgd
+  anchor_sizes: [8, 16, 24, 28]
+  aspect_ratios: [0.5, 1.0, 2.0]
+  rpn_pre_nms_train: 600
+  rpn_post_nms_train: 300
+  rpn_pre_nms_test: 300
+  rpn_post_nms_test: 150
+  roi_batch: 128
+  head_width: 256
+
+train:
+  profile: cpu          # cpu | paper (see profiles below; explicit keys above win for the model)
+  labels: auto          # auto | manual
+  iterations: 1500
+  batch_size: 4
+  lr: 0.0001
+  device: auto          # auto | cpu | cuda
+  checkpoint_every: 250
+  threads: 2
+
+profiles:
+  cpu: {backbone: resnet18, iterations: 1500, batch_size: 4}
+  paper: {backbone: resnet50, iterations: 50000, batch_size: 8}
+
+evaluate:
+  score_threshold: 0.3
+  nms_iou: 0.3
+  top_k: 10
+  max_angle_deg: 20
+  min_open: 0.9
+  max_open: 1.8
+  rect_iou: 0.25
+  rect_angle_deg: 30

@@ -1,0 +1,16 @@
+"""autograsp: grasp-detection training data from RGB-D recordings of a pile being cleared.
+
+Conventions (DESIGN.md section 4): pixels with x right, y down; depth in metres; a grasp is
+``x, y, theta, w, h`` with ``theta`` the closing axis in degrees from +x toward +y, wrapped to [-90, 90),
+``h`` the opening along the closing axis and ``w`` the extent along the jaws, both in pixels.
+"""
+
+__version__ = "0.1.0"
+
+
+def __getattr__(name):  # lazy, so importing autograsp does not import torch
+    if name == "Detector":
+        from autograsp.model.predict import Detector
+
+        return Detector
+    raise AttributeError(name)

@@ -1,0 +1,191 @@
+"""Simulate one recording: build a pile, clear it one free log at a time, write the DESIGN.md layout.
+
+Faults injected at the rates given (train split only): ``two_removed`` (two logs taken in one step),
+``nothing_removed`` (a frame saved with nothing taken), ``camera_bumped`` (the camera shifts or turns a
+little before the frame is saved, and stays there). ``truth/steps.parquet`` has one row per frame with the
+fault of the step that produced it; ``truth/objects.parquet`` one row per frame and log present.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from autograsp import rect as R
+from autograsp.io.camera import Camera, write_camera
+from autograsp.io.images import write_depth, write_png, write_rgb
+from autograsp.io.tables import write_table
+from autograsp.seeding import rng_for
+from autograsp.sim.camera import SimCamera, look_at
+from autograsp.sim.scene import LogPile, LogSpec
+from autograsp.sim.sensor import NoiseModel, apply_noise
+
+FAULTS = ("none", "two_removed", "nothing_removed", "camera_bumped")
+
+
+@dataclass
+class SimConfig:
+    seed: int = 0
+    logs_min: int = 9
+    logs_max: int = 12
+    radius_m: tuple = (0.025, 0.042)
+    length_m: tuple = (0.22, 0.40)
+    taper: float = 0.15  # largest relative radius loss from one end to the other
+    spread_m: float = 0.11
+    width: int = 640
+    height: int = 480
+    fx: float = 615.0
+    fy: float = 615.0
+    depth_scale_m: float = 0.001
+    eye: tuple = (0.0, -0.30, 0.95)
+    target: tuple = (0.0, 0.0, 0.0)
+    p_two_removed: float = 0.0
+    p_nothing_removed: float = 0.0
+    p_camera_bumped: float = 0.0
+    bump_shift_m: tuple = (0.006, 0.02)
+    bump_rot_deg: tuple = (0.5, 2.0)
+    jaw_width_m: float = 0.02
+    manual_per_object: int = 5
+    manual_open_factor: float = 1.2
+    noise: NoiseModel = field(default_factory=NoiseModel)
+
+    def camera(self) -> SimCamera:
+        intr = Camera(self.width, self.height, self.fx, self.fy, (self.width - 1) / 2, (self.height - 1) / 2,
+                      self.depth_scale_m)
+        return SimCamera(intr, look_at(self.eye, self.target))
+
+
+def _bumped(cam: SimCamera, rng: np.random.Generator, cfg: SimConfig) -> SimCamera:
+    shift = rng.normal(size=3)
+    shift *= rng.uniform(*cfg.bump_shift_m) / np.linalg.norm(shift)
+    ax = rng.normal(size=3)
+    ax /= np.linalg.norm(ax)
+    ang = np.deg2rad(rng.uniform(*cfg.bump_rot_deg))
+    K = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
+    Rm = np.eye(3) + np.sin(ang) * K + (1 - np.cos(ang)) * K @ K
+    T = cam.T_world_camera.copy()
+    T[:3, :3] = T[:3, :3] @ Rm
+    T[:3, 3] += shift
+    return SimCamera(cam.intr, T, cam.near, cam.far)
+
+
+def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: set) -> list[dict]:
+    rows = []
+    counts = np.bincount(ids.ravel(), minlength=max(pile.specs) + 1)
+    for lid in pile.present:
+        pos, q = pile.pose(lid)
+        axis = pile.rotation(lid)[:, 2]
+        s = pile.specs[lid]
+        ends = np.stack([pos - axis * s.length / 2, pos + axis * s.length / 2])
+        uv, z = cam.project(np.vstack([pos[None], ends]))
+        d = uv[2] - uv[1]
+        rows.append(dict(
+            frame=frame, log_id=lid, x_m=pos[0], y_m=pos[1], z_m=pos[2], qx=q[0], qy=q[1], qz=q[2], qw=q[3],
+            axis_x=axis[0], axis_y=axis[1], axis_z=axis[2], radius_m=s.radius, radius0_m=s.radius0,
+            radius1_m=s.radius1, length_m=s.length, u_px=uv[0, 0], v_px=uv[0, 1], z_cam_m=z[0],
+            u0_px=uv[1, 0], v0_px=uv[1, 1], u1_px=uv[2, 0], v1_px=uv[2, 1],
+            axis_angle_deg=float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0])))),
+            diameter_px=2 * s.radius * cam.intr.fx / z[0], visible_px=int(counts[lid]), free=lid in free,
+        ))
+    return rows
+
+
+def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> np.ndarray:
+    """Reference rectangles of one log from the truth: centres on the projected axis where the log is
+    visible, closing axis normal to it, opening = true apparent diameter x ``manual_open_factor``."""
+    p0 = np.array([row["u0_px"], row["v0_px"]])
+    p1 = np.array([row["u1_px"], row["v1_px"]])
+    ts = np.linspace(0.05, 0.95, 61)
+    pts = p0[None] + ts[:, None] * (p1 - p0)[None]
+    H, W = ids.shape
+    ui, vi = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+    inside = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+    vis = np.zeros(len(ts), bool)
+    vis[inside] = ids[vi[inside], ui[inside]] == row["log_id"]
+    if vis.sum() < 3:
+        return np.zeros((0, 5))
+    good = ts[vis]
+    pick = np.quantile(good, np.linspace(0.15, 0.85, cfg.manual_per_object))
+    centres = p0[None] + pick[:, None] * (p1 - p0)[None]
+    # depth of the axis point under each centre, for the apparent diameter and jaw width there
+    axis_pts = np.array([row["x_m"], row["y_m"], row["z_m"]])[None] + (pick - 0.5)[:, None] * row["length_m"] * \
+        np.array([row["axis_x"], row["axis_y"], row["axis_z"]])[None]
+    _, z = cam.project(axis_pts)
+    taper = row["radius0_m"] + (row["radius1_m"] - row["radius0_m"]) * pick
+    diam = 2 * taper * cam.intr.fx / z
+    theta = np.full(len(pick), float(R.normal_angle(row["axis_angle_deg"])))
+    w = cfg.jaw_width_m * cam.intr.fx / z
+    return np.stack([centres[:, 0], centres[:, 1], theta, w, diam * cfg.manual_open_factor], 1)
+
+
+def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: bool) -> dict:
+    """Simulate one pile cleared log by log into ``out_dir`` (the sequence folder). Returns a summary."""
+    out = Path(out_dir)
+    rng = rng_for(cfg.seed, split, seq, "pile")
+    tex_rng = rng_for(cfg.seed, split, seq, "texture")
+    n = int(rng.integers(cfg.logs_min, cfg.logs_max + 1))
+    specs = []
+    for i in range(n):
+        r = rng.uniform(*cfg.radius_m)
+        t = 1 - rng.uniform(0, cfg.taper)
+        r0, r1 = (r, r * t) if rng.random() < 0.5 else (r * t, r)
+        specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*cfg.length_m)))
+    pile = LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=tex_rng)
+    cam = cfg.camera()
+    write_camera(out / "camera.json", Camera(**{**cam.intr.to_dict(), "T_world_camera": cam.T_world_camera.round(6).tolist()}))
+    fault_rng = rng_for(cfg.seed, split, seq, "faults")
+    objects, steps = [], []
+    removal_frame: dict[int, int] = {}
+    frame, fault, removed = 0, "none", []
+    try:
+        while True:
+            free = set(pile.free_logs())
+            rgb, clean, ids = pile.render(cam)
+            noisy = apply_noise(clean, cfg.noise, rng_for(cfg.seed, split, seq, "noise", frame))
+            name = f"{frame:04d}.png"
+            write_rgb(out / "rgb" / name, rgb)
+            write_depth(out / "depth" / name, noisy, cfg.depth_scale_m)
+            write_png(out / "truth" / "seg" / name, ids)
+            rows = _log_rows(pile, cam, ids, frame, free)
+            objects += rows
+            steps.append(dict(frame=frame, fault=fault, removed=",".join(map(str, removed)), n_logs=len(rows)))
+            # the expert's choice: visible free logs, the highest first
+            vis = {r["log_id"]: r for r in rows if r["visible_px"] >= 150}
+            candidates = sorted((i for i in free if i in vis), key=lambda i: (-vis[i]["z_m"], i))
+            if not candidates:
+                break
+            fault = "none"
+            if faults:
+                u = fault_rng.random()
+                if u < cfg.p_two_removed and len(candidates) >= 2:
+                    fault = "two_removed"
+                elif u < cfg.p_two_removed + cfg.p_nothing_removed:
+                    fault = "nothing_removed"
+                elif u < cfg.p_two_removed + cfg.p_nothing_removed + cfg.p_camera_bumped:
+                    fault = "camera_bumped"
+            removed = [] if fault == "nothing_removed" else candidates[: 2 if fault == "two_removed" else 1]
+            # manual labels of this frame: the log(s) removed next, from the truth
+            rects = [manual_rects(vis[lid], ids, cam, cfg) for lid in removed]
+            rects = np.concatenate(rects) if rects else np.zeros((0, 5))
+            (out / "labels_manual").mkdir(parents=True, exist_ok=True)
+            R.write_cornell(out / "labels_manual" / f"{frame:04d}.txt", rects)
+            for lid in removed:
+                pile.remove(lid)
+                removal_frame[lid] = frame + 1
+            if fault == "camera_bumped":
+                cam = _bumped(cam, fault_rng, cfg)
+            pile.settle(seconds=0.5, max_seconds=2.0)
+            frame += 1
+    finally:
+        pile.close()
+    obj = pd.DataFrame(objects)
+    obj["removal_frame"] = obj["log_id"].map(removal_frame).fillna(-1).astype(np.int64)
+    st = pd.DataFrame(steps)
+    obj = obj.merge(st[["frame", "fault"]].rename(columns={"fault": "step_fault"}), on="frame", how="left")
+    write_table(out / "truth" / "objects.parquet", obj)
+    write_table(out / "truth" / "steps.parquet", st)
+    return dict(split=split, sequence=seq, logs=n, frames=frame + 1,
+                faults={f: int((st["fault"] == f).sum()) for f in FAULTS[1:]})

@@ -1,0 +1,224 @@
+"""pybullet log pile: build, settle, find free logs, remove, render (headless, ER_TINY_RENDERER).
+
+Lengths in metres, angles in radians inside this module. One ``LogPile`` owns one DIRECT client, so
+piles never share state and runs are deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+
+from autograsp.sim.camera import SimCamera
+from autograsp.sim.texture import BarkTexture, GroundTexture
+
+
+@dataclass
+class LogSpec:
+    log_id: int  # 1-based, the value in the instance mask
+    radius0: float  # radius at local z = -length/2 (metres)
+    radius1: float  # radius at local z = +length/2 (slight taper)
+    length: float
+
+    @property
+    def radius(self) -> float:
+        return (self.radius0 + self.radius1) / 2
+
+
+def frustum_mesh(r0: float, r1: float, length: float, segments: int = 20):
+    """Vertices, triangle indices and normals of a closed frustum along local z."""
+    a = np.linspace(0, 2 * np.pi, segments, endpoint=False)
+    c, s = np.cos(a), np.sin(a)
+    z0, z1 = -length / 2, length / 2
+    slope = (r0 - r1) / length
+    side_n = np.stack([c, s, np.full_like(c, slope)], 1)
+    side_n /= np.linalg.norm(side_n, axis=1, keepdims=True)
+    v_side = np.concatenate([np.stack([r0 * c, r0 * s, np.full_like(c, z0)], 1),
+                             np.stack([r1 * c, r1 * s, np.full_like(c, z1)], 1)])
+    n_side = np.concatenate([side_n, side_n])
+    v_cap0 = np.concatenate([[[0, 0, z0]], np.stack([r0 * c, r0 * s, np.full_like(c, z0)], 1)])
+    v_cap1 = np.concatenate([[[0, 0, z1]], np.stack([r1 * c, r1 * s, np.full_like(c, z1)], 1)])
+    verts = np.concatenate([v_side, v_cap0, v_cap1])
+    normals = np.concatenate([n_side, np.tile([0, 0, -1.0], (segments + 1, 1)),
+                              np.tile([0, 0, 1.0], (segments + 1, 1))])
+    idx = []
+    S = segments
+    for i in range(S):
+        j = (i + 1) % S
+        idx += [i, j, S + j, i, S + j, S + i]
+    b0 = 2 * S
+    for i in range(S):
+        j = (i + 1) % S
+        idx += [b0, b0 + 1 + j, b0 + 1 + i]
+    b1 = 3 * S + 1
+    for i in range(S):
+        j = (i + 1) % S
+        idx += [b1, b1 + 1 + i, b1 + 1 + j]
+    return verts, idx, normals
+
+
+class LogPile:
+    """A pile of logs on textured ground in its own headless pybullet world."""
+
+    def __init__(self, specs: list[LogSpec], rng: np.random.Generator, spread_m: float = 0.12,
+                 texture_rng: np.random.Generator | None = None):
+        self.client = pb.connect(pb.DIRECT)
+        c = self.client
+        pb.setGravity(0, 0, -9.81, physicsClientId=c)
+        pb.setTimeStep(1 / 240, physicsClientId=c)
+        pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
+        ground_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], physicsClientId=c)
+        ground_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], rgbaColor=[1, 1, 1, 1],
+                                          physicsClientId=c)
+        self.ground = pb.createMultiBody(0, ground_col, ground_vis, basePosition=[0, 0, -0.05], physicsClientId=c)
+        pb.changeDynamics(self.ground, -1, lateralFriction=0.9, physicsClientId=c)
+        trng = texture_rng or rng
+        self.ground_texture = GroundTexture(trng)
+        self.specs = {s.log_id: s for s in specs}
+        self.textures = {s.log_id: BarkTexture(trng) for s in specs}
+        self.body_of: dict[int, int] = {}
+        self.log_of: dict[int, int] = {}
+        for k, s in enumerate(specs):
+            verts, idx, normals = frustum_mesh(s.radius0, s.radius1, s.length)
+            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx,
+                                       normals=normals.tolist(), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+            yaw = rng.uniform(0, np.pi)
+            tilt = rng.normal(0, 0.05)
+            # just above the current pile top, so logs land rather than fall and stand up
+            top = max([self.pose(i)[0][2] for i in self.body_of] + [0.0])
+            pos = [rng.uniform(-spread_m, spread_m), rng.uniform(-spread_m, spread_m), top + 2 * s.radius + 0.03]
+            # local z (the log's axis) lies horizontal: roll it by 90 degrees, then yaw
+            orn = pb.getQuaternionFromEuler([np.pi / 2 + tilt, 0, yaw])
+            mass = float(np.pi * s.radius ** 2 * s.length * 600)  # wood, 600 kg/m^3
+            b = pb.createMultiBody(mass, col, vis, basePosition=pos, baseOrientation=orn, physicsClientId=c)
+            pb.changeDynamics(b, -1, lateralFriction=0.8, rollingFriction=0.002, spinningFriction=0.002,
+                              linearDamping=0.1, angularDamping=0.3, physicsClientId=c)
+            self.body_of[s.log_id] = b
+            self.log_of[b] = s.log_id
+            # drop one at a time so they stack into a pile rather than explode
+            self.settle(seconds=0.3, max_seconds=1.0, v_tol=0.02)
+        self.settle(seconds=1.0, max_seconds=3.0)
+        # a log that landed on its end is laid down again where it stands (people do not pile logs upright)
+        for _ in range(3):
+            standing = [i for i in self.present if abs(self.rotation(i)[2, 2]) > 0.5]
+            if not standing:
+                break
+            for i in standing:
+                pos, _ = self.pose(i)
+                top = max(self.pose(j)[0][2] for j in self.present)
+                orn = pb.getQuaternionFromEuler([np.pi / 2, 0, rng.uniform(0, np.pi)])
+                pb.resetBasePositionAndOrientation(self.body_of[i], [pos[0], pos[1], top + 0.06], orn,
+                                                   physicsClientId=c)
+                pb.resetBaseVelocity(self.body_of[i], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+                self.settle(seconds=0.3, max_seconds=1.0, v_tol=0.02)
+        self.settle(seconds=1.0, max_seconds=3.0)
+
+    def close(self):
+        pb.disconnect(self.client)
+
+    @property
+    def present(self) -> list[int]:
+        return sorted(self.body_of)
+
+    def settle(self, seconds: float = 0.8, max_seconds: float = 3.0, v_tol: float = 0.005) -> None:
+        """Step at least ``seconds`` and until every log is nearly at rest (or ``max_seconds``)."""
+        steps = 0
+        while True:
+            for _ in range(24):
+                pb.stepSimulation(physicsClientId=self.client)
+            steps += 24
+            t = steps / 240
+            if t >= max_seconds:
+                return
+            if t >= seconds:
+                speeds = [np.linalg.norm(pb.getBaseVelocity(b, physicsClientId=self.client)[0])
+                          for b in self.body_of.values()]
+                if not speeds or max(speeds) < v_tol:
+                    return
+
+    def pose(self, log_id: int) -> tuple[np.ndarray, np.ndarray]:
+        p, q = pb.getBasePositionAndOrientation(self.body_of[log_id], physicsClientId=self.client)
+        return np.array(p), np.array(q)
+
+    def rotation(self, log_id: int) -> np.ndarray:
+        _, q = self.pose(log_id)
+        return np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
+
+    def rests_on(self) -> dict[int, set[int]]:
+        """{log: set of logs resting on it}: a contact between A and B whose normal points up into A
+        means A rests on B (the ground is not a log)."""
+        pb.performCollisionDetection(physicsClientId=self.client)
+        on = {i: set() for i in self.body_of}
+        for a, ba in self.body_of.items():
+            for b, bb in self.body_of.items():
+                if a >= b:
+                    continue
+                for cp in pb.getContactPoints(bodyA=ba, bodyB=bb, physicsClientId=self.client):
+                    nz = cp[7][2]  # contactNormalOnB points from B toward A
+                    if cp[8] > 0.002:  # separated, not touching
+                        continue
+                    if nz > 0.25:
+                        on[b].add(a)
+                    elif nz < -0.25:
+                        on[a].add(b)
+        return on
+
+    def free_logs(self) -> list[int]:
+        on = self.rests_on()
+        return sorted(i for i, s in on.items() if not s)
+
+    def remove(self, log_id: int) -> None:
+        b = self.body_of.pop(log_id)
+        del self.log_of[b]
+        pb.removeBody(b, physicsClientId=self.client)
+
+    def render(self, cam: SimCamera) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """-> RGB (H, W, 3) uint8 with textures, clean z-depth (H, W) float32 metres, instance ids uint16."""
+        view, proj = cam.gl_matrices()
+        W, H = cam.intr.width, cam.intr.height
+        _, _, rgba, zbuf, seg = pb.getCameraImage(
+            W, H, viewMatrix=view, projectionMatrix=proj, renderer=pb.ER_TINY_RENDERER,
+            lightDirection=[0.4, -0.3, 1.0], lightColor=[1, 1, 1], lightDistance=3.0, shadow=1,
+            lightAmbientCoeff=0.45, lightDiffuseCoeff=0.6, lightSpecularCoeff=0.05,
+            flags=pb.ER_NO_SEGMENTATION_MASK * 0, physicsClientId=self.client)
+        rgba = np.asarray(rgba, np.uint8).reshape(H, W, 4)
+        zbuf = np.asarray(zbuf, np.float32).reshape(H, W)
+        seg = np.asarray(seg, np.int64).reshape(H, W)
+        depth = cam.linear_depth(zbuf)
+        ids = np.zeros((H, W), np.uint16)
+        for b, lid in self.log_of.items():
+            ids[seg == b] = lid
+        shading = rgba[..., :3].astype(np.float32) / 255.0
+        albedo = self._albedo(cam, depth, ids)
+        rgb = np.clip(shading * albedo * 255.0 * 1.25, 0, 255).astype(np.uint8)
+        return rgb, depth, ids
+
+    def _albedo(self, cam: SimCamera, depth: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        H, W = depth.shape
+        v, u = np.mgrid[0:H, 0:W]
+        albedo = np.ones((H, W, 3), np.float32)
+        hit = depth > 0
+        P = cam.backproject_world(u[hit], v[hit], depth[hit])
+        lid = ids[hit]
+        out = np.empty((len(P), 3), np.float32)
+        ground = lid == 0
+        out[ground] = self.ground_texture.sample(P[ground, :2])
+        for log_id in np.unique(lid[~ground]):
+            sel = lid == log_id
+            pos, _ = self.pose(int(log_id))
+            R = self.rotation(int(log_id))
+            local = (P[sel] - pos) @ R
+            spec = self.specs[int(log_id)]
+            radial = np.hypot(local[:, 0], local[:, 1])
+            axial = local[:, 2]
+            r_here = spec.radius0 + (spec.radius1 - spec.radius0) * (axial / spec.length + 0.5)
+            on_end = (np.abs(axial) > spec.length / 2 - 0.0015) & (radial < r_here - 0.002)
+            tex = self.textures[int(log_id)]
+            col = tex.side(np.arctan2(local[:, 1], local[:, 0]) * r_here, axial)
+            col[on_end] = tex.cut_end(radial[on_end])
+            out[sel] = col
+        albedo[hit] = out
+        return albedo

@@ -1,0 +1,61 @@
+"""Procedural albedo: bark on log sides, lighter cut ends with rings, a soil-like ground.
+
+The renderer gives shading only (white materials); these albedos are looked up per pixel from the
+surface point in the object's own frame, so the texture moves with the log.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def value_noise(shape, rng: np.random.Generator, scale_px: float) -> np.ndarray:
+    """Smooth noise in [0, 1] of the given shape (blurred white noise)."""
+    n = rng.random(shape).astype(np.float32)
+    n = cv2.GaussianBlur(n, (0, 0), scale_px)
+    n -= n.min()
+    return n / max(float(n.max()), 1e-6)
+
+
+class GroundTexture:
+    """A tiled soil texture, sampled by world (x, y) in metres."""
+
+    def __init__(self, rng: np.random.Generator, size_m: float = 3.0, px: int = 768):
+        self.size_m = size_m
+        self.px = px
+        coarse = value_noise((px, px), rng, 12)
+        fine = value_noise((px, px), rng, 1.5)
+        t = 0.6 * coarse + 0.4 * fine
+        base = np.array([0.42, 0.36, 0.27], np.float32)
+        self.albedo = np.clip(base[None, None] * (0.7 + 0.6 * t[..., None]), 0, 1)
+
+    def sample(self, xy: np.ndarray) -> np.ndarray:
+        i = ((xy / self.size_m + 0.5) * self.px).astype(np.int64) % self.px
+        return self.albedo[i[:, 1], i[:, 0]]
+
+
+class BarkTexture:
+    """Bark albedo for one log, a function of (arc length around, position along) in metres."""
+
+    def __init__(self, rng: np.random.Generator):
+        hue = rng.uniform(-0.06, 0.06)
+        self.bark = np.array([0.36 + hue, 0.25 + hue / 2, 0.15], np.float32) * rng.uniform(0.8, 1.15)
+        self.end = np.array([0.80, 0.66, 0.45], np.float32) * rng.uniform(0.9, 1.05)
+        self.furrow_m = rng.uniform(0.006, 0.012)
+        self.ring_m = rng.uniform(0.002, 0.004)
+        self.phase = rng.uniform(0, 2 * np.pi, 3)
+        self.patch = value_noise((64, 64), rng, 4)
+
+    def side(self, arc_m: np.ndarray, axial_m: np.ndarray) -> np.ndarray:
+        wobble = 0.004 * np.sin(axial_m * 40 + self.phase[0]) + 0.002 * np.sin(axial_m * 130 + self.phase[1])
+        furrow = 0.5 + 0.5 * np.sin(2 * np.pi * (arc_m + wobble) / self.furrow_m)
+        i = (np.abs(axial_m) * 120).astype(np.int64) % 64
+        j = (np.abs(arc_m) * 120).astype(np.int64) % 64
+        patch = self.patch[i, j]
+        shade = 0.55 + 0.35 * furrow ** 3 + 0.3 * patch
+        return np.clip(self.bark[None] * shade[:, None], 0, 1)
+
+    def cut_end(self, radial_m: np.ndarray) -> np.ndarray:
+        rings = 0.88 + 0.12 * np.sin(2 * np.pi * radial_m / self.ring_m + self.phase[2])
+        return np.clip(self.end[None] * rings[:, None], 0, 1)
