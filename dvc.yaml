@@ -25,3 +25,63 @@ stages:
     metrics:
       - reports/ingest.json:
           cache: false
+
+  masks:
+    cmd: python stages/masks.py
+    deps:
+      - stages/masks.py
+      - src/autograsp/label
+      - data/frames.parquet
+      - data/raw
+    params:
+      - diff
+      - refine
+      - augment.workers
+    outs:
+      - data/masks
+      - data/pairs.parquet
+
+  grasps:
+    cmd: python stages/grasps.py
+    deps:
+      - stages/grasps.py
+      - src/autograsp/label
+      - data/frames.parquet
+      - data/pairs.parquet
+      - data/masks
+    params:
+      - grasps
+      - augment.workers
+    outs:
+      - data/grasps.parquet
+      - data/spines.parquet
+
+  qa:
+    cmd: python stages/qa.py
+    deps:
+      - stages/qa.py
+      - src/autograsp/qa.py
+      - src/autograsp/validity.py
+      - src/autograsp/labelling_report.py
+      - data/frames.parquet
+      - data/pairs.parquet
+      - data/spines.parquet
+      - data/grasps.parquet
+      - data/manual.parquet
+      - data/masks
+      - qa/rejects.csv
+    params:
+      - qa
+      - diff
+      - refine
+      - grasps
+      - evaluate.max_angle_deg
+      - evaluate.min_open
+      - evaluate.max_open
+    outs:
+      - data/qa.parquet
+      - reports/qa
+      - reports/figures/labels
+    metrics:
+      - reports/labels.json:
+          cache: false

@@ -39,7 +39,7 @@ refine:
   open_px: 5           # elliptical kernel sizes of the binary opening and closing
   close_px: 7
   sigma: 1.0           # Gaussian after the morphology (the seed: 1)
-  large_component_px: 400   # another component at least this big counts as a second object
+  large_component_px: 1500  # another component at least this big counts as a second object
 
 grasps:
   per_object: 10
@@ -53,12 +53,13 @@ qa:
   min_area_px: 500
   max_area_px: 20000
   max_large_components: 1
-  max_changed_share: 0.06     # changed share of the whole frame above this: camera moved
+  max_outside_change: 0.1     # share of the frame away from the mask that changed: camera moved
   max_shrunk_share: 0.004     # share of the frame that came closer: object added or moved / camera moved
   min_skeleton_px: 25
-  min_elongation: 2.0         # spine length / median opening
-  max_opening_dev: 0.35       # |h_pair / h_sequence_median - 1| above this is an outlier
+  min_elongation: 1.3         # spine length / median opening
+  max_opening_dev: 0.6        # |h_pair / h_sequence_median - 1| above this is an outlier
   min_largest_share: 0.75     # the largest component holds at least this share of the change
+  bad_iou: 0.7                # scoring only: a no-fault pair whose mask IoU is below this is bad anyway
   rejects_csv: qa/rejects.csv
 
 augment:

@@ -80,3 +80,83 @@ def sim_preview(raw_dir, out_png, per_split: int = 3) -> None:
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=80, metadata={"Software": None})
     plt.close(fig)
+
+
+def thumbnail(rgb: np.ndarray, mask: np.ndarray | None, rects, width: int = 240) -> np.ndarray:
+    img = rgb if mask is None else overlay_mask(rgb, mask)
+    img = draw_rects(img, rects, thickness=1)
+    s = width / img.shape[1]
+    return cv2.resize(img, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+
+
+def write_qa_page(out_dir, items: list[dict]) -> None:
+    """An offline HTML page of thumbnails, rejected pairs first with their reasons.
+
+    ``items``: dicts with pair_id, keep, reasons, thumb (RGB uint8 array), and info (short text).
+    """
+    import html
+
+    from autograsp.io.images import write_rgb
+
+    out = Path(out_dir)
+    (out / "thumbs").mkdir(parents=True, exist_ok=True)
+    items = sorted(items, key=lambda it: (it["keep"], it["pair_id"]))
+    n_rej = sum(not it["keep"] for it in items)
+    cards = []
+    for it in items:
+        name = it["pair_id"].replace("/", "_") + ".png"
+        write_rgb(out / "thumbs" / name, it["thumb"])
+        cls = "keep" if it["keep"] else "reject"
+        why = html.escape(it["reasons"].replace(";", ", ")) if it["reasons"] else "kept"
+        cards.append(f'<figure class="{cls}"><img src="thumbs/{name}" loading="lazy">'
+                     f'<figcaption><b>{html.escape(it["pair_id"])}</b><br>{why}<br>'
+                     f'<small>{html.escape(it.get("info", ""))}</small></figcaption></figure>')
+    page = f"""<!doctype html><meta charset="utf-8"><title>autograsp QA</title>
+<style>body{{font-family:sans-serif;margin:1em}} figure{{display:inline-block;margin:4px;padding:4px;
+width:244px;vertical-align:top;font-size:12px}} .reject{{background:#fdd}} .keep{{background:#dfd}}
+img{{width:240px}}</style>
+<h1>QA: {n_rej} rejected of {len(items)} pairs</h1>
+<p>Rejected pairs first, with their reasons. Mask in cyan, auto rectangles in red. To reject a pair by
+hand, add <code>pair_id,reason</code> to <code>qa/rejects.csv</code> and run <code>dvc repro</code>.</p>
+{"".join(cards)}
+"""
+    (out / "index.html").write_text(page)
+
+
+def pipeline_figure(out_png, depth_before, depth_after, change, mask, spine, rects, rgb, title="") -> None:
+    """The seed's Figures 3 and 4 in one: depth before/after, difference, refined mask, skeleton with the
+    fitted line and grasp centres, RGB with rectangles."""
+    plt = _plt()
+    fig, ax = plt.subplots(2, 3, figsize=(12, 6.6))
+    ax = ax.ravel()
+    ax[0].imshow(depth_to_rgb(depth_before))
+    ax[0].set_title("depth, frame t")
+    ax[1].imshow(depth_to_rgb(depth_after))
+    ax[1].set_title("depth, frame t+1")
+    ax[2].imshow(change, cmap="gray")
+    ax[2].set_title("depth difference (raw change)")
+    ax[3].imshow(mask, cmap="gray")
+    ax[3].set_title("refined mask")
+    ax[4].imshow(mask, cmap="gray", alpha=0.35)
+    if spine is not None:
+        sk = spine.skeleton_xy
+        ax[4].plot(sk[:, 0], sk[:, 1], ",", color="yellow")
+        ax[4].plot([spine.p0[0], spine.p1[0]], [spine.p0[1], spine.p1[1]], "-", color="red", lw=1.5)
+    r = R.as_rects(rects)
+    ax[4].plot(r[:, 0], r[:, 1], "o", ms=3, color="cyan")
+    ax[4].set_title("Lee skeleton, line fit, grasp centres")
+    ax[5].imshow(draw_rects(rgb, rects, thickness=1))
+    ax[5].set_title("grasp rectangles on RGB frame t")
+    ys, xs = np.nonzero(mask)
+    if len(xs):
+        pad = 40
+        for a in ax[3:5]:
+            a.set_xlim(max(xs.min() - pad, 0), min(xs.max() + pad, mask.shape[1]))
+            a.set_ylim(min(ys.max() + pad, mask.shape[0]), max(ys.min() - pad, 0))
+    for a in ax:
+        a.axis("off")
+    fig.suptitle(title)
+    fig.tight_layout()
+    Path(out_png).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out_png, dpi=80, metadata={"Software": None})
+    plt.close(fig)

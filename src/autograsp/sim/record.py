@@ -86,7 +86,7 @@ def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: 
             frame=frame, log_id=lid, x_m=pos[0], y_m=pos[1], z_m=pos[2], qx=q[0], qy=q[1], qz=q[2], qw=q[3],
             axis_x=axis[0], axis_y=axis[1], axis_z=axis[2], radius_m=s.radius, radius0_m=s.radius0,
             radius1_m=s.radius1, length_m=s.length, u_px=uv[0, 0], v_px=uv[0, 1], z_cam_m=z[0],
-            u0_px=uv[1, 0], v0_px=uv[1, 1], u1_px=uv[2, 0], v1_px=uv[2, 1],
+            u0_px=uv[1, 0], v0_px=uv[1, 1], u1_px=uv[2, 0], v1_px=uv[2, 1], z0_cam_m=z[1], z1_cam_m=z[2],
             axis_angle_deg=float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0])))),
             diameter_px=2 * s.radius * cam.intr.fx / z[0], visible_px=int(counts[lid]), free=lid in free,
         ))

@@ -1,0 +1,47 @@
+"""Depth difference of two consecutive frames: which pixels changed, in which direction.
+
+Depth in metres, 0 = no reading. ``before`` is frame t (the object present), ``after`` frame t+1.
+Removing an object makes the depth *grow* (the camera now sees what was under it).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass
+class Change:
+    grew: np.ndarray  # bool (H, W): depth grew beyond the threshold (something removed)
+    shrank: np.ndarray  # bool (H, W): depth shrank beyond the threshold (something added or moved)
+    valid: np.ndarray  # bool (H, W): both frames have a reading
+    delta_m: np.ndarray  # float32 (H, W): after - before in metres (0 where not valid)
+
+
+def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float = 0.004, a: float = 0.004,
+                        b: float = 0.0, c: float = 0.0) -> Change:
+    """Metric difference: changed where |after - before| > min_m + a z^2 + b z + c (z = before, metres).
+
+    Pixels where either frame has no reading (0) are ignored (EasyLabel's rule).
+    """
+    valid = (before > 0) & (after > 0)
+    delta = np.where(valid, after - before, 0).astype(np.float32)
+    z = before
+    thr = min_m + a * z * z + b * z + c
+    return Change(grew=valid & (delta > thr), shrank=valid & (delta < -thr), valid=valid, delta_m=delta)
+
+
+def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float = 8) -> Change:
+    """The seed's difference: each depth image min-max normalised to 0-255, then |I1 - I2| > threshold.
+
+    The sign of I2 - I1 tells grew from shrank. Missing readings take part (they are 0 in both images),
+    as in the seed; refinement removes the speckle they leave.
+    """
+    i1 = cv2.normalize(before, None, 0, 255, cv2.NORM_MINMAX, dtype=cv2.CV_32F)
+    i2 = cv2.normalize(after, None, 0, 255, cv2.NORM_MINMAX, dtype=cv2.CV_32F)
+    d = i2 - i1
+    valid = (before > 0) & (after > 0)
+    delta = np.where(valid, after - before, 0).astype(np.float32)
+    return Change(grew=d > threshold, shrank=d < -threshold, valid=valid, delta_m=delta)

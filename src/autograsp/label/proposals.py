@@ -1,0 +1,97 @@
+"""Dense grasp rectangles along a spine (the seed's third step).
+
+Centres lie on the spine, denser near the mask's centre of mass; the closing axis is the spine's
+normal; the opening h is the chord across the mask along that normal, plus a margin.
+"""
+
+from __future__ import annotations
+
+from statistics import NormalDist
+
+import numpy as np
+
+from autograsp import rect as R
+from autograsp.label.spine import Spine
+
+
+def centre_positions(n: int, t_com: float, length: float, spread: float, end_margin: float) -> np.ndarray:
+    """Arc-length positions (pixels from the spine start) of n centres: Gaussian quantiles around the
+    centre of mass with std ``spread * length``, clipped to keep ``end_margin * length`` free at each end.
+    Deterministic: no random draw."""
+    lo, hi = end_margin * length, (1 - end_margin) * length
+    if n <= 0 or hi <= lo:
+        return np.zeros(0)
+    q = np.array([NormalDist().inv_cdf((i + 0.5) / n) for i in range(n)])
+    return np.clip(np.clip(t_com, lo, hi) + spread * length * q, lo, hi)
+
+
+def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float = 0.5,
+          max_px: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Distances (px) from each centre to the mask boundary along +normal and -normal."""
+    H, W = mask.shape
+    if max_px is None:
+        max_px = float(np.hypot(H, W))
+    s = np.arange(step, max_px, step)
+    out = []
+    for sign in (1.0, -1.0):
+        pts = centres[:, None, :] + sign * s[None, :, None] * normal[None, None, :]
+        xi = np.round(pts[..., 0]).astype(np.int64)
+        yi = np.round(pts[..., 1]).astype(np.int64)
+        inside = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
+        val = np.zeros(xi.shape, bool)
+        val[inside] = mask[yi[inside], xi[inside]] > 0
+        # first sample outside the mask; the boundary lies half a step before it
+        first_out = np.where((~val).any(axis=1), np.argmax(~val, axis=1), len(s) - 1)
+        out.append(s[first_out] - step / 2)
+    return out[0], out[1]
+
+
+def grasp_rects(mask: np.ndarray, spine: Spine, n: int = 10, spread: float = 0.2, end_margin: float = 0.1,
+                open_margin: float = 0.15, jaw_px=12.0) -> np.ndarray:
+    """(N, 5) rectangles ``x, y, theta, w, h`` along the spine.
+
+    ``jaw_px``: the jaw extent w in pixels, a number or a function of the (N, 2) centres giving one per
+    centre (e.g. a metric jaw width converted with the local depth). Centres outside the mask are dropped.
+    """
+    d = spine.direction
+    nrm = np.array([-d[1], d[0]])
+    ys, xs = np.nonzero(mask)
+    if len(xs) == 0:
+        return np.zeros((0, 5))
+    com = np.array([xs.mean(), ys.mean()])
+    t_com = float((com - spine.p0) @ d)
+    t = centre_positions(n, t_com, spine.length, spread, end_margin)
+    if len(t) == 0:
+        return np.zeros((0, 5))
+    c = spine.p0[None] + t[:, None] * d[None]
+    ci = np.round(c).astype(int)
+    H, W = mask.shape
+    ok = (ci[:, 0] >= 0) & (ci[:, 0] < W) & (ci[:, 1] >= 0) & (ci[:, 1] < H)
+    ok[ok] = mask[ci[ok, 1], ci[ok, 0]] > 0
+    c = c[ok]
+    if len(c) == 0:
+        return np.zeros((0, 5))
+    dp, dm = chord(mask, c, nrm)
+    h = (dp + dm) * (1 + open_margin)
+    w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
+    theta = np.full(len(c), float(R.wrap_angle(np.degrees(np.arctan2(nrm[1], nrm[0])))))
+    return np.stack([c[:, 0], c[:, 1], theta, w, h], axis=1)
+
+
+def jaw_px_from_depth(depth_m: np.ndarray, mask: np.ndarray, jaw_width_m: float, fx: float, win: int = 3):
+    """A function giving w in pixels per centre: jaw_width_m * fx / z, z the median valid depth in a
+    (2 win + 1)^2 window at the centre, or the mask's median depth when the window has no reading."""
+    H, W = depth_m.shape
+    vals = depth_m[(mask > 0) & (depth_m > 0)]
+    z_mask = float(np.median(vals)) if len(vals) else 0.0
+
+    def f(centres):
+        out = []
+        for x, y in np.round(centres).astype(int):
+            patch = depth_m[max(y - win, 0):y + win + 1, max(x - win, 0):x + win + 1]
+            p = patch[patch > 0]
+            z = float(np.median(p)) if len(p) else z_mask
+            out.append(jaw_width_m * fx / z if z > 0 else np.nan)
+        return np.array(out)
+
+    return f

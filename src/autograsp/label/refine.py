@@ -1,0 +1,47 @@
+"""Refinement of a raw change mask: opening, closing, Gaussian, re-threshold, largest component."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass
+class RefinedMask:
+    mask: np.ndarray  # uint8 (H, W), 1 = the removed object (largest component)
+    area_px: int
+    bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 inclusive pixel indices; (-1,)*4 when empty
+    n_components: int  # components after refinement
+    n_large_components: int  # components of at least large_component_px, the kept one included
+    largest_share: float  # share of the refined change in the kept component (1 = one blob)
+
+
+def _ellipse(k: int):
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)) if k > 1 else None
+
+
+def refine_mask(changed: np.ndarray, open_px: int = 5, close_px: int = 7, sigma: float = 1.0,
+                large_component_px: int = 400) -> RefinedMask:
+    """Binary opening then closing (elliptical kernels, pixels), a Gaussian of ``sigma`` px and a
+    re-threshold at 0.5; keep the largest 8-connected component and count the other large ones."""
+    m = changed.astype(np.uint8)
+    k = _ellipse(open_px)
+    if k is not None:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
+    k = _ellipse(close_px)
+    if k is not None:
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+    if sigma > 0:
+        g = cv2.GaussianBlur(m.astype(np.float32), (0, 0), sigma)
+        m = (g > 0.5).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n <= 1:
+        return RefinedMask(np.zeros_like(m), 0, (-1, -1, -1, -1), 0, 0, 0.0)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    i = int(np.argmax(areas))
+    x, y, w, h = (int(v) for v in stats[1 + i, :4])
+    mask = (labels == 1 + i).astype(np.uint8)
+    return RefinedMask(mask, int(areas[i]), (x, y, x + w - 1, y + h - 1), n - 1,
+                       int((areas >= large_component_px).sum()), float(areas[i] / areas.sum()))

@@ -1,0 +1,62 @@
+"""The object's spine: Lee 1994 skeleton on the mask's bounding-box crop and a robust line segment."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from skimage.morphology import skeletonize
+
+
+@dataclass
+class Spine:
+    p0: np.ndarray  # (2,) segment start, pixels (x, y)
+    p1: np.ndarray  # (2,) segment end
+    skeleton_px: int  # number of skeleton pixels
+    skeleton_xy: np.ndarray  # (K, 2) skeleton pixels (x, y), full-frame coordinates
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(self.p1 - self.p0))
+
+    @property
+    def direction(self) -> np.ndarray:
+        d = self.p1 - self.p0
+        n = np.linalg.norm(d)
+        return d / n if n > 0 else np.array([1.0, 0.0])
+
+    @property
+    def angle_deg(self) -> float:
+        """Spine angle from +x toward +y, degrees in [-90, 90)."""
+        d = self.direction
+        return float(np.mod(np.degrees(np.arctan2(d[1], d[0])) + 90, 180) - 90)
+
+
+def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2) -> Spine | None:
+    """Skeletonize (Lee 1994) the mask inside its bounding box and fit a Huber line to the skeleton,
+    clipped to the skeleton's extent along it. None for an empty mask."""
+    if bbox is None:
+        ys, xs = np.nonzero(mask)
+        if len(xs) == 0:
+            return None
+        bbox = (xs.min(), ys.min(), xs.max(), ys.max())
+    x0, y0, x1, y1 = bbox
+    if x0 < 0:
+        return None
+    H, W = mask.shape
+    x0, y0 = max(x0 - pad, 0), max(y0 - pad, 0)
+    x1, y1 = min(x1 + pad, W - 1), min(y1 + pad, H - 1)
+    crop = mask[y0:y1 + 1, x0:x1 + 1] > 0
+    sk = skeletonize(crop, method="lee")
+    ys, xs = np.nonzero(sk)
+    if len(xs) < 2:  # a blob too small to thin: fall back to the mask pixels
+        ys, xs = np.nonzero(crop)
+        if len(xs) < 2:
+            return None
+    pts = np.stack([xs + x0, ys + y0], axis=1).astype(np.float32)
+    vx, vy, cx, cy = cv2.fitLine(pts, cv2.DIST_HUBER, 0, 0.01, 0.01).ravel()
+    d = np.array([vx, vy], np.float64)
+    c = np.array([cx, cy], np.float64)
+    t = (pts - c) @ d
+    return Spine(c + t.min() * d, c + t.max() * d, int(len(xs)), pts)

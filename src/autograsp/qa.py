@@ -1,0 +1,110 @@
+"""Automatic quality checks of label pairs, each with a named reason, plus a person's reject list.
+
+A pair is kept when no reason applies. Reasons:
+
+- ``unreadable``: a frame of the pair could not be read (the message is in pairs.error)
+- ``mask_too_small`` / ``mask_too_large``: refined mask area outside [min_area_px, max_area_px]
+- ``multiple_objects``: more than ``max_large_components`` large components, or the largest holds less
+  than ``min_largest_share`` of the change (two objects taken)
+- ``camera_moved``: change of either sign spread away from the mask (> ``max_outside_change`` of the
+  pixels farther than 15 px from it): a bumped camera moves every depth edge
+- ``depth_shrank``: depth that came closer on more than ``max_shrunk_share`` of the frame (something added
+  or moved)
+- ``skeleton_short`` / ``not_elongated``: spine shorter than ``min_skeleton_px`` / spine length over
+  median opening below ``min_elongation``
+- ``opening_outlier``: the pair's median opening h more than ``max_opening_dev`` (relative) from its
+  sequence's median
+- ``no_grasps``: no rectangle could be placed
+- ``manual: <text>``: listed in qa/rejects.csv by a person
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+REASONS = ("unreadable", "mask_too_small", "mask_too_large", "multiple_objects", "camera_moved", "depth_shrank",
+           "skeleton_short", "not_elongated", "opening_outlier", "no_grasps")
+
+
+def read_rejects(path) -> dict[str, str]:
+    """qa/rejects.csv: ``pair_id,reason`` rows written by a person. Missing file: no rejects."""
+    path = Path(path)
+    if not path.is_file():
+        return {}
+    df = pd.read_csv(path, dtype=str).fillna("")
+    if "pair_id" not in df.columns:
+        raise ValueError(f"{path}: needs a 'pair_id' column (and optionally 'reason')")
+    reasons = df["reason"] if "reason" in df.columns else pd.Series([""] * len(df))
+    return {p.strip(): (r.strip() or "rejected by hand") for p, r in zip(df["pair_id"], reasons) if p.strip()}
+
+
+def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: dict, rejects: dict[str, str] | None = None
+               ) -> pd.DataFrame:
+    """-> DataFrame pair_id, keep (bool), reasons (';'-joined names, '' when kept).
+
+    ``cfg``: the ``qa`` params block. ``spines``: data/spines.parquet (pairs without a row have no spine).
+    """
+    rejects = rejects or {}
+    df = pairs.merge(spines, on="pair_id", how="left")
+    df["h_median_px"] = df["h_median_px"].astype(float)
+    seq_med = df.groupby(["split", "sequence"])["h_median_px"].transform("median")
+    rows = []
+    for r, smed in zip(df.itertuples(index=False), seq_med):
+        why = []
+        if r.error:
+            why.append("unreadable")
+        else:
+            if r.area_px < cfg["min_area_px"]:
+                why.append("mask_too_small")
+            if r.area_px > cfg["max_area_px"]:
+                why.append("mask_too_large")
+            if r.area_px >= cfg["min_area_px"]:
+                if r.n_large_components > cfg["max_large_components"] or r.largest_share < cfg["min_largest_share"]:
+                    why.append("multiple_objects")
+            if r.outside_change_share > cfg["max_outside_change"]:
+                why.append("camera_moved")
+            if r.shrunk_share > cfg["max_shrunk_share"]:
+                why.append("depth_shrank")
+            if r.area_px >= cfg["min_area_px"]:
+                n_rects = 0 if pd.isna(r.n_rects) else int(r.n_rects)
+                if (r.spine_length_px if not pd.isna(r.spine_length_px) else 0) < cfg["min_skeleton_px"]:
+                    why.append("skeleton_short")
+                elif (r.elongation if not pd.isna(r.elongation) else 0) < cfg["min_elongation"]:
+                    why.append("not_elongated")
+                if n_rects == 0:
+                    why.append("no_grasps")
+                elif smed and np.isfinite(smed) and abs(r.h_median_px / smed - 1) > cfg["max_opening_dev"]:
+                    why.append("opening_outlier")
+        if r.pair_id in rejects:
+            why.append(f"manual: {rejects[r.pair_id]}")
+        rows.append(dict(pair_id=r.pair_id, keep=not why, reasons=";".join(why)))
+    return pd.DataFrame(rows, columns=["pair_id", "keep", "reasons"])
+
+
+def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float = 0.7) -> dict:
+    """QA scored against simulation truth.
+
+    ``qa_fault_recall``: share of pairs with an injected fault that QA rejects. ``qa_false_reject_rate``:
+    share of clean pairs (no injected fault and a mask IoU with the truth of at least ``bad_iou``) that
+    QA rejects. Pairs with no fault but a bad mask (the pile resettled a lot) are counted apart: rejecting
+    them is right, keeping them is a miss.
+    """
+    df = pairs[["pair_id", "truth_fault", "truth_iou"]].merge(qa, on="pair_id")
+    df = df[df["truth_fault"] != ""]
+    fault = df[df["truth_fault"] != "none"]
+    nofault = df[df["truth_fault"] == "none"]
+    clean = nofault[nofault["truth_iou"] >= bad_iou]
+    natural = nofault[~(nofault["truth_iou"] >= bad_iou)]
+    per = {f: dict(n=int(len(g)), rejected=int((~g["keep"]).sum())) for f, g in fault.groupby("truth_fault")}
+    return dict(
+        qa_faults=int(len(fault)),
+        qa_fault_recall=float((~fault["keep"]).mean()) if len(fault) else float("nan"),
+        qa_false_reject_rate=float((~clean["keep"]).mean()) if len(clean) else float("nan"),
+        qa_per_fault=per,
+        qa_clean_pairs=int(len(clean)),
+        qa_bad_mask_pairs=int(len(natural)),
+        qa_bad_mask_rejected=int((~natural["keep"]).sum()),
+    )

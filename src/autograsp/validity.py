@@ -1,0 +1,62 @@
+"""Objective validity of a grasp candidate against simulation truth (DESIGN.md section 5).
+
+A candidate is valid when its centre lies on a log that no other log rests on, its closing axis is
+within ``max_angle_deg`` of the log's normal in the image, and its opening h is between ``min_open``
+and ``max_open`` times the log's apparent diameter at that point. The same function scores the auto
+labels (qa) and the detector's candidates (evaluate).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from autograsp import rect as R
+
+RULES = ("off_log", "log_covered", "angle", "too_small", "too_big")
+
+
+def apparent_diameter_px(log: pd.Series, x: float, y: float, fx: float) -> float:
+    """Apparent diameter (px) of a log at image point (x, y): radius and depth interpolated along the
+    projected axis at the point's position on it."""
+    p0 = np.array([log["u0_px"], log["v0_px"]])
+    p1 = np.array([log["u1_px"], log["v1_px"]])
+    d = p1 - p0
+    t = float(np.clip(((np.array([x, y]) - p0) @ d) / max(d @ d, 1e-9), 0, 1))
+    z = log["z0_cam_m"] + t * (log["z1_cam_m"] - log["z0_cam_m"])
+    r = log["radius0_m"] + t * (log["radius1_m"] - log["radius0_m"])
+    return float(2 * r * fx / z)
+
+
+def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max_angle_deg: float = 20,
+                   min_open: float = 0.9, max_open: float = 1.8) -> pd.DataFrame:
+    """Per rectangle: log_id under the centre (0 = none), angle_err_deg, open_ratio, valid, fail.
+
+    ``seg``: instance ids of the frame (uint16, 0 = ground); ``objects``: that frame's rows of
+    truth/objects.parquet; ``fx`` in pixels. ``fail`` is the first rule broken, in the order of RULES.
+    """
+    r = R.as_rects(rects)
+    by_id = objects.set_index("log_id")
+    H, W = seg.shape
+    rows = []
+    for x, y, theta, w, h in r:
+        xi, yi = int(round(x)), int(round(y))
+        lid = int(seg[yi, xi]) if 0 <= xi < W and 0 <= yi < H else 0
+        out = dict(log_id=lid, angle_err_deg=np.nan, open_ratio=np.nan, fail="")
+        if lid == 0 or lid not in by_id.index:
+            out["fail"] = "off_log"
+        else:
+            log = by_id.loc[lid]
+            out["angle_err_deg"] = float(R.angle_diff(theta, R.normal_angle(log["axis_angle_deg"])))
+            out["open_ratio"] = float(h / apparent_diameter_px(log, x, y, fx))
+            if not bool(log["free"]):
+                out["fail"] = "log_covered"
+            elif out["angle_err_deg"] > max_angle_deg:
+                out["fail"] = "angle"
+            elif out["open_ratio"] < min_open:
+                out["fail"] = "too_small"
+            elif out["open_ratio"] > max_open:
+                out["fail"] = "too_big"
+        out["valid"] = out["fail"] == ""
+        rows.append(out)
+    return pd.DataFrame(rows, columns=["log_id", "angle_err_deg", "open_ratio", "fail", "valid"])
