@@ -140,7 +140,7 @@ def pipeline_figure(out_png, depth_before, depth_after, change, mask, spine, rec
     ax[4].imshow(mask, cmap="gray", alpha=0.35)
     if spine is not None:
         sk = spine.skeleton_xy
-        ax[4].plot(sk[:, 0], sk[:, 1], ",", color="yellow")
+        ax[4].plot(sk[:, 0], sk[:, 1], "s", ms=1.2, color="orange")
         ax[4].plot([spine.p0[0], spine.p1[0]], [spine.p0[1], spine.p1[1]], "-", color="red", lw=1.5)
     r = R.as_rects(rects)
     ax[4].plot(r[:, 0], r[:, 1], "o", ms=3, color="cyan")

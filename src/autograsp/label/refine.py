@@ -16,6 +16,7 @@ class RefinedMask:
     n_components: int  # components after refinement
     n_large_components: int  # components of at least large_component_px, the kept one included
     largest_share: float  # share of the refined change in the kept component (1 = one blob)
+    refined: np.ndarray | None = None  # uint8 (H, W), every component after refinement
 
 
 def _ellipse(k: int):
@@ -38,10 +39,10 @@ def refine_mask(changed: np.ndarray, open_px: int = 5, close_px: int = 7, sigma:
         m = (g > 0.5).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
     if n <= 1:
-        return RefinedMask(np.zeros_like(m), 0, (-1, -1, -1, -1), 0, 0, 0.0)
+        return RefinedMask(np.zeros_like(m), 0, (-1, -1, -1, -1), 0, 0, 0.0, m)
     areas = stats[1:, cv2.CC_STAT_AREA]
     i = int(np.argmax(areas))
     x, y, w, h = (int(v) for v in stats[1 + i, :4])
     mask = (labels == 1 + i).astype(np.uint8)
     return RefinedMask(mask, int(areas[i]), (x, y, x + w - 1, y + h - 1), n - 1,
-                       int((areas >= large_component_px).sum()), float(areas[i] / areas.sum()))
+                       int((areas >= large_component_px).sum()), float(areas[i] / areas.sum()), m)

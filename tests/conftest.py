@@ -1,0 +1,47 @@
+"""Shared fixtures: small simulated recordings (pybullet, a few seconds) and the real recordings."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autograsp.sim.record import SimConfig, simulate_sequence
+
+REPO = Path(__file__).resolve().parents[1]
+REALDATA = REPO.parent / "shared" / "realdata" / "arc-bin-pairs"
+
+
+def small_config(**kw) -> SimConfig:
+    """A 320x240 camera over a pile of 5 logs: the same physics and sensor, a quarter of the pixels."""
+    base = dict(seed=7, logs_min=5, logs_max=5, width=320, height=240, fx=307.5, fy=307.5)
+    base.update(kw)
+    return SimConfig(**base)
+
+
+@pytest.fixture(scope="session")
+def sim_raw(tmp_path_factory) -> Path:
+    """raw_dir with one clean train sequence and one test sequence of 5 logs."""
+    raw = tmp_path_factory.mktemp("raw")
+    simulate_sequence(raw / "train" / "pile00", small_config(), "train", "pile00", faults=False)
+    simulate_sequence(raw / "test" / "pile00", small_config(eye=(0.25, 0.2, 0.88)), "test", "pile00", faults=False)
+    return raw
+
+
+@pytest.fixture(scope="session")
+def realdata() -> Path:
+    if not REALDATA.is_dir():
+        pytest.skip(f"real recordings not found at {REALDATA} (../shared is absent outside the team's checkout)")
+    return REALDATA
+
+
+def capsule_mask(shape, p0, p1, radius) -> np.ndarray:
+    """A filled capsule (a log seen from above) from p0 to p1 (x, y) with the given radius, uint8 0/1."""
+    import cv2
+
+    m = np.zeros(shape, np.uint8)
+    cv2.line(m, tuple(int(v) for v in p0), tuple(int(v) for v in p1), 1, thickness=int(2 * radius))
+    cv2.circle(m, tuple(int(v) for v in p0), int(radius), 1, -1)
+    cv2.circle(m, tuple(int(v) for v in p1), int(radius), 1, -1)
+    return m

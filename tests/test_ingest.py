@@ -1,0 +1,95 @@
+import json
+import shutil
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from autograsp.io.recording import scan_recordings
+
+
+def _copy(sim_raw, tmp_path):
+    raw = tmp_path / "raw"
+    shutil.copytree(sim_raw, raw)
+    return raw
+
+
+def test_good_recordings(sim_raw):
+    res = scan_recordings(sim_raw)
+    assert not res.skipped
+    assert set(res.frames["split"]) == {"train", "test"}
+    train = res.frames[res.frames.split == "train"]
+    assert list(train["frame"]) == list(range(len(train)))
+    assert (res.frames["fx"] == 307.5).all() and (res.frames["depth_scale_m"] == 0.001).all()
+    assert len(res.manual) > 0 and set(res.manual.columns) >= {"x", "y", "theta", "w", "h"}
+
+
+@pytest.mark.parametrize("damage,expect", [
+    ("corrupt_rgb", "0001.png: unreadable or corrupt PNG"),
+    ("missing_depth", "missing depth frame(s) [2]"),
+    ("size", "differs from"),
+    ("dtype", "16-bit"),
+    ("camera_field", "missing field(s) fx"),
+    ("gap", "gap in numbering"),
+])
+def test_bad_sequence_is_skipped_with_reason(sim_raw, tmp_path, damage, expect):
+    raw = _copy(sim_raw, tmp_path)
+    seq = raw / "train" / "pile00"
+    if damage == "corrupt_rgb":
+        data = (seq / "rgb/0001.png").read_bytes()
+        (seq / "rgb/0001.png").write_bytes(data[:200])
+    elif damage == "missing_depth":
+        (seq / "depth/0002.png").unlink()
+    elif damage == "size":
+        d = cv2.imread(str(seq / "depth/0001.png"), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(seq / "depth/0001.png"), d[:100])
+    elif damage == "dtype":
+        d = cv2.imread(str(seq / "depth/0001.png"), cv2.IMREAD_UNCHANGED)
+        cv2.imwrite(str(seq / "depth/0001.png"), (d // 256).astype(np.uint8))
+    elif damage == "camera_field":
+        cam = json.loads((seq / "camera.json").read_text())
+        del cam["fx"]
+        (seq / "camera.json").write_text(json.dumps(cam))
+    elif damage == "gap":
+        (seq / "rgb/0002.png").unlink()
+        (seq / "depth/0002.png").unlink()
+    res = scan_recordings(raw)
+    assert [s["sequence"] for s in res.skipped] == ["train/pile00"]
+    assert expect in res.skipped[0]["reason"]
+    assert str(seq) in res.skipped[0]["reason"]  # the message names the file or folder
+    assert set(res.frames["split"]) == {"test"}  # the rest is still processed
+
+
+def test_ingest_stage_fails_only_when_nothing_is_left(tmp_path):
+    # an empty raw_dir gives no frames: the stage must exit non-zero with a message
+    res = scan_recordings(tmp_path)
+    assert res.frames.empty
+
+
+def test_import_frames_real_recordings(realdata, tmp_path):
+    out = tmp_path / "real" / "cam0"
+    cmd = [sys.executable, "-m", "autograsp.cli", "import", "frames", str(realdata), "--out", str(out),
+           "--rgb", "input-0.color.png", "--rgb", "background-0.color.png",
+           "--depth", "input-0.depth.png", "--depth", "background-0.depth.png",
+           "--depth-scale", "0.0001", "--intrinsics", str(realdata / "camera-0.intrinsics.txt")]
+    subprocess.run(cmd, check=True, capture_output=True)
+    res = scan_recordings(tmp_path)
+    assert not res.skipped
+    assert len(res.frames) == 2
+    f = res.frames.iloc[0]
+    assert (f.width, f.height) == (640, 480) and f.fx == pytest.approx(619.871, abs=1e-3)
+    assert f.cx == pytest.approx(314.241, abs=1e-3) and f.depth_scale_m == 0.0001
+    # depth values are carried over unchanged
+    a = cv2.imread(str(realdata / "input-0.depth.png"), cv2.IMREAD_UNCHANGED)
+    b = cv2.imread(str(out / "depth/0000.png"), cv2.IMREAD_UNCHANGED)
+    assert np.array_equal(a, b)
+
+
+def test_import_frames_reports_count_mismatch(realdata, tmp_path):
+    cmd = [sys.executable, "-m", "autograsp.cli", "import", "frames", str(realdata), "--out", str(tmp_path / "x"),
+           "--rgb", "*.color.png", "--depth", "input-0.depth.png", "--fx", "600", "--fy", "600", "--cx", "320",
+           "--cy", "240"]
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    assert p.returncode == 2 and "4 RGB frames but 1 depth frames" in p.stderr

@@ -1,0 +1,199 @@
+import filecmp
+
+import cv2
+import numpy as np
+import pandas as pd
+import pytest
+
+from autograsp import rect as R
+from autograsp.defaults import DEFAULTS
+from autograsp.io.recording import scan_recordings
+from autograsp.io.tables import write_table
+from autograsp.label import depth_change_metric, depth_change_paper, fit_spine, grasp_rects, refine_mask
+from autograsp.label.batch import compute_grasps, compute_masks, grasp_pair, mask_pair
+from autograsp.label.proposals import centre_positions
+
+from conftest import capsule_mask
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 30.0, -60.0, 89.0])
+def test_capsule_gives_axis_opening_and_angle(angle_deg):
+    c = np.array([320.0, 240.0])
+    d = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
+    radius = 20
+    mask = capsule_mask((480, 640), c - 100 * d, c + 100 * d, radius)
+    sp = fit_spine(mask)
+    assert R.angle_diff(sp.angle_deg, angle_deg) < 1.5
+    assert 160 < sp.length < 240  # the Lee skeleton of a capsule spans most of its axis
+    rects = grasp_rects(mask, sp, n=9, spread=0.2, end_margin=0.1, open_margin=0.0, jaw_px=10)
+    assert len(rects) == 9
+    assert np.all(R.angle_diff(rects[:, 2], angle_deg + 90) < 1.5)  # closing axis = the normal
+    assert np.allclose(rects[:, 4], 2 * radius, atol=2.5)  # opening = the chord = the diameter
+    assert np.all(rects[:, 3] == 10)
+    # centres on the spine, denser at the centre of mass (the middle here)
+    off = np.abs((rects[:, :2] - c) @ np.array([-d[1], d[0]]))
+    assert off.max() < 1.5
+    along = np.abs((rects[:, :2] - c) @ d)
+    assert np.median(along) < 0.2 * 200
+
+
+def test_rectangle_mask_opening_with_margin():
+    mask = np.zeros((200, 300), np.uint8)
+    mask[80:120, 50:250] = 1  # 200 x 40 px bar along x
+    sp = fit_spine(mask)
+    rects = grasp_rects(mask, sp, n=5, open_margin=0.15, jaw_px=8)
+    assert np.allclose(rects[:, 2], -90)  # closing axis vertical (wrapped to [-90, 90))
+    assert np.allclose(rects[:, 4], 40 * 1.15, atol=1.5)
+    assert np.allclose(rects[:, 1], 99.5, atol=1.0)
+
+
+def test_centres_are_gaussian_quantiles_and_clipped():
+    t = centre_positions(11, t_com=10.0, length=100.0, spread=0.2, end_margin=0.1)
+    assert t.min() == pytest.approx(10.0) and t.max() <= 90
+    t = centre_positions(11, t_com=50.0, length=100.0, spread=0.2, end_margin=0.1)
+    assert t[5] == pytest.approx(50.0) and np.all(np.diff(t) > 0)
+    gaps = np.diff(t)
+    assert gaps[5] < gaps[0]  # denser in the middle
+
+
+def _plane(z=1.0, shape=(120, 160)):
+    return np.full(shape, z, np.float32)
+
+
+def test_metric_diff_on_handmade_pair():
+    before = _plane(1.0)
+    before[40:60, 30:100] = 0.95  # a 5 cm log on the ground
+    before[0:5, 0:5] = 0.0  # missing readings
+    after = _plane(1.0)
+    after[100:110, 10:20] = 0.97  # something came closer
+    after[70, 70] = 1.003  # noise below the threshold
+    ch = depth_change_metric(before, after, min_m=0.004, a=0.004)
+    assert ch.grew.sum() == 20 * 70 and ch.grew[40:60, 30:100].all()
+    assert ch.shrank.sum() == 100 and ch.shrank[100:110, 10:20].all()
+    assert not ch.grew[0:5, 0:5].any() and not ch.valid[0:5, 0:5].any()
+    # the threshold grows with depth: 8 mm at 1 m, so a 6 mm change is not one
+    ch2 = depth_change_metric(_plane(1.0), _plane(1.006), min_m=0.004, a=0.004)
+    assert not ch2.grew.any()
+
+
+def test_paper_diff_on_handmade_pair():
+    before = _plane(1.0)
+    before[0, 0] = 0.5  # normalisation range 0.5 .. 1.0 in both frames
+    after = before.copy()
+    before[40:60, 30:100] = 0.9
+    ch = depth_change_paper(before, after, threshold=8)
+    assert ch.grew.sum() == 20 * 70  # 0.1 m of a 0.5 m range = 51 levels
+    assert not ch.shrank.any()
+
+
+def test_refine_keeps_largest_and_counts_large_components():
+    raw = np.zeros((200, 300), bool)
+    raw[20:60, 20:200] = True  # 7200 px
+    raw[120:160, 100:160] = True  # 2400 px, a second object
+    raw[180:183, 10:13] = True  # speckle, opened away
+    rng = np.random.default_rng(0)
+    raw[20:60, 20:200] &= rng.random((40, 180)) > 0.02  # pinholes, closed
+    rm = refine_mask(raw, open_px=5, close_px=7, sigma=1.0, large_component_px=1500)
+    assert rm.n_components == 2 and rm.n_large_components == 2
+    assert rm.mask[20:60, 20:200].mean() > 0.97 and rm.mask[120:160].sum() == 0
+    assert rm.bbox[0] in (20, 21) and rm.bbox[2] in (198, 199)
+    assert 0.7 < rm.largest_share < 0.8
+
+
+def _pairs_row(**kw):
+    base = dict(pair_id="train/s/0000", split="train", sequence="s", error="", area_px=6000, n_large_components=1,
+                largest_share=1.0, outside_change_share=0.003, shrunk_share=0.0)
+    base.update(kw)
+    return base
+
+
+def _spine_row(pid="train/s/0000", **kw):
+    base = dict(pair_id=pid, spine_length_px=150.0, elongation=3.5, n_rects=10, h_median_px=45.0)
+    base.update(kw)
+    return base
+
+
+@pytest.mark.parametrize("pair_kw,spine_kw,reason", [
+    (dict(error="x.png: unreadable or corrupt PNG"), {}, "unreadable"),
+    (dict(area_px=100), {}, "mask_too_small"),
+    (dict(area_px=50000), {}, "mask_too_large"),
+    (dict(n_large_components=2), {}, "multiple_objects"),
+    (dict(largest_share=0.5), {}, "multiple_objects"),
+    (dict(outside_change_share=0.3), {}, "camera_moved"),
+    (dict(shrunk_share=0.02), {}, "depth_shrank"),
+    ({}, dict(spine_length_px=10.0), "skeleton_short"),
+    ({}, dict(elongation=1.1), "not_elongated"),
+    ({}, dict(n_rects=0), "no_grasps"),
+    ({}, dict(h_median_px=90.0), "opening_outlier"),
+])
+def test_each_qa_reason(pair_kw, spine_kw, reason):
+    from autograsp.qa import qa_reasons
+
+    # a sequence of three clean pairs and the crafted one
+    pairs = [_pairs_row(pair_id=f"train/s/{i:04d}") for i in range(1, 4)] + [_pairs_row(**pair_kw)]
+    spines = [_spine_row(f"train/s/{i:04d}") for i in range(1, 4)] + [_spine_row(**spine_kw)]
+    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), DEFAULTS["qa"]).set_index("pair_id")
+    assert qa.loc["train/s/0000", "reasons"].split(";")[0] == reason
+    assert not qa.loc["train/s/0000", "keep"]
+    assert qa.drop("train/s/0000")["keep"].all()
+
+
+def test_manual_rejects_csv(tmp_path):
+    from autograsp.qa import qa_reasons, read_rejects
+
+    f = tmp_path / "rejects.csv"
+    f.write_text("pair_id,reason\ntrain/s/0001,blurred\n")
+    pairs = pd.DataFrame([_pairs_row(pair_id=f"train/s/{i:04d}") for i in range(3)])
+    spines = pd.DataFrame([_spine_row(f"train/s/{i:04d}") for i in range(3)])
+    qa = qa_reasons(pairs, spines, DEFAULTS["qa"], read_rejects(f)).set_index("pair_id")
+    assert qa.loc["train/s/0001", "reasons"] == "manual: blurred"
+    assert qa["keep"].sum() == 2
+
+
+def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
+    frames = scan_recordings(sim_raw).frames
+    p1 = compute_masks(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], tmp_path / "m1", workers=1)
+    p2 = compute_masks(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], tmp_path / "m2", workers=2)
+    assert p1.drop(columns="mask_path").equals(p2.drop(columns="mask_path"))
+    for a, b in zip(p1["mask_path"], p2["mask_path"]):
+        assert filecmp.cmp(a, b, shallow=False)
+    write_table(tmp_path / "a.parquet", p1.drop(columns="mask_path"))
+    write_table(tmp_path / "b.parquet", p2.drop(columns="mask_path"))
+    assert filecmp.cmp(tmp_path / "a.parquet", tmp_path / "b.parquet", shallow=False)
+    assert p1["truth_iou"].median() > 0.85
+    rects, spines = compute_grasps(p1, frames, sim_raw, DEFAULTS["grasps"], workers=1)
+    assert len(rects) >= 5 * len(p1)
+    assert (rects["frame"] == rects["removal_index"] - 1).all()
+
+
+def test_auto_labels_are_valid_by_the_truth(sim_raw, tmp_path):
+    from autograsp.labelling_report import label_validity
+
+    frames = scan_recordings(sim_raw).frames
+    pairs = compute_masks(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], tmp_path / "m", workers=1)
+    rects, _ = compute_grasps(pairs, frames, sim_raw, DEFAULTS["grasps"], workers=1)
+    v = label_validity(rects, frames, sim_raw, dict(max_angle_deg=20, min_open=0.9, max_open=1.8))
+    assert v["valid"].mean() > 0.85
+
+
+def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
+    from autograsp.qa import qa_reasons
+
+    scale = 1e-4
+    # hand-drawn boxes (x0, y0, x1, y1) around the solid objects in camera 0: whisk, flashlight, scissors
+    boxes0 = [(300, 90, 410, 290), (265, 300, 355, 330), (280, 360, 375, 435)]
+    rows, spines = [], []
+    for cam in "01":
+        before = cv2.imread(str(realdata / f"input-{cam}.depth.png"), cv2.IMREAD_UNCHANGED) * np.float32(scale)
+        after = cv2.imread(str(realdata / f"background-{cam}.depth.png"), cv2.IMREAD_UNCHANGED) * np.float32(scale)
+        rm, st = mask_pair(before, after, DEFAULTS["diff"], DEFAULTS["refine"])
+        if cam == "0":
+            for x0, y0, x1, y1 in boxes0:
+                assert rm.refined[y0:y1, x0:x1].sum() > 800, (x0, y0)
+        rects, sp = grasp_pair(rm.mask, rm.bbox, before, 619.87, DEFAULTS["grasps"])
+        pid = f"real/cam{cam}/0000"
+        rows.append(dict(pair_id=pid, split="real", sequence=f"cam{cam}", error="", **st))
+        spines.append(dict(pair_id=pid, **sp))
+    qa = qa_reasons(pd.DataFrame(rows), pd.DataFrame(spines), DEFAULTS["qa"])
+    assert (~qa["keep"]).all()
+    assert qa["reasons"].str.contains("multiple_objects").all(), qa

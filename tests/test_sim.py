@@ -1,0 +1,104 @@
+import filecmp
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from autograsp import rect as R
+from autograsp.sim.camera import SimCamera, look_at
+from autograsp.sim.record import simulate_sequence
+from autograsp.sim.sensor import NoiseModel, apply_noise
+
+from conftest import small_config
+
+
+@pytest.mark.parametrize("z", [0.5, 1.5])
+def test_noise_spread_matches_model(z):
+    m = NoiseModel(random_dropout=0.0)
+    clean = np.full((400, 400), z, np.float32)
+    noisy = apply_noise(clean, m, np.random.default_rng(0))
+    assert np.all(noisy > 0)  # a flat plane has no discontinuity
+    assert np.std(noisy - z) == pytest.approx(m.sigma(z), rel=0.03)
+    assert abs(np.mean(noisy - z)) < 3 * m.sigma(z) / 400
+
+
+def test_noise_drops_readings_at_discontinuities():
+    m = NoiseModel(random_dropout=0.0, edge_dropout=1.0)
+    clean = np.full((100, 100), 1.0, np.float32)
+    clean[:, 50:] = 0.9  # a 10 cm step
+    noisy = apply_noise(clean, m, np.random.default_rng(0))
+    assert np.all(noisy[:, 49:51] == 0) and np.all(noisy[:, :45] > 0) and np.all(noisy[:, 55:] > 0)
+
+
+def test_projection_matches_renderer(sim_raw):
+    # every log's projected centre of its visible pixels lies on its projected axis segment
+    import cv2
+
+    seq = sim_raw / "train" / "pile00"
+    obj = pd.read_parquet(seq / "truth/objects.parquet")
+    seg = cv2.imread(str(seq / "truth/seg/0000.png"), cv2.IMREAD_UNCHANGED)
+    for r in obj[(obj.frame == 0) & (obj.visible_px > 500)].itertuples():
+        ys, xs = np.nonzero(seg == r.log_id)
+        p0, p1 = np.array([r.u0_px, r.v0_px]), np.array([r.u1_px, r.v1_px])
+        d = (p1 - p0) / np.linalg.norm(p1 - p0)
+        pts = np.stack([xs, ys], 1) - p0
+        dist = np.abs(pts[:, 0] * d[1] - pts[:, 1] * d[0])  # distance from the axis line
+        assert np.median(dist) < r.diameter_px / 2
+
+
+def test_removal_policy_takes_only_free_logs(sim_raw):
+    obj = pd.read_parquet(sim_raw / "train/pile00/truth/objects.parquet")
+    removed = obj[obj["removal_frame"] == obj["frame"] + 1]
+    steps = pd.read_parquet(sim_raw / "train/pile00/truth/steps.parquet")
+    assert len(removed) == len(steps) - 1 == obj["log_id"].nunique()  # one log per step until empty
+    assert removed["free"].all()
+    # and something was not free at the start: the pile is a pile
+    assert not obj[obj.frame == 0]["free"].all()
+
+
+def test_manual_labels_sit_on_the_next_removed_log(sim_raw):
+    import cv2
+
+    seq = sim_raw / "train/pile00"
+    obj = pd.read_parquet(seq / "truth/objects.parquet")
+    for k in range(obj["frame"].max() + 1):
+        rects = R.read_cornell(seq / f"labels_manual/{k:04d}.txt")
+        seg = cv2.imread(str(seq / f"truth/seg/{k:04d}.png"), cv2.IMREAD_UNCHANGED)
+        nxt = obj[(obj.frame == k) & (obj.removal_frame == k + 1)]["log_id"].tolist()
+        assert len(rects) > 0
+        ids = seg[np.round(rects[:, 1]).astype(int), np.round(rects[:, 0]).astype(int)]
+        assert set(ids.tolist()) <= set(nxt)
+
+
+def test_simulation_is_byte_identical(tmp_path, sim_raw):
+    out = tmp_path / "again"
+    simulate_sequence(out, small_config(), "train", "pile00", faults=False)
+    ref = sim_raw / "train/pile00"
+    files = sorted(p.relative_to(ref) for p in ref.rglob("*") if p.is_file())
+    assert len(files) > 20
+    for f in files:
+        assert filecmp.cmp(ref / f, out / f, shallow=False), f
+
+
+def test_faults_are_injected_and_recorded(tmp_path):
+    cfg = small_config(seed=3, logs_min=6, logs_max=6, p_two_removed=0.3, p_nothing_removed=0.3, p_camera_bumped=0.3)
+    simulate_sequence(tmp_path / "s", cfg, "train", "s", faults=True)
+    steps = pd.read_parquet(tmp_path / "s/truth/steps.parquet")
+    assert set(steps["fault"]) - {"none"}, "with 90 % fault rates some fault must occur"
+    obj = pd.read_parquet(tmp_path / "s/truth/objects.parquet")
+    for r in steps.itertuples():
+        if r.frame == 0:
+            continue
+        taken = obj[(obj.frame == r.frame - 1) & (obj.removal_frame == r.frame)]
+        expect = {"two_removed": 2, "nothing_removed": 0}.get(r.fault, 1)
+        assert len(taken) == expect, r
+
+
+def test_look_at_axes():
+    T = look_at([0, 0, 1], [0, 0, 0], up=(0, 1, 0))
+    assert np.allclose(T[:3, 2], [0, 0, -1]) and np.allclose(T[:3, 0], [1, 0, 0]) and np.allclose(T[:3, 1], [0, -1, 0])
+    from autograsp.io.camera import Camera
+
+    cam = SimCamera(Camera(640, 480, 600, 600, 319.5, 239.5), T)
+    uv, z = cam.project(np.array([[0.1, 0.0, 0.0]]))
+    assert np.allclose(uv, [[319.5 + 60, 239.5]]) and np.allclose(z, 1)
