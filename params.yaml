@@ -48,6 +48,7 @@ grasps:
   open_margin: 0.15    # h = chord across the mask x (1 + open_margin)
   jaw_width_m: 0.02    # w: jaw extent in metres, converted with local depth and fx
   jaw_width_px: 12     # w when a recording has no intrinsics
+  skeleton_scale: 0.5  # thin the mask crop at this scale (1 = full resolution; the line barely moves)
 
 qa:
   min_area_px: 500

@@ -16,13 +16,14 @@ from autograsp.label.proposals import centre_positions
 from conftest import capsule_mask
 
 
+@pytest.mark.parametrize("scale", [1.0, 0.5])
 @pytest.mark.parametrize("angle_deg", [0.0, 30.0, -60.0, 89.0])
-def test_capsule_gives_axis_opening_and_angle(angle_deg):
+def test_capsule_gives_axis_opening_and_angle(angle_deg, scale):
     c = np.array([320.0, 240.0])
     d = np.array([np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))])
     radius = 20
     mask = capsule_mask((480, 640), c - 100 * d, c + 100 * d, radius)
-    sp = fit_spine(mask)
+    sp = fit_spine(mask, scale=scale)
     assert R.angle_diff(sp.angle_deg, angle_deg) < 1.5
     assert 160 < sp.length < 240  # the Lee skeleton of a capsule spans most of its axis
     rects = grasp_rects(mask, sp, n=9, spread=0.2, end_margin=0.1, open_margin=0.0, jaw_px=10)

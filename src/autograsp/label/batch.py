@@ -12,7 +12,7 @@ Tables written by the stages (paths relative to the repository root):
     area_px, bbox_x0/y0/x1/y1 (px, inclusive), n_components, n_large_components, largest_share,
     mean_depth_change_m, changed_share (raw grown pixels / valid pixels), shrunk_share (pixels that came
     closer, after an opening, / valid pixels), outside_change_share (raw change of either sign away from
-    the mask / valid pixels there), error (why the pair could not be processed, else ""),
+    the mask's bounding box grown by 15 px / valid pixels there), error (why the pair could not be processed, else ""),
     and with simulation truth: truth_removed (logs removed), truth_fault, truth_iou.
 ``data/grasps.parquet`` (grasps stage), one row per rectangle: pair_id, split, sequence, frame (the RGB
     frame before the removal the label belongs to), removal_index (= frame_after: the k-th removal),
@@ -44,6 +44,9 @@ def pair_id(split: str, seq: str, frame: int) -> str:
 # --- per pair, pure --------------------------------------------------------------------------------
 
 
+MARGIN = 15  # px around the mask's bounding box that still counts as 'near the mask'
+
+
 def mask_pair(before: np.ndarray, after: np.ndarray, diff: dict, refine: dict):
     """Depth pair (metres) -> (RefinedMask, stats dict). ``diff``/``refine``: the params blocks."""
     if diff.get("method", "metric") == "paper":
@@ -53,28 +56,33 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: dict, refine: dict):
                                  diff.get("b", 0.0), diff.get("c", 0.0))
     rm = refine_mask(ch.grew, refine.get("open_px", 5), refine.get("close_px", 7), refine.get("sigma", 1.0),
                      refine.get("large_component_px", 400))
-    n_valid = max(int(ch.valid.sum()), 1)
-    k = refine.get("open_px", 5)
-    shrunk = cv2.morphologyEx(ch.shrank.astype(np.uint8), cv2.MORPH_OPEN,
-                              cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))) if k > 1 else ch.shrank
-    m = rm.mask > 0
-    near = cv2.dilate(rm.mask, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (31, 31))) > 0 if rm.area_px else m
-    outside = ch.valid & ~near
-    n_out = max(int(outside.sum()), 1)
+    n_valid = max(int(np.count_nonzero(ch.valid)), 1)
+    # depth that came closer: an erosion drops single-pixel noise before counting
+    shrunk = np.count_nonzero(cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)))
+    # change of either sign away from the mask: everything outside its bounding box grown by MARGIN px
+    x0, y0, x1, y1 = rm.bbox
+    anychange = (ch.grew | ch.shrank)
+    n_any, n_in, n_valid_in, dmean = int(np.count_nonzero(anychange)), 0, 0, 0.0
+    if rm.area_px:
+        H, W = before.shape
+        ys, xs = slice(max(y0 - MARGIN, 0), min(y1 + MARGIN + 1, H)), slice(max(x0 - MARGIN, 0), min(x1 + MARGIN + 1, W))
+        n_in = int(np.count_nonzero(anychange[ys, xs]))
+        n_valid_in = int(np.count_nonzero(ch.valid[ys, xs]))
+        sel = (rm.mask[y0:y1 + 1, x0:x1 + 1] > 0) & ch.valid[y0:y1 + 1, x0:x1 + 1]
+        dmean = float(ch.delta_m[y0:y1 + 1, x0:x1 + 1][sel].mean()) if sel.any() else 0.0
     stats = dict(
-        area_px=rm.area_px, bbox_x0=rm.bbox[0], bbox_y0=rm.bbox[1], bbox_x1=rm.bbox[2], bbox_y1=rm.bbox[3],
+        area_px=rm.area_px, bbox_x0=x0, bbox_y0=y0, bbox_x1=x1, bbox_y1=y1,
         n_components=rm.n_components, n_large_components=rm.n_large_components,
-        largest_share=rm.largest_share,
-        mean_depth_change_m=float(ch.delta_m[m & ch.valid].mean()) if (m & ch.valid).any() else 0.0,
-        changed_share=float(ch.grew.sum() / n_valid), shrunk_share=float(np.count_nonzero(shrunk) / n_valid),
-        outside_change_share=float(np.count_nonzero((ch.grew | ch.shrank) & outside) / n_out),
+        largest_share=rm.largest_share, mean_depth_change_m=dmean,
+        changed_share=float(np.count_nonzero(ch.grew) / n_valid), shrunk_share=float(shrunk / n_valid),
+        outside_change_share=float((n_any - n_in) / max(n_valid - n_valid_in, 1)),
     )
     return rm, stats
 
 
 def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: float | None, grasps: dict):
     """Mask -> (rects (N, 5), spine stats dict). ``grasps``: the params block."""
-    sp = fit_spine(mask, bbox)
+    sp = fit_spine(mask, bbox, scale=grasps.get("skeleton_scale", 1.0))
     empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
                  skeleton_px=0, n_rects=0, h_median_px=np.nan, elongation=0.0)
     if sp is None:
@@ -181,6 +189,50 @@ def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
                                   removal_index=p.frame_after, rgb_path=p.rgb_path, x=r[0], y=r[1],
                                   theta=r[2], w=r[3], h=r[4], source="auto"))
     return rect_rows, spine_rows
+
+
+def label_sequence(args) -> tuple[list[dict], list[dict]]:
+    """Masks and rectangles of one sequence in one pass, each depth PNG decoded once (the CLI, benches).
+
+    ``args`` = (root, seq_frames, diff, refine, grasps, mask_dir or None). Returns (pair rows with the
+    spine stats, rectangle rows). No simulation truth is read.
+    """
+    root, seq_frames, diff, refine, grasps, mask_dir = args
+    root = Path(root)
+    frames = list(seq_frames.sort_values("frame").itertuples(index=False))
+    pairs, rects, prev = [], [], None
+    for i, f in enumerate(frames):
+        try:
+            cur = _depth(root, f)
+        except BadInput as e:
+            cur = e
+        if i > 0:
+            b = frames[i - 1]
+            pid = pair_id(b.split, b.sequence, b.frame)
+            base = dict(pair_id=pid, split=b.split, sequence=b.sequence, frame_before=int(b.frame),
+                        frame_after=int(f.frame), rgb_path=b.rgb_path, error="")
+            if isinstance(prev, Exception) or isinstance(cur, Exception):
+                pairs.append({**base, "error": str(prev if isinstance(prev, Exception) else cur)})
+            elif prev.shape != cur.shape:
+                pairs.append({**base, "error": f"{f.depth_path}: size differs from {b.depth_path}"})
+            else:
+                rm, stats = mask_pair(prev, cur, diff, refine)
+                if mask_dir is not None:
+                    write_png(Path(mask_dir) / f"{pid}.png", rm.mask * 255)
+                r, st = grasp_pair(rm.mask, rm.bbox, prev, float(b.fx), grasps)
+                pairs.append({**base, **stats, **st})
+                rects += [dict(pair_id=pid, frame=int(b.frame), removal_index=int(f.frame), x=g[0], y=g[1],
+                               theta=g[2], w=g[3], h=g[4]) for g in r]
+        prev = cur
+    return pairs, rects
+
+
+def label_frames(frames: pd.DataFrame, root, diff: dict, refine: dict, grasps: dict, mask_dir=None,
+                 workers: int = 2) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """:func:`label_sequence` over every sequence of ``frames``, sequences spread over worker processes."""
+    jobs = [(str(root), g, diff, refine, grasps, mask_dir) for _, g in frames.groupby(["split", "sequence"], sort=True)]
+    out = _map(label_sequence, jobs, workers)
+    return pd.DataFrame([p for ps, _ in out for p in ps]), pd.DataFrame([r for _, rs in out for r in rs])
 
 
 def _rel(p: Path, root: Path) -> str:

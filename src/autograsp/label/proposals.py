@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from statistics import NormalDist
 
+import cv2
 import numpy as np
 
 from autograsp import rect as R
@@ -55,10 +56,11 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int = 10, spread: float = 0.2
     """
     d = spine.direction
     nrm = np.array([-d[1], d[0]])
-    ys, xs = np.nonzero(mask)
-    if len(xs) == 0:
+    bx, by, bw, bh = cv2.boundingRect(mask)
+    mom = cv2.moments(mask[by:by + bh, bx:bx + bw], binaryImage=True)
+    if mom["m00"] == 0:
         return np.zeros((0, 5))
-    com = np.array([xs.mean(), ys.mean()])
+    com = np.array([bx + mom["m10"] / mom["m00"], by + mom["m01"] / mom["m00"]])
     t_com = float((com - spine.p0) @ d)
     t = centre_positions(n, t_com, spine.length, spread, end_margin)
     if len(t) == 0:
@@ -71,7 +73,7 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int = 10, spread: float = 0.2
     c = c[ok]
     if len(c) == 0:
         return np.zeros((0, 5))
-    dp, dm = chord(mask, c, nrm)
+    dp, dm = chord(mask, c, nrm, max_px=float(np.hypot(bw, bh)) + 2)
     h = (dp + dm) * (1 + open_margin)
     w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
     theta = np.full(len(c), float(R.wrap_angle(np.degrees(np.arctan2(nrm[1], nrm[0])))))

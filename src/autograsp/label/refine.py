@@ -26,23 +26,39 @@ def _ellipse(k: int):
 def refine_mask(changed: np.ndarray, open_px: int = 5, close_px: int = 7, sigma: float = 1.0,
                 large_component_px: int = 400) -> RefinedMask:
     """Binary opening then closing (elliptical kernels, pixels), a Gaussian of ``sigma`` px and a
-    re-threshold at 0.5; keep the largest 8-connected component and count the other large ones."""
+    re-threshold at 0.5; keep the largest 8-connected component and count the other large ones.
+
+    After the opening (whole frame), the rest runs on the bounding box of what survived, padded so the
+    closing and the Gaussian see the same neighbourhood as on the whole frame: same result, less work.
+    """
     m = changed.astype(np.uint8)
     k = _ellipse(open_px)
     if k is not None:
         m = cv2.morphologyEx(m, cv2.MORPH_OPEN, k)
+    H, W = m.shape
+    pts = cv2.findNonZero(m)
+    refined = np.zeros_like(m)
+    if pts is None:
+        return RefinedMask(refined.copy(), 0, (-1, -1, -1, -1), 0, 0, 0.0, refined)
+    bx, by, bw, bh = cv2.boundingRect(pts)
+    pad = close_px + int(np.ceil(4 * sigma)) + 2
+    x0, y0, x1, y1 = max(bx - pad, 0), max(by - pad, 0), min(bx + bw + pad, W), min(by + bh + pad, H)
+    c = m[y0:y1, x0:x1]
     k = _ellipse(close_px)
     if k is not None:
-        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k)
+        # BORDER_CONSTANT 0 outside the crop where the crop is the frame edge, as on the whole frame
+        c = cv2.morphologyEx(c, cv2.MORPH_CLOSE, k, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     if sigma > 0:
-        g = cv2.GaussianBlur(m.astype(np.float32), (0, 0), sigma)
-        m = (g > 0.5).astype(np.uint8)
-    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+        g = cv2.GaussianBlur(c.astype(np.float32), (0, 0), sigma)
+        c = (g > 0.5).astype(np.uint8)
+    refined[y0:y1, x0:x1] = c
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(c, connectivity=8)
     if n <= 1:
-        return RefinedMask(np.zeros_like(m), 0, (-1, -1, -1, -1), 0, 0, 0.0, m)
+        return RefinedMask(np.zeros_like(m), 0, (-1, -1, -1, -1), 0, 0, 0.0, refined)
     areas = stats[1:, cv2.CC_STAT_AREA]
     i = int(np.argmax(areas))
     x, y, w, h = (int(v) for v in stats[1 + i, :4])
-    mask = (labels == 1 + i).astype(np.uint8)
-    return RefinedMask(mask, int(areas[i]), (x, y, x + w - 1, y + h - 1), n - 1,
-                       int((areas >= large_component_px).sum()), float(areas[i] / areas.sum()), m)
+    mask = np.zeros_like(m)
+    mask[y0:y1, x0:x1] = labels == 1 + i
+    return RefinedMask(mask, int(areas[i]), (x0 + x, y0 + y, x0 + x + w - 1, y0 + y + h - 1), n - 1,
+                       int((areas >= large_component_px).sum()), float(areas[i] / areas.sum()), refined)

@@ -33,9 +33,14 @@ class Spine:
         return float(np.mod(np.degrees(np.arctan2(d[1], d[0])) + 90, 180) - 90)
 
 
-def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2) -> Spine | None:
+def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2, scale: float = 1.0) -> Spine | None:
     """Skeletonize (Lee 1994) the mask inside its bounding box and fit a Huber line to the skeleton,
-    clipped to the skeleton's extent along it. None for an empty mask."""
+    clipped to the skeleton's extent along it. None for an empty mask.
+
+    ``scale`` < 1 thins a resized crop (INTER_AREA, re-thresholded) and maps the skeleton back to
+    full-resolution pixels: the line barely moves and the thinning, the costliest step, runs on
+    ``scale^2`` of the pixels.
+    """
     if bbox is None:
         ys, xs = np.nonzero(mask)
         if len(xs) == 0:
@@ -48,13 +53,22 @@ def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2) -> Spine | None:
     x0, y0 = max(x0 - pad, 0), max(y0 - pad, 0)
     x1, y1 = min(x1 + pad, W - 1), min(y1 + pad, H - 1)
     crop = mask[y0:y1 + 1, x0:x1 + 1] > 0
-    sk = skeletonize(crop, method="lee")
+    s = 1.0
+    if scale < 1.0 and min(crop.shape) * scale >= 8:
+        small = cv2.resize(crop.view(np.uint8), None, fx=scale, fy=scale, interpolation=cv2.INTER_AREA)
+        s = crop.shape[1] / small.shape[1]
+        thin = small > 0
+    else:
+        thin = crop
+    sk = skeletonize(thin, method="lee")
     ys, xs = np.nonzero(sk)
     if len(xs) < 2:  # a blob too small to thin: fall back to the mask pixels
         ys, xs = np.nonzero(crop)
+        s = 1.0
         if len(xs) < 2:
             return None
-    pts = np.stack([xs + x0, ys + y0], axis=1).astype(np.float32)
+    # pixel centres of the small image map to (i + 0.5) * s - 0.5 in the crop
+    pts = np.stack([(xs + 0.5) * s - 0.5 + x0, (ys + 0.5) * s - 0.5 + y0], axis=1).astype(np.float32)
     vx, vy, cx, cy = cv2.fitLine(pts, cv2.DIST_HUBER, 0, 0.01, 0.01).ravel()
     d = np.array([vx, vy], np.float64)
     c = np.array([cx, cy], np.float64)
