@@ -85,3 +85,78 @@ stages:
     metrics:
       - reports/labels.json:
           cache: false
+
+  augment:
+    cmd: python stages/augment.py
+    deps:
+      - stages/augment.py
+      - src/autograsp/augment.py
+      - data/frames.parquet
+      - data/pairs.parquet
+      - data/qa.parquet
+      - data/grasps.parquet
+      - data/manual.parquet
+      - data/raw
+    params:
+      - seed
+      - augment
+    outs:
+      - data/augmented
+
+  train:
+    cmd: python stages/train.py
+    deps:
+      - stages/train.py
+      - src/autograsp/model
+      - data/augmented
+    params:
+      - seed
+      - augment.size
+      - augment.crop_px
+      - model
+      - train
+      - profiles
+    outs:
+      - models/detector.pt
+      - models/checkpoints:
+          persist: true
+          cache: false
+      - reports/train/plots:
+          cache: false
+    metrics:
+      - reports/train/metrics.json:
+          cache: false
+      - reports/train/summary.json:
+          cache: false
+
+  evaluate:
+    cmd: python stages/evaluate.py
+    deps:
+      - stages/evaluate.py
+      - src/autograsp/evaluate.py
+      - src/autograsp/validity.py
+      - src/autograsp/model
+      - models/detector.pt
+      - data/augmented
+      - data/frames.parquet
+      - data/manual.parquet
+      - data/raw
+    params:
+      - evaluate
+      - train.labels
+      - train.threads
+    outs:
+      - data/eval
+      - reports/figures/predictions.png
+    metrics:
+      - reports/metrics.json:
+          cache: false
+    plots:
+      - reports/plots/valid_vs_threshold.csv:
+          cache: false
+          x: threshold
+          y: valid_rate
+
+plots:
+  - reports/train/plots/metrics:
+      x: step

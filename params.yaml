@@ -69,7 +69,8 @@ augment:
   crop_px: 480         # side of the square cut from the frame before resizing
   max_shift_px: 60
   shard_size: 1000
-  workers: 2
+  with_depth: true     # also warp the depth frames (needed for model.input: rgd)
+  workers: 2           # worker processes of the masks, grasps and augment stages
 
 model:
   backbone: resnet18   # resnet18 | resnet50
@@ -86,9 +87,9 @@ model:
   head_width: 256
 
 train:
-  profile: cpu          # cpu | paper (see profiles below; explicit keys above win for the model)
+  profile: cpu          # cpu | paper: the keys of profiles.<name> override model.* and train.*
   labels: auto          # auto | manual
-  iterations: 1500
+  iterations: 600
   batch_size: 4
   lr: 0.0001
   device: auto          # auto | cpu | cuda
@@ -96,8 +97,8 @@ train:
   threads: 2
 
 profiles:
-  cpu: {backbone: resnet18, iterations: 1500, batch_size: 4}
-  paper: {backbone: resnet50, iterations: 50000, batch_size: 8}
+  cpu: {backbone: resnet18, iterations: 600, batch_size: 4}      # about 10 minutes on 2 CPU cores
+  paper: {backbone: resnet50, iterations: 50000, batch_size: 8, device: cuda}  # the seed's; a GPU
 
 evaluate:
   score_threshold: 0.3

@@ -101,6 +101,25 @@ def test_refine_keeps_largest_and_counts_large_components():
     assert 0.7 < rm.largest_share < 0.8
 
 
+def _refine_whole_frame(raw, open_px, close_px, sigma):
+    k = lambda n: cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (n, n))  # noqa: E731
+    m = cv2.morphologyEx(raw.astype(np.uint8), cv2.MORPH_OPEN, k(open_px))
+    m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, k(close_px))
+    return (cv2.GaussianBlur(m.astype(np.float32), (0, 0), sigma) > 0.5).astype(np.uint8)
+
+
+@pytest.mark.parametrize("where", ["middle", "edge"])
+def test_refine_on_crop_equals_whole_frame(where):
+    rng = np.random.default_rng(1)
+    raw = rng.random((240, 320)) < 0.01  # speckle
+    if where == "middle":
+        raw[100:140, 60:260] |= rng.random((40, 200)) > 0.05
+    else:
+        raw[0:30, 200:320] |= rng.random((30, 120)) > 0.05
+    rm = refine_mask(raw, 5, 7, 1.0, 100)
+    assert np.array_equal(rm.refined, _refine_whole_frame(raw, 5, 7, 1.0))
+
+
 def _pairs_row(**kw):
     base = dict(pair_id="train/s/0000", split="train", sequence="s", error="", area_px=6000, n_large_components=1,
                 largest_share=1.0, outside_change_share=0.003, shrunk_share=0.0)

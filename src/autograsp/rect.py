@@ -221,5 +221,19 @@ def normal_angle(axis_angle_deg):
 __all__ = [
     "COLUMNS", "as_rects", "wrap_angle", "angle_diff", "to_corners", "from_corners", "write_cornell",
     "read_cornell", "angle_class", "class_angle", "to_axis_boxes", "from_axis_boxes", "rotated_iou",
-    "iou_matrix", "rect_matches", "normal_angle",
+    "iou_matrix", "rect_matches", "normal_angle", "rotated_nms",
 ]
+
+
+def rotated_nms(rects, scores, iou_thresh: float = 0.3) -> np.ndarray:
+    """Indices kept by greedy non-maximum suppression with exact rotated IoU, highest score first."""
+    r = as_rects(rects)
+    order = np.argsort(-np.asarray(scores, float), kind="stable")
+    iou = iou_matrix(r, r)
+    keep, dead = [], np.zeros(len(r), bool)
+    for i in order:
+        if dead[i]:
+            continue
+        keep.append(i)
+        dead |= iou[i] > iou_thresh
+    return np.array(keep, dtype=np.int64)

@@ -46,8 +46,7 @@ def refine_mask(changed: np.ndarray, open_px: int = 5, close_px: int = 7, sigma:
     c = m[y0:y1, x0:x1]
     k = _ellipse(close_px)
     if k is not None:
-        # BORDER_CONSTANT 0 outside the crop where the crop is the frame edge, as on the whole frame
-        c = cv2.morphologyEx(c, cv2.MORPH_CLOSE, k, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        c = cv2.morphologyEx(c, cv2.MORPH_CLOSE, k)
     if sigma > 0:
         g = cv2.GaussianBlur(c.astype(np.float32), (0, 0), sigma)
         c = (g > 0.5).astype(np.uint8)

@@ -1,0 +1,202 @@
+"""Augmentation: random rotation (full circle) and shift, crop and resize, with rectangles moved exactly.
+
+A transform is a 2x3 affine matrix M mapping source pixels (x right, y down, origin at the top-left pixel's
+centre) to output pixels: ``dst = s R(a) (src - c - t) + (size - 1) / 2``, with c the source centre, t the
+shift (px), a the rotation (degrees, from +x toward +y) and s = size / crop_px. A rectangle's theta becomes
+theta + a; w and h scale by s.
+
+Shard table ``data/augmented/<split>/shard-NNNNN.parquet``, one row per augmented image:
+image_id (``<frame key>#<variant>``), split, frame_key (``<split>/<seq>/<frame:04d>``), source_pair, variant,
+rgb_png (bytes, 8-bit RGB PNG of size x size), depth_png (bytes, uint16 PNG, same scale as the source, 0 =
+no reading), auto_rects and manual_rects (lists of [x, y, theta, w, h] in output pixels), transform (the
+6 numbers of M, row-major), angle_deg, scale.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from autograsp import rect as R
+from autograsp.io.images import encode_png, read_depth_raw, read_rgb
+from autograsp.seeding import rng_for
+
+
+@dataclass(frozen=True)
+class Transform:
+    M: np.ndarray  # (2, 3)
+    angle_deg: float
+    scale: float
+
+    def inverse(self) -> np.ndarray:
+        return cv2.invertAffineTransform(self.M)
+
+
+def make_transform(width: int, height: int, size: int, crop_px: int, angle_deg: float = 0.0,
+                   shift_px=(0.0, 0.0)) -> Transform:
+    s = size / crop_px
+    a = np.deg2rad(angle_deg)
+    Rm = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    c = np.array([(width - 1) / 2, (height - 1) / 2]) + np.asarray(shift_px, float)
+    A = s * Rm
+    b = (size - 1) / 2 - A @ c
+    return Transform(np.hstack([A, b[:, None]]), float(angle_deg), float(s))
+
+
+def centre_transform(width: int, height: int, size: int, crop_px: int) -> Transform:
+    """The transform used at test time and by predict(): centre crop, no rotation."""
+    return make_transform(width, height, size, crop_px)
+
+
+def random_transform(rng: np.random.Generator, width: int, height: int, size: int, crop_px: int,
+                     max_shift_px: float) -> Transform:
+    return make_transform(width, height, size, crop_px, rng.uniform(0, 360),
+                          rng.uniform(-max_shift_px, max_shift_px, 2))
+
+
+def warp_image(img: np.ndarray, tf: Transform, size: int, nearest: bool = False) -> np.ndarray:
+    """Warp into size x size; outside the source is 0 (black RGB, no depth reading)."""
+    return cv2.warpAffine(img, tf.M, (size, size), flags=cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+
+
+def warp_rects(rects, tf: Transform, size: int | None = None) -> np.ndarray:
+    """Move rectangles with the transform. With ``size``, drop those whose centre leaves [0, size)."""
+    r = R.as_rects(rects).copy()
+    if len(r) == 0:
+        return r
+    c = r[:, :2] @ tf.M[:, :2].T + tf.M[:, 2]
+    out = np.stack([c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] + tf.angle_deg), r[:, 3] * tf.scale,
+                    r[:, 4] * tf.scale], axis=1)
+    if size is not None:
+        keep = (out[:, 0] >= -0.5) & (out[:, 0] < size - 0.5) & (out[:, 1] >= -0.5) & (out[:, 1] < size - 0.5)
+        out = out[keep]
+    return out
+
+
+def unwarp_rects(rects, tf: Transform) -> np.ndarray:
+    """Rectangles in output pixels back to source pixels."""
+    r = R.as_rects(rects).copy()
+    if len(r) == 0:
+        return r
+    Mi = tf.inverse()
+    c = r[:, :2] @ Mi[:, :2].T + Mi[:, 2]
+    return np.stack([c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] - tf.angle_deg), r[:, 3] / tf.scale,
+                     r[:, 4] / tf.scale], axis=1)
+
+
+SCHEMA = pa.schema([
+    ("image_id", pa.string()), ("split", pa.string()), ("frame_key", pa.string()), ("source_pair", pa.string()),
+    ("variant", pa.int32()), ("rgb_png", pa.binary()), ("depth_png", pa.binary()),
+    ("auto_rects", pa.list_(pa.list_(pa.float64(), 5))), ("manual_rects", pa.list_(pa.list_(pa.float64(), 5))),
+    ("transform", pa.list_(pa.float64(), 6)), ("angle_deg", pa.float64()), ("scale", pa.float64()),
+])
+
+
+def augment_image(args) -> list[dict]:
+    """All variants of one source image. ``args`` = (job dict, cfg dict). Variant 0 of a test image is
+    the centre transform; train variants are random, seeded by (seed, frame key, variant)."""
+    job, cfg = args
+    rgb = read_rgb(job["rgb_path"])
+    depth = read_depth_raw(job["depth_path"])
+    H, W = depth.shape
+    size, crop = cfg["size"], cfg["crop_px"]
+    rows = []
+    for v in range(job["factor"]):
+        if job["random"]:
+            tf = random_transform(rng_for(cfg["seed"], "augment", job["frame_key"], v), W, H, size, crop,
+                                  cfg["max_shift_px"])
+        else:
+            tf = centre_transform(W, H, size, crop)
+        img = warp_image(rgb, tf, size)
+        dep = warp_image(depth, tf, size, nearest=True)
+        rows.append(dict(
+            image_id=f"{job['frame_key']}#{v:03d}", split=job["split"], frame_key=job["frame_key"],
+            source_pair=job["source_pair"], variant=v, rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
+            depth_png=encode_png(dep) if cfg.get("with_depth", True) else b"",
+            auto_rects=warp_rects(job["auto"], tf, size).tolist(),
+            manual_rects=warp_rects(job["manual"], tf, size).tolist(),
+            transform=tf.M.ravel().tolist(), angle_deg=tf.angle_deg, scale=tf.scale,
+        ))
+    return rows
+
+
+def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, grasps: pd.DataFrame,
+                 manual: pd.DataFrame, root, factor: int) -> list[dict]:
+    """One job per source image: the RGB frame before each QA-kept train pair (with its auto and manual
+    rectangles), and every test frame that has manual labels (centre transform only, for evaluation)."""
+    root = Path(root)
+    key = lambda s, q, f: f"{s}/{q}/{int(f):04d}"  # noqa: E731
+    man = {k: g[["x", "y", "theta", "w", "h"]].to_numpy() for k, g in
+           manual.groupby(manual.apply(lambda r: key(r.split, r.sequence, r.frame), axis=1))} if len(manual) else {}
+    auto = {k: g[["x", "y", "theta", "w", "h"]].to_numpy() for k, g in grasps.groupby("pair_id")} if len(grasps) else {}
+    fr = frames.set_index(["split", "sequence", "frame"])
+    jobs = []
+    kept = pairs.merge(qa, on="pair_id")
+    kept = kept[kept["keep"] & (kept["split"] == "train")].sort_values("pair_id")
+    for p in kept.itertuples(index=False):
+        f = fr.loc[(p.split, p.sequence, p.frame_before)]
+        k = key(p.split, p.sequence, p.frame_before)
+        jobs.append(dict(split="train", frame_key=k, source_pair=p.pair_id, random=True, factor=factor,
+                         rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
+                         auto=auto.get(p.pair_id, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5)))))
+    for (s, q, fno), f in fr.loc["test":"test"].iterrows() if "test" in fr.index.get_level_values(0) else []:
+        k = key(s, q, fno)
+        if k not in man:
+            continue
+        jobs.append(dict(split="test", frame_key=k, source_pair=k, random=False, factor=1,
+                         rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
+                         auto=auto.get(k, np.zeros((0, 5))), manual=man[k]))
+    return jobs
+
+
+def write_shards(jobs: list[dict], cfg: dict, out_dir, workers: int = 2, progress=None) -> dict[str, int]:
+    """Run the jobs (in worker processes; order kept) and write shards of ``cfg['shard_size']`` rows per
+    split. Returns rows per split."""
+    out = Path(out_dir)
+    counts: dict[str, int] = {}
+    buf: dict[str, list] = {}
+    shard_no: dict[str, int] = {}
+
+    def flush(split):
+        rows = buf.pop(split, [])
+        if not rows:
+            return
+        (out / split).mkdir(parents=True, exist_ok=True)
+        t = pa.Table.from_pylist(rows, schema=SCHEMA)
+        pq.write_table(t, out / split / f"shard-{shard_no.get(split, 0):05d}.parquet", compression="none",
+                       write_statistics=False)
+        shard_no[split] = shard_no.get(split, 0) + 1
+
+    args = [(j, cfg) for j in jobs]
+    ex = ProcessPoolExecutor(workers) if workers > 1 else None
+    try:
+        results = ex.map(augment_image, args, chunksize=2) if ex else map(augment_image, args)
+        for rows in results:
+            for r in rows:
+                buf.setdefault(r["split"], []).append(r)
+                counts[r["split"]] = counts.get(r["split"], 0) + 1
+                if len(buf[r["split"]]) >= cfg["shard_size"]:
+                    flush(r["split"])
+            if progress:
+                progress(1)
+    finally:
+        if ex:
+            ex.shutdown()
+    for s in list(buf):
+        flush(s)
+    return counts
+
+
+def read_shards(folder) -> pd.DataFrame:
+    files = sorted(Path(folder).glob("shard-*.parquet"))
+    if not files:
+        raise FileNotFoundError(f"{folder}: no shard-*.parquet")
+    return pd.concat([pq.read_table(f).to_pandas() for f in files], ignore_index=True)

@@ -1,0 +1,60 @@
+"""Training samples from augmentation shards: image tensors and Faster R-CNN targets."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import torch
+
+from autograsp import rect as R
+from autograsp.io.images import decode_png
+
+
+def image_tensor(rgb: np.ndarray, depth_raw: np.ndarray | None, mode: str) -> torch.Tensor:
+    """(H, W, 3) uint8 RGB (+ uint16 depth for ``rgd``) -> (3, H, W) float in [0, 1].
+
+    RGD (Chu et al.): the blue channel replaced by depth, min-max normalised over valid readings.
+    """
+    x = rgb.astype(np.float32) / 255.0
+    if mode == "rgd":
+        if depth_raw is None or depth_raw.size == 0:
+            raise ValueError("model.input=rgd needs depth; run augment with augment.with_depth: true")
+        d = depth_raw.astype(np.float32)
+        v = d[d > 0]
+        if len(v):
+            lo, hi = np.percentile(v, [1, 99])
+            d = np.where(d > 0, np.clip((d - lo) / max(hi - lo, 1.0), 0, 1), 0)
+        x = np.dstack([x[..., 0], x[..., 1], d])
+    return torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)))
+
+
+def targets(rects, bins: int) -> dict:
+    r = R.as_rects(rects)
+    boxes, cls = R.to_axis_boxes(r, bins)
+    return {"boxes": torch.as_tensor(boxes, dtype=torch.float32).reshape(-1, 4),
+            "labels": torch.as_tensor(cls + 1, dtype=torch.int64)}
+
+
+class ShardDataset(torch.utils.data.Dataset):
+    """Rows of the augmentation shards with the chosen label set (``auto`` or ``manual``); images without a
+    rectangle of that set are left out."""
+
+    def __init__(self, table, labels: str, bins: int, mode: str = "rgb"):
+        col = f"{labels}_rects"
+        keep = table[col].apply(len) > 0
+        self.t = table[keep].reset_index(drop=True)
+        self.col, self.bins, self.mode = col, bins, mode
+
+    def __len__(self):
+        return len(self.t)
+
+    def __getitem__(self, i):
+        row = self.t.iloc[i]
+        rgb = cv2.cvtColor(decode_png(row["rgb_png"]), cv2.COLOR_BGR2RGB)
+        dep = decode_png(row["depth_png"]) if self.mode == "rgd" else None
+        rects = np.array([list(r) for r in row[self.col]], dtype=np.float64)
+        return image_tensor(rgb, dep, self.mode), targets(rects, self.bins)
+
+
+def collate(batch):
+    return tuple(zip(*batch))

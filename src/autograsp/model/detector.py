@@ -1,0 +1,97 @@
+"""Detector construction. Never downloads: ImageNet weights come from a local file or torchvision's cache.
+
+Grasp encoding (DESIGN.md section 4): a rectangle (x, y, theta, w, h) becomes the axis-aligned box with x
+extent h and y extent w around (x, y), labelled with its angle class + 1 (0 is torchvision's background).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import torch
+import torchvision
+from torch import nn
+from torchvision.models.detection import FasterRCNN
+from torchvision.models.detection.anchor_utils import AnchorGenerator
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
+from torchvision.ops import MultiScaleRoIAlign
+
+BACKBONES = {
+    # name: (constructor, weights enum, C4 channels)
+    "resnet18": (torchvision.models.resnet18, torchvision.models.ResNet18_Weights.IMAGENET1K_V1, 256),
+    "resnet50": (torchvision.models.resnet50, torchvision.models.ResNet50_Weights.IMAGENET1K_V1, 1024),
+}
+
+
+@dataclass
+class DetectorConfig:
+    backbone: str = "resnet18"
+    backbone_weights: str = ""
+    angle_bins: int = 19
+    input: str = "rgb"  # rgb | rgd
+    size: int = 227
+    crop_px: int = 480
+    anchor_sizes: list = field(default_factory=lambda: [8, 16, 24, 28])
+    aspect_ratios: list = field(default_factory=lambda: [0.5, 1.0, 2.0])
+    rpn_pre_nms_train: int = 600
+    rpn_post_nms_train: int = 300
+    rpn_pre_nms_test: int = 300
+    rpn_post_nms_test: int = 150
+    roi_batch: int = 128
+    head_width: int = 256
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "DetectorConfig":
+        known = set(cls.__dataclass_fields__)
+        return cls(**{k: v for k, v in d.items() if k in known})
+
+
+def imagenet_state_dict(name: str, weights_path: str = "", log=print):
+    """ImageNet weights of ``name`` from ``weights_path`` or torchvision's cache, else None (with a note)."""
+    _, enum, _ = BACKBONES[name]
+    candidates = [Path(weights_path)] if weights_path else []
+    candidates.append(Path(torch.hub.get_dir()) / "checkpoints" / Path(enum.url).name)
+    for p in candidates:
+        if p.is_file():
+            log(f"backbone {name}: ImageNet weights from {p}")
+            return torch.load(p, map_location="cpu", weights_only=True)
+    log(f"backbone {name}: no local ImageNet weights ({', '.join(map(str, candidates))}); random initialisation")
+    return None
+
+
+class C4Backbone(nn.Sequential):
+    """ResNet up to layer3 (stride 16), as Chu et al.'s C4 detector."""
+
+    def __init__(self, resnet: nn.Module, out_channels: int):
+        super().__init__(resnet.conv1, resnet.bn1, resnet.relu, resnet.maxpool, resnet.layer1, resnet.layer2,
+                         resnet.layer3)
+        self.out_channels = out_channels
+
+
+def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> FasterRCNN:
+    ctor, _, channels = BACKBONES[cfg.backbone]
+    resnet = ctor(weights=None)
+    if pretrained:
+        sd = imagenet_state_dict(cfg.backbone, cfg.backbone_weights, log)
+        if sd is not None:
+            resnet.load_state_dict(sd)
+    backbone = C4Backbone(resnet, channels)
+    anchors = AnchorGenerator(sizes=(tuple(cfg.anchor_sizes),), aspect_ratios=(tuple(cfg.aspect_ratios),))
+    roi = MultiScaleRoIAlign(featmap_names=["0"], output_size=7, sampling_ratio=2)
+    head = TwoMLPHead(channels * 7 * 7, cfg.head_width)
+    predictor = FastRCNNPredictor(cfg.head_width, cfg.angle_bins + 1)
+    if cfg.input == "rgd":
+        mean, std = [0.485, 0.456, 0.5], [0.229, 0.224, 0.25]
+    else:
+        mean, std = [0.485, 0.456, 0.406], [0.229, 0.224, 0.225]
+    return FasterRCNN(
+        backbone, num_classes=None, min_size=cfg.size, max_size=cfg.size, image_mean=mean, image_std=std,
+        rpn_anchor_generator=anchors, rpn_pre_nms_top_n_train=cfg.rpn_pre_nms_train,
+        rpn_post_nms_top_n_train=cfg.rpn_post_nms_train, rpn_pre_nms_top_n_test=cfg.rpn_pre_nms_test,
+        rpn_post_nms_top_n_test=cfg.rpn_post_nms_test, box_roi_pool=roi, box_head=head, box_predictor=predictor,
+        box_batch_size_per_image=cfg.roi_batch, box_score_thresh=0.01, box_detections_per_img=100,
+    )

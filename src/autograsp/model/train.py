@@ -1,0 +1,101 @@
+"""Training loop: Adam, dvclive logging, a progress bar, resumable checkpoints (state_dict + config)."""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from autograsp.model.data import ShardDataset, collate
+from autograsp.model.detector import DetectorConfig, build_detector
+
+
+def pick_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(name)
+
+
+def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, train_cfg: dict, losses: list) -> None:
+    """Atomic write of {state_dict, optimizer, step, config, train, losses} (no pickled model)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    torch.save({"state_dict": model.state_dict(), "optimizer": optimizer.state_dict() if optimizer else None,
+                "step": step, "config": cfg.to_dict(), "train": train_cfg, "losses": losses}, tmp)
+    os.replace(tmp, path)
+
+
+def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: int, lr: float, seed: int,
+          device: str = "auto", out_path="models/detector.pt", resume_path=None, live_dir=None,
+          checkpoint_every: int = 250, log=print, progress: bool = True) -> dict:
+    """Train on the shard table's rows with ``labels`` rectangles. Returns a summary dict.
+
+    With ``resume_path`` holding a checkpoint of the same config, labels and seed, training goes on from its
+    step. ``live_dir``: dvclive folder for the loss curves.
+    """
+    torch.manual_seed(seed)
+    dev = pick_device(device)
+    ds = ShardDataset(table, labels, cfg.angle_bins, cfg.input)
+    if len(ds) == 0:
+        raise ValueError(f"no training image has {labels} rectangles")
+    train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed)
+    model = build_detector(cfg, log=log).to(dev)
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
+    start, losses = 0, []
+    if resume_path and Path(resume_path).is_file():
+        ck = torch.load(resume_path, map_location=dev, weights_only=False)
+        same = ck.get("config") == cfg.to_dict() and {k: ck["train"].get(k) for k in ("labels", "seed", "lr",
+                                                                                        "batch_size")} == \
+            {k: train_cfg[k] for k in ("labels", "seed", "lr", "batch_size")}
+        if same and ck["step"] < iterations:
+            model.load_state_dict(ck["state_dict"])
+            opt.load_state_dict(ck["optimizer"])
+            start, losses = ck["step"], ck.get("losses", [])
+            log(f"resuming from step {start} of {iterations} ({resume_path})")
+    live = None
+    if live_dir is not None:
+        from dvclive import Live
+
+        live = Live(str(live_dir), resume=start > 0, report=None, save_dvc_exp=False, dvcyaml=None)
+    rng = np.random.default_rng([seed, 12345])
+    order = np.concatenate([rng.permutation(len(ds)) for _ in range((iterations * batch_size) // len(ds) + 1)])
+    model.train()
+    t0, seen = time.perf_counter(), 0
+    bar = tqdm(range(start, iterations), desc=f"train ({labels}, {cfg.backbone}, {dev.type})", unit="step",
+               disable=not progress or None, initial=start, total=iterations)
+    for step in bar:
+        idx = order[step * batch_size:(step + 1) * batch_size]
+        images, tg = collate([ds[int(i)] for i in idx])
+        images = [im.to(dev) for im in images]
+        tg = [{k: v.to(dev) for k, v in t.items()} for t in tg]
+        loss_dict = model(images, tg)
+        loss = sum(loss_dict.values())
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        seen += len(images)
+        rec = {k: float(v.detach()) for k, v in loss_dict.items()}
+        rec["loss"] = float(loss.detach())
+        losses.append(rec["loss"])
+        if live is not None:
+            for k, v in rec.items():
+                live.log_metric(f"train/{k}", v)
+            live.next_step()
+        bar.set_postfix(loss=f"{rec['loss']:.3f}")
+        if (step + 1) % checkpoint_every == 0 and resume_path:
+            save_checkpoint(resume_path, model, opt, step + 1, cfg, train_cfg, losses)
+    dt = time.perf_counter() - t0
+    save_checkpoint(out_path, model, None, iterations, cfg, train_cfg, losses)
+    if resume_path:
+        save_checkpoint(resume_path, model, opt, iterations, cfg, train_cfg, losses)
+    if live is not None:
+        live.end()
+    first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
+    last = float(np.mean(losses[-max(len(losses) // 10, 1):])) if losses else float("nan")
+    return dict(images=len(ds), steps=iterations - start, seconds=dt, images_per_s=seen / dt if dt else 0.0,
+                loss_first_10pct=first, loss_last_10pct=last, device=dev.type)

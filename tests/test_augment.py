@@ -1,0 +1,83 @@
+import filecmp
+
+import cv2
+import numpy as np
+import pytest
+
+from autograsp import rect as R
+from autograsp.augment import (centre_transform, make_transform, random_transform, unwarp_rects, warp_image,
+                               warp_rects, write_shards)
+
+
+def _drawn(rect, shape=(480, 640)):
+    img = np.zeros((*shape, 3), np.uint8)
+    cv2.fillPoly(img, [np.round(R.to_corners([rect])[0] * 16).astype(np.int32)], (255, 255, 255), cv2.LINE_8, 4)
+    return img
+
+
+def _measured(img):
+    g = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY) > 127
+    cnts, _ = cv2.findContours(g.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    (cx, cy), (a, b), ang = cv2.minAreaRect(max(cnts, key=cv2.contourArea))
+    return np.array([cx, cy]), sorted([a, b]), cv2.boxPoints(((cx, cy), (a, b), ang))
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rectangles_move_exactly_with_the_image(seed):
+    rng = np.random.default_rng(seed)
+    rect = np.array([rng.uniform(250, 390), rng.uniform(180, 300), rng.uniform(-90, 90), 30.0, 90.0])
+    img = _drawn(rect)
+    tf = random_transform(rng, 640, 480, 227, 480, 60)
+    warped = warp_image(img, tf, 227)
+    r = warp_rects([rect], tf, 227)
+    assert len(r) == 1
+    c, (short, long), box = _measured(warped)
+    assert np.allclose(c, r[0, :2], atol=0.7)
+    assert short == pytest.approx(r[0, 3] + 1 * tf.scale, abs=1.2)  # the raster adds about a pixel
+    assert long == pytest.approx(r[0, 4] + 1 * tf.scale, abs=1.2)
+    # the long side (h, the closing axis) lies along theta: the drawn rectangle's long side angle
+    corners = R.to_corners(r)[0]
+    assert r[0, 4] > r[0, 3]
+    assert R.angle_diff(r[0, 2], np.degrees(np.arctan2(*(corners[1] - corners[0])[::-1]))) < 1e-6
+    e = [box[(i + 1) % 4] - box[i] for i in range(4)]
+    long_edge = max(e, key=np.linalg.norm)
+    assert R.angle_diff(np.degrees(np.arctan2(long_edge[1], long_edge[0])), r[0, 2]) < 1.5
+
+
+def test_rect_leaving_the_image_is_dropped_alone():
+    tf = make_transform(640, 480, 227, 480, angle_deg=0, shift_px=(0, 0))
+    rects = [[320, 240, 0, 10, 30], [20, 20, 0, 10, 30]]  # the second is outside the centre crop
+    out = warp_rects(rects, tf, 227)
+    assert len(out) == 1 and np.allclose(out[0, :2], 113 + 0.5 * 227 / 480)  # pixel (319.5, 239.5) -> 113
+
+
+def test_unwarp_inverts_warp():
+    rng = np.random.default_rng(3)
+    tf = random_transform(rng, 640, 480, 227, 480, 60)
+    r = np.array([[300, 200, 10, 12, 40], [350, 260, -80, 8, 30]])
+    back = unwarp_rects(warp_rects(r, tf), tf)
+    assert np.allclose(back[:, [0, 1, 3, 4]], r[:, [0, 1, 3, 4]])
+    assert np.all(R.angle_diff(back[:, 2], r[:, 2]) < 1e-9)
+    assert centre_transform(640, 480, 227, 480).angle_deg == 0
+
+
+def test_shards_deterministic_whatever_the_workers(tmp_path):
+    from autograsp.io.images import write_depth, write_rgb
+
+    rng = np.random.default_rng(0)
+    jobs = []
+    for i in range(3):
+        rgb = (rng.random((480, 640, 3)) * 255).astype(np.uint8)
+        write_rgb(tmp_path / f"rgb{i}.png", rgb)
+        write_depth(tmp_path / f"d{i}.png", np.full((480, 640), 1.0, np.float32), 0.001)
+        jobs.append(dict(split="train", frame_key=f"train/s/{i:04d}", source_pair=f"train/s/{i:04d}", random=True,
+                         factor=4, rgb_path=str(tmp_path / f"rgb{i}.png"), depth_path=str(tmp_path / f"d{i}.png"),
+                         auto=np.array([[320, 240, 0, 10, 30.0]]), manual=np.zeros((0, 5))))
+    cfg = dict(size=64, crop_px=480, max_shift_px=60, shard_size=5, seed=0, with_depth=True)
+    c1 = write_shards(jobs, cfg, tmp_path / "a", workers=1)
+    c2 = write_shards(jobs, cfg, tmp_path / "b", workers=2)
+    assert c1 == c2 == {"train": 12}
+    files = sorted(p.name for p in (tmp_path / "a/train").iterdir())
+    assert files == ["shard-00000.parquet", "shard-00001.parquet", "shard-00002.parquet"]
+    for f in files:
+        assert filecmp.cmp(tmp_path / "a/train" / f, tmp_path / "b/train" / f, shallow=False)

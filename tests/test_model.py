@@ -1,0 +1,101 @@
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+
+from autograsp.io.camera import Camera
+from autograsp.io.images import encode_png
+from autograsp.model.detector import DetectorConfig, build_detector
+from autograsp.model.predict import Detector, grasp_3d
+from autograsp.model.train import save_checkpoint, train
+
+SMALL = dict(size=96, crop_px=96, head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
+             rpn_pre_nms_test=100, rpn_post_nms_test=50)
+
+
+def _tiny_table(n=6, size=96, seed=0):
+    """Bright horizontal bars on a dark ground; one grasp across each bar's middle."""
+    import cv2
+
+    rng = np.random.default_rng(seed)
+    rows = []
+    for i in range(n):
+        img = np.full((size, size, 3), 30, np.uint8)
+        y = int(rng.integers(25, 70))
+        img[y - 8:y + 8, 15:80] = (200, 150, 90)
+        rect = [[47.5, y - 0.5, -90.0, 8.0, 20.0]]
+        rows.append(dict(rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)), depth_png=b"",
+                         auto_rects=rect, manual_rects=[]))
+    return pd.DataFrame(rows)
+
+
+def test_a_few_training_steps_lower_the_loss(tmp_path):
+    torch.set_num_threads(2)
+    cfg = DetectorConfig(**SMALL)
+    s = train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, out_path=tmp_path / "d.pt",
+              progress=False, log=lambda *_: None)
+    ck = torch.load(tmp_path / "d.pt", weights_only=False)
+    losses = ck["losses"]
+    assert len(losses) == 30
+    assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5])
+    assert s["images"] == 6 and ck["config"] == cfg.to_dict() and "state_dict" in ck
+    # images without rectangles of the chosen set are left out: none has manual rectangles
+    with pytest.raises(ValueError, match="manual"):
+        train(_tiny_table(), cfg, "manual", 1, 1, 1e-4, 0, out_path=tmp_path / "m.pt", progress=False,
+              log=lambda *_: None)
+
+
+def test_checkpoint_reloads_and_predicts_the_same_boxes(tmp_path):
+    torch.manual_seed(0)
+    cfg = DetectorConfig(**SMALL)
+    model = build_detector(cfg, pretrained=False)
+    save_checkpoint(tmp_path / "d.pt", model, None, 0, cfg, {}, [])
+    a = Detector(model, cfg)
+    b = Detector.load(tmp_path / "d.pt")
+    for d in (a, b):
+        d.model.roi_heads.score_thresh = 0.0
+    img = (np.random.default_rng(1).random((96, 96, 3)) * 255).astype(np.uint8)
+    ra, sa, ca = a.predict_resized(img)
+    rb, sb, cb = b.predict_resized(img)
+    assert len(ra) > 0
+    assert np.array_equal(ra, rb) and np.array_equal(sa, sb) and np.array_equal(ca, cb)
+
+
+def test_resume_continues_from_the_checkpoint(tmp_path):
+    cfg = DetectorConfig(**SMALL)
+    kw = dict(lr=1e-4, seed=0, progress=False, log=lambda *_: None, resume_path=tmp_path / "last.pt",
+              checkpoint_every=5, out_path=tmp_path / "d.pt")
+    train(_tiny_table(), cfg, "auto", iterations=5, batch_size=2, **kw)
+    s = train(_tiny_table(), cfg, "auto", iterations=8, batch_size=2, **kw)
+    assert s["steps"] == 3
+    assert len(torch.load(tmp_path / "d.pt", weights_only=False)["losses"]) == 8
+
+
+def test_grasp_3d_on_a_plane_with_known_intrinsics():
+    cam = Camera(640, 480, fx=600, fy=600, cx=319.5, cy=239.5, depth_scale_m=0.001)
+    depth = np.full((480, 640), 0.8, np.float32)
+    g = grasp_3d(np.array([419.5, 239.5, 0.0, 10.0, 60.0]), depth, cam)
+    assert np.allclose(g["center_m"], [100 * 0.8 / 600, 0, 0.8])
+    assert np.allclose(g["axis"], [1, 0, 0])
+    assert g["opening_m"] == pytest.approx(60 * 0.8 / 600)
+    g = grasp_3d(np.array([319.5, 239.5, 90.0, 10.0, 30.0]), depth, cam)
+    assert np.allclose(np.abs(g["axis"]), [0, 1, 0], atol=1e-9)
+    depth[:] = 0
+    assert grasp_3d(np.array([319.5, 239.5, 0.0, 10.0, 30.0]), depth, cam) is None
+
+
+def test_no_download_random_init_message():
+    msgs = []
+    build_detector(DetectorConfig(**SMALL, backbone_weights="/nonexistent/weights.pth"), log=msgs.append)
+    assert any("random initialisation" in m and "/nonexistent/weights.pth" in m for m in msgs)
+
+
+def test_local_weights_file_is_loaded(tmp_path):
+    import torchvision
+
+    sd = torchvision.models.resnet18(weights=None).state_dict()
+    torch.save(sd, tmp_path / "r18.pth")
+    msgs = []
+    m = build_detector(DetectorConfig(**SMALL, backbone_weights=str(tmp_path / "r18.pth")), log=msgs.append)
+    assert any("ImageNet weights from" in x for x in msgs)
+    assert torch.equal(m.backbone[0].weight, sd["conv1.weight"])
