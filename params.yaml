@@ -14,6 +14,8 @@ sim:
   depth_scale_m: 0.001
   train_eye: [0.0, -0.30, 0.95]   # camera position (m), looking at the origin
   test_eye: [0.28, 0.20, 0.88]    # the test split: another camera position, as in the seed
+  jaw_width_m: 0.04     # w of the manual (truth) labels, as grasps.jaw_width_m
+  manual_open_factor: 1.3   # h of the manual labels = true apparent diameter x this (as 1 + grasps.open_margin)
   noise_sigma0_m: 0.0012          # sigma(z) = sigma0 + k (z - 0.4)^2
   noise_k_per_m: 0.0019
   random_dropout: 0.003
@@ -45,8 +47,8 @@ grasps:
   per_object: 10
   spread: 0.2          # std of centre positions along the spine, as a share of its length
   end_margin: 0.1      # share of the spine kept free of centres at each end
-  open_margin: 0.15    # h = chord across the mask x (1 + open_margin)
-  jaw_width_m: 0.02    # w: jaw extent in metres, converted with local depth and fx
+  open_margin: 0.3     # h = chord across the mask x (1 + open_margin): the gripper's clearance
+  jaw_width_m: 0.04    # w: jaw extent in metres, converted with local depth and fx
   jaw_width_px: 12     # w when a recording has no intrinsics
   skeleton_scale: 0.5  # thin the mask crop at this scale (1 = full resolution; the line barely moves)
 
@@ -79,17 +81,18 @@ model:
   input: rgb           # rgb | rgd
   anchor_sizes: [8, 16, 24, 28]
   aspect_ratios: [0.5, 1.0, 2.0]
-  rpn_pre_nms_train: 600
-  rpn_post_nms_train: 300
+  rpn_pre_nms_train: 300   # proposal counts, RoI batch and sampling dominate a CPU step (bench/model.py)
+  rpn_post_nms_train: 150
   rpn_pre_nms_test: 300
   rpn_post_nms_test: 150
-  roi_batch: 128
+  roi_batch: 64
+  roi_sampling: 1
   head_width: 256
 
 train:
   profile: cpu          # cpu | paper: the keys of profiles.<name> override model.* and train.*
   labels: auto          # auto | manual
-  iterations: 600
+  iterations: 1500
   batch_size: 4
   lr: 0.0001
   device: auto          # auto | cpu | cuda
@@ -97,8 +100,9 @@ train:
   threads: 2
 
 profiles:
-  cpu: {backbone: resnet18, iterations: 600, batch_size: 4}      # about 10 minutes on 2 CPU cores
-  paper: {backbone: resnet50, iterations: 50000, batch_size: 8, device: cuda}  # the seed's; a GPU
+  cpu: {backbone: resnet18, iterations: 1500, batch_size: 4}     # about 10 minutes on 2 CPU cores
+  paper: {backbone: resnet50, iterations: 50000, batch_size: 8, device: cuda, roi_batch: 128, roi_sampling: 2,
+          rpn_pre_nms_train: 600, rpn_post_nms_train: 300}       # the seed's; a GPU
 
 evaluate:
   score_threshold: 0.3

@@ -93,3 +93,16 @@ def test_import_frames_reports_count_mismatch(realdata, tmp_path):
            "--cy", "240"]
     p = subprocess.run(cmd, capture_output=True, text=True)
     assert p.returncode == 2 and "4 RGB frames but 1 depth frames" in p.stderr
+
+
+def test_ingest_tables_are_byte_identical(sim_raw, tmp_path):
+    import filecmp
+
+    from autograsp.io.tables import write_table
+
+    for name in ("a", "b"):
+        res = scan_recordings(sim_raw, root=sim_raw)
+        write_table(tmp_path / f"{name}_frames.parquet", res.frames)
+        write_table(tmp_path / f"{name}_manual.parquet", res.manual)
+    assert filecmp.cmp(tmp_path / "a_frames.parquet", tmp_path / "b_frames.parquet", shallow=False)
+    assert filecmp.cmp(tmp_path / "a_manual.parquet", tmp_path / "b_manual.parquet", shallow=False)

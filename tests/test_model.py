@@ -99,3 +99,34 @@ def test_local_weights_file_is_loaded(tmp_path):
     m = build_detector(DetectorConfig(**SMALL, backbone_weights=str(tmp_path / "r18.pth")), log=msgs.append)
     assert any("ImageNet weights from" in x for x in msgs)
     assert torch.equal(m.backbone[0].weight, sd["conv1.weight"])
+
+
+def test_predict_cli_writes_grasps_with_3d(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from autograsp.cli import app
+    from autograsp.io.camera import write_camera
+    from autograsp.io.images import write_depth, write_rgb
+
+    torch.manual_seed(0)
+    cfg = DetectorConfig(**{**SMALL, "crop_px": 480})
+    model = build_detector(cfg, pretrained=False)
+    model.roi_heads.score_thresh = 0.0
+    save_checkpoint(tmp_path / "d.pt", model, None, 0, cfg, {}, [])
+    rng = np.random.default_rng(0)
+    write_rgb(tmp_path / "f.png", (rng.random((480, 640, 3)) * 255).astype(np.uint8))
+    write_depth(tmp_path / "d.png", np.full((480, 640), 0.9, np.float32), 0.001)
+    write_camera(tmp_path / "camera.json", Camera(640, 480, 600, 600, 319.5, 239.5, 0.001))
+    res = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
+                                   "--depth", str(tmp_path / "d.png"), "--camera", str(tmp_path / "camera.json"),
+                                   "--out", str(tmp_path / "g.json"), "--overlay", str(tmp_path / "o.png"),
+                                   "--score-threshold", "0.0", "--top-k", "5"])
+    assert res.exit_code == 0, res.output
+    grasps = json.loads((tmp_path / "g.json").read_text())["grasps"]
+    assert 0 < len(grasps) <= 5
+    g = grasps[0]
+    assert set(g) >= {"x", "y", "theta", "w", "h", "score", "center_m", "axis", "opening_m"}
+    assert g["center_m"][2] == pytest.approx(0.9)
+    assert -90 <= g["theta"] < 90 and (tmp_path / "o.png").is_file()

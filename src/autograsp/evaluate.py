@@ -42,12 +42,16 @@ def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: dict) -> p
         info = frame_info[key]
         g = g.reset_index(drop=True)
         r = g[["x", "y", "theta", "w", "h"]].to_numpy()
-        if info["objects_path"] not in cache:
-            cache[info["objects_path"]] = pd.read_parquet(root / info["objects_path"])
-        obj = cache[info["objects_path"]]
-        seg = cv2.imread(str(root / info["seg_path"]), cv2.IMREAD_UNCHANGED)
-        v = grasp_validity(r, seg, obj[obj["frame"] == info["frame"]], info["fx"], ev["max_angle_deg"],
-                           ev["min_open"], ev["max_open"])
+        if info["objects_path"] and info["seg_path"]:
+            if info["objects_path"] not in cache:
+                cache[info["objects_path"]] = pd.read_parquet(root / info["objects_path"])
+            obj = cache[info["objects_path"]]
+            seg = cv2.imread(str(root / info["seg_path"]), cv2.IMREAD_UNCHANGED)
+            v = grasp_validity(r, seg, obj[obj["frame"] == info["frame"]], info["fx"], ev["max_angle_deg"],
+                               ev["min_open"], ev["max_open"])
+        else:  # a real recording: no truth, only the rectangle metric
+            v = pd.DataFrame(dict(log_id=-1, angle_err_deg=np.nan, open_ratio=np.nan, fail="no_truth", valid=np.nan),
+                             index=range(len(g)))
         g["match"] = R.rect_matches(r, info["manual"], ev["rect_iou"], ev["rect_angle_deg"])
         out.append(pd.concat([g, v], axis=1))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
@@ -56,15 +60,16 @@ def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: dict) -> p
 def summarise(scored: pd.DataFrame, n_images: int, label_source: str) -> dict:
     n = len(scored)
     top1 = scored[scored["rank"] == 0] if n else scored
+    judged = scored[scored["fail"] != "no_truth"] if n else scored
     m = {
         "label_source": label_source, "n_test_images": int(n_images), "n_candidates": int(n),
-        "valid_rate": float(scored["valid"].mean()) if n else 0.0,
+        "valid_rate": float(judged["valid"].astype(float).mean()) if len(judged) else float("nan"),
         "rect_precision": float(scored["match"].mean()) if n else 0.0,
         "rect_top1_accuracy": float(top1["match"].sum() / n_images) if n_images else 0.0,
         "images_without_candidates": int(n_images - (scored["frame_key"].nunique() if n else 0)),
     }
     for rule in RULES:
-        m[f"fail_{rule}"] = float((scored["fail"] == rule).mean()) if n else 0.0
+        m[f"fail_{rule}"] = float((judged["fail"] == rule).mean()) if len(judged) else float("nan")
     return m
 
 

@@ -39,6 +39,7 @@ class DetectorConfig:
     rpn_pre_nms_test: int = 300
     rpn_post_nms_test: int = 150
     roi_batch: int = 128
+    roi_sampling: int = 2  # RoIAlign samples per bin side; its backward pass dominates a CPU step
     head_width: int = 256
 
     def to_dict(self) -> dict:
@@ -81,7 +82,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> F
             resnet.load_state_dict(sd)
     backbone = C4Backbone(resnet, channels)
     anchors = AnchorGenerator(sizes=(tuple(cfg.anchor_sizes),), aspect_ratios=(tuple(cfg.aspect_ratios),))
-    roi = MultiScaleRoIAlign(featmap_names=["0"], output_size=7, sampling_ratio=2)
+    roi = MultiScaleRoIAlign(featmap_names=["0"], output_size=7, sampling_ratio=cfg.roi_sampling)
     head = TwoMLPHead(channels * 7 * 7, cfg.head_width)
     predictor = FastRCNNPredictor(cfg.head_width, cfg.angle_bins + 1)
     if cfg.input == "rgd":

@@ -15,7 +15,8 @@ def config_from_params(sim: dict, seed: int, split: str) -> SimConfig:
     return SimConfig(
         seed=seed, logs_min=sim["logs_min"], logs_max=sim["logs_max"], radius_m=tuple(sim["radius_m"]),
         length_m=tuple(sim["length_m"]), taper=sim["taper"], spread_m=sim["spread_m"],
-        depth_scale_m=sim["depth_scale_m"],
+        depth_scale_m=sim["depth_scale_m"], jaw_width_m=sim.get("jaw_width_m", 0.04),
+        manual_open_factor=sim.get("manual_open_factor", 1.3),
         eye=tuple(sim["train_eye"] if split == "train" else sim["test_eye"]),
         p_two_removed=f.get("two_removed", 0.0) if split == "train" else 0.0,
         p_nothing_removed=f.get("nothing_removed", 0.0) if split == "train" else 0.0,

@@ -47,9 +47,9 @@ class SimConfig:
     p_camera_bumped: float = 0.0
     bump_shift_m: tuple = (0.006, 0.02)
     bump_rot_deg: tuple = (0.5, 2.0)
-    jaw_width_m: float = 0.02
+    jaw_width_m: float = 0.04
     manual_per_object: int = 5
-    manual_open_factor: float = 1.2
+    manual_open_factor: float = 1.3
     noise: NoiseModel = field(default_factory=NoiseModel)
 
     def camera(self) -> SimCamera:
