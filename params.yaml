@@ -90,7 +90,7 @@ model:
   head_width: 256
 
 train:
-  profile: cpu          # cpu | paper: the keys of profiles.<name> override model.* and train.*
+  profile: cpu          # cpu | paper: the keys listed in profiles.<name> override model.* and train.*
   labels: auto          # auto | manual
   iterations: 1500
   batch_size: 4
@@ -100,9 +100,16 @@ train:
   threads: 2
 
 profiles:
-  cpu: {backbone: resnet18, iterations: 1500, batch_size: 4}     # about 10 minutes on 2 CPU cores
-  paper: {backbone: resnet50, iterations: 50000, batch_size: 8, device: cuda, roi_batch: 128, roi_sampling: 2,
-          rpn_pre_nms_train: 600, rpn_post_nms_train: 300}       # the seed's; a GPU
+  cpu: {}     # model.* and train.* as written above: about 10 minutes of training on 2 CPU cores
+  paper:      # the seed's: ResNet-50, 50000 iterations, for a GPU
+    backbone: resnet50
+    iterations: 50000
+    batch_size: 8
+    device: cuda
+    roi_batch: 128
+    roi_sampling: 2
+    rpn_pre_nms_train: 600
+    rpn_post_nms_train: 300
 
 evaluate:
   score_threshold: 0.3
