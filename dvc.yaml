@@ -118,9 +118,6 @@ stages:
       - profiles
     outs:
       - models/detector.pt
-      - models/checkpoints:
-          persist: true
-          cache: false
       - reports/train/plots:
           cache: false
     metrics:

@@ -60,11 +60,11 @@ def write_rgb(path, rgb: np.ndarray) -> None:
     write_png(path, cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
 
 
-def write_png(path, img: np.ndarray) -> None:
+def write_png(path, img: np.ndarray, compression: int = 3) -> None:
     """Write a PNG deterministically (fixed compression level), creating folders as needed."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, 3]):
+    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, compression]):
         raise OSError(f"{path}: could not write PNG")
 
 

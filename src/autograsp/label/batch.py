@@ -161,7 +161,7 @@ def masks_for_sequence(args) -> list[dict]:
             else:
                 rm, stats = mask_pair(prev, cur, diff, refine)
                 mpath = mask_dir / f"{pid}.png"
-                write_png(mpath, rm.mask * 255)
+                write_png(mpath, rm.mask * 255, compression=1)
                 rows.append({**base, "mask_path": _rel(mpath, root), **stats, "error": "",
                              **truth.pair(int(b.frame), rm.mask)})
         prev, prev_err = cur, cur_err
@@ -218,7 +218,7 @@ def label_sequence(args) -> tuple[list[dict], list[dict]]:
             else:
                 rm, stats = mask_pair(prev, cur, diff, refine)
                 if mask_dir is not None:
-                    write_png(Path(mask_dir) / f"{pid}.png", rm.mask * 255)
+                    write_png(Path(mask_dir) / f"{pid}.png", rm.mask * 255, compression=1)
                 r, st = grasp_pair(rm.mask, rm.bbox, prev, float(b.fx), grasps)
                 pairs.append({**base, **stats, **st})
                 rects += [dict(pair_id=pid, frame=int(b.frame), removal_index=int(f.frame), x=g[0], y=g[1],

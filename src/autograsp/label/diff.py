@@ -27,10 +27,20 @@ def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float = 0.
     Pixels where either frame has no reading (0) are ignored (EasyLabel's rule).
     """
     valid = (before > 0) & (after > 0)
-    delta = np.where(valid, after - before, 0).astype(np.float32)
-    z = before
-    thr = min_m + a * z * z + b * z + c
-    return Change(grew=valid & (delta > thr), shrank=valid & (delta < -thr), valid=valid, delta_m=delta)
+    delta = np.subtract(after, before, dtype=np.float32)
+    delta[~valid] = 0
+    z = before.astype(np.float32, copy=False)
+    thr = z * z
+    thr *= np.float32(a)
+    if b:
+        thr += np.float32(b) * z
+    thr += np.float32(min_m + c)
+    grew = delta > thr
+    grew &= valid
+    np.negative(thr, out=thr)
+    shrank = delta < thr
+    shrank &= valid
+    return Change(grew=grew, shrank=shrank, valid=valid, delta_m=delta)
 
 
 def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float = 8) -> Change:
