@@ -184,6 +184,12 @@ def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     rects, spines = compute_grasps(p1, frames, sim_raw, DEFAULTS["grasps"], workers=1)
     assert len(rects) >= 5 * len(p1)
     assert (rects["frame"] == rects["removal_index"] - 1).all()
+    # the one-pass path (CLI, bench) gives the same masks and rectangles as the two stages
+    from autograsp.label.batch import label_frames
+
+    fp, fr = label_frames(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], DEFAULTS["grasps"], workers=1)
+    assert fp["area_px"].tolist() == p1["area_px"].tolist()
+    assert np.allclose(fr[["x", "y", "theta", "w", "h"]].to_numpy(), rects[["x", "y", "theta", "w", "h"]].to_numpy())
 
 
 def test_auto_labels_are_valid_by_the_truth(sim_raw, tmp_path):

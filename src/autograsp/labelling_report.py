@@ -81,7 +81,7 @@ def qa_items(pairs, qa, grasps, root) -> list[dict]:
 def pipeline_figures(pairs, qa, diff: dict, refine: dict, grasps_cfg: dict, frames, root, out_dir, n: int = 3):
     """reports/figures/pipeline_<pair>.png for the first ``n`` kept pairs of the train split."""
     from autograsp.label.batch import grasp_pair, mask_pair
-    from autograsp.label.diff import depth_change_metric
+    from autograsp.label.diff import depth_change_metric, depth_change_paper
     from autograsp.label.spine import fit_spine
     from autograsp.viz import pipeline_figure
 
@@ -95,10 +95,9 @@ def pipeline_figures(pairs, qa, diff: dict, refine: dict, grasps_cfg: dict, fram
         a = read_depth(root / r.depth_after_path, f["depth_scale_m"])
         rm, _ = mask_pair(b, a, diff, refine)
         rects, _ = grasp_pair(rm.mask, rm.bbox, b, f["fx"], grasps_cfg)
-        change = depth_change_metric(b, a).grew if diff.get("method") != "paper" else None
-        if change is None:
-            from autograsp.label.diff import depth_change_paper
-
+        if diff.get("method") == "paper":
             change = depth_change_paper(b, a, diff.get("paper_threshold", 8)).grew
+        else:
+            change = depth_change_metric(b, a, diff["min_m"], diff["a"], diff["b"], diff["c"]).grew
         pipeline_figure(Path(out_dir) / f"pipeline_{r.pair_id.replace('/', '_')}.png", b, a, change, rm.mask,
                         fit_spine(rm.mask, rm.bbox), rects, read_rgb(root / r.rgb_path), title=r.pair_id)

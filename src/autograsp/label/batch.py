@@ -134,14 +134,11 @@ def _depth(root: Path, row) -> np.ndarray:
     return read_depth(root / row.depth_path, row.depth_scale_m)
 
 
-def masks_for_sequence(args) -> list[dict]:
-    """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png``."""
-    root, seq_frames, diff, refine, mask_dir = args
-    root, mask_dir = Path(root), Path(mask_dir)
-    seq_frames = seq_frames.sort_values("frame")
-    truth = _Truth(root, seq_frames)
-    rows, prev, prev_err = [], None, ""
-    frames = list(seq_frames.itertuples(index=False))
+def _depth_pairs(root: Path, seq_frames: pd.DataFrame):
+    """Consecutive frame pairs of one sequence, each depth PNG decoded once:
+    yields (frame row before, frame row after, depth before, depth after, error message or "")."""
+    frames = list(seq_frames.sort_values("frame").itertuples(index=False))
+    prev, prev_err = None, ""
     for i, f in enumerate(frames):
         try:
             cur, cur_err = _depth(root, f), ""
@@ -149,22 +146,35 @@ def masks_for_sequence(args) -> list[dict]:
             cur, cur_err = None, str(e)
         if i > 0:
             b = frames[i - 1]
-            pid = pair_id(b.split, b.sequence, b.frame)
-            base = dict(pair_id=pid, split=b.split, sequence=b.sequence, frame_before=int(b.frame),
-                        frame_after=int(f.frame), rgb_path=b.rgb_path, depth_before_path=b.depth_path,
-                        depth_after_path=f.depth_path, method=diff.get("method", "metric"))
             err = prev_err or cur_err
             if not err and prev.shape != cur.shape:
                 err = f"{f.depth_path}: size {cur.shape[::-1]} differs from {b.depth_path} {prev.shape[::-1]}"
-            if err:
-                rows.append({**base, "mask_path": "", "error": err})
-            else:
-                rm, stats = mask_pair(prev, cur, diff, refine)
-                mpath = mask_dir / f"{pid}.png"
-                write_png(mpath, rm.mask * 255, compression=1)
-                rows.append({**base, "mask_path": _rel(mpath, root), **stats, "error": "",
-                             **truth.pair(int(b.frame), rm.mask)})
+            yield b, f, prev, cur, err
         prev, prev_err = cur, cur_err
+
+
+def _pair_base(b, f, diff: dict) -> dict:
+    return dict(pair_id=pair_id(b.split, b.sequence, b.frame), split=b.split, sequence=b.sequence,
+                frame_before=int(b.frame), frame_after=int(f.frame), rgb_path=b.rgb_path,
+                depth_before_path=b.depth_path, depth_after_path=f.depth_path, method=diff.get("method", "metric"))
+
+
+def masks_for_sequence(args) -> list[dict]:
+    """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png``."""
+    root, seq_frames, diff, refine, mask_dir = args
+    root, mask_dir = Path(root), Path(mask_dir)
+    truth = _Truth(root, seq_frames.sort_values("frame"))
+    rows = []
+    for b, f, before, after, err in _depth_pairs(root, seq_frames):
+        base = _pair_base(b, f, diff)
+        if err:
+            rows.append({**base, "mask_path": "", "error": err})
+            continue
+        rm, stats = mask_pair(before, after, diff, refine)
+        mpath = mask_dir / f"{base['pair_id']}.png"
+        write_png(mpath, rm.mask * 255, compression=1)
+        rows.append({**base, "mask_path": _rel(mpath, root), **stats, "error": "",
+                     **truth.pair(int(b.frame), rm.mask)})
     return rows
 
 
@@ -199,31 +209,19 @@ def label_sequence(args) -> tuple[list[dict], list[dict]]:
     """
     root, seq_frames, diff, refine, grasps, mask_dir = args
     root = Path(root)
-    frames = list(seq_frames.sort_values("frame").itertuples(index=False))
-    pairs, rects, prev = [], [], None
-    for i, f in enumerate(frames):
-        try:
-            cur = _depth(root, f)
-        except BadInput as e:
-            cur = e
-        if i > 0:
-            b = frames[i - 1]
-            pid = pair_id(b.split, b.sequence, b.frame)
-            base = dict(pair_id=pid, split=b.split, sequence=b.sequence, frame_before=int(b.frame),
-                        frame_after=int(f.frame), rgb_path=b.rgb_path, error="")
-            if isinstance(prev, Exception) or isinstance(cur, Exception):
-                pairs.append({**base, "error": str(prev if isinstance(prev, Exception) else cur)})
-            elif prev.shape != cur.shape:
-                pairs.append({**base, "error": f"{f.depth_path}: size differs from {b.depth_path}"})
-            else:
-                rm, stats = mask_pair(prev, cur, diff, refine)
-                if mask_dir is not None:
-                    write_png(Path(mask_dir) / f"{pid}.png", rm.mask * 255, compression=1)
-                r, st = grasp_pair(rm.mask, rm.bbox, prev, float(b.fx), grasps)
-                pairs.append({**base, **stats, **st})
-                rects += [dict(pair_id=pid, frame=int(b.frame), removal_index=int(f.frame), x=g[0], y=g[1],
-                               theta=g[2], w=g[3], h=g[4]) for g in r]
-        prev = cur
+    pairs, rects = [], []
+    for b, f, before, after, err in _depth_pairs(root, seq_frames):
+        base = _pair_base(b, f, diff)
+        if err:
+            pairs.append({**base, "error": err})
+            continue
+        rm, stats = mask_pair(before, after, diff, refine)
+        if mask_dir is not None:
+            write_png(Path(mask_dir) / f"{base['pair_id']}.png", rm.mask * 255, compression=1)
+        r, st = grasp_pair(rm.mask, rm.bbox, before, float(b.fx), grasps)
+        pairs.append({**base, **stats, **st, "error": ""})
+        rects += [dict(pair_id=base["pair_id"], frame=int(b.frame), removal_index=int(f.frame), x=g[0], y=g[1],
+                       theta=g[2], w=g[3], h=g[4]) for g in r]
     return pairs, rects
 
 
