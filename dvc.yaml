@@ -6,6 +6,7 @@ stages:
       - src/autograsp/sim
     params:
       - seed
+      - workers
       - sim
     outs:
       - data/raw
@@ -36,7 +37,7 @@ stages:
     params:
       - diff
       - refine
-      - augment.workers
+      - workers
     outs:
       - data/masks
       - data/pairs.parquet
@@ -51,7 +52,7 @@ stages:
       - data/masks
     params:
       - grasps
-      - augment.workers
+      - workers
     outs:
       - data/grasps.parquet
       - data/spines.parquet
@@ -99,6 +100,7 @@ stages:
       - data/raw
     params:
       - seed
+      - workers
       - augment
     outs:
       - data/augmented

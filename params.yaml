@@ -1,5 +1,6 @@
 # autograsp parameters. Each stage in dvc.yaml lists exactly the keys it reads.
 seed: 0
+workers: 2             # worker processes of simulate, masks, grasps and augment (outputs do not depend on it)
 
 sim:
   out_dir: data/raw
@@ -72,7 +73,6 @@ augment:
   max_shift_px: 60
   shard_size: 1000
   with_depth: true     # also warp the depth frames (needed for model.input: rgd)
-  workers: 2           # worker processes of the masks, grasps and augment stages
 
 model:
   backbone: resnet18   # resnet18 | resnet50

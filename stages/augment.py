@@ -25,7 +25,7 @@ def main() -> None:
         shutil.rmtree(out)
     cfg = dict(a, seed=p["seed"])
     with tqdm(total=len(jobs), desc="augment", unit="img", disable=None) as bar:
-        counts = write_shards(jobs, cfg, out, workers=a["workers"], progress=bar.update)
+        counts = write_shards(jobs, cfg, out, workers=p["workers"], progress=bar.update)
     log.info("augmented images per split: %s", counts)
 
 

@@ -15,7 +15,7 @@ def main() -> None:
     log = logger("grasps")
     frames = read_table(ROOT / "data/frames.parquet")
     pairs = read_table(ROOT / "data/pairs.parquet")
-    rects, spines = compute_grasps(pairs, frames, ROOT, p["grasps"], workers=p["augment"]["workers"])
+    rects, spines = compute_grasps(pairs, frames, ROOT, p["grasps"], workers=p["workers"])
     write_table(ROOT / "data/grasps.parquet", rects)
     write_table(ROOT / "data/spines.parquet", spines)
     log.info("%d rectangles on %d pairs", len(rects), rects["pair_id"].nunique())

@@ -18,7 +18,7 @@ def main() -> None:
     out = ROOT / "data/masks"
     if out.exists():
         shutil.rmtree(out)
-    pairs = compute_masks(frames, ROOT, p["diff"], p["refine"], out, workers=p["augment"]["workers"])
+    pairs = compute_masks(frames, ROOT, p["diff"], p["refine"], out, workers=p["workers"])
     for r in pairs[pairs["error"] != ""].itertuples():
         log.warning("pair %s not processed: %s", r.pair_id, r.error)
     write_table(ROOT / "data/pairs.parquet", pairs)

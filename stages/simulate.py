@@ -16,7 +16,8 @@ def main() -> None:
     out = ROOT / p["sim"]["out_dir"]
     if out.exists():
         shutil.rmtree(out)
-    summary = simulate_all(out, p["sim"], p["seed"], preview=ROOT / "reports/sim/preview.png", log=log.info)
+    summary = simulate_all(out, p["sim"], p["seed"], preview=ROOT / "reports/sim/preview.png", workers=p["workers"],
+                           log=log.info)
     log.info("%d sequences, %d frames", len(summary), sum(s["frames"] for s in summary))
 
 
