@@ -1,5 +1,8 @@
 """Detector speed per backbone: training images per second and inference milliseconds per image.
 
+Rows: each backbone with the params' RoI settings, and ResNet-18 with heavier RoI settings (RoI batch 128,
+RoIAlign sampling 2, 600/300 proposals) to show what those settings cost on a CPU.
+
 Synthetic 227x227 images with a few rectangles each (the numbers do not depend on content), the params'
 head and proposal settings, torch threads as train.threads. Prints a table.
 """
@@ -33,17 +36,20 @@ def table(n: int, size: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+HEAVY_ROI = dict(roi_batch=128, roi_sampling=2, rpn_pre_nms_train=600, rpn_post_nms_train=300)
+
+
 def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
     p = yaml.safe_load((ROOT / "params.yaml").read_text())
     torch.set_num_threads(int(p["train"]["threads"]))
     size = p["augment"]["size"]
     dev = "cuda" if torch.cuda.is_available() else "cpu"
-    print(f"{'backbone':>9} {'profile':>8} {'batch':>5} {'train img/s':>12} {'infer ms/img':>13}  (device {dev}, "
+    print(f"{'backbone':>9} {'RoI settings':>22} {'batch':>5} {'train img/s':>12} {'infer ms/img':>13}  (device {dev}, "
           f"{torch.get_num_threads()} threads, {size}x{size})")
-    for bb in backbones:
-        prof = next((k for k, v in p["profiles"].items() if v.get("backbone") == bb), "-")
-        batch = p["profiles"].get(prof, {}).get("batch_size", p["train"]["batch_size"])
-        cfg = DetectorConfig.from_dict({**p["model"], "backbone": bb, "size": size, "crop_px": size})
+    rows = [(bb, "params.yaml", {}) for bb in backbones] + [(backbones[0], "128/sampling 2/600-300", HEAVY_ROI)]
+    for bb, label, extra in rows:
+        batch = p["train"]["batch_size"]
+        cfg = DetectorConfig.from_dict({**p["model"], "backbone": bb, "size": size, "crop_px": size, **extra})
         with tempfile.TemporaryDirectory() as tmp:
             s = train(table(batch * steps, size), cfg, "auto", steps + 2, batch, 1e-4, 0, device=dev,
                       out_path=Path(tmp) / "d.pt", progress=False, log=lambda *_: None)
@@ -54,7 +60,7 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
         for _ in range(10):
             det.predict_resized(img)
         ms = (time.perf_counter() - t) / 10 * 1000
-        print(f"{bb:>9} {prof:>8} {batch:>5} {s['images_per_s']:>12.2f} {ms:>13.1f}")
+        print(f"{bb:>9} {label:>22} {batch:>5} {s['images_per_s']:>12.2f} {ms:>13.1f}")
 
 
 if __name__ == "__main__":
