@@ -12,14 +12,19 @@ class BadInput(ValueError):
     """An input file that cannot be used; the message names the file and the reason."""
 
 
-def read_rgb(path) -> np.ndarray:
-    """Read an 8-bit RGB PNG as (H, W, 3) uint8 in RGB order."""
-    path = Path(path)
+def _read(path: Path, what: str) -> np.ndarray:
     if not path.is_file():
-        raise BadInput(f"{path}: missing RGB frame")
+        raise BadInput(f"{path}: missing {what} frame")
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise BadInput(f"{path}: unreadable or corrupt PNG")
+    return img
+
+
+def read_rgb(path) -> np.ndarray:
+    """Read an 8-bit RGB PNG as (H, W, 3) uint8 in RGB order."""
+    path = Path(path)
+    img = _read(path, "RGB")
     if img.dtype != np.uint8:
         raise BadInput(f"{path}: RGB frame has dtype {img.dtype}, expected 8-bit")
     if img.ndim == 2:
@@ -34,11 +39,7 @@ def read_rgb(path) -> np.ndarray:
 def read_depth_raw(path) -> np.ndarray:
     """Read a uint16 depth PNG as stored (0 = no reading)."""
     path = Path(path)
-    if not path.is_file():
-        raise BadInput(f"{path}: missing depth frame")
-    d = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if d is None:
-        raise BadInput(f"{path}: unreadable or corrupt PNG")
+    d = _read(path, "depth")
     if d.dtype != np.uint16 or d.ndim != 2:
         raise BadInput(f"{path}: depth must be a single-channel uint16 PNG, got {d.dtype} {d.shape}")
     return d
