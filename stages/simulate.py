@@ -7,7 +7,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import ROOT, logger, params  # noqa: E402
 
-from autograsp.sim.pipeline import config_from_params, simulate_all  # noqa: E402
+from autograsp.sim.pipeline import simulate_all  # noqa: E402
 
 
 def main() -> None:
