@@ -66,6 +66,11 @@ qa:
   bad_iou: 0.7                # scoring only: a no-fault pair whose mask IoU is below this is bad anyway
   rejects_csv: qa/rejects.csv
 
+validity:              # a valid grasp (judged with simulation truth), for the qa stage's label metrics and evaluate
+  max_angle_deg: 20    # closing axis within this of the log's normal
+  min_open: 0.9        # opening h between these multiples of the log's apparent diameter
+  max_open: 1.8
+
 augment:
   factor: 100
   size: 227
@@ -115,8 +120,5 @@ evaluate:
   score_threshold: 0.3
   nms_iou: 0.3
   top_k: 10
-  max_angle_deg: 20
-  min_open: 0.9
-  max_open: 1.8
   rect_iou: 0.25
   rect_angle_deg: 30

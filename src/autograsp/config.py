@@ -1,0 +1,362 @@
+"""Typed parameters: one frozen dataclass per block of ``params.yaml``, the one source of defaults.
+
+``Params.from_dict(yaml.safe_load(...))`` (or :func:`load_params`) checks every key: an unknown key, a
+missing one, a value of the wrong type or an enum value not in its choices raises :class:`ParamsError`
+naming the key (``qa.max_area_share: unknown key``). Library functions take these objects, never dicts
+with fallbacks, and ``params.yaml`` equals the defaults written here key for key (a test checks it), so
+a function called without params (the CLI, tests) computes exactly what the pipeline computes.
+
+Units are in the field names (``_px``, ``_m``, ``_deg``, ``_share``) or in the comment beside them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+
+
+class ParamsError(ValueError):
+    """A params block that does not match its dataclass (the message names the key)."""
+
+
+def _check(tp, value, key: str):
+    """Convert/validate ``value`` against the annotation ``tp``; raise ParamsError naming ``key``."""
+    origin = typing.get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):
+            return value
+        if not isinstance(value, dict):
+            raise ParamsError(f"{key}: expected a mapping, got {value!r}")
+        return _from_dict(tp, value, key)
+    if origin is Literal:
+        choices = typing.get_args(tp)
+        if value not in choices:
+            raise ParamsError(f"{key}: {value!r} is not one of {', '.join(map(repr, choices))}")
+        return value
+    if origin in (typing.Union, types.UnionType):
+        args = typing.get_args(tp)
+        if value is None and type(None) in args:
+            return None
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _check(a, value, key)
+            except ParamsError:
+                pass
+        raise ParamsError(f"{key}: {value!r} does not match {tp}")
+    if origin is tuple:
+        args = typing.get_args(tp)
+        if not isinstance(value, (list, tuple)):
+            raise ParamsError(f"{key}: expected a list, got {value!r}")
+        if len(args) == 2 and args[1] is Ellipsis:
+            return tuple(_check(args[0], v, f"{key}[{i}]") for i, v in enumerate(value))
+        if len(value) != len(args):
+            raise ParamsError(f"{key}: expected {len(args)} values, got {len(value)}")
+        return tuple(_check(a, v, f"{key}[{i}]") for i, (a, v) in enumerate(zip(args, value)))
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ParamsError(f"{key}: expected a mapping, got {value!r}")
+        return dict(value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ParamsError(f"{key}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParamsError(f"{key}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParamsError(f"{key}: expected a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ParamsError(f"{key}: expected a string, got {value!r}")
+        return value
+    if tp is Any:
+        return value
+    raise TypeError(f"{key}: unsupported annotation {tp}")
+
+
+def _from_dict(cls, d: dict, prefix: str = ""):
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(d) - set(names))
+    if unknown:
+        raise ParamsError(f"{prefix + '.' if prefix else ''}{unknown[0]}: unknown key "
+                          f"(known: {', '.join(names)})")
+    kw = {}
+    for f in dataclasses.fields(cls):
+        key = f"{prefix}.{f.name}" if prefix else f.name
+        if f.name not in d:
+            raise ParamsError(f"{key}: missing")
+        kw[f.name] = _check(hints[f.name], d[f.name], key)
+    obj = cls(**kw)
+    validate = getattr(obj, "validate", None)
+    if validate is not None:
+        try:
+            validate()
+        except ValueError as e:
+            raise ParamsError(f"{prefix}: {e}") from e
+    return obj
+
+
+def to_dict(obj) -> dict:
+    """A params dataclass -> plain dict (tuples as lists), the shape of params.yaml."""
+
+    def conv(v):
+        if dataclasses.is_dataclass(v):
+            return {f.name: conv(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, (tuple, list)):
+            return [conv(x) for x in v]
+        if isinstance(v, dict):
+            return {k: conv(x) for k, x in v.items()}
+        return v
+
+    return conv(obj)
+
+
+class _Block:
+    """Mixin: ``from_dict`` that rejects unknown keys and bad values, ``to_dict``, ``replace``."""
+
+    @classmethod
+    def from_dict(cls, d: dict, prefix: str = ""):
+        return _from_dict(cls, d, prefix or getattr(cls, "BLOCK", ""))
+
+    def to_dict(self) -> dict:
+        return to_dict(self)
+
+    def replace(self, **kw):
+        return dataclasses.replace(self, **kw)
+
+
+# --- simulation --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class FaultParams(_Block):
+    """Per-step probabilities of injected faults (train split only; the test split has none)."""
+
+    two_removed: float = 0.05
+    nothing_removed: float = 0.05
+    camera_bumped: float = 0.05
+
+
+@dataclass(frozen=True)
+class SimParams(_Block):
+    BLOCK = "sim"
+    out_dir: str = "data/raw"
+    train_sequences: int = 8
+    test_sequences: int = 3
+    logs_min: int = 9
+    logs_max: int = 12
+    radius_m: tuple[float, float] = (0.025, 0.042)
+    length_m: tuple[float, float] = (0.22, 0.40)
+    taper: float = 0.15
+    spread_m: float = 0.11
+    depth_scale_m: float = 0.001
+    train_eye: tuple[float, float, float] = (0.0, -0.30, 0.95)
+    test_eye: tuple[float, float, float] = (0.28, 0.20, 0.88)
+    jaw_width_m: float = 0.04
+    manual_open_factor: float = 1.3
+    noise_sigma0_m: float = 0.0012
+    noise_k_per_m: float = 0.0019
+    random_dropout: float = 0.003
+    faults: FaultParams = field(default_factory=FaultParams)
+
+    def validate(self) -> None:
+        if self.logs_min > self.logs_max:
+            raise ValueError(f"logs_min {self.logs_min} > logs_max {self.logs_max}")
+
+
+@dataclass(frozen=True)
+class IngestParams(_Block):
+    BLOCK = "ingest"
+    raw_dir: str = "data/raw"
+
+
+# --- labelling -----------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class DiffParams(_Block):
+    """Depth difference. ``metric``: depth grew by more than ``min_m + a z^2 + b z + c`` m (z in m);
+    ``paper``: both depth images min-max normalised to 0-255, ``|I1 - I2| > paper_threshold``."""
+
+    BLOCK = "diff"
+    method: Literal["metric", "paper"] = "metric"
+    min_m: float = 0.004
+    a: float = 0.004
+    b: float = 0.0
+    c: float = 0.0
+    paper_threshold: float = 8.0
+
+
+@dataclass(frozen=True)
+class RefineParams(_Block):
+    BLOCK = "refine"
+    open_px: int = 5
+    close_px: int = 7
+    sigma: float = 1.0
+    large_component_px: int = 1500
+
+
+@dataclass(frozen=True)
+class GraspParams(_Block):
+    BLOCK = "grasps"
+    per_object: int = 10
+    spread: float = 0.2
+    end_margin: float = 0.1
+    open_margin: float = 0.3
+    jaw_width_m: float = 0.04
+    jaw_width_px: float = 12.0
+    skeleton_scale: float = 0.5
+
+    def validate(self) -> None:
+        if not 0 < self.skeleton_scale <= 1:
+            raise ValueError(f"skeleton_scale {self.skeleton_scale} must be in (0, 1]")
+
+
+@dataclass(frozen=True)
+class QAParams(_Block):
+    BLOCK = "qa"
+    min_area_px: int = 500
+    max_area_px: int = 20000
+    max_large_components: int = 1
+    max_outside_change: float = 0.1
+    max_shrunk_share: float = 0.004
+    min_skeleton_px: float = 25.0
+    min_elongation: float = 1.3
+    max_opening_dev: float = 0.6
+    min_largest_share: float = 0.75
+    bad_iou: float = 0.7
+    rejects_csv: str = "qa/rejects.csv"
+
+
+@dataclass(frozen=True)
+class ValidityParams(_Block):
+    """What makes a grasp valid (judged with simulation truth): shared by the qa and evaluate stages."""
+
+    BLOCK = "validity"
+    max_angle_deg: float = 20.0
+    min_open: float = 0.9
+    max_open: float = 1.8
+
+
+# --- learning -------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class AugmentParams(_Block):
+    BLOCK = "augment"
+    factor: int = 100
+    size: int = 227
+    crop_px: int = 480
+    max_shift_px: float = 60.0
+    shard_size: int = 1000
+    with_depth: bool = True
+
+
+@dataclass(frozen=True)
+class ModelParams(_Block):
+    BLOCK = "model"
+    backbone: Literal["resnet18", "resnet50"] = "resnet18"
+    backbone_weights: str = ""
+    angle_bins: int = 19
+    input: Literal["rgb", "rgd"] = "rgb"
+    anchor_sizes: tuple[int, ...] = (8, 16, 24, 28)
+    aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)
+    rpn_pre_nms_train: int = 300
+    rpn_post_nms_train: int = 150
+    rpn_pre_nms_test: int = 300
+    rpn_post_nms_test: int = 150
+    roi_batch: int = 64
+    roi_sampling: int = 1
+    head_width: int = 256
+
+
+@dataclass(frozen=True)
+class TrainParams(_Block):
+    BLOCK = "train"
+    profile: str = "cpu"
+    labels: Literal["auto", "manual"] = "auto"
+    iterations: int = 1500
+    batch_size: int = 4
+    lr: float = 1e-4
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    checkpoint_every: int = 250
+    threads: int = 2
+
+
+@dataclass(frozen=True)
+class EvaluateParams(_Block):
+    BLOCK = "evaluate"
+    score_threshold: float = 0.3
+    nms_iou: float = 0.3
+    top_k: int = 10
+    rect_iou: float = 0.25
+    rect_angle_deg: float = 30.0
+
+
+def _default_profiles() -> dict:
+    return {"cpu": {}, "paper": {"backbone": "resnet50", "iterations": 50000, "batch_size": 8, "device": "cuda",
+                                 "roi_batch": 128, "roi_sampling": 2, "rpn_pre_nms_train": 600,
+                                 "rpn_post_nms_train": 300}}
+
+
+@dataclass(frozen=True)
+class Params(_Block):
+    """The whole of params.yaml."""
+
+    seed: int = 0
+    workers: int = 2
+    sim: SimParams = field(default_factory=SimParams)
+    ingest: IngestParams = field(default_factory=IngestParams)
+    diff: DiffParams = field(default_factory=DiffParams)
+    refine: RefineParams = field(default_factory=RefineParams)
+    grasps: GraspParams = field(default_factory=GraspParams)
+    qa: QAParams = field(default_factory=QAParams)
+    validity: ValidityParams = field(default_factory=ValidityParams)
+    augment: AugmentParams = field(default_factory=AugmentParams)
+    model: ModelParams = field(default_factory=ModelParams)
+    train: TrainParams = field(default_factory=TrainParams)
+    profiles: dict[str, dict] = field(default_factory=_default_profiles)
+    evaluate: EvaluateParams = field(default_factory=EvaluateParams)
+
+    def validate(self) -> None:
+        if self.train.profile not in self.profiles:
+            raise ValueError(f"train.profile {self.train.profile!r} is not one of the profiles "
+                             f"({', '.join(self.profiles)})")
+        for name, prof in self.profiles.items():
+            for k in prof:
+                if k not in ModelParams.__dataclass_fields__ and k not in TrainParams.__dataclass_fields__:
+                    raise ValueError(f"profiles.{name}.{k}: not a model.* or train.* key")
+
+    def effective_model_train(self) -> tuple[ModelParams, TrainParams]:
+        """model.* and train.* with the chosen profile's keys laid over them (checked like params.yaml)."""
+        prof = self.profiles[self.train.profile]
+        m = ModelParams.from_dict({**self.model.to_dict(), **{k: v for k, v in prof.items()
+                                                              if k in ModelParams.__dataclass_fields__}})
+        t = TrainParams.from_dict({**self.train.to_dict(), **{k: v for k, v in prof.items()
+                                                              if k in TrainParams.__dataclass_fields__}})
+        return m, t
+
+
+def load_params(path="params.yaml") -> Params:
+    """Read and check a params.yaml (ParamsError names the file and the key)."""
+    path = Path(path)
+    try:
+        d = yaml.safe_load(path.read_text()) or {}
+    except yaml.YAMLError as e:
+        raise ParamsError(f"{path}: not valid YAML ({e})") from e
+    try:
+        return Params.from_dict(d)
+    except ParamsError as e:
+        raise ParamsError(f"{path}: {e}") from e

@@ -1,0 +1,82 @@
+"""The typed params: params.yaml is the dataclass defaults key for key; bad keys and values are named."""
+
+import dataclasses
+
+import pytest
+import yaml
+
+from autograsp.config import DiffParams, Params, ParamsError, QAParams, load_params, to_dict
+from conftest import REPO as ROOT
+
+
+def test_params_yaml_equals_dataclass_defaults():
+    on_disk = yaml.safe_load((ROOT / "params.yaml").read_text())
+    defaults = to_dict(Params())
+
+    def walk(a, b, path=""):
+        assert set(a) == set(b), f"{path or 'top level'}: keys differ: {sorted(set(a) ^ set(b))}"
+        for k in a:
+            key = f"{path}.{k}" if path else k
+            if isinstance(a[k], dict) and not key.startswith("profiles"):
+                walk(a[k], b[k], key)
+            else:
+                va, vb = a[k], b[k]
+                if isinstance(va, list):
+                    va, vb = [float(x) for x in va], [float(x) for x in vb]
+                elif isinstance(va, (int, float)) and not isinstance(va, bool):
+                    va, vb = float(va), float(vb)
+                assert va == vb, f"{key}: params.yaml {a[k]!r} vs dataclass default {b[k]!r}"
+
+    walk(on_disk, defaults)
+    assert load_params(ROOT / "params.yaml") == Params()
+
+
+def test_unknown_key_is_named():
+    with pytest.raises(ParamsError, match=r"qa\.max_area_shar: unknown key"):
+        QAParams.from_dict({**QAParams().to_dict(), "max_area_shar": 0.2})
+
+
+def test_bad_enum_is_named():
+    d = to_dict(Params())
+    d["diff"]["method"] = "metirc"
+    with pytest.raises(ParamsError, match=r"diff\.method: 'metirc' is not one of"):
+        Params.from_dict(d)
+    d = to_dict(Params())
+    d["model"]["input"] = "rgbd"
+    with pytest.raises(ParamsError, match=r"model\.input"):
+        Params.from_dict(d)
+
+
+def test_missing_and_wrong_type_are_named():
+    d = DiffParams().to_dict()
+    del d["min_m"]
+    with pytest.raises(ParamsError, match=r"diff\.min_m: missing"):
+        DiffParams.from_dict(d)
+    d = to_dict(Params())
+    d["refine"]["open_px"] = "five"
+    with pytest.raises(ParamsError, match=r"refine\.open_px: expected an integer"):
+        Params.from_dict(d)
+    d = to_dict(Params())
+    d["augment"]["with_depth"] = 1
+    with pytest.raises(ParamsError, match=r"augment\.with_depth"):
+        Params.from_dict(d)
+
+
+def test_profiles_overlay_and_check():
+    d = to_dict(Params())
+    d["train"]["profile"] = "paper"
+    m, t = Params.from_dict(d).effective_model_train()
+    assert m.backbone == "resnet50" and t.iterations == 50000 and t.device == "cuda"
+    d["profiles"]["paper"]["bogus"] = 1
+    with pytest.raises(ParamsError, match="profiles.paper.bogus"):
+        Params.from_dict(d)
+    d = to_dict(Params())
+    d["train"]["profile"] = "gpu"
+    with pytest.raises(ParamsError, match="train.profile"):
+        Params.from_dict(d)
+
+
+def test_blocks_are_frozen():
+    p = Params()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        p.qa.min_area_px = 3  # type: ignore[misc]
