@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed
 export DVC_NO_ANALYTICS := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo test bench clean-data
+.PHONY: venv demo test bench clean-data test-browser
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -23,6 +23,13 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The review page in headless Chromium (tests/test_review.py; its browser test skips without these).
+test-browser: $(STAMP)
+	@if [ ! -x /usr/bin/chromium ] || [ ! -x /usr/bin/chromedriver ]; then \
+		apt-get update && apt-get install -y chromium chromium-driver; fi
+	$(BIN)/pip install 'selenium>=4.20'
+	$(BIN)/python -m pytest -q tests/test_review.py
 
 bench: $(STAMP)
 	$(BIN)/python bench/simulate.py

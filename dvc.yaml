@@ -1,25 +1,43 @@
+# The pipeline. Each stage lists exactly what it reads: its code (tests/test_dvc_deps.py walks each stage's
+# imports), its data (src/autograsp/paths.py, checked by the same test) and its params keys.
+vars:
+  - params.yaml
+
 stages:
   simulate:
     cmd: python stages/simulate.py
     deps:
       - stages/simulate.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/seeding.py
+      - src/autograsp/viz.py
+      - src/autograsp/io
       - src/autograsp/sim
     params:
       - seed
       - workers
       - sim
     outs:
-      - data/raw
+      - ${sim.out_dir}
       - reports/sim/preview.png
 
   ingest:
     cmd: python stages/ingest.py
     deps:
       - stages/ingest.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
       - src/autograsp/io
       - ${ingest.raw_dir}
     params:
-      - ingest
+      - ingest.raw_dir
     outs:
       - data/frames.parquet
       - data/manual.parquet
@@ -31,13 +49,20 @@ stages:
     cmd: python stages/masks.py
     deps:
       - stages/masks.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/io
       - src/autograsp/label
       - data/frames.parquet
-      - data/raw
+      - ${ingest.raw_dir}
     params:
+      - workers
       - diff
       - refine
-      - workers
     outs:
       - data/masks
       - data/pairs.parquet
@@ -46,13 +71,21 @@ stages:
     cmd: python stages/grasps.py
     deps:
       - stages/grasps.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/io
       - src/autograsp/label
       - data/frames.parquet
       - data/pairs.parquet
       - data/masks
+      - ${ingest.raw_dir}
     params:
-      - grasps
       - workers
+      - grasps
     outs:
       - data/grasps.parquet
       - data/spines.parquet
@@ -61,9 +94,19 @@ stages:
     cmd: python stages/qa.py
     deps:
       - stages/qa.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
       - src/autograsp/qa.py
       - src/autograsp/validity.py
-      - src/autograsp/labelling_report.py
+      - src/autograsp/label_quality.py
+      - src/autograsp/label_figures.py
+      - src/autograsp/viz.py
+      - src/autograsp/io
+      - src/autograsp/label
       - data/frames.parquet
       - data/pairs.parquet
       - data/spines.parquet
@@ -71,14 +114,13 @@ stages:
       - data/manual.parquet
       - data/masks
       - qa/rejects.csv
+      - ${ingest.raw_dir}
     params:
       - qa
+      - validity
       - diff
       - refine
       - grasps
-      - evaluate.max_angle_deg
-      - evaluate.min_open
-      - evaluate.max_open
     outs:
       - data/qa.parquet
       - reports/qa
@@ -91,13 +133,21 @@ stages:
     cmd: python stages/augment.py
     deps:
       - stages/augment.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/seeding.py
       - src/autograsp/augment.py
+      - src/autograsp/io
       - data/frames.parquet
       - data/pairs.parquet
       - data/qa.parquet
       - data/grasps.parquet
       - data/manual.parquet
-      - data/raw
+      - ${ingest.raw_dir}
     params:
       - seed
       - workers
@@ -109,12 +159,21 @@ stages:
     cmd: python stages/train.py
     deps:
       - stages/train.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/seeding.py
+      - src/autograsp/augment.py
+      - src/autograsp/io
       - src/autograsp/model
       - data/augmented
+      - data/frames.parquet
     params:
       - seed
-      - augment.size
-      - augment.crop_px
+      - augment
       - model
       - train
       - profiles
@@ -132,16 +191,27 @@ stages:
     cmd: python stages/evaluate.py
     deps:
       - stages/evaluate.py
-      - src/autograsp/evaluate.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/seeding.py
+      - src/autograsp/augment.py
       - src/autograsp/validity.py
+      - src/autograsp/evaluate.py
+      - src/autograsp/viz.py
+      - src/autograsp/io
       - src/autograsp/model
       - models/detector.pt
       - data/augmented
       - data/frames.parquet
       - data/manual.parquet
-      - data/raw
+      - ${ingest.raw_dir}
     params:
       - evaluate
+      - validity
       - train.labels
       - train.threads
     outs:

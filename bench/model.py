@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import torch
-import yaml
 
+from autograsp.config import load_params
 from autograsp.io.images import encode_png
 from autograsp.model.detector import DetectorConfig
 from autograsp.model.predict import Detector
@@ -40,16 +40,17 @@ HEAVY_ROI = dict(roi_batch=128, roi_sampling=2, rpn_pre_nms_train=600, rpn_post_
 
 
 def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
-    p = yaml.safe_load((ROOT / "params.yaml").read_text())
-    torch.set_num_threads(int(p["train"]["threads"]))
-    size = p["augment"]["size"]
+    p = load_params(ROOT / "params.yaml")
+    torch.set_num_threads(p.train.threads)
+    size = p.augment.size
     dev = "cuda" if torch.cuda.is_available() else "cpu"
     print(f"{'backbone':>9} {'RoI settings':>22} {'batch':>5} {'train img/s':>12} {'infer ms/img':>13}  (device {dev}, "
           f"{torch.get_num_threads()} threads, {size}x{size})")
     rows = [(bb, "params.yaml", {}) for bb in backbones] + [(backbones[0], "128/sampling 2/600-300", HEAVY_ROI)]
     for bb, label, extra in rows:
-        batch = p["train"]["batch_size"]
-        cfg = DetectorConfig.from_dict({**p["model"], "backbone": bb, "size": size, "crop_px": size, **extra})
+        batch = p.train.batch_size
+        cfg = DetectorConfig.from_dict({**DetectorConfig.from_params(p.model, p.augment, 0.001).to_dict(),
+                                        "backbone": bb, "crop_px": size, **extra})
         with tempfile.TemporaryDirectory() as tmp:
             s = train(table(batch * steps, size), cfg, "auto", steps + 2, batch, 1e-4, 0, device=dev,
                       out_path=Path(tmp) / "d.pt", progress=False, log=lambda *_: None)

@@ -1,4 +1,4 @@
-"""Shared plumbing of the stage scripts: params, logging. Stages stay thin; the library does the work."""
+"""Shared plumbing of the stage scripts: typed params, paths, logging. Stages stay thin; the library works."""
 
 from __future__ import annotations
 
@@ -6,13 +6,22 @@ import logging
 import sys
 from pathlib import Path
 
-import yaml
+from autograsp.config import Params, load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def params() -> dict:
-    return yaml.safe_load((ROOT / "params.yaml").read_text())
+def params() -> Params:
+    """params.yaml, checked (a typo in a key or an enum value stops the stage with the key named)."""
+    return load_params(ROOT / "params.yaml")
+
+
+def path(rel: str, p: Params | None = None) -> Path:
+    """A path of :mod:`autograsp.paths` under the repository root (``${ingest.raw_dir}``-style params resolved)."""
+    if rel.startswith("${"):
+        block, key = rel[2:-1].split(".")
+        rel = getattr(getattr(p or params(), block), key)
+    return ROOT / rel
 
 
 def logger(name: str) -> logging.Logger:

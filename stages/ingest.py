@@ -1,29 +1,29 @@
 """DVC stage `ingest`: validate recordings -> data/frames.parquet, data/manual.parquet, reports/ingest.json."""
 
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import ROOT, logger, params  # noqa: E402
+from _common import ROOT, logger, params, path
 
-from autograsp.io.recording import scan_recordings  # noqa: E402
-from autograsp.io.tables import write_json, write_table  # noqa: E402
+from autograsp import paths as P
+from autograsp.io import schemas
+from autograsp.io.recording import scan_recordings
+from autograsp.io.tables import write_json, write_table
 
 
 def main() -> None:
     p = params()
     log = logger("ingest")
-    res = scan_recordings(ROOT / p["ingest"]["raw_dir"], root=ROOT)
+    res = scan_recordings(path(P.RAW, p), root=ROOT)
     for s in res.skipped:
         log.warning("skipped %s: %s", s["sequence"], s["reason"])
     for w in res.warnings:
         log.warning("%s", w)
     if res.frames.empty:
-        sys.exit(f"ingest: no usable sequence under {p['ingest']['raw_dir']} ({len(res.skipped)} skipped)")
-    write_table(ROOT / "data/frames.parquet", res.frames)
-    write_table(ROOT / "data/manual.parquet", res.manual)
+        sys.exit(f"ingest: no usable sequence under {p.ingest.raw_dir} ({len(res.skipped)} skipped)")
+    write_table(path(P.FRAMES), res.frames, schemas.FRAMES)
+    write_table(path(P.MANUAL), res.manual, schemas.MANUAL)
     counts = res.frames.groupby("split").agg(sequences=("sequence", "nunique"), frames=("frame", "size"))
-    write_json(ROOT / "reports/ingest.json", {
+    write_json(path(P.INGEST_REPORT), {
         "sequences": int(res.frames.groupby(["split", "sequence"]).ngroups),
         "frames": int(len(res.frames)),
         "manual_rects": int(len(res.manual)),

@@ -1,41 +1,38 @@
 """DVC stage `train`: the grasp detector on the augmented train shards -> models/detector.pt, reports/train/."""
 
 import sys
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import ROOT, logger, params  # noqa: E402
+from _common import logger, params, path
 
-from autograsp.augment import read_shards  # noqa: E402
-from autograsp.io.tables import write_json  # noqa: E402
-from autograsp.model.detector import DetectorConfig  # noqa: E402
-from autograsp.model.train import train  # noqa: E402
-
-
-def effective(p: dict) -> tuple[dict, dict]:
-    """model.* and train.* with the chosen profile's keys laid over them."""
-    prof = p["profiles"][p["train"]["profile"]]
-    model = {**p["model"], **{k: v for k, v in prof.items() if k in p["model"]}}
-    tr = {**p["train"], **{k: v for k, v in prof.items() if k in p["train"]}}
-    return model, tr
+from autograsp import paths as P
+from autograsp.augment import read_shards
+from autograsp.io import schemas
+from autograsp.io.tables import read_table, write_json
+from autograsp.model.detector import DetectorConfig
+from autograsp.model.train import train
 
 
 def main() -> None:
     p = params()
     log = logger("train")
-    model_p, tr = effective(p)
-    torch.set_num_threads(int(tr["threads"]))
-    cfg = DetectorConfig.from_dict({**model_p, "size": p["augment"]["size"], "crop_px": p["augment"]["crop_px"]})
-    table = read_shards(ROOT / "data/augmented/train")
-    summary = train(table, cfg, tr["labels"], tr["iterations"], tr["batch_size"], tr["lr"], p["seed"],
-                    device=tr["device"], out_path=ROOT / "models/detector.pt",
-                    resume_path=ROOT / "models/checkpoints/last.pt", live_dir=ROOT / "reports/train",
-                    checkpoint_every=tr["checkpoint_every"], log=log.info)
-    write_json(ROOT / "reports/train/summary.json", {**summary, "profile": tr["profile"], "labels": tr["labels"],
-                                                      "backbone": cfg.backbone})
-    log.info("%s", summary)
+    model_p, tr = p.effective_model_train()
+    torch.set_num_threads(tr.threads)
+    frames = read_table(path(P.FRAMES), schemas.FRAMES)
+    scales = sorted(set(frames.loc[frames["split"] == "train", "depth_scale_m"]))
+    if model_p.input == "rgd" and len(scales) > 1:
+        sys.exit(f"train: model.input rgd needs one depth scale, the train recordings have {scales}")
+    cfg = DetectorConfig.from_params(model_p, p.augment, scales[0] if scales else 0.001)
+    table = read_shards(path(P.AUGMENTED) / "train")
+    summary = train(table, cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed, device=tr.device,
+                    out_path=path(P.MODEL), resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE),
+                    checkpoint_every=tr.checkpoint_every, log=log.info)
+    timing = summary.pop("timing")
+    write_json(path(P.TRAIN_SUMMARY), {**summary, "profile": tr.profile, "labels": tr.labels,
+                                       "backbone": cfg.backbone})
+    write_json(path(P.TRAIN_TIMING), timing)
+    log.info("%s; %.0f s, %.1f images/s", summary, timing["seconds"], timing["images_per_s"])
 
 
 if __name__ == "__main__":

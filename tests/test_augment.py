@@ -73,9 +73,11 @@ def test_shards_deterministic_whatever_the_workers(tmp_path):
         jobs.append(dict(split="train", frame_key=f"train/s/{i:04d}", source_pair=f"train/s/{i:04d}", random=True,
                          factor=4, rgb_path=str(tmp_path / f"rgb{i}.png"), depth_path=str(tmp_path / f"d{i}.png"),
                          auto=np.array([[320, 240, 0, 10, 30.0]]), manual=np.zeros((0, 5))))
-    cfg = dict(size=64, crop_px=480, max_shift_px=60, shard_size=5, seed=0, with_depth=True)
-    c1 = write_shards(jobs, cfg, tmp_path / "a", workers=1)
-    c2 = write_shards(jobs, cfg, tmp_path / "b", workers=2)
+    from autograsp.config import AugmentParams
+
+    cfg = AugmentParams(size=64, crop_px=480, max_shift_px=60, shard_size=5, with_depth=True)
+    c1 = write_shards(jobs, cfg, 0, tmp_path / "a", workers=1)
+    c2 = write_shards(jobs, cfg, 0, tmp_path / "b", workers=2)
     assert c1 == c2 == {"train": 12}
     files = sorted(p.name for p in (tmp_path / "a/train").iterdir())
     assert files == ["shard-00000.parquet", "shard-00001.parquet", "shard-00002.parquet"]

@@ -6,7 +6,7 @@ import pandas as pd
 import pytest
 
 from autograsp import rect as R
-from autograsp.defaults import DEFAULTS
+from autograsp.config import Params
 from autograsp.io.recording import scan_recordings
 from autograsp.io.tables import write_table
 from autograsp.label import depth_change_metric, depth_change_paper, fit_spine, grasp_rects, refine_mask
@@ -14,6 +14,8 @@ from autograsp.label.batch import compute_grasps, compute_masks, grasp_pair, mas
 from autograsp.label.proposals import centre_positions
 
 from conftest import capsule_mask
+
+P = Params()
 
 
 @pytest.mark.parametrize("scale", [1.0, 0.5])
@@ -42,7 +44,7 @@ def test_rectangle_mask_opening_with_margin():
     mask = np.zeros((200, 300), np.uint8)
     mask[80:120, 50:250] = 1  # 200 x 40 px bar along x
     sp = fit_spine(mask)
-    rects = grasp_rects(mask, sp, n=5, open_margin=0.15, jaw_px=8)
+    rects = grasp_rects(mask, sp, n=5, spread=0.2, end_margin=0.1, open_margin=0.15, jaw_px=8)
     assert np.allclose(rects[:, 2], -90)  # closing axis vertical (wrapped to [-90, 90))
     assert np.allclose(rects[:, 4], 40 * 1.15, atol=1.5)
     assert np.allclose(rects[:, 1], 99.5, atol=1.0)
@@ -68,12 +70,12 @@ def test_metric_diff_on_handmade_pair():
     after = _plane(1.0)
     after[100:110, 10:20] = 0.97  # something came closer
     after[70, 70] = 1.003  # noise below the threshold
-    ch = depth_change_metric(before, after, min_m=0.004, a=0.004)
+    ch = depth_change_metric(before, after, min_m=0.004, a=0.004, b=0.0, c=0.0)
     assert ch.grew.sum() == 20 * 70 and ch.grew[40:60, 30:100].all()
     assert ch.shrank.sum() == 100 and ch.shrank[100:110, 10:20].all()
     assert not ch.grew[0:5, 0:5].any() and not ch.valid[0:5, 0:5].any()
     # the threshold grows with depth: 8 mm at 1 m, so a 6 mm change is not one
-    ch2 = depth_change_metric(_plane(1.0), _plane(1.006), min_m=0.004, a=0.004)
+    ch2 = depth_change_metric(_plane(1.0), _plane(1.006), min_m=0.004, a=0.004, b=0.0, c=0.0)
     assert not ch2.grew.any()
 
 
@@ -152,28 +154,29 @@ def test_each_qa_reason(pair_kw, spine_kw, reason):
     # a sequence of three clean pairs and the crafted one
     pairs = [_pairs_row(pair_id=f"train/s/{i:04d}") for i in range(1, 4)] + [_pairs_row(**pair_kw)]
     spines = [_spine_row(f"train/s/{i:04d}") for i in range(1, 4)] + [_spine_row(**spine_kw)]
-    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), DEFAULTS["qa"]).set_index("pair_id")
+    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), P.qa).set_index("pair_id")
     assert qa.loc["train/s/0000", "reasons"].split(";")[0] == reason
     assert not qa.loc["train/s/0000", "keep"]
     assert qa.drop("train/s/0000")["keep"].all()
 
 
 def test_manual_rejects_csv(tmp_path):
-    from autograsp.qa import qa_reasons, read_rejects
+    from autograsp.io.rejects import read_rejects
+    from autograsp.qa import qa_reasons
 
     f = tmp_path / "rejects.csv"
     f.write_text("pair_id,reason\ntrain/s/0001,blurred\n")
     pairs = pd.DataFrame([_pairs_row(pair_id=f"train/s/{i:04d}") for i in range(3)])
     spines = pd.DataFrame([_spine_row(f"train/s/{i:04d}") for i in range(3)])
-    qa = qa_reasons(pairs, spines, DEFAULTS["qa"], read_rejects(f)).set_index("pair_id")
+    qa = qa_reasons(pairs, spines, P.qa, read_rejects(f)).set_index("pair_id")
     assert qa.loc["train/s/0001", "reasons"] == "manual: blurred"
     assert qa["keep"].sum() == 2
 
 
 def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     frames = scan_recordings(sim_raw).frames
-    p1 = compute_masks(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], tmp_path / "m1", workers=1)
-    p2 = compute_masks(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], tmp_path / "m2", workers=2)
+    p1 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m1", workers=1)
+    p2 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m2", workers=2)
     assert p1.drop(columns="mask_path").equals(p2.drop(columns="mask_path"))
     for a, b in zip(p1["mask_path"], p2["mask_path"]):
         assert filecmp.cmp(a, b, shallow=False)
@@ -181,24 +184,35 @@ def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     write_table(tmp_path / "b.parquet", p2.drop(columns="mask_path"))
     assert filecmp.cmp(tmp_path / "a.parquet", tmp_path / "b.parquet", shallow=False)
     assert p1["truth_iou"].median() > 0.85
-    rects, spines = compute_grasps(p1, frames, sim_raw, DEFAULTS["grasps"], workers=1)
+    rects, spines = compute_grasps(p1, frames, sim_raw, P.grasps, workers=1)
     assert len(rects) >= 5 * len(p1)
     assert (rects["frame"] == rects["removal_index"] - 1).all()
-    # the one-pass path (CLI, bench) gives the same masks and rectangles as the two stages
-    from autograsp.label.batch import label_frames
+    # `autograsp label` runs the same functions: the same masks and rectangles as the two stages
+    from typer.testing import CliRunner
 
-    fp, fr = label_frames(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], DEFAULTS["grasps"], workers=1)
+    from autograsp.cli import app
+    from autograsp.io.tables import read_table
+
+    res = CliRunner().invoke(app, ["label", str(sim_raw), "--out", str(tmp_path / "cli"),
+                                   "--params", str(tmp_path / "absent.yaml")])
+    assert res.exit_code == 0, res.output
+    fp, fr = read_table(tmp_path / "cli/pairs.parquet"), read_table(tmp_path / "cli/grasps.parquet")
     assert fp["area_px"].tolist() == p1["area_px"].tolist()
-    assert np.allclose(fr[["x", "y", "theta", "w", "h"]].to_numpy(), rects[["x", "y", "theta", "w", "h"]].to_numpy())
+    assert np.array_equal(R.from_frame(fr), R.from_frame(rects))
+    assert "kept" in res.output
+    # a second run into the same folder is refused without --force
+    again = CliRunner().invoke(app, ["label", str(sim_raw), "--out", str(tmp_path / "cli"),
+                                     "--params", str(tmp_path / "absent.yaml")])
+    assert again.exit_code == 2 and "not empty" in again.output
 
 
 def test_auto_labels_are_valid_by_the_truth(sim_raw, tmp_path):
-    from autograsp.labelling_report import label_validity
+    from autograsp.label_quality import label_validity
 
     frames = scan_recordings(sim_raw).frames
-    pairs = compute_masks(frames, sim_raw, DEFAULTS["diff"], DEFAULTS["refine"], tmp_path / "m", workers=1)
-    rects, _ = compute_grasps(pairs, frames, sim_raw, DEFAULTS["grasps"], workers=1)
-    v = label_validity(rects, frames, sim_raw, dict(max_angle_deg=20, min_open=0.9, max_open=1.8))
+    pairs = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m", workers=1)
+    rects, _ = compute_grasps(pairs, frames, sim_raw, P.grasps, workers=1)
+    v = label_validity(rects, frames, sim_raw, P.validity)
     assert v["valid"].mean() > 0.85
 
 
@@ -212,14 +226,14 @@ def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
     for cam in "01":
         before = cv2.imread(str(realdata / f"input-{cam}.depth.png"), cv2.IMREAD_UNCHANGED) * np.float32(scale)
         after = cv2.imread(str(realdata / f"background-{cam}.depth.png"), cv2.IMREAD_UNCHANGED) * np.float32(scale)
-        rm, st = mask_pair(before, after, DEFAULTS["diff"], DEFAULTS["refine"])
+        rm, st = mask_pair(before, after, P.diff, P.refine)
         if cam == "0":
             for x0, y0, x1, y1 in boxes0:
                 assert rm.refined[y0:y1, x0:x1].sum() > 800, (x0, y0)
-        rects, sp = grasp_pair(rm.mask, rm.bbox, before, 619.87, DEFAULTS["grasps"])
+        rects, sp = grasp_pair(rm.mask, rm.bbox, before, 619.87, P.grasps)
         pid = f"real/cam{cam}/0000"
         rows.append(dict(pair_id=pid, split="real", sequence=f"cam{cam}", error="", **st))
         spines.append(dict(pair_id=pid, **sp))
-    qa = qa_reasons(pd.DataFrame(rows), pd.DataFrame(spines), DEFAULTS["qa"])
+    qa = qa_reasons(pd.DataFrame(rows), pd.DataFrame(spines), P.qa)
     assert (~qa["keep"]).all()
     assert qa["reasons"].str.contains("multiple_objects").all(), qa

@@ -7,10 +7,3 @@ Conventions (DESIGN.md section 4): pixels with x right, y down; depth in metres;
 
 __version__ = "0.1.0"
 
-
-def __getattr__(name):  # lazy, so importing autograsp does not import torch
-    if name == "Detector":
-        from autograsp.model.predict import Detector
-
-        return Detector
-    raise AttributeError(name)

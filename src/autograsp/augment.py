@@ -25,7 +25,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from autograsp import rect as R
+from autograsp.config import AugmentParams
 from autograsp.io.images import encode_png, read_depth_raw, read_rgb
+from autograsp.keys import frame_key, keys_of
 from autograsp.seeding import rng_for
 
 
@@ -101,18 +103,18 @@ SCHEMA = pa.schema([
 
 
 def augment_image(args) -> list[dict]:
-    """All variants of one source image. ``args`` = (job dict, cfg dict). Variant 0 of a test image is
-    the centre transform; train variants are random, seeded by (seed, frame key, variant)."""
-    job, cfg = args
+    """All variants of one source image. ``args`` = (job dict, AugmentParams, seed). A test image gets the
+    centre transform; train variants are random, seeded by (seed, frame key, variant)."""
+    job, cfg, seed = args
     rgb = read_rgb(job["rgb_path"])
     depth = read_depth_raw(job["depth_path"])
     H, W = depth.shape
-    size, crop = cfg["size"], cfg["crop_px"]
+    size, crop = cfg.size, cfg.crop_px
     rows = []
     for v in range(job["factor"]):
         if job["random"]:
-            tf = random_transform(rng_for(cfg["seed"], "augment", job["frame_key"], v), W, H, size, crop,
-                                  cfg["max_shift_px"])
+            tf = random_transform(rng_for(seed, "augment", job["frame_key"], v), W, H, size, crop,
+                                  cfg.max_shift_px)
         else:
             tf = centre_transform(W, H, size, crop)
         img = warp_image(rgb, tf, size)
@@ -120,7 +122,7 @@ def augment_image(args) -> list[dict]:
         rows.append(dict(
             image_id=f"{job['frame_key']}#{v:03d}", split=job["split"], frame_key=job["frame_key"],
             source_pair=job["source_pair"], variant=v, rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
-            depth_png=encode_png(dep) if cfg.get("with_depth", True) else b"",
+            depth_png=encode_png(dep) if cfg.with_depth else b"",
             auto_rects=warp_rects(job["auto"], tf, size).tolist(),
             manual_rects=warp_rects(job["manual"], tf, size).tolist(),
             transform=tf.M.ravel().tolist(), angle_deg=tf.angle_deg, scale=tf.scale,
@@ -133,10 +135,9 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     """One job per source image: the RGB frame before each QA-kept train pair (with its auto and manual
     rectangles), and every test frame that has manual labels (centre transform only, for evaluation)."""
     root = Path(root)
-    key = lambda s, q, f: f"{s}/{q}/{int(f):04d}"  # noqa: E731
-    man = {k: g[["x", "y", "theta", "w", "h"]].to_numpy() for k, g in
-           manual.groupby(manual.apply(lambda r: key(r.split, r.sequence, r.frame), axis=1))} if len(manual) else {}
-    auto = {k: g[["x", "y", "theta", "w", "h"]].to_numpy() for k, g in grasps.groupby("pair_id")} if len(grasps) else {}
+    key = frame_key
+    man = {k: R.from_frame(g) for k, g in manual.groupby(keys_of(manual))} if len(manual) else {}
+    auto = {k: R.from_frame(g) for k, g in grasps.groupby("pair_id")} if len(grasps) else {}
     fr = frames.set_index(["split", "sequence", "frame"])
     jobs = []
     kept = pairs.merge(qa, on="pair_id")
@@ -157,8 +158,9 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     return jobs
 
 
-def write_shards(jobs: list[dict], cfg: dict, out_dir, workers: int = 2, progress=None) -> dict[str, int]:
-    """Run the jobs (in worker processes; order kept) and write shards of ``cfg['shard_size']`` rows per
+def write_shards(jobs: list[dict], cfg: AugmentParams, seed: int, out_dir, workers: int,
+                 progress=None) -> dict[str, int]:
+    """Run the jobs (in worker processes; order kept) and write shards of ``cfg.shard_size`` rows per
     split. Returns rows per split."""
     out = Path(out_dir)
     counts: dict[str, int] = {}
@@ -175,7 +177,7 @@ def write_shards(jobs: list[dict], cfg: dict, out_dir, workers: int = 2, progres
                        write_statistics=False)
         shard_no[split] = shard_no.get(split, 0) + 1
 
-    args = [(j, cfg) for j in jobs]
+    args = [(j, cfg, seed) for j in jobs]
     ex = ProcessPoolExecutor(workers) if workers > 1 else None
     try:
         results = ex.map(augment_image, args, chunksize=2) if ex else map(augment_image, args)
@@ -183,7 +185,7 @@ def write_shards(jobs: list[dict], cfg: dict, out_dir, workers: int = 2, progres
             for r in rows:
                 buf.setdefault(r["split"], []).append(r)
                 counts[r["split"]] = counts.get(r["split"], 0) + 1
-                if len(buf[r["split"]]) >= cfg["shard_size"]:
+                if len(buf[r["split"]]) >= cfg.shard_size:
                     flush(r["split"])
             if progress:
                 progress(1)

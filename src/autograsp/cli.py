@@ -11,6 +11,8 @@ import typer
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 import_app = typer.Typer(no_args_is_help=True, help="Convert recordings of other layouts into autograsp's.")
 app.add_typer(import_app, name="import")
+export_app = typer.Typer(no_args_is_help=True, help="Write autograsp's labels in other tools' formats.")
+app.add_typer(export_app, name="export")
 
 
 @import_app.command("frames")
@@ -22,68 +24,166 @@ def import_frames_cmd(
     depth_scale: float = typer.Option(0.001, help="metres per depth unit"),
     intrinsics: Optional[Path] = typer.Option(None, help="3x3 K matrix as text (else --fx --fy --cx --cy)"),
     fx: Optional[float] = None, fy: Optional[float] = None, cx: Optional[float] = None, cy: Optional[float] = None,
-    sort: str = typer.Option("name", help="order within one glob: name | mtime"),
+    sort: str = typer.Option("name", help="order within one glob: name (natural: 2 before 10) | mtime"),
+    force: bool = typer.Option(False, "--force", help="replace OUT if it is not empty"),
 ):
-    """Frames with other names -> OUT/rgb/NNNN.png, OUT/depth/NNNN.png, OUT/camera.json."""
+    """Frames with other names -> OUT/rgb/NNNN.png, OUT/depth/NNNN.png, OUT/camera.json (all or nothing)."""
     from autograsp.io.camera import Camera
     from autograsp.io.images import BadInput
-    from autograsp.io.importer import expand_globs, import_frames, read_intrinsics_txt
+    from autograsp.io.importer import check_intrinsics, expand_globs, import_frames, read_intrinsics_txt
 
     try:
         if intrinsics is not None:
             k = read_intrinsics_txt(intrinsics)
         elif None not in (fx, fy, cx, cy):
-            k = (fx, fy, cx, cy)
+            k = check_intrinsics(fx, fy, cx, cy, "--fx/--fy/--cx/--cy")
         else:
             raise BadInput("give --intrinsics FILE or all of --fx --fy --cx --cy")
         n = import_frames(expand_globs(src, rgb, sort), expand_globs(src, depth, sort), out,
-                          Camera(0, 0, *k, depth_scale_m=depth_scale), depth_scale)
+                          Camera(0, 0, *k, depth_scale_m=depth_scale), depth_scale, force=force)
     except BadInput as e:
         typer.echo(f"error: {e}", err=True)
         raise typer.Exit(2)
     typer.echo(f"wrote {n} frames to {out}")
 
 
+@import_app.command("bag")
+def import_bag_cmd(
+    bag: Path = typer.Argument(..., help="ROS 1 .bag (RealSense .bag included) or ROS 2 bag folder"),
+    out: Path = typer.Option(..., "--out", help="the sequence folder to write, e.g. data/my/train/seq01"),
+    settle: Optional[float] = typer.Option(None, "--settle", help="keyframes only: seconds the depth must stay "
+                                           "unchanged for a state to count (else every frame is written)"),
+    rgb_topic: Optional[str] = typer.Option(None, "--rgb-topic", help="colour image topic (default: found by type)"),
+    depth_topic: Optional[str] = typer.Option(None, "--depth-topic", help="depth topic registered to colour, "
+                                              "or a RealSense Depth_N/image/data (registered here)"),
+    info_topic: Optional[str] = typer.Option(None, "--info-topic", help="CameraInfo of the colour stream"),
+    depth_scale: float = typer.Option(0.001, help="metres per unit of the written depth PNGs"),
+    force: bool = typer.Option(False, "--force", help="replace OUT if it is not empty"),
+):
+    """A bag -> OUT/rgb/NNNN.png, OUT/depth/NNNN.png, OUT/camera.json (all or nothing)."""
+    from autograsp.io.bag import import_bag
+    from autograsp.io.images import BadInput
+
+    try:
+        n = import_bag(bag, out, settle, rgb_topic, depth_topic, info_topic, depth_scale, force)
+    except BadInput as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
+    typer.echo(f"wrote {n} frames to {out}")
+
+
+@import_app.command("labels")
+def import_labels_cmd(
+    src: list[Path] = typer.Argument(..., help="label file(s), or one folder of *.txt; frame = first number in the name"),
+    fmt: str = typer.Option(..., "--format", help="cornell | jacquard"),
+    into: Path = typer.Option(..., "--into", help="the recording <raw_dir>/<split>/<seq> to label"),
+    force: bool = typer.Option(False, "--force", help="overwrite existing labels_manual files of those frames"),
+):
+    """Label files of another tool -> INTO/labels_manual/NNNN.txt (Cornell, autograsp's manual labels)."""
+    from autograsp.io.images import BadInput
+    from autograsp.io.labelformats import import_labels
+
+    try:
+        written = import_labels(src[0] if len(src) == 1 else src, into, fmt, force=force)
+    except BadInput as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
+    typer.echo(f"wrote {len(written)} label file(s) to {into / 'labels_manual'}")
+
+
+@export_app.command("labels")
+def export_labels_cmd(
+    fmt: str = typer.Option(..., "--format", help="cornell | jacquard | coco"),
+    out: Path = typer.Option(..., "--out", help="output folder"),
+    grasps: Path = typer.Option(Path("data/grasps.parquet"), help="the grasps table"),
+    qa: Path = typer.Option(Path("data/qa.parquet"), help="the QA table (only kept pairs are exported)"),
+    root: Path = typer.Option(Path("."), help="folder the tables' rgb_path values are relative to"),
+    force: bool = typer.Option(False, "--force", help="replace a non-empty OUT (coco: overwrite annotations.json)"),
+):
+    """The kept auto labels -> Cornell/Jacquard text per frame (OUT/<split>/<seq>/NNNN[...].txt) or COCO JSON."""
+    from autograsp.io.images import BadInput
+    from autograsp.io.labelformats import GRASP_COLUMNS, QA_COLUMNS, check_columns, export_labels
+    from autograsp.io.tables import read_table
+
+    try:
+        tables = {}
+        for name, path, cols in (("grasps", grasps, GRASP_COLUMNS), ("qa", qa, QA_COLUMNS)):
+            if not path.is_file():
+                raise BadInput(f"{path}: missing {name} table")
+            try:
+                tables[name] = read_table(path)
+            except Exception as e:  # pyarrow raises several types for a file that is not Parquet
+                raise BadInput(f"{path}: not a Parquet table ({e})") from e
+            check_columns(tables[name], cols, str(path))
+        res = export_labels(tables["grasps"], tables["qa"], out, fmt, root, force=force)
+    except BadInput as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
+    typer.echo(f"wrote {res['rectangles']} rectangles of {res['frames']} frames to {res['path']}")
+
+
 @app.command()
 def label(
     recording: Path = typer.Argument(..., help="a folder <split>/<seq>/ or a raw_dir holding them"),
-    out: Path = typer.Option(Path("autograsp-labels"), help="output folder"),
-    params_file: Path = typer.Option(Path("params.yaml"), "--params", help="params.yaml for diff/refine/grasps/qa"),
+    out: Path = typer.Option(Path("autograsp-labels"), help="output folder (must be empty or new, unless --force)"),
+    params_file: Path = typer.Option(Path("params.yaml"), "--params",
+                                     help="params.yaml for diff/refine/grasps/qa (absent: the library defaults)"),
+    rejects: Optional[Path] = typer.Option(None, help="a qa/rejects.csv of pair_id,reason to apply too"),
+    force: bool = typer.Option(False, help="replace a non-empty --out"),
 ):
-    """Masks, grasps and QA on one recording, without DVC: writes pairs/grasps/qa tables and masks to OUT."""
-    import yaml
+    """Masks, grasps and QA on one recording, without DVC: the same functions as the masks, grasps and qa
+    stages; writes pairs/grasps/spines/qa tables and masks to OUT and prints each pair's verdict."""
+    import shutil
 
+    from autograsp.config import Params, ParamsError, load_params
+    from autograsp.io import schemas
+    from autograsp.io.images import BadInput
     from autograsp.io.recording import scan_recordings
     from autograsp.io.tables import write_table
     from autograsp.label.batch import compute_grasps, compute_masks
+    from autograsp.io.rejects import check_rejects, read_rejects
     from autograsp.qa import qa_reasons
 
-    p = yaml.safe_load(params_file.read_text()) if params_file.is_file() else {}
-    from autograsp.defaults import DEFAULTS
-
-    for k in ("diff", "refine", "grasps", "qa"):
-        p[k] = {**DEFAULTS[k], **p.get(k, {})}
+    try:
+        p = load_params(params_file) if params_file.is_file() else Params()
+        rej = read_rejects(rejects) if rejects else {}
+    except (ParamsError, BadInput, ValueError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
+    if out.exists() and any(out.iterdir()) and not force:
+        typer.echo(f"error: {out} is not empty: give another --out or --force to replace it", err=True)
+        raise typer.Exit(2)
     rec = recording.resolve()
-    raw = rec if not (rec / "camera.json").is_file() else rec.parent.parent
+    single = (rec / "camera.json").is_file()
+    raw = rec.parent.parent if single else rec
     res = scan_recordings(raw, root=None)
     for s in res.skipped:
         typer.echo(f"skipped {s['sequence']}: {s['reason']}", err=True)
     frames = res.frames
-    if (rec / "camera.json").is_file():
+    if single and len(frames):
         frames = frames[(frames["split"] == rec.parent.name) & (frames["sequence"] == rec.name)]
     if frames.empty:
         typer.echo(f"error: no usable sequence in {recording}", err=True)
         raise typer.Exit(2)
+    if out.exists() and force:
+        shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
-    pairs = compute_masks(frames, Path.cwd(), p["diff"], p["refine"], out.resolve() / "masks", workers=1)
-    rects, spines = compute_grasps(pairs, frames, Path.cwd(), p["grasps"], workers=1)
-    qa = qa_reasons(pairs, spines, p["qa"])
-    write_table(out / "pairs.parquet", pairs)
-    write_table(out / "grasps.parquet", rects)
-    write_table(out / "qa.parquet", qa)
+    pairs = compute_masks(frames, Path.cwd(), p.diff, p.refine, out.resolve() / "masks", workers=1)
+    if pairs.empty:
+        typer.echo(f"error: {recording}: no consecutive frame pair to label (one frame per sequence?)", err=True)
+        raise typer.Exit(2)
+    rects, spines = compute_grasps(pairs, frames, Path.cwd(), p.grasps, workers=1)
+    for pid in check_rejects(rej, pairs["pair_id"]):
+        typer.echo(f"warning: {rejects}: {pid!r} is not a pair of this recording (ignored)", err=True)
+    qa = qa_reasons(pairs, spines, p.qa, rej)
+    write_table(out / "pairs.parquet", pairs, schemas.PAIRS)
+    write_table(out / "grasps.parquet", rects, schemas.GRASPS)
+    write_table(out / "spines.parquet", spines, schemas.SPINES)
+    write_table(out / "qa.parquet", qa, schemas.QA)
+    n_by_pair = rects["pair_id"].value_counts().to_dict() if len(rects) else {}
     for r in qa.itertuples():
-        n = int((rects["pair_id"] == r.pair_id).sum()) if len(rects) else 0
-        typer.echo(f"{r.pair_id}: {'kept' if r.keep else 'REJECTED ' + r.reasons}, {n} rectangles")
+        typer.echo(f"{r.pair_id}: {'kept' if r.keep else 'REJECTED ' + r.reasons}, {n_by_pair.get(r.pair_id, 0)} "
+                   "rectangles")
 
 
 @app.command()
@@ -97,24 +197,70 @@ def predict(
     score_threshold: float = 0.3,
     top_k: int = 10,
 ):
-    """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres)."""
+    """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
+
+    Bad input (a model file that is not a checkpoint, sizes that differ, --depth without --camera ...) exits
+    with status 2 and `error: <file>: <reason>`; OUT is then left as it was.
+    """
+    import os
+
     from autograsp.io.camera import read_camera
-    from autograsp.io.images import read_depth, read_rgb, write_rgb
-    from autograsp.model.predict import Detector
+    from autograsp.io.images import BadInput, read_depth, read_rgb, write_rgb
+    from autograsp.model.predict import Detector, check_frame
     from autograsp.viz import draw_rects
 
-    det = Detector.load(model)
-    rgb = read_rgb(image)
-    cam = read_camera(camera) if camera else None
-    d = read_depth(depth, cam.depth_scale_m) if (depth and cam) else None
-    grasps = det.predict(rgb, depth=d, camera=cam, score_threshold=score_threshold, top_k=top_k)
-    out.write_text(json.dumps({"grasps": grasps}, indent=2) + "\n")
+    try:
+        if (depth is None) != (camera is None):
+            given, other = ("--depth", "--camera") if depth is not None else ("--camera", "--depth")
+            raise BadInput(f"{given} needs {other}: depth is read with camera.json's depth scale, and the 3-D "
+                           "grasps need both")
+        det = Detector.load(model)
+        rgb = read_rgb(image)
+        cam = read_camera(camera) if camera else None
+        d = read_depth(depth, cam.depth_scale_m) if (depth and cam) else None
+        check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
+        grasps = det.predict(rgb, depth=d, camera=cam, score_threshold=score_threshold, top_k=top_k)
+    except BadInput as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = out.with_name(f".{out.name}.tmp")
+    tmp.write_text(json.dumps({"grasps": grasps}, indent=2) + "\n")
+    os.replace(tmp, out)
     if overlay:
         import numpy as np
 
         r = np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in grasps]).reshape(-1, 5)
         write_rgb(overlay, draw_rects(rgb, r, thickness=2))
     typer.echo(f"{len(grasps)} grasps -> {out}")
+
+
+@app.command()
+def review(
+    reports: Path = typer.Option(Path("reports/qa"), help="the QA page folder (index.html + thumbs/)"),
+    rejects: Path = typer.Option(Path("qa/rejects.csv"), help="the hand reject list to update"),
+    pairs: Path = typer.Option(Path("data/qa.parquet"), help="table whose pair_id column lists the pairs"),
+    host: str = typer.Option("127.0.0.1", help="address to bind; anything but loopback is reachable from others"),
+    port: int = typer.Option(8765, help="TCP port (0: any free one)"),
+    no_browser: bool = typer.Option(False, "--no-browser", help="print the URL only, do not open a browser"),
+):
+    """Review the QA page in a browser: Keep / Reject per pair, saved to REJECTS; then `dvc repro` applies it."""
+    from autograsp.io.images import BadInput
+    from autograsp.io.rejects import check_rejects, read_rejects
+    from autograsp.io.tables import read_table
+    from autograsp.review import serve
+
+    try:
+        table = read_table(pairs)
+        if "pair_id" not in table.columns:
+            raise BadInput(f"{pairs}: no 'pair_id' column")
+        known = table["pair_id"].tolist()
+        for pid in check_rejects(read_rejects(rejects), known):
+            typer.echo(f"warning: {rejects} lists {pid}, which is not in {pairs}", err=True)
+        serve(reports, rejects, known, host=host, port=port, open_browser=not no_browser, echo=typer.echo)
+    except (BadInput, OSError) as e:  # FileNotFoundError: no page or table yet; OSError: port in use
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
 
 
 if __name__ == "__main__":

@@ -18,8 +18,11 @@ import pandas as pd
 
 from autograsp import rect as R
 from autograsp.augment import Transform, unwarp_rects
+from autograsp.config import EvaluateParams, ValidityParams
 from autograsp.io.images import decode_png
-from autograsp.validity import RULES, grasp_validity
+from autograsp.io.truth import TruthCache
+from autograsp.keys import keys_of, parse_key
+from autograsp.validity import RULES, validity_of
 
 THRESHOLDS = np.round(np.arange(0.05, 1.0, 0.05), 2)
 
@@ -33,26 +36,23 @@ def select(rects, scores, score_threshold: float, nms_iou: float, top_k: int) ->
     return idx[keep][:top_k]
 
 
-def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: dict) -> pd.DataFrame:
-    """Validity and rectangle-metric columns for candidates of many images (source-pixel rects)."""
-    root = Path(root)
+def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: EvaluateParams,
+                     validity: ValidityParams) -> pd.DataFrame:
+    """Validity and rectangle-metric columns for candidates of many images (source-pixel rects).
+
+    ``frame_info``: frame key -> dict(row = the FRAMES row, fx, manual = (M, 5) manual rects)."""
+    truth = TruthCache(root)
     out = []
-    cache: dict = {}
     for key, g in cands.groupby("frame_key", sort=True):
         info = frame_info[key]
         g = g.reset_index(drop=True)
-        r = g[["x", "y", "theta", "w", "h"]].to_numpy()
-        if info["objects_path"] and info["seg_path"]:
-            if info["objects_path"] not in cache:
-                cache[info["objects_path"]] = pd.read_parquet(root / info["objects_path"])
-            obj = cache[info["objects_path"]]
-            seg = cv2.imread(str(root / info["seg_path"]), cv2.IMREAD_UNCHANGED)
-            v = grasp_validity(r, seg, obj[obj["frame"] == info["frame"]], info["fx"], ev["max_angle_deg"],
-                               ev["min_open"], ev["max_open"])
+        r = R.from_frame(g)
+        if truth.has_truth(info["row"]):
+            v = validity_of(r, truth.seg(info["row"]), truth.objects(info["row"]), info["fx"], validity)
         else:  # a real recording: no truth, only the rectangle metric
             v = pd.DataFrame(dict(log_id=-1, angle_err_deg=np.nan, open_ratio=np.nan, fail="no_truth", valid=np.nan),
                              index=range(len(g)))
-        g["match"] = R.rect_matches(r, info["manual"], ev["rect_iou"], ev["rect_angle_deg"])
+        g["match"] = R.rect_matches(r, info["manual"], ev.rect_iou, ev.rect_angle_deg)
         out.append(pd.concat([g, v], axis=1))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
@@ -73,39 +73,42 @@ def summarise(scored: pd.DataFrame, n_images: int, label_source: str) -> dict:
     return m
 
 
-def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: pd.DataFrame, root, ev: dict,
-             label_source: str) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: pd.DataFrame, root,
+             ev: EvaluateParams, validity: ValidityParams, label_source: str
+             ) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
     """Run the detector on every test image of the augmentation shards (centre transform) and score it.
 
     Returns (metrics, per-candidate table at the params' threshold, valid-rate-vs-threshold curve).
     """
     fr = frames.set_index(["split", "sequence", "frame"])
+    man_by_key = dict(list(manual.groupby(keys_of(manual)))) if len(manual) else {}
     info = {}
     raw = []
     for row in test_table.itertuples(index=False):
-        split, seq, f = row.frame_key.split("/")
-        fi = fr.loc[(split, seq, int(f))]
-        man = manual[(manual["split"] == split) & (manual["sequence"] == seq) & (manual["frame"] == int(f))]
-        info[row.frame_key] = dict(frame=int(f), fx=float(fi["fx"]), seg_path=fi["seg_path"],
-                                   objects_path=fi["objects_path"], manual=man[["x", "y", "theta", "w", "h"]].to_numpy())
+        split, seq, f = parse_key(row.frame_key)
+        fi = fr.loc[(split, seq, f)].copy()
+        fi["frame"] = f
+        man = man_by_key.get(row.frame_key, manual.iloc[:0])
+        info[row.frame_key] = dict(row=fi, fx=float(fi["fx"]), manual=R.from_frame(man))
         rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
         dep = decode_png(row.depth_png) if detector.cfg.input == "rgd" else None
         rects, scores, cls = detector.predict_resized(rgb, dep)
         tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
-        keep = select(rects, scores, min(THRESHOLDS.min(), ev["score_threshold"]), ev["nms_iou"], 10 ** 6)
+        keep = select(rects, scores, min(THRESHOLDS.min(), ev.score_threshold), ev.nms_iou, 10 ** 6)
         full = unwarp_rects(rects[keep], tf)
         for k, (g, s, c) in enumerate(zip(full, scores[keep], cls[keep])):
             raw.append(dict(frame_key=row.frame_key, x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=float(s),
                             angle_class=int(c), nms_rank=k))
     allc = pd.DataFrame(raw, columns=["frame_key", "x", "y", "theta", "w", "h", "score", "angle_class", "nms_rank"])
-    scored_all = score_candidates(allc, info, root, ev) if len(allc) else allc.assign(valid=[], match=[], fail=[])
+    scored_all = (score_candidates(allc, info, root, ev, validity) if len(allc)
+                  else allc.assign(valid=[], match=[], fail=[]))
 
     def at(th):
         s = scored_all[scored_all["score"] >= th].copy()
         s["rank"] = s.groupby("frame_key").cumcount()
-        return s[s["rank"] < ev["top_k"]]
+        return s[s["rank"] < ev.top_k]
 
-    chosen = at(ev["score_threshold"])
+    chosen = at(ev.score_threshold)
     metrics = summarise(chosen, len(test_table), label_source)
     curve = pd.DataFrame([dict(threshold=float(t), **{k: summarise(at(t), len(test_table), label_source)[k]
                                                       for k in ("valid_rate", "rect_precision", "n_candidates")})
@@ -125,14 +128,15 @@ def predictions_figure(out_png, chosen: pd.DataFrame, test_table: pd.DataFrame, 
     rows = (len(keys) + cols - 1) // cols
     fig, ax = plt.subplots(rows, cols, figsize=(4 * cols, 3.2 * rows), squeeze=False)
     root = Path(root)
-    paths = {f"{r.split}/{r.sequence}/{r.frame:04d}": r.rgb_path for r in frames.itertuples()}
+    paths = dict(zip(keys_of(frames), frames["rgb_path"]))
     for a in ax.ravel():
         a.axis("off")
     for a, key in zip(ax.ravel(), keys):
         img = read_rgb(root / paths[key])
         c = chosen[chosen["frame_key"] == key]
-        img = draw_rects(img, c[~c["valid"]][["x", "y", "theta", "w", "h"]].to_numpy(), color=(255, 40, 40), thickness=2)
-        img = draw_rects(img, c[c["valid"]][["x", "y", "theta", "w", "h"]].to_numpy(), color=(40, 255, 40), thickness=2)
+        ok = c["valid"].fillna(False).astype(bool)
+        img = draw_rects(img, R.from_frame(c[~ok]), color=(255, 40, 40), thickness=2)
+        img = draw_rects(img, R.from_frame(c[ok]), color=(40, 255, 40), thickness=2)
         a.imshow(img)
         a.set_title(f"{key}: {int(c['valid'].sum())}/{len(c)} valid", fontsize=9)
     fig.tight_layout()

@@ -15,37 +15,34 @@ A pair is kept when no reason applies. Reasons:
 - ``opening_outlier``: the pair's median opening h more than ``max_opening_dev`` (relative) from its
   sequence's median
 - ``no_grasps``: no rectangle could be placed
-- ``manual: <text>``: listed in qa/rejects.csv by a person
+- ``manual: <text>``: listed in qa/rejects.csv by a person (:mod:`autograsp.io.rejects`, ``autograsp review``)
 """
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pandas as pd
+
+from autograsp.config import QAParams
 
 REASONS = ("unreadable", "mask_too_small", "mask_too_large", "multiple_objects", "camera_moved", "depth_shrank",
            "skeleton_short", "not_elongated", "opening_outlier", "no_grasps")
 
 
-def read_rejects(path) -> dict[str, str]:
-    """qa/rejects.csv: ``pair_id,reason`` rows written by a person. Missing file: no rejects."""
-    path = Path(path)
-    if not path.is_file():
-        return {}
-    df = pd.read_csv(path, dtype=str).fillna("")
-    if "pair_id" not in df.columns:
-        raise ValueError(f"{path}: needs a 'pair_id' column (and optionally 'reason')")
-    reasons = df["reason"] if "reason" in df.columns else pd.Series([""] * len(df))
-    return {p.strip(): (r.strip() or "rejected by hand") for p, r in zip(df["pair_id"], reasons) if p.strip()}
-
-
-def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: dict, rejects: dict[str, str] | None = None
+def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects: dict[str, str] | None = None
                ) -> pd.DataFrame:
-    """-> DataFrame pair_id, keep (bool), reasons (';'-joined names, '' when kept).
+    """The QA verdict of every pair.
 
-    ``cfg``: the ``qa`` params block. ``spines``: data/spines.parquet (pairs without a row have no spine).
+    Parameters
+    ----------
+    pairs : the PAIRS table (:mod:`autograsp.io.schemas`).
+    spines : the SPINES table (pairs without a row have no spine).
+    cfg : the ``qa`` params.
+    rejects : pair_id -> reason, a person's rejects (qa/rejects.csv).
+
+    Returns
+    -------
+    The QA table: pair_id, keep (bool), reasons (';'-joined names of :data:`REASONS`, '' when kept).
     """
     rejects = rejects or {}
     df = pairs.merge(spines, on="pair_id", how="left")
@@ -57,26 +54,26 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: dict, rejects: di
         if r.error:
             why.append("unreadable")
         else:
-            if r.area_px < cfg["min_area_px"]:
+            if r.area_px < cfg.min_area_px:
                 why.append("mask_too_small")
-            if r.area_px > cfg["max_area_px"]:
+            if r.area_px > cfg.max_area_px:
                 why.append("mask_too_large")
-            if r.area_px >= cfg["min_area_px"]:
-                if r.n_large_components > cfg["max_large_components"] or r.largest_share < cfg["min_largest_share"]:
+            if r.area_px >= cfg.min_area_px:
+                if r.n_large_components > cfg.max_large_components or r.largest_share < cfg.min_largest_share:
                     why.append("multiple_objects")
-            if r.outside_change_share > cfg["max_outside_change"]:
+            if r.outside_change_share > cfg.max_outside_change:
                 why.append("camera_moved")
-            if r.shrunk_share > cfg["max_shrunk_share"]:
+            if r.shrunk_share > cfg.max_shrunk_share:
                 why.append("depth_shrank")
-            if r.area_px >= cfg["min_area_px"]:
+            if r.area_px >= cfg.min_area_px:
                 n_rects = 0 if pd.isna(r.n_rects) else int(r.n_rects)
-                if (r.spine_length_px if not pd.isna(r.spine_length_px) else 0) < cfg["min_skeleton_px"]:
+                if (r.spine_length_px if not pd.isna(r.spine_length_px) else 0) < cfg.min_skeleton_px:
                     why.append("skeleton_short")
-                elif (r.elongation if not pd.isna(r.elongation) else 0) < cfg["min_elongation"]:
+                elif (r.elongation if not pd.isna(r.elongation) else 0) < cfg.min_elongation:
                     why.append("not_elongated")
                 if n_rects == 0:
                     why.append("no_grasps")
-                elif smed and np.isfinite(smed) and abs(r.h_median_px / smed - 1) > cfg["max_opening_dev"]:
+                elif smed and np.isfinite(smed) and abs(r.h_median_px / smed - 1) > cfg.max_opening_dev:
                     why.append("opening_outlier")
         if r.pair_id in rejects:
             why.append(f"manual: {rejects[r.pair_id]}")
@@ -84,7 +81,7 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: dict, rejects: di
     return pd.DataFrame(rows, columns=["pair_id", "keep", "reasons"])
 
 
-def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float = 0.7) -> dict:
+def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     """QA scored against simulation truth.
 
     ``qa_fault_recall``: share of pairs with an injected fault that QA rejects. ``qa_false_reject_rate``:

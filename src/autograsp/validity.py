@@ -28,12 +28,22 @@ def apparent_diameter_px(log: pd.Series, x: float, y: float, fx: float) -> float
     return float(2 * r * fx / z)
 
 
-def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max_angle_deg: float = 20,
-                   min_open: float = 0.9, max_open: float = 1.8) -> pd.DataFrame:
-    """Per rectangle: log_id under the centre (0 = none), angle_err_deg, open_ratio, valid, fail.
+def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max_angle_deg: float,
+                   min_open: float, max_open: float) -> pd.DataFrame:
+    """Objective validity of each rectangle against simulation truth.
 
-    ``seg``: instance ids of the frame (uint16, 0 = ground); ``objects``: that frame's rows of
-    truth/objects.parquet; ``fx`` in pixels. ``fail`` is the first rule broken, in the order of RULES.
+    Parameters
+    ----------
+    rects : (N, 5) ``x, y, theta, w, h`` (px, degrees).
+    seg : (H, W) uint16 instance ids of the frame, 0 = ground.
+    objects : that frame's rows of truth/objects.parquet.
+    fx : focal length, px.
+    max_angle_deg, min_open, max_open : the ``validity`` params.
+
+    Returns
+    -------
+    DataFrame of N rows: log_id under the centre (0 = none), angle_err_deg, open_ratio (h / apparent
+    diameter), valid (bool), fail (the first rule of :data:`RULES` broken, '' when valid).
     """
     r = R.as_rects(rects)
     by_id = objects.set_index("log_id")
@@ -60,3 +70,8 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
         out["valid"] = out["fail"] == ""
         rows.append(out)
     return pd.DataFrame(rows, columns=["log_id", "angle_err_deg", "open_ratio", "fail", "valid"])
+
+
+def validity_of(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, p) -> pd.DataFrame:
+    """:func:`grasp_validity` with the ``validity`` params ``p`` (:class:`autograsp.config.ValidityParams`)."""
+    return grasp_validity(rects, seg, objects, fx, p.max_angle_deg, p.min_open, p.max_open)

@@ -108,7 +108,7 @@ def write_qa_page(out_dir, items: list[dict]) -> None:
         write_rgb(out / "thumbs" / name, it["thumb"])
         cls = "keep" if it["keep"] else "reject"
         why = html.escape(it["reasons"].replace(";", ", ")) if it["reasons"] else "kept"
-        cards.append(f'<figure class="{cls}"><img src="thumbs/{name}" loading="lazy">'
+        cards.append(f'<figure class="{cls}" data-pair-id="{html.escape(it["pair_id"])}"><img src="thumbs/{name}" loading="lazy">'
                      f'<figcaption><b>{html.escape(it["pair_id"])}</b><br>{why}<br>'
                      f'<small>{html.escape(it.get("info", ""))}</small></figcaption></figure>')
     page = f"""<!doctype html><meta charset="utf-8"><title>autograsp QA</title>
@@ -116,8 +116,9 @@ def write_qa_page(out_dir, items: list[dict]) -> None:
 width:244px;vertical-align:top;font-size:12px}} .reject{{background:#fdd}} .keep{{background:#dfd}}
 img{{width:240px}}</style>
 <h1>QA: {n_rej} rejected of {len(items)} pairs</h1>
-<p>Rejected pairs first, with their reasons. Mask in cyan, auto rectangles in red. To reject a pair by
-hand, add <code>pair_id,reason</code> to <code>qa/rejects.csv</code> and run <code>dvc repro</code>.</p>
+<p>Rejected pairs first, with their reasons. Mask in cyan, auto rectangles in red. To keep or reject pairs
+by hand, open this page with <code>autograsp review</code> (or add <code>pair_id,reason</code> to
+<code>qa/rejects.csv</code>), then run <code>dvc repro</code>.</p>
 {"".join(cards)}
 """
     (out / "index.html").write_text(page)
@@ -160,3 +161,4 @@ def pipeline_figure(out_png, depth_before, depth_after, change, mask, spine, rec
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=80, metadata={"Software": None})
     plt.close(fig)
+

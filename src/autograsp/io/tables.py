@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pandas as pd
@@ -10,22 +11,46 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 
-def write_table(path, df: pd.DataFrame) -> None:
-    """Write a DataFrame to Parquet with no index and no timestamps, so reruns are byte-identical."""
+def write_table(path, df: pd.DataFrame, schema=None) -> None:
+    """Write a DataFrame to Parquet with no index and no timestamps, so reruns are byte-identical.
+
+    With ``schema`` the frame is checked first. Written to a temporary file and renamed, so a failure never
+    leaves a half-written table.
+    """
     path = Path(path)
+    if schema is not None:
+        from autograsp.io.schemas import check_frame
+
+        check_frame(df, schema, str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     table = pa.Table.from_pandas(df.reset_index(drop=True), preserve_index=False)
-    pq.write_table(table, path, compression="zstd", write_statistics=False)
+    tmp = path.with_name(f".{path.name}.tmp")
+    pq.write_table(table, tmp, compression="zstd", write_statistics=False)
+    os.replace(tmp, path)
 
 
-def read_table(path) -> pd.DataFrame:
-    return pq.read_table(path).to_pandas()
+def read_table(path, schema=None) -> pd.DataFrame:
+    """Read a Parquet table; with ``schema`` (:mod:`autograsp.io.schemas`) check its columns and dtypes.
+
+    Raises SchemaError naming the file and the column, FileNotFoundError naming the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"{path}: missing table (did the stage that writes it run?)")
+    df = pq.read_table(path).to_pandas()
+    if schema is not None:
+        from autograsp.io.schemas import check_frame
+
+        check_frame(df, schema, str(path))
+    return df
 
 
 def write_json(path, obj) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_default) + "\n")
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_default) + "\n")
+    os.replace(tmp, path)
 
 
 def _default(o):

@@ -20,9 +20,14 @@ class Change:
     delta_m: np.ndarray  # float32 (H, W): after - before in metres (0 where not valid)
 
 
-def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float = 0.004, a: float = 0.004,
-                        b: float = 0.0, c: float = 0.0) -> Change:
+def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float, a: float, b: float,
+                        c: float) -> Change:
     """Metric difference: changed where |after - before| > min_m + a z^2 + b z + c (z = before, metres).
+
+    Parameters
+    ----------
+    before, after : (H, W) float32 depth in metres, 0 = no reading.
+    min_m, a, b, c : the threshold's coefficients (m, 1/m, 1, m): ``diff.*`` of params.yaml.
 
     Pixels where either frame has no reading (0) are ignored (EasyLabel's rule).
     """
@@ -43,7 +48,7 @@ def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float = 0.
     return Change(grew=grew, shrank=shrank, valid=valid, delta_m=delta)
 
 
-def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float = 8) -> Change:
+def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float) -> Change:
     """The seed's difference: each depth image min-max normalised to 0-255, then |I1 - I2| > threshold.
 
     The sign of I2 - I1 tells grew from shrank. Missing readings take part (they are 0 in both images),
@@ -55,3 +60,12 @@ def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float =
     valid = (before > 0) & (after > 0)
     delta = np.where(valid, after - before, 0).astype(np.float32)
     return Change(grew=d > threshold, shrank=d < -threshold, valid=valid, delta_m=delta)
+
+
+def depth_change(before: np.ndarray, after: np.ndarray, p) -> Change:
+    """The change of a pair by the method of ``p`` (:class:`autograsp.config.DiffParams`)."""
+    if p.method == "paper":
+        return depth_change_paper(before, after, p.paper_threshold)
+    if p.method == "metric":
+        return depth_change_metric(before, after, p.min_m, p.a, p.b, p.c)
+    raise ValueError(f"diff.method {p.method!r}: unknown")

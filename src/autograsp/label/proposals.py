@@ -47,12 +47,25 @@ def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float
     return out[0], out[1]
 
 
-def grasp_rects(mask: np.ndarray, spine: Spine, n: int = 10, spread: float = 0.2, end_margin: float = 0.1,
-                open_margin: float = 0.15, jaw_px=12.0) -> np.ndarray:
-    """(N, 5) rectangles ``x, y, theta, w, h`` along the spine.
+def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margin: float, open_margin: float,
+                jaw_px) -> np.ndarray:
+    """Dense grasp rectangles along the spine of a mask.
 
-    ``jaw_px``: the jaw extent w in pixels, a number or a function of the (N, 2) centres giving one per
-    centre (e.g. a metric jaw width converted with the local depth). Centres outside the mask are dropped.
+    Parameters
+    ----------
+    mask : (H, W) uint8, 1 = the object.
+    spine : its fitted spine (px).
+    n : rectangles to place (``grasps.per_object``).
+    spread : std of the centres along the spine, share of its length.
+    end_margin : share of the spine kept free of centres at each end.
+    open_margin : h = chord across the mask along the normal x (1 + open_margin).
+    jaw_px : the jaw extent w in px: a number, or a function of the (N, 2) centres giving one per centre
+        (e.g. a metric jaw width converted with the local depth).
+
+    Returns
+    -------
+    (N, 5) float64 ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.rect`), N <= n: centres outside the
+    mask are dropped.
     """
     d = spine.direction
     nrm = np.array([-d[1], d[0]])

@@ -23,10 +23,17 @@ def _ellipse(k: int):
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)) if k > 1 else None
 
 
-def refine_mask(changed: np.ndarray, open_px: int = 5, close_px: int = 7, sigma: float = 1.0,
-                large_component_px: int = 400) -> RefinedMask:
+def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
+                large_component_px: int) -> RefinedMask:
     """Binary opening then closing (elliptical kernels, pixels), a Gaussian of ``sigma`` px and a
     re-threshold at 0.5; keep the largest 8-connected component and count the other large ones.
+
+    Parameters
+    ----------
+    changed : (H, W) bool, the raw change (depth grew).
+    open_px, close_px : kernel sizes (px) of the opening and closing; 1 or less skips the step.
+    sigma : Gaussian sigma (px); 0 skips it.
+    large_component_px : a component of at least this area (px) counts as large (a second object).
 
     After the opening (whole frame), the rest runs on the bounding box of what survived, padded so the
     closing and the Gaussian see the same neighbourhood as on the whole frame: same result, less work.

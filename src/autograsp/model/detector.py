@@ -17,6 +17,8 @@ from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
 from torchvision.ops import MultiScaleRoIAlign
 
+from autograsp.config import AugmentParams, ModelParams
+
 BACKBONES = {
     # name: (constructor, weights enum, C4 channels)
     "resnet18": (torchvision.models.resnet18, torchvision.models.ResNet18_Weights.IMAGENET1K_V1, 256),
@@ -24,31 +26,52 @@ BACKBONES = {
 }
 
 
+_M, _A = ModelParams(), AugmentParams()
+
+
 @dataclass
 class DetectorConfig:
-    backbone: str = "resnet18"
-    backbone_weights: str = ""
-    angle_bins: int = 19
-    input: str = "rgb"  # rgb | rgd
-    size: int = 227
-    crop_px: int = 480
-    anchor_sizes: list = field(default_factory=lambda: [8, 16, 24, 28])
-    aspect_ratios: list = field(default_factory=lambda: [0.5, 1.0, 2.0])
-    rpn_pre_nms_train: int = 600
-    rpn_post_nms_train: int = 300
-    rpn_pre_nms_test: int = 300
-    rpn_post_nms_test: int = 150
-    roi_batch: int = 128
-    roi_sampling: int = 2  # RoIAlign samples per bin side; its backward pass dominates a CPU step
-    head_width: int = 256
+    """Everything needed to rebuild the network (stored in each checkpoint).
+
+    The defaults are those of :class:`autograsp.config.ModelParams` and ``AugmentParams`` (the one source);
+    build it from params with :meth:`from_params`. ``depth_scale_m``: metres per unit of the depth the network
+    was trained on (the recordings' raw depth units), so :meth:`autograsp.model.predict.Detector.predict` can
+    take depth in metres.
+    """
+
+    backbone: str = _M.backbone
+    backbone_weights: str = _M.backbone_weights
+    angle_bins: int = _M.angle_bins
+    input: str = _M.input  # rgb | rgd
+    size: int = _A.size
+    crop_px: int = _A.crop_px
+    anchor_sizes: list = field(default_factory=lambda: list(_M.anchor_sizes))
+    aspect_ratios: list = field(default_factory=lambda: list(_M.aspect_ratios))
+    rpn_pre_nms_train: int = _M.rpn_pre_nms_train
+    rpn_post_nms_train: int = _M.rpn_post_nms_train
+    rpn_pre_nms_test: int = _M.rpn_pre_nms_test
+    rpn_post_nms_test: int = _M.rpn_post_nms_test
+    roi_batch: int = _M.roi_batch
+    roi_sampling: int = _M.roi_sampling  # RoIAlign samples per bin side; its backward pass dominates a CPU step
+    head_width: int = _M.head_width
+    depth_scale_m: float = 0.001
 
     def to_dict(self) -> dict:
         return asdict(self)
 
     @classmethod
     def from_dict(cls, d: dict) -> "DetectorConfig":
+        """From a checkpoint's ``config``; unknown keys are an error naming them (a file of another version)."""
         known = set(cls.__dataclass_fields__)
-        return cls(**{k: v for k, v in d.items() if k in known})
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"detector config: unknown key(s) {', '.join(unknown)}")
+        return cls(**d)
+
+    @classmethod
+    def from_params(cls, model: ModelParams, augment: AugmentParams, depth_scale_m: float) -> "DetectorConfig":
+        m = model.to_dict()
+        return cls(**m, size=augment.size, crop_px=augment.crop_px, depth_scale_m=float(depth_scale_m))
 
 
 def imagenet_state_dict(name: str, weights_path: str = "", log=print):

@@ -1,0 +1,135 @@
+"""The tables of the pipeline: every column, its dtype kind and its meaning, in one place.
+
+A schema maps a column name to ``(kind, meaning)``; kind is one of ``str``, ``int``, ``float``, ``bool``,
+``bytes``, ``list`` (pyarrow lists) or ``any``. :func:`autograsp.io.tables.read_table` checks a file against
+its schema (columns present, dtypes of the right kind) and names the file and the column when it does not
+match; :func:`check_frame` does the same for a DataFrame about to be written.
+
+Conventions: pixels x right, y down, origin at the top-left pixel's centre; rectangles ``x, y, theta, w, h``
+as in :mod:`autograsp.rect`; paths relative to the repository root (or absolute); keys from
+:mod:`autograsp.keys`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from autograsp.rect import COLUMNS as RECT
+
+Schema = dict[str, tuple[str, str]]
+
+_RECT: Schema = {
+    "x": ("float", "centre x, px"), "y": ("float", "centre y, px"),
+    "theta": ("float", "closing axis, degrees from +x toward +y, [-90, 90)"),
+    "w": ("float", "jaw extent, px"), "h": ("float", "opening along the closing axis, px"),
+}
+assert tuple(_RECT) == RECT
+
+#: data/frames.parquet (ingest): one row per frame.
+FRAMES: Schema = {
+    "split": ("str", "train | test"), "sequence": ("str", "sequence folder name"),
+    "frame": ("int", "frame number, 0 = the full pile"), "rgb_path": ("str", "8-bit RGB PNG"),
+    "depth_path": ("str", "uint16 depth PNG"), "width": ("int", "px"), "height": ("int", "px"),
+    "fx": ("float", "px"), "fy": ("float", "px"), "cx": ("float", "px"), "cy": ("float", "px"),
+    "depth_scale_m": ("float", "metres per depth unit"),
+    "seg_path": ("str", "truth instance ids, '' without truth"),
+    "objects_path": ("str", "truth/objects.parquet, '' without truth"),
+    "steps_path": ("str", "truth/steps.parquet, '' without truth"),
+    "labels_manual_path": ("str", "Cornell file of the frame, '' without one"),
+}
+
+#: data/manual.parquet (ingest): one row per human (or simulated-human) label rectangle.
+MANUAL: Schema = {"split": ("str", ""), "sequence": ("str", ""), "frame": ("int", "the labelled frame"),
+                  **_RECT}
+
+#: data/pairs.parquet (masks): one row per consecutive frame pair.
+PAIRS: Schema = {
+    "pair_id": ("str", "keys.pair_id: <split>/<seq>/<frame_before:04d>"), "split": ("str", ""),
+    "sequence": ("str", ""), "frame_before": ("int", ""), "frame_after": ("int", ""),
+    "rgb_path": ("str", "RGB of the frame before (the labelled image)"), "depth_before_path": ("str", ""),
+    "depth_after_path": ("str", ""), "mask_path": ("str", "refined mask PNG (0/255), '' when not processed"),
+    "method": ("str", "diff.method"), "area_px": ("int", "refined mask area, -1 when not processed"),
+    "bbox_x0": ("int", "px, inclusive"), "bbox_y0": ("int", ""), "bbox_x1": ("int", ""), "bbox_y1": ("int", ""),
+    "n_components": ("int", "components after refinement"),
+    "n_large_components": ("int", "components of at least refine.large_component_px"),
+    "largest_share": ("float", "share of the refined change in the kept component"),
+    "mean_depth_change_m": ("float", "mean depth growth inside the mask, m"),
+    "changed_share": ("float", "raw grown pixels / valid pixels"),
+    "shrunk_share": ("float", "pixels that came closer (after an erosion) / valid pixels"),
+    "outside_change_share": ("float", "raw change of either sign away from the mask / valid pixels there"),
+    "error": ("str", "why the pair could not be processed, '' otherwise"),
+    "truth_removed": ("int", "logs removed (simulation truth), -1 unknown"),
+    "truth_fault": ("str", "injected fault (simulation truth), '' unknown"),
+    "truth_iou": ("float", "mask IoU with the true visible mask, NaN unknown"),
+}
+
+#: data/grasps.parquet (grasps): one row per automatic label rectangle.
+GRASPS: Schema = {
+    "pair_id": ("str", ""), "split": ("str", ""), "sequence": ("str", ""),
+    "frame": ("int", "the RGB frame before the removal, which the label belongs to"),
+    "removal_index": ("int", "= frame_after: the k-th removal"), "rgb_path": ("str", ""), **_RECT,
+    "source": ("str", "auto"),
+}
+
+#: data/spines.parquet (grasps): one row per pair with a mask.
+SPINES: Schema = {
+    "pair_id": ("str", ""), "spine_x0": ("float", "px"), "spine_y0": ("float", "px"), "spine_x1": ("float", "px"),
+    "spine_y1": ("float", "px"), "spine_length_px": ("float", ""), "skeleton_px": ("int", "skeleton pixels"),
+    "n_rects": ("int", ""), "h_median_px": ("float", "median opening"),
+    "elongation": ("float", "spine length / median opening"),
+}
+
+#: data/qa.parquet (qa): one row per pair.
+QA: Schema = {"pair_id": ("str", ""), "keep": ("bool", "no reason applies"),
+              "reasons": ("str", "';'-joined reason names, '' when kept")}
+
+#: data/eval/candidates.parquet (evaluate): one row per detector candidate kept at the params' threshold.
+CANDIDATES: Schema = {
+    "frame_key": ("str", "keys.frame_key"), **_RECT, "score": ("float", ""), "angle_class": ("int", ""),
+    "nms_rank": ("int", ""), "rank": ("int", "rank in its image after the score threshold"),
+    "match": ("bool", "rectangle metric vs the manual labels"), "log_id": ("int", "truth log under the centre"),
+    "valid": ("any", "validity (NaN without truth)"), "fail": ("str", "first validity rule broken"),
+}
+
+
+_KINDS = {
+    "str": lambda s: pd.api.types.is_string_dtype(s) or pd.api.types.is_object_dtype(s),
+    "int": pd.api.types.is_integer_dtype,
+    "float": lambda s: pd.api.types.is_float_dtype(s) or pd.api.types.is_integer_dtype(s),
+    "bool": pd.api.types.is_bool_dtype,
+    "bytes": pd.api.types.is_object_dtype,
+    "list": pd.api.types.is_object_dtype,
+    "any": lambda s: True,
+}
+
+
+class SchemaError(ValueError):
+    """A table that does not match its schema (the message names the file and the column)."""
+
+
+def check_frame(df: pd.DataFrame, schema: Schema, where: str) -> None:
+    """Raise SchemaError naming ``where`` and the column when ``df`` lacks a column of ``schema`` or has
+    one of another dtype kind. Extra columns are allowed (a table may carry more)."""
+    missing = [c for c in schema if c not in df.columns]
+    if missing:
+        raise SchemaError(f"{where}: missing column(s) {', '.join(missing)}")
+    if len(df) == 0:
+        return
+    for c, (kind, _) in schema.items():
+        if not _KINDS[kind](df[c]):
+            raise SchemaError(f"{where}: column {c!r} has dtype {df[c].dtype}, expected {kind}")
+
+
+def empty(schema: Schema) -> pd.DataFrame:
+    """An empty DataFrame with the schema's columns and dtypes."""
+    dt = {"str": object, "int": np.int64, "float": np.float64, "bool": bool, "bytes": object, "list": object,
+          "any": object}
+    return pd.DataFrame({c: pd.Series(dtype=dt[k]) for c, (k, _) in schema.items()})
+
+
+def markdown(schema: Schema) -> str:
+    """The schema as a markdown table (docs/design.md)."""
+    rows = ["| column | kind | meaning |", "|---|---|---|"]
+    rows += [f"| `{c}` | {k} | {m} |" for c, (k, m) in schema.items()]
+    return "\n".join(rows)

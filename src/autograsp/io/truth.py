@@ -1,0 +1,84 @@
+"""Simulation truth of a recording (``truth/`` in the layout): the one module that reads it.
+
+Real recordings have no truth: every accessor then answers "unknown" (None / NaN / empty) instead of
+raising, so the qa, evaluate and labelling-report code paths are the same for both.
+
+Files (written by :mod:`autograsp.sim.record`):
+- ``truth/seg/NNNN.png``: uint16 instance ids of frame NNNN, 0 = ground.
+- ``truth/objects.parquet``: one row per (frame, log present): log_id, pose, taper radii (m), projected axis
+  end points (px) and their camera depths (m), apparent diameter, visible pixels, free, removal_frame.
+- ``truth/steps.parquet``: one row per frame: the fault of the step that produced it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pandas as pd
+
+
+class TruthCache:
+    """Truth tables and masks of many frames, each file read once. Paths relative to ``root``."""
+
+    def __init__(self, root):
+        self.root = Path(root)
+        self._tables: dict[str, pd.DataFrame] = {}
+
+    def _table(self, rel: str) -> pd.DataFrame | None:
+        if not rel:
+            return None
+        if rel not in self._tables:
+            self._tables[rel] = pd.read_parquet(self.root / rel)
+        return self._tables[rel]
+
+    def objects(self, frame_row) -> pd.DataFrame | None:
+        """Rows of truth/objects.parquet for the frame of ``frame_row`` (a frames.parquet row), or None."""
+        o = self._table(_get(frame_row, "objects_path"))
+        return None if o is None else o[o["frame"] == int(_get(frame_row, "frame"))]
+
+    def all_objects(self, frame_row) -> pd.DataFrame | None:
+        return self._table(_get(frame_row, "objects_path"))
+
+    def steps(self, frame_row) -> pd.DataFrame | None:
+        s = self._table(_get(frame_row, "steps_path"))
+        return None if s is None else s.set_index("frame")
+
+    def seg(self, frame_row) -> np.ndarray | None:
+        """uint16 (H, W) instance ids of the frame, or None without truth."""
+        rel = _get(frame_row, "seg_path")
+        if not rel:
+            return None
+        seg = cv2.imread(str(self.root / rel), cv2.IMREAD_UNCHANGED)
+        if seg is None:
+            raise FileNotFoundError(f"{self.root / rel}: unreadable truth segmentation")
+        return seg
+
+    def has_truth(self, frame_row) -> bool:
+        return bool(_get(frame_row, "seg_path")) and bool(_get(frame_row, "objects_path"))
+
+
+def _get(row, name: str):
+    v = row[name] if isinstance(row, (dict, pd.Series)) else getattr(row, name)
+    return "" if v is None or (isinstance(v, float) and np.isnan(v)) else v
+
+
+def pair_truth(truth: TruthCache, frame_before_row, mask: np.ndarray) -> dict:
+    """Truth of the pair (frame k, k+1): logs removed, the injected fault, IoU of ``mask`` with the true
+    visible mask of the removed log(s) in frame k. Without truth: -1, "", NaN."""
+    objs = truth.all_objects(frame_before_row)
+    if objs is None:
+        return dict(truth_removed=-1, truth_fault="", truth_iou=np.nan)
+    k = int(_get(frame_before_row, "frame"))
+    removed = objs[(objs["frame"] == k) & (objs["removal_frame"] == k + 1)]["log_id"].to_numpy()
+    steps = truth.steps(frame_before_row)
+    fault = str(steps.loc[k + 1, "fault"]) if steps is not None and k + 1 in steps.index else ""
+    iou = np.nan
+    seg = truth.seg(frame_before_row)
+    if seg is not None:
+        true = np.isin(seg, removed) if len(removed) else np.zeros(seg.shape, bool)
+        m = mask > 0
+        union = np.count_nonzero(true | m)
+        iou = float(np.count_nonzero(true & m) / union) if union else np.nan
+    return dict(truth_removed=int(len(removed)), truth_fault=fault, truth_iou=iou)

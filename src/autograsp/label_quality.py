@@ -1,0 +1,52 @@
+"""Label-quality metrics (reports/labels.json), measured against simulation truth where there is some."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from autograsp import rect as R
+from autograsp.config import ValidityParams
+from autograsp.io.truth import TruthCache
+from autograsp.qa import fault_scores
+from autograsp.validity import RULES, validity_of
+
+
+def label_validity(grasps: pd.DataFrame, frames: pd.DataFrame, root, validity: ValidityParams) -> pd.DataFrame:
+    """Validity (:func:`autograsp.validity.grasp_validity`) of every rectangle of ``grasps`` (columns split,
+    sequence, frame, x..h) whose frame has truth; the rectangles with the validity columns added. Frames
+    without truth (real recordings) are left out."""
+    truth = TruthCache(root)
+    fr = frames.set_index(["split", "sequence", "frame"])
+    out = []
+    for (split, seq, frame), g in grasps.groupby(["split", "sequence", "frame"], sort=True):
+        f = fr.loc[(split, seq, frame)].copy()
+        f["frame"] = frame
+        if not truth.has_truth(f):
+            continue
+        v = validity_of(R.from_frame(g), truth.seg(f), truth.objects(f), f["fx"], validity)
+        out.append(pd.concat([g.reset_index(drop=True), v], axis=1))
+    return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
+
+
+def labels_metrics(pairs, qa, grasps, manual, frames, root, validity: ValidityParams, bad_iou: float) -> dict:
+    """reports/labels.json: pairs kept, mask IoU with the truth (median, 10th percentile), the auto labels'
+    valid rate and failure shares, the manual labels' valid rate, QA recall/false rejects on faults."""
+    kept = pairs.merge(qa, on="pair_id")
+    kept = kept[kept["keep"]]
+    iou = kept["truth_iou"].dropna()
+    auto = grasps[grasps["pair_id"].isin(kept["pair_id"])]
+    va = label_validity(auto, frames, root, validity)
+    m = {
+        "pairs": int(len(pairs)), "kept": int(len(kept)), "method": str(pairs["method"].iloc[0]) if len(pairs) else "",
+        "mask_iou_median": float(iou.median()) if len(iou) else float("nan"),
+        "mask_iou_p10": float(iou.quantile(0.10)) if len(iou) else float("nan"),
+        "auto_rects": int(len(auto)),
+        "label_valid_rate": float(va["valid"].mean()) if len(va) else float("nan"),
+        "label_fail_share": {k: float((va["fail"] == k).mean()) for k in RULES} if len(va) else {},
+    }
+    if len(manual):
+        man = manual[manual["split"] == "train"]
+        vm = label_validity(man, frames, root, validity)
+        m["manual_label_valid_rate"] = float(vm["valid"].mean()) if len(vm) else float("nan")
+    m.update(fault_scores(pairs, qa, bad_iou))
+    return m
