@@ -6,6 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
+
+# property tests draw the same examples every run: a red CI is reproducible, never a lucky draw
+settings.register_profile("deterministic", derandomize=True, deadline=None)
+settings.load_profile("deterministic")
 
 from autograsp.sim.record import SimConfig, simulate_sequence
 

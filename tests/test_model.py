@@ -34,7 +34,7 @@ def test_a_few_training_steps_lower_the_loss(tmp_path):
     cfg = DetectorConfig(**SMALL)
     s = train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, out_path=tmp_path / "d.pt",
               progress=False, log=lambda *_: None)
-    ck = torch.load(tmp_path / "d.pt", weights_only=False)
+    ck = torch.load(tmp_path / "d.pt", weights_only=True)
     losses = ck["losses"]
     assert len(losses) == 30
     assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5])
@@ -68,7 +68,7 @@ def test_resume_continues_from_the_checkpoint(tmp_path):
     train(_tiny_table(), cfg, "auto", iterations=5, batch_size=2, **kw)
     s = train(_tiny_table(), cfg, "auto", iterations=8, batch_size=2, **kw)
     assert s["steps"] == 3
-    assert len(torch.load(tmp_path / "d.pt", weights_only=False)["losses"]) == 8
+    assert len(torch.load(tmp_path / "d.pt", weights_only=True)["losses"]) == 8
 
 
 def test_grasp_3d_on_a_plane_with_known_intrinsics():

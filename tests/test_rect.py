@@ -5,6 +5,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from autograsp import rect as R
+from autograsp.io.labelformats import read_cornell, write_cornell
 
 rect_st = st.tuples(
     st.floats(0, 600), st.floats(0, 400), st.floats(-90, 89.999), st.floats(2, 60), st.floats(2, 120)
@@ -34,8 +35,8 @@ def test_wrap_angle():
 
 def test_cornell_round_trip(tmp_path):
     rects = np.array([[100.5, 80.25, 30.0, 12.0, 44.0], [10, 20, -89.5, 8, 30]])
-    R.write_cornell(tmp_path / "a.txt", rects)
-    back = R.read_cornell(tmp_path / "a.txt")
+    write_cornell(tmp_path / "a.txt", rects)
+    back = read_cornell(tmp_path / "a.txt")
     assert np.allclose(back[:, [0, 1, 3, 4]], rects[:, [0, 1, 3, 4]], atol=2e-3)
     assert np.all(R.angle_diff(back[:, 2], rects[:, 2]) < 1e-2)
 
@@ -46,7 +47,7 @@ def test_cornell_reader_skips_nan_and_accepts_tabs(tmp_path):
     lines = [f"{x}\t{y}" for x, y in good] + ["NaN NaN", "1 2", "3 4", "5 6"]
     f.write_text("\n".join(lines) + "\n")
     with pytest.warns(UserWarning, match="NaN"):
-        r = R.read_cornell(f)
+        r = read_cornell(f)
     assert r.shape == (1, 5) and np.allclose(r[0, [0, 1, 3, 4]], [50, 50, 10, 20])
 
 
@@ -54,7 +55,7 @@ def test_cornell_reader_names_file_on_garbage(tmp_path):
     f = tmp_path / "bad.txt"
     f.write_text("1 2\nhello world\n")
     with pytest.raises(ValueError, match="bad.txt:2"):
-        R.read_cornell(f)
+        read_cornell(f)
 
 
 @given(st.floats(-90, 89.999), st.sampled_from([18, 19]))

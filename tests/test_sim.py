@@ -5,6 +5,7 @@ import pandas as pd
 import pytest
 
 from autograsp import rect as R
+from autograsp.io.labelformats import read_cornell
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.sim.record import simulate_sequence
 from autograsp.sim.sensor import NoiseModel, apply_noise
@@ -62,7 +63,7 @@ def test_manual_labels_sit_on_the_next_removed_log(sim_raw):
     seq = sim_raw / "train/pile00"
     obj = pd.read_parquet(seq / "truth/objects.parquet")
     for k in range(obj["frame"].max() + 1):
-        rects = R.read_cornell(seq / f"labels_manual/{k:04d}.txt")
+        rects = read_cornell(seq / f"labels_manual/{k:04d}.txt")
         seg = cv2.imread(str(seq / f"truth/seg/{k:04d}.png"), cv2.IMREAD_UNCHANGED)
         nxt = obj[(obj.frame == k) & (obj.removal_frame == k + 1)]["log_id"].tolist()
         assert len(rects) > 0

@@ -74,7 +74,7 @@ def import_bag_cmd(
 
 @import_app.command("labels")
 def import_labels_cmd(
-    src: list[Path] = typer.Argument(..., help="label file(s), or one folder of *.txt; frame = first number in the name"),
+    src: list[Path] = typer.Argument(..., help="label file(s) or one folder of *.txt; frame = first number in name"),
     fmt: str = typer.Option(..., "--format", help="cornell | jacquard"),
     into: Path = typer.Option(..., "--into", help="the recording <raw_dir>/<split>/<seq> to label"),
     force: bool = typer.Option(False, "--force", help="overwrite existing labels_manual files of those frames"),
@@ -184,6 +184,43 @@ def label(
     for r in qa.itertuples():
         typer.echo(f"{r.pair_id}: {'kept' if r.keep else 'REJECTED ' + r.reasons}, {n_by_pair.get(r.pair_id, 0)} "
                    "rectangles")
+
+
+@app.command()
+def calibrate(
+    recording: Path = typer.Argument(..., help="a sequence folder <split>/<seq>/ or a raw_dir holding them"),
+    out: Optional[Path] = typer.Option(None, "--out", help="write the suggested diff.*/qa.* params here (YAML)"),
+    k: float = typer.Option(4.0, help="diff.k: standard deviations of the pair difference's noise that count as a change"),
+    min_change_m: float = typer.Option(0.02, help="smallest depth change a removal causes (lowest object), m"),
+    max_frames: Optional[int] = typer.Option(None, help="use only the first frames of each sequence"),
+):
+    """Measure the depth sensor from the recording itself (noise curve, quantum, holes, flicker, camera
+    motion), print a verdict per check and suggest diff.*/qa.* params. Use it on a new camera or data set
+    before labelling, and when QA rejects most clean pairs."""
+    import yaml
+
+    from autograsp.calibrate import calibrate_recording, pooled_snippet, write_snippet
+    from autograsp.io.images import BadInput
+
+    try:
+        cals = calibrate_recording(recording, k, min_change_m, max_frames)
+    except (BadInput, ValueError) as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2)
+    worst = "ok"
+    for name, cal in cals.items():
+        typer.echo(f"{name}:")
+        typer.echo(cal.report())
+        for c in cal.checks:
+            worst = max(worst, c.verdict, key=("ok", "warn", "bad").index)
+    snippet = pooled_snippet(cals)
+    text = yaml.safe_dump(snippet, sort_keys=False)
+    if out is not None:
+        write_snippet(out, snippet, f"autograsp calibrate {recording} (k={k:g}, min_change_m={min_change_m:g})")
+        typer.echo(f"wrote {out}")
+    else:
+        typer.echo("suggested params:\n" + text.rstrip())
+    typer.echo(f"verdict: {worst}")
 
 
 @app.command()

@@ -1,9 +1,12 @@
-"""Objective validity of a grasp candidate against simulation truth (DESIGN.md section 5).
+"""Objective validity of a grasp candidate against simulation truth (docs/design.md section 5).
 
 A candidate is valid when its centre lies on a log that no other log rests on, its closing axis is
 within ``max_angle_deg`` of the log's normal in the image, and its opening h is between ``min_open``
 and ``max_open`` times the log's apparent diameter at that point. The same function scores the auto
-labels (qa) and the detector's candidates (evaluate).
+labels (qa) and the detector's candidates (evaluate), with the one ``validity`` params block.
+
+The truth it reads (a frame's instance ids and its rows of ``truth/objects.parquet``) is loaded by
+:mod:`autograsp.io.truth`; this module only computes.
 """
 
 from __future__ import annotations
@@ -18,7 +21,23 @@ RULES = ("off_log", "log_covered", "angle", "too_small", "too_big")
 
 def apparent_diameter_px(log: pd.Series, x: float, y: float, fx: float) -> float:
     """Apparent diameter (px) of a log at image point (x, y): radius and depth interpolated along the
-    projected axis at the point's position on it."""
+    projected axis at the point's position on it.
+
+    Parameters
+    ----------
+    log : pandas.Series
+        One row of ``truth/objects.parquet``: ``u0_px, v0_px, u1_px, v1_px`` (projected axis end points,
+        px), ``z0_cam_m, z1_cam_m`` (their camera depths, m), ``radius0_m, radius1_m`` (end radii, m).
+    x, y : float
+        The image point, px; projected onto the axis and clamped to its ends.
+    fx : float
+        Focal length, px.
+
+    Returns
+    -------
+    float
+        ``2 r fx / z`` px, with r and z linearly interpolated at the point's position along the axis.
+    """
     p0 = np.array([log["u0_px"], log["v0_px"]])
     p1 = np.array([log["u1_px"], log["v1_px"]])
     d = p1 - p0
@@ -34,16 +53,27 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
 
     Parameters
     ----------
-    rects : (N, 5) ``x, y, theta, w, h`` (px, degrees).
-    seg : (H, W) uint16 instance ids of the frame, 0 = ground.
-    objects : that frame's rows of truth/objects.parquet.
-    fx : focal length, px.
-    max_angle_deg, min_open, max_open : the ``validity`` params.
+    rects : array_like, (N, 5)
+        ``x, y, theta, w, h`` (px, degrees), in the frame's own pixels.
+    seg : (H, W) uint16 ndarray
+        Instance ids of the frame, 0 = ground (``truth/seg/NNNN.png``).
+    objects : pandas.DataFrame
+        That frame's rows of ``truth/objects.parquet`` (``log_id``, ``free``, ``axis_angle_deg`` and the
+        columns :func:`apparent_diameter_px` reads).
+    fx : float
+        Focal length, px.
+    max_angle_deg : float
+        Largest angle (degrees) between the closing axis and the log's normal (``validity.max_angle_deg``).
+    min_open, max_open : float
+        Bounds of h / apparent diameter (``validity.min_open``, ``validity.max_open``), inclusive.
 
     Returns
     -------
-    DataFrame of N rows: log_id under the centre (0 = none), angle_err_deg, open_ratio (h / apparent
-    diameter), valid (bool), fail (the first rule of :data:`RULES` broken, '' when valid).
+    pandas.DataFrame
+        N rows in the order of ``rects``: ``log_id`` (int, the log under the rounded centre, 0 = none),
+        ``angle_err_deg`` (float, degrees in [0, 90], NaN off a log), ``open_ratio`` (float, h over the
+        apparent diameter, NaN off a log), ``fail`` (str, the first rule of :data:`RULES` broken, '' when
+        valid), ``valid`` (bool).
     """
     r = R.as_rects(rects)
     by_id = objects.set_index("log_id")
@@ -73,5 +103,18 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
 
 
 def validity_of(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, p) -> pd.DataFrame:
-    """:func:`grasp_validity` with the ``validity`` params ``p`` (:class:`autograsp.config.ValidityParams`)."""
+    """:func:`grasp_validity` with the ``validity`` params ``p`` (:class:`autograsp.config.ValidityParams`).
+
+    Parameters
+    ----------
+    rects, seg, objects, fx
+        As in :func:`grasp_validity`.
+    p : autograsp.config.ValidityParams
+        ``max_angle_deg``, ``min_open``, ``max_open``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        As :func:`grasp_validity`.
+    """
     return grasp_validity(rects, seg, objects, fx, p.max_angle_deg, p.min_open, p.max_open)

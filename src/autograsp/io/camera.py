@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import math
+import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -41,31 +43,88 @@ class Camera:
         return d
 
 
+INTEGER_FIELDS = ("width", "height")
+
+
+def _number(path: Path, d: dict, key: str) -> float:
+    """``d[key]`` as a finite float; a boolean, a string, NaN or infinity raises BadInput naming the field."""
+    v = d[key]
+    # bool is a subclass of int: `true` would silently become 1
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise BadInput(f"{path}: field {key} must be a number, found a JSON {_json_kind(v)} ({json.dumps(v)})")
+    if not math.isfinite(v):
+        raise BadInput(f"{path}: field {key} must be a finite number, found {v!r}")
+    if key in INTEGER_FIELDS and float(v) != int(v):
+        raise BadInput(f"{path}: field {key} must be a whole number of pixels, found {v!r}")
+    return float(v)
+
+
 def read_camera(path) -> Camera:
+    """Read and check a camera.json (DESIGN.md section 3).
+
+    Parameters
+    ----------
+    path : str or Path
+        The camera.json: a UTF-8 JSON object with numbers ``width``, ``height`` (px, whole), ``fx``, ``fy``,
+        ``cx``, ``cy`` (px) and ``depth_scale_m`` (metres per depth unit), optional ``T_world_camera``.
+
+    Returns
+    -------
+    Camera
+
+    Raises
+    ------
+    BadInput
+        Missing or unreadable file, not UTF-8, not JSON, not a JSON object, a missing field, or a field that
+        is not a finite number (booleans, strings, NaN and infinity are refused), or a non-positive width,
+        height, fx, fy or depth_scale_m. The message names the file and the field.
+    """
     path = Path(path)
     if not path.is_file():
-        raise BadInput(f"{path}: missing camera.json")
+        what = "dangling symlink or unreadable" if path.is_symlink() else "missing"
+        raise BadInput(f"{path}: {what} camera.json")
     try:
-        d = json.loads(path.read_text())
+        text = path.read_bytes().decode("utf-8")
+    except OSError as e:
+        raise BadInput(f"{path}: cannot read ({e.strerror or e})") from e
+    except UnicodeDecodeError as e:
+        raise BadInput(f"{path}: not UTF-8 text (byte {e.start}: {e.reason})") from e
+    try:
+        d = json.loads(text)
     except json.JSONDecodeError as e:
         raise BadInput(f"{path}: not valid JSON ({e})") from e
+    if not isinstance(d, dict):
+        raise BadInput(f"{path}: not a JSON object (found a JSON {_json_kind(d)})")
     missing = [k for k in REQUIRED if k not in d]
     if missing:
         raise BadInput(f"{path}: missing field(s) {', '.join(missing)}")
-    try:
-        cam = Camera(
-            width=int(d["width"]), height=int(d["height"]), fx=float(d["fx"]), fy=float(d["fy"]),
-            cx=float(d["cx"]), cy=float(d["cy"]), depth_scale_m=float(d["depth_scale_m"]),
-            T_world_camera=d.get("T_world_camera"),
-        )
-    except (TypeError, ValueError) as e:
-        raise BadInput(f"{path}: bad value ({e})") from e
-    if cam.fx <= 0 or cam.fy <= 0 or cam.depth_scale_m <= 0 or cam.width <= 0 or cam.height <= 0:
-        raise BadInput(f"{path}: fx, fy, width, height and depth_scale_m must be positive")
+    v = {k: _number(path, d, k) for k in REQUIRED}
+    T = d.get("T_world_camera")
+    if T is not None:
+        try:
+            ok = np.asarray(T, dtype=float).shape == (4, 4) and bool(np.isfinite(np.asarray(T, float)).all())
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise BadInput(f"{path}: field T_world_camera must be a 4x4 array of finite numbers")
+    cam = Camera(width=int(v["width"]), height=int(v["height"]), fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"],
+                 depth_scale_m=v["depth_scale_m"], T_world_camera=T)
+    bad = [k for k in ("width", "height", "fx", "fy", "depth_scale_m") if v[k] <= 0]
+    if bad:
+        raise BadInput(f"{path}: field(s) {', '.join(bad)} must be positive, found "
+                       f"{', '.join(f'{k}={v[k]:g}' for k in bad)}")
     return cam
+
+
+def _json_kind(v) -> str:
+    return {list: "array", str: "string", bool: "boolean", int: "number", float: "number",
+            type(None): "null"}.get(type(v), type(v).__name__)
 
 
 def write_camera(path, cam: Camera) -> None:
     path = Path(path)
+    """Write ``cam`` as camera.json, atomically (a temporary file in the same folder, then os.replace)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(cam.to_dict(), indent=2) + "\n")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(cam.to_dict(), indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)

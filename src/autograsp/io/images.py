@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import errno
+import os
+from dataclasses import dataclass
 from pathlib import Path
 
 import cv2
@@ -12,9 +15,65 @@ class BadInput(ValueError):
     """An input file that cannot be used; the message names the file and the reason."""
 
 
+#: PNG colour types (IHDR byte 25) and what they hold.
+PNG_COLOUR_TYPES = {0: "greyscale", 2: "RGB", 3: "palette", 4: "greyscale+alpha", 6: "RGBA"}
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@dataclass(frozen=True)
+class PngHeader:
+    """A PNG's IHDR: size (px), bits per sample and colour type (see ``PNG_COLOUR_TYPES``)."""
+
+    width: int
+    height: int
+    bit_depth: int
+    colour_type: int
+
+    def describe(self) -> str:
+        """E.g. ``16-bit RGB``."""
+        return f"{self.bit_depth}-bit {PNG_COLOUR_TYPES.get(self.colour_type, f'colour type {self.colour_type}')}"
+
+
+def _missing(path: Path, what: str) -> BadInput:
+    if path.is_symlink():
+        try:
+            path.resolve(strict=True)
+        except RuntimeError:  # Python < 3.13 reports a loop this way
+            return BadInput(f"{path}: {what} is a symlink loop")
+        except OSError as e:
+            if e.errno == errno.ELOOP:
+                return BadInput(f"{path}: {what} is a symlink loop")
+            return BadInput(f"{path}: {what} is a dangling symlink (target {os.readlink(path)} does not exist)")
+    if path.exists():
+        return BadInput(f"{path}: {what} is not a regular file")
+    return BadInput(f"{path}: missing {what}")
+
+
+def png_header(path, what: str = "image") -> PngHeader:
+    """Read a PNG's IHDR without decoding the image.
+
+    Raises
+    ------
+    BadInput
+        Missing file, dangling symlink, symlink loop, unreadable file, or not a PNG; the message names the
+        file and the reason.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise _missing(path, what)
+    try:
+        with open(path, "rb") as f:
+            head = f.read(33)
+    except OSError as e:
+        raise BadInput(f"{path}: cannot read {what} ({e.strerror or e})") from e
+    if len(head) < 33 or head[:8] != _PNG_SIGNATURE or head[12:16] != b"IHDR":
+        raise BadInput(f"{path}: {what} is not a PNG (bad signature or header)")
+    return PngHeader(int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big"), head[24], head[25])
+
+
 def _read(path: Path, what: str) -> np.ndarray:
     if not path.is_file():
-        raise BadInput(f"{path}: missing {what} frame")
+        raise _missing(path, f"{what} frame")
     img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if img is None:
         raise BadInput(f"{path}: unreadable or corrupt PNG")
@@ -22,17 +81,24 @@ def _read(path: Path, what: str) -> np.ndarray:
 
 
 def read_rgb(path) -> np.ndarray:
-    """Read an 8-bit RGB PNG as (H, W, 3) uint8 in RGB order."""
+    """Read an 8-bit colour (or greyscale) image as (H, W, 3) uint8 in RGB order.
+
+    Greyscale is replicated to 3 channels and an alpha channel dropped; 16-bit images are refused (BadInput
+    naming the file and the bit depth found), as are images of another channel count.
+    """
     path = Path(path)
     img = _read(path, "RGB")
     if img.dtype != np.uint8:
-        raise BadInput(f"{path}: RGB frame has dtype {img.dtype}, expected 8-bit")
+        bits = 8 * img.dtype.itemsize
+        raise BadInput(f"{path}: RGB frame is {bits}-bit ({img.dtype}), expected 8-bit")
     if img.ndim == 2:
         img = cv2.cvtColor(img, cv2.COLOR_GRAY2RGB)
     elif img.shape[2] == 4:
         img = cv2.cvtColor(img, cv2.COLOR_BGRA2RGB)
-    else:
+    elif img.shape[2] == 3:
         img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    else:
+        raise BadInput(f"{path}: RGB frame has {img.shape[2]} channels, expected 3")
     return img
 
 
@@ -62,11 +128,19 @@ def write_rgb(path, rgb: np.ndarray) -> None:
 
 
 def write_png(path, img: np.ndarray, compression: int = 3) -> None:
-    """Write a PNG deterministically (fixed compression level), creating folders as needed."""
+    """Write a PNG deterministically (fixed compression level), creating folders as needed, atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    if not cv2.imwrite(str(path), img, [cv2.IMWRITE_PNG_COMPRESSION, compression]):
-        raise OSError(f"{path}: could not write PNG")
+    # atomic: a reader never sees half a PNG, an interrupted write leaves the old file in place
+    ok, buf = cv2.imencode(path.suffix or ".png", img, [cv2.IMWRITE_PNG_COMPRESSION, compression])
+    if not ok:
+        raise OSError(f"{path}: could not encode the image")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_bytes(buf.tobytes())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def encode_png(img: np.ndarray) -> bytes:

@@ -1,58 +1,258 @@
-"""Bring frames of another layout into the recording layout of DESIGN.md section 3."""
+"""Bring frames of another layout into the recording layout of DESIGN.md section 3.
+
+Everything written here is all-or-nothing: :func:`staged_dir` builds the output in a temporary sibling
+folder and swaps it in at the end, so a failure midway leaves no partial folder and keeps the old one;
+:func:`write_text_atomic` does the same for one file.
+"""
 
 from __future__ import annotations
 
 import glob as _glob
+import math
+import os
+import re
+import shutil
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Iterator
 
 import numpy as np
 
 from autograsp.io.camera import Camera, write_camera
 from autograsp.io.images import BadInput, read_depth_raw, read_rgb, write_png, write_rgb
 
+SORTS = ("name", "mtime")
+
+_DIGITS = re.compile(r"(\d+)")
+
+
+# --- atomic writes -------------------------------------------------------------------------------
+
+
+def write_text_atomic(path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path`` via a temporary file in the same folder and ``os.replace``.
+
+    Readers never see a half-written file; on failure the old file (if any) is untouched. Creates the
+    parent folders.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _is_nonempty_dir(p: Path) -> bool:
+    return p.is_dir() and any(p.iterdir())
+
+
+@contextmanager
+def staged_dir(out, force: bool) -> Iterator[Path]:
+    """Yield a fresh temporary sibling of folder ``out``; on success it replaces ``out``.
+
+    Parameters
+    ----------
+    out : path-like
+        The folder to (re)create.
+    force : bool
+        Replace ``out`` if it exists and is not empty; otherwise that case raises :class:`BadInput`
+        before anything is written.
+
+    Notes
+    -----
+    On an exception inside the ``with`` block the temporary folder is removed and ``out`` is left as it
+    was. The swap is two renames (old aside, new in), so another process could briefly see ``out``
+    missing, never half-written.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"{out}: exists and is not a folder")
+    if _is_nonempty_dir(out) and not force:
+        raise BadInput(f"{out}: folder is not empty; use --force (force=True) to replace it")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".tmp", dir=out.parent))
+    try:
+        yield tmp
+        os.chmod(tmp, 0o755)
+        old = None
+        if out.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".old", dir=out.parent))
+            try:
+                os.replace(out, old)  # onto the empty placeholder: allowed for directories on POSIX
+            except BaseException:
+                old.rmdir()
+                raise
+        try:
+            os.replace(tmp, out)
+        except BaseException:
+            if old is not None:
+                os.replace(old, out)
+            raise
+        if old is not None:
+            shutil.rmtree(old)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+# --- checks --------------------------------------------------------------------------------------
+
+
+def check_depth_scale(depth_scale_m: float) -> float:
+    """Return ``depth_scale_m`` (metres per depth unit) as float; raise BadInput unless finite and > 0."""
+    try:
+        s = float(depth_scale_m)
+    except (TypeError, ValueError) as e:
+        raise BadInput(f"depth scale: not a number ({depth_scale_m!r})") from e
+    if not math.isfinite(s) or s <= 0:
+        raise BadInput(f"depth scale: must be a finite number of metres per unit > 0, got {depth_scale_m!r}")
+    return s
+
+
+def check_intrinsics(fx: float, fy: float, cx: float, cy: float, where: str) -> tuple[float, float, float, float]:
+    """Validate pinhole intrinsics in pixels; return them as floats.
+
+    Parameters
+    ----------
+    fx, fy : float
+        Focal lengths, px; must be finite and > 0.
+    cx, cy : float
+        Principal point, px; must be finite.
+    where : str
+        Where the values came from (a file name, ``"--fx/--fy/--cx/--cy"``), put in the message.
+
+    Raises
+    ------
+    BadInput
+        Naming ``where``, the offending value and the reason.
+    """
+    vals = {}
+    for name, v in (("fx", fx), ("fy", fy), ("cx", cx), ("cy", cy)):
+        try:
+            vals[name] = float(v)
+        except (TypeError, ValueError) as e:
+            raise BadInput(f"{where}: {name} is not a number ({v!r})") from e
+        if not math.isfinite(vals[name]):
+            raise BadInput(f"{where}: {name} must be finite, got {v!r}")
+    for name in ("fx", "fy"):
+        if vals[name] <= 0:
+            raise BadInput(f"{where}: {name} must be > 0 pixels, got {vals[name]!r}")
+    return vals["fx"], vals["fy"], vals["cx"], vals["cy"]
+
 
 def read_intrinsics_txt(path) -> tuple[float, float, float, float]:
-    """A 3x3 K matrix as whitespace-separated text -> (fx, fy, cx, cy) in pixels."""
+    """A 3x3 K matrix as whitespace-separated text -> (fx, fy, cx, cy) in pixels.
+
+    Raises BadInput naming the file when it is not 9 numbers, has NaN/Inf entries, non-positive fx/fy,
+    or a last row other than ``0 0 1``.
+    """
     try:
-        K = np.loadtxt(path, dtype=np.float64).reshape(3, 3)
+        K = np.loadtxt(path, dtype=np.float64, ndmin=2)
+        K = K.reshape(3, 3)
     except (ValueError, OSError) as e:
         raise BadInput(f"{path}: expected a 3x3 intrinsics matrix ({e})") from e
-    return float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2])
+    if not np.isfinite(K).all():
+        raise BadInput(f"{path}: intrinsics contain NaN or Inf")
+    if not np.allclose(K[2], [0.0, 0.0, 1.0]):
+        raise BadInput(f"{path}: last row of K must be 0 0 1, got {K[2].tolist()}")
+    return check_intrinsics(K[0, 0], K[1, 1], K[0, 2], K[1, 2], str(path))
+
+
+# --- finding and ordering frames -----------------------------------------------------------------
+
+
+def natural_key(name: str) -> tuple:
+    """Sort key that orders digit runs by value: ``frame2`` before ``frame10``.
+
+    >>> sorted(["f10.png", "f2.png", "f1.png"], key=natural_key)
+    ['f1.png', 'f2.png', 'f10.png']
+    """
+    parts = tuple(int(t) if t.isdigit() else t.lower() for t in _DIGITS.split(name))
+    return parts, name  # the name breaks ties ("f01" vs "f1") so the order is total
 
 
 def expand_globs(src, patterns: list[str], sort: str = "name") -> list[Path]:
-    """Files matching the patterns under ``src``, in pattern order; within a pattern sorted by name
-    (``sort="name"``) or by modification time (``sort="mtime"``)."""
-    out = []
+    """Files matching the patterns under ``src``, in pattern order.
+
+    Within one pattern the matches are sorted by their path relative to ``src`` in natural order
+    (``sort="name"``: ``2`` before ``10``) or by modification time (``sort="mtime"``, ties broken by
+    name). A file matched twice raises BadInput (it would be imported as two frames).
+    """
+    if sort not in SORTS:
+        raise BadInput(f"sort must be one of {', '.join(SORTS)}, got {sort!r}")
+    src = Path(src)
+    out: list[Path] = []
+    seen: dict[Path, str] = {}
     for pat in patterns:
-        hits = [Path(p) for p in _glob.glob(str(Path(src) / pat))]
-        hits.sort(key=(lambda p: p.stat().st_mtime) if sort == "mtime" else (lambda p: p.name))
+        hits = [Path(p) for p in _glob.glob(str(src / pat)) if Path(p).is_file()]
+        by_name = lambda p: natural_key(str(p.relative_to(src)))  # noqa: E731
+        if sort == "mtime":
+            hits.sort(key=lambda p: (p.stat().st_mtime_ns, by_name(p)))
+        else:
+            hits.sort(key=by_name)
+        for p in hits:
+            if p in seen:
+                raise BadInput(f"{p}: matched by both {seen[p]!r} and {pat!r}")
+            seen[p] = pat
         out += hits
     return out
 
 
+# --- import --------------------------------------------------------------------------------------
+
+
 def import_frames(rgb_files: list[Path], depth_files: list[Path], out_seq_dir, camera: Camera,
-                  depth_scale_m: float) -> int:
+                  depth_scale_m: float, force: bool = False) -> int:
     """Write ``rgb/NNNN.png``, ``depth/NNNN.png`` (uint16, unchanged values) and ``camera.json``.
 
-    Frames are numbered in the given order (frame 0 = the full pile). Returns the number of frames.
+    Parameters
+    ----------
+    rgb_files, depth_files : list of Path
+        The frames in order (frame 0 = the full pile); same length, pairwise the same size.
+    out_seq_dir : path-like
+        The sequence folder to write, ``<raw_dir>/<split>/<seq>``.
+    camera : Camera
+        Intrinsics (fx, fy, cx, cy in px); its width/height are replaced by the frames' size.
+    depth_scale_m : float
+        Metres per depth unit, finite and > 0.
+    force : bool
+        Replace ``out_seq_dir`` if it is not empty (else BadInput).
+
+    Returns
+    -------
+    int
+        The number of frames written.
+
+    Notes
+    -----
+    Everything is checked and written into a temporary sibling folder that replaces ``out_seq_dir``
+    only at the end: a bad frame midway leaves no partial folder and keeps the old one.
     """
+    scale = check_depth_scale(depth_scale_m)
+    fx, fy, cx, cy = check_intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, "camera intrinsics")
     if not rgb_files:
         raise BadInput("no RGB frame matched")
     if len(rgb_files) != len(depth_files):
         raise BadInput(f"{len(rgb_files)} RGB frames but {len(depth_files)} depth frames")
-    out = Path(out_seq_dir)
     size = None
-    for k, (rp, dp) in enumerate(zip(rgb_files, depth_files)):
-        rgb = read_rgb(rp)
-        d = read_depth_raw(dp)
-        if rgb.shape[:2] != d.shape:
-            raise BadInput(f"{dp}: size {d.shape[::-1]} differs from {rp} {rgb.shape[1::-1]}")
-        if size is not None and d.shape != size:
-            raise BadInput(f"{dp}: size {d.shape[::-1]} differs from the first frame's {size[::-1]}")
-        size = d.shape
-        write_rgb(out / "rgb" / f"{k:04d}.png", rgb)
-        write_png(out / "depth" / f"{k:04d}.png", d)
-    h, w = size
-    write_camera(out / "camera.json", Camera(w, h, camera.fx, camera.fy, camera.cx, camera.cy, depth_scale_m))
+    with staged_dir(out_seq_dir, force) as out:
+        for k, (rp, dp) in enumerate(zip(rgb_files, depth_files)):
+            rgb = read_rgb(rp)
+            d = read_depth_raw(dp)
+            if rgb.shape[:2] != d.shape:
+                raise BadInput(f"{dp}: size {d.shape[::-1]} differs from {rp} {rgb.shape[1::-1]}")
+            if size is not None and d.shape != size:
+                raise BadInput(f"{dp}: size {d.shape[::-1]} differs from the first frame's {size[::-1]}")
+            size = d.shape
+            write_rgb(out / "rgb" / f"{k:04d}.png", rgb)
+            write_png(out / "depth" / f"{k:04d}.png", d)
+        h, w = size
+        write_camera(out / "camera.json", Camera(w, h, fx, fy, cx, cy, scale))
     return len(rgb_files)

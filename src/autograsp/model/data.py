@@ -11,21 +11,22 @@ from autograsp.io.images import decode_png
 
 
 def image_tensor(rgb: np.ndarray, depth_raw: np.ndarray | None, mode: str) -> torch.Tensor:
-    """(H, W, 3) uint8 RGB (+ uint16 depth for ``rgd``) -> (3, H, W) float in [0, 1].
+    """(H, W, 3) uint8 RGB (+ (H, W) uint16 depth for ``rgd``) -> (3, H, W) float32 in [0, 1].
 
-    RGD (Chu et al.): the blue channel replaced by depth, min-max normalised over valid readings.
+    RGD (Chu et al.): the blue channel replaced by depth, min-max normalised over valid readings (the 1st
+    and 99th percentiles of the non-zero values, in the depth's own units; 0 stays 0 = no reading).
     """
-    x = rgb.astype(np.float32) / 255.0
+    x = rgb.astype(np.float32) / np.float32(255.0)
     if mode == "rgd":
         if depth_raw is None or depth_raw.size == 0:
             raise ValueError("model.input=rgd needs depth; run augment with augment.with_depth: true")
         d = depth_raw.astype(np.float32)
         v = d[d > 0]
         if len(v):
-            lo, hi = np.percentile(v, [1, 99])
-            d = np.where(d > 0, np.clip((d - lo) / max(hi - lo, 1.0), 0, 1), 0)
+            lo, hi = (float(q) for q in np.percentile(v, [1, 99]))
+            d = np.where(d > 0, np.clip((d - lo) / max(hi - lo, 1.0), 0, 1), 0).astype(np.float32)
         x = np.dstack([x[..., 0], x[..., 1], d])
-    return torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1)))
+    return torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1), dtype=np.float32))
 
 
 def targets(rects, bins: int) -> dict:

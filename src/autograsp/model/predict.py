@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import pickle
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +13,7 @@ import torch
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
 from autograsp.io.camera import Camera
+from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
 from autograsp.model.detector import DetectorConfig, build_detector
 
@@ -34,17 +38,140 @@ def grasp_3d(g: np.ndarray, depth_m: np.ndarray, cam: Camera, win: int = 3) -> d
     return {"center_m": cam.backproject(x, y, z).tolist(), "axis": (axis / opening).tolist(), "opening_m": opening}
 
 
+def _weights_only_reason(e: Exception) -> str:
+    """The line of torch's weights-only refusal that says what was refused."""
+    lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
+    for ln in lines:
+        if "GLOBAL" in ln or "Unsupported" in ln:
+            return ln
+    return lines[-1] if lines else type(e).__name__
+
+
+def read_checkpoint(path) -> dict:
+    """Load a checkpoint written by ``model.train.save_checkpoint`` without running any code in it.
+
+    ``torch.load(weights_only=True)``: tensors, numbers, strings and plain containers only; a pickled model
+    or a crafted payload is refused before anything in it is called.
+
+    Returns
+    -------
+    dict
+        At least ``config`` (dict, DetectorConfig fields, optionally ``depth_scale_m``) and ``state_dict``.
+
+    Raises
+    ------
+    BadInput
+        Missing file, not a torch file, a file holding other Python objects, or one without ``config`` /
+        ``state_dict``; the message names the file and the reason.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise BadInput(f"{path}: missing model file")
+    with open(path, "rb") as f:
+        head = f.read(4)
+    # torch.save writes a zip archive; torch's legacy format is a pickle (protocol byte 0x80 first)
+    if not (head.startswith(b"PK\x03\x04") or head[:1] == b"\x80"):
+        raise BadInput(f"{path}: not a torch checkpoint ({'empty file' if not head else 'not a zip or pickle'})")
+    try:
+        with warnings.catch_warnings():  # torch's note on a pickle protocol it did not write: the refusal says it
+            warnings.filterwarnings("ignore", message="Detected pickle protocol", category=UserWarning)
+            ck = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as e:
+        raise BadInput(f"{path}: refused, not a plain autograsp checkpoint: it holds something other than "
+                       f"tensors and plain data, which is never unpickled ({_weights_only_reason(e)})") from e
+    except Exception as e:  # torch raises EOFError, KeyError, RuntimeError ... on files that are not its own
+        raise BadInput(f"{path}: not a torch checkpoint ({type(e).__name__}: {str(e)[:200] or 'empty file'})") from e
+    if not isinstance(ck, dict):
+        raise BadInput(f"{path}: not an autograsp checkpoint (holds a {type(ck).__name__}, expected a dict)")
+    missing = [k for k in ("config", "state_dict") if k not in ck]
+    if missing:
+        raise BadInput(f"{path}: not an autograsp checkpoint, missing key(s) {', '.join(missing)} "
+                       "(expected the dict written by model.train.save_checkpoint)")
+    if not isinstance(ck["config"], dict) or not isinstance(ck["state_dict"], dict):
+        raise BadInput(f"{path}: 'config' and 'state_dict' must be dicts")
+    return ck
+
+
+def depth_units(depth_m: np.ndarray, depth_scale_m: float) -> np.ndarray:
+    """Metres -> the uint16 units the network was trained on (value = round(metres / depth_scale_m)).
+
+    Parameters
+    ----------
+    depth_m : (H, W) float array
+        Depth in metres; 0, NaN and infinity mean no reading (-> 0).
+    depth_scale_m : float
+        Metres per unit of the training data's depth (the recordings' camera.json ``depth_scale_m``).
+
+    Returns
+    -------
+    (H, W) uint16, 0 = no reading, clipped to 65535.
+    """
+    d = np.asarray(depth_m, dtype=np.float64)
+    d = np.where(np.isfinite(d), d, 0.0)
+    if (d < 0).any():
+        raise BadInput(f"depth has negative values (min {d.min():.3g} m); expected metres, 0 = no reading")
+    return np.clip(np.round(d / depth_scale_m), 0, 65535).astype(np.uint16)
+
+
+def check_frame(rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
+                names: tuple[str, str, str] = ("the RGB image", "the depth image", "the camera")) -> None:
+    """Refuse an RGB / depth / camera triple that do not describe the same pixels.
+
+    ``rgb`` must be (H, W, 3) uint8; ``depth`` (H, W) (registered to it); ``camera`` W x H. ``names`` (RGB,
+    depth, camera: file names where known) go into the BadInput message with the sizes found.
+    """
+    n_rgb, n_depth, n_cam = names
+    rgb = np.asarray(rgb)
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise BadInput(f"{n_rgb}: expected (H, W, 3) uint8 RGB, got {rgb.dtype} {rgb.shape}")
+    H, W = rgb.shape[:2]
+    if depth is not None:
+        depth = np.asarray(depth)
+        if depth.ndim != 2 or depth.shape != (H, W):
+            size = f"{depth.shape[1]}x{depth.shape[0]}" if depth.ndim == 2 else f"shape {depth.shape}"
+            raise BadInput(f"{n_depth}: depth is {size} but {n_rgb} is {W}x{H} (depth must be registered to "
+                           "the RGB image, same size)")
+    if camera is not None and (camera.width, camera.height) != (W, H):
+        raise BadInput(f"{n_cam}: camera is {camera.width}x{camera.height} but {n_rgb} is {W}x{H}")
+
+
 class Detector:
-    def __init__(self, model, cfg: DetectorConfig, device="cpu"):
+    """A trained detector. ``cfg.depth_scale_m``: metres per unit of the depth it was trained on; rgd models
+    need it to convert the metres ``predict`` takes. ``load`` sets it to None for a checkpoint that does not
+    record it (older files), and rgd prediction is then refused rather than guessed."""
+
+    def __init__(self, model, cfg: DetectorConfig, device="cpu", source: str = "this detector"):
         self.model, self.cfg, self.device = model.eval(), cfg, torch.device(device)
+        self.source = source  # the checkpoint file, for messages
+
+    @property
+    def depth_scale_m(self) -> float | None:
+        return self.cfg.depth_scale_m
 
     @classmethod
     def load(cls, path, device: str = "cpu") -> "Detector":
-        ck = torch.load(Path(path), map_location=device, weights_only=False)
-        cfg = DetectorConfig.from_dict(ck["config"])
-        model = build_detector(cfg, pretrained=False, log=lambda *_: None)
-        model.load_state_dict(ck["state_dict"])
-        return cls(model.to(device), cfg, device)
+        """Load a checkpoint of ``model.train.save_checkpoint`` (see ``read_checkpoint``; raises BadInput)."""
+        path = Path(path)
+        ck = read_checkpoint(path)
+        conf = ck["config"]
+        if "depth_scale_m" in conf:
+            scale = conf["depth_scale_m"]
+            if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not np.isfinite(scale) \
+                    or scale <= 0:
+                raise BadInput(f"{path}: config depth_scale_m must be a positive number, found {scale!r}")
+        try:
+            cfg = DetectorConfig.from_dict(conf)
+            if "depth_scale_m" not in conf:  # unknown, not DetectorConfig's default
+                cfg = dataclasses.replace(cfg, depth_scale_m=None)
+            model = build_detector(cfg, pretrained=False, log=lambda *_: None)
+        except (TypeError, ValueError, KeyError) as e:
+            raise BadInput(f"{path}: config does not describe a detector ({type(e).__name__}: {e})") from e
+        try:
+            model.load_state_dict(ck["state_dict"])
+        except (RuntimeError, TypeError, ValueError) as e:
+            first = str(e).strip().splitlines()[:2]
+            raise BadInput(f"{path}: weights do not fit the config it names ({' '.join(first)[:300]})") from e
+        return cls(model.to(device), cfg, device, source=str(path))
 
     @torch.no_grad()
     def predict_resized(self, rgb: np.ndarray, depth_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -57,19 +184,45 @@ class Detector:
 
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3) -> list[dict]:
-        """Grasps on a full frame (H, W, 3 uint8 RGB). ``depth`` in metres, registered to rgb.
+        """Grasps on a full frame.
 
-        Each grasp: x, y (px), theta (deg, closing axis from +x toward +y), w, h (px), score, angle_class;
-        with depth and camera also center_m, axis (unit, camera frame) and opening_m.
+        Parameters
+        ----------
+        rgb : (H, W, 3) uint8
+            RGB image.
+        depth : (H, W) float, optional
+            Depth in metres registered to ``rgb`` (0 or NaN = no reading). Network input for ``rgd`` models
+            (converted with the checkpoint's ``depth_scale_m``); with ``camera`` also the 3-D fields.
+        camera : Camera, optional
+            Intrinsics of ``rgb`` (its width and height must be the image's); needs ``depth``.
+
+        Returns
+        -------
+        list of dict
+            Each grasp: x, y (px), theta (deg, closing axis from +x toward +y), w, h (px), score, angle_class;
+            with depth and camera also center_m, axis (unit, camera frame) and opening_m.
+
+        Raises
+        ------
+        BadInput
+            Sizes that differ (depth vs RGB, camera vs RGB), a camera without depth, an rgd model without
+            depth or without a known depth scale.
         """
+        check_frame(rgb, depth, camera)
+        if camera is not None and depth is None:
+            raise BadInput("a camera without depth: the 3-D fields need both")
         H, W = rgb.shape[:2]
         tf = centre_transform(W, H, self.cfg.size, self.cfg.crop_px)
         small = warp_image(rgb, tf, self.cfg.size)
         d_small = None
         if self.cfg.input == "rgd":
             if depth is None:
-                raise ValueError("this detector takes RGD input: pass depth")
-            d_small = warp_image(np.round(depth * 1000).astype(np.uint16), tf, self.cfg.size, nearest=True)
+                raise BadInput(f"{self.source}: an rgd detector (RGB + depth input): pass depth")
+            if self.depth_scale_m is None:
+                raise BadInput(f"{self.source}: an rgd detector that does not record the depth scale it was "
+                               "trained on (checkpoint config has no depth_scale_m): retrain it, or set "
+                               "cfg.depth_scale_m to the training recordings' camera.json depth_scale_m")
+            d_small = warp_image(depth_units(depth, self.depth_scale_m), tf, self.cfg.size, nearest=True)
         rects, scores, cls = self.predict_resized(small, d_small)
         sel = scores >= score_threshold
         rects, scores, cls = rects[sel], scores[sel], cls[sel]

@@ -33,7 +33,8 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
 def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: int, lr: float, seed: int,
           device: str = "auto", out_path="models/detector.pt", resume_path=None, live_dir=None,
           checkpoint_every: int = 250, log=print, progress: bool = True) -> dict:
-    """Train on the shard table's rows with ``labels`` rectangles. Returns a summary dict.
+    """Train on the shard table's rows with ``labels`` rectangles. Returns a summary dict; its ``timing``
+    (wall-clock seconds, images/s) varies run to run, so the caller keeps it out of hashed outputs.
 
     With ``resume_path`` holding a checkpoint of the same config, labels and seed, training goes on from its
     step. ``live_dir``: dvclive folder for the loss curves.
@@ -48,7 +49,7 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
     start, losses = 0, []
     if resume_path and Path(resume_path).is_file():
-        ck = torch.load(resume_path, map_location=dev, weights_only=False)
+        ck = torch.load(resume_path, map_location=dev, weights_only=True)
         same = ck.get("config") == cfg.to_dict() and {k: ck["train"].get(k) for k in ("labels", "seed", "lr",
                                                                                         "batch_size")} == \
             {k: train_cfg[k] for k in ("labels", "seed", "lr", "batch_size")}
@@ -97,5 +98,5 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         live.end()
     first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
     last = float(np.mean(losses[-max(len(losses) // 10, 1):])) if losses else float("nan")
-    return dict(images=len(ds), steps=iterations - start, seconds=dt, images_per_s=seen / dt if dt else 0.0,
-                loss_first_10pct=first, loss_last_10pct=last, device=dev.type)
+    return dict(images=len(ds), steps=iterations - start, loss_first_10pct=first, loss_last_10pct=last,
+                device=dev.type, timing=dict(seconds=dt, images_per_s=seen / dt if dt else 0.0))
