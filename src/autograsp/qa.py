@@ -35,14 +35,24 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects
 
     Parameters
     ----------
-    pairs : the PAIRS table (:mod:`autograsp.io.schemas`).
-    spines : the SPINES table (pairs without a row have no spine).
-    cfg : the ``qa`` params.
-    rejects : pair_id -> reason, a person's rejects (qa/rejects.csv).
+    pairs : pandas.DataFrame
+        The PAIRS table (:data:`autograsp.io.schemas.PAIRS`): areas in px, shares in [0, 1], ``error``
+        '' for a readable pair.
+    spines : pandas.DataFrame
+        The SPINES table (:data:`autograsp.io.schemas.SPINES`); a pair without a row has no spine (its
+        spine length, elongation and rectangle count read as 0).
+    cfg : autograsp.config.QAParams
+        The ``qa`` params (thresholds in px, shares and ratios as named there).
+    rejects : dict of str to str, optional
+        pair_id -> reason: a person's rejects (``qa/rejects.csv``, :func:`autograsp.io.rejects.read_rejects`);
+        each adds ``manual: <reason>`` to the automatic reasons. None: no rejects.
 
     Returns
     -------
-    The QA table: pair_id, keep (bool), reasons (';'-joined names of :data:`REASONS`, '' when kept).
+    pandas.DataFrame
+        The QA table (:data:`autograsp.io.schemas.QA`), one row per pair in the order of ``pairs``:
+        ``pair_id`` (str), ``keep`` (bool, no reason applies), ``reasons`` (str, ';'-joined names of
+        :data:`REASONS` in that order then the manual one, '' when kept). Pure: reads no file.
     """
     rejects = rejects or {}
     df = pairs.merge(spines, on="pair_id", how="left")
@@ -88,6 +98,23 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     share of clean pairs (no injected fault and a mask IoU with the truth of at least ``bad_iou``) that
     QA rejects. Pairs with no fault but a bad mask (the pile resettled a lot) are counted apart: rejecting
     them is right, keeping them is a miss.
+
+    Parameters
+    ----------
+    pairs : pandas.DataFrame
+        The PAIRS table; ``truth_fault`` ('' unknown, 'none' or the fault's name) and ``truth_iou`` (float,
+        NaN unknown) are read. Pairs without truth are left out.
+    qa : pandas.DataFrame
+        The QA table of :func:`qa_reasons`.
+    bad_iou : float
+        A no-fault pair whose mask IoU is below this is a bad mask, not a clean pair (``qa.bad_iou``).
+
+    Returns
+    -------
+    dict
+        ``qa_faults`` (int), ``qa_fault_recall`` and ``qa_false_reject_rate`` (float in [0, 1], NaN when
+        there is nothing to count), ``qa_per_fault`` (fault name -> ``{"n", "rejected"}``),
+        ``qa_clean_pairs``, ``qa_bad_mask_pairs``, ``qa_bad_mask_rejected`` (int).
     """
     df = pairs[["pair_id", "truth_fault", "truth_iou"]].merge(qa, on="pair_id")
     df = df[df["truth_fault"] != ""]

@@ -336,6 +336,16 @@ def _polygons(r: np.ndarray):
 def rotated_iou(a, b) -> float:
     """Exact IoU of two rotated rectangles (float64 polygon intersection with shapely/GEOS).
 
+    Parameters
+    ----------
+    a, b : array_like, (5,)
+        One rectangle each, ``x, y, theta, w, h`` (px, degrees).
+
+    Returns
+    -------
+    float
+        Intersection area over union area, in [0, 1]; 0 when either has w or h <= 0.
+
     >>> round(rotated_iou([0, 0, 0, 2, 2], [1, 0, 0, 2, 2]), 6)
     0.333333
     >>> round(rotated_iou([0, 0, 0, 2, 2], [0, 0, 90, 2, 2]), 12)
@@ -346,7 +356,22 @@ def rotated_iou(a, b) -> float:
 
 def iou_matrix(a, b) -> np.ndarray:
     """(len(a), len(b)) matrix of exact rotated IoUs (shapely, float64), skipping pairs whose centres are
-    too far apart to overlap. Rectangles with w or h <= 0 have IoU 0 with everything."""
+    too far apart to overlap. Rectangles with w or h <= 0 have IoU 0 with everything.
+
+    Parameters
+    ----------
+    a : array_like, (N, 5)
+    b : array_like, (M, 5)
+        Rectangles ``x, y, theta, w, h`` (px, degrees).
+
+    Returns
+    -------
+    (N, M) float64 ndarray
+        :func:`rotated_iou` of every pair, in [0, 1].
+
+    >>> iou_matrix([[0, 0, 0, 10, 10]], [[5, 0, 0, 10, 10], [100, 0, 0, 10, 10]]).round(3)
+    array([[0.333, 0.   ]])
+    """
     import shapely
 
     a = as_rects(a)

@@ -74,6 +74,23 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
         ``angle_err_deg`` (float, degrees in [0, 90], NaN off a log), ``open_ratio`` (float, h over the
         apparent diameter, NaN off a log), ``fail`` (str, the first rule of :data:`RULES` broken, '' when
         valid), ``valid`` (bool).
+
+    Examples
+    --------
+    A horizontal free log 10 px across (r = 1 cm at 0.5 m, fx = 250 px): a vertical closing axis with
+    h = 12 px is valid; along the log it breaks ``angle``; h = 25 px is ``too_big``; off the log, ``off_log``.
+
+    >>> seg = np.zeros((40, 60), np.uint16); seg[15:25, 5:55] = 1
+    >>> log = dict(log_id=1, free=True, axis_angle_deg=0.0, u0_px=5.0, v0_px=20.0, u1_px=55.0, v1_px=20.0,
+    ...            z0_cam_m=0.5, z1_cam_m=0.5, radius0_m=0.01, radius1_m=0.01)
+    >>> rects = [[30, 20, 90, 5, 12], [30, 20, 0, 5, 12], [30, 20, 90, 5, 25], [2, 2, 90, 5, 12]]
+    >>> v = grasp_validity(rects, seg, pd.DataFrame([log]), 250.0, 20.0, 0.9, 1.8)
+    >>> v[["log_id", "open_ratio", "fail", "valid"]]
+       log_id  open_ratio     fail  valid
+    0       1         1.2            True
+    1       1         1.2    angle  False
+    2       1         2.5  too_big  False
+    3       0         NaN  off_log  False
     """
     r = R.as_rects(rects)
     by_id = objects.set_index("log_id")

@@ -1,4 +1,4 @@
-"""ROS 1 / ROS 2 bags and RealSense ``.bag`` recordings -> the recording layout of DESIGN.md section 3.
+"""ROS 1 / ROS 2 bags and RealSense ``.bag`` recordings -> the recording layout of docs/design.md section 3.
 
 Reading goes through ``rosbags.highlevel.AnyReader``: a ROS 1 ``.bag`` file or a ROS 2 bag folder
 (``metadata.yaml`` with ``.db3`` or ``.mcap`` storage). Two kinds of bag are understood:

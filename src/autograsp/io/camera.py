@@ -60,7 +60,7 @@ def _number(path: Path, d: dict, key: str) -> float:
 
 
 def read_camera(path) -> Camera:
-    """Read and check a camera.json (DESIGN.md section 3).
+    """Read and check a camera.json (docs/design.md section 3).
 
     Parameters
     ----------

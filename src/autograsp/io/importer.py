@@ -1,4 +1,4 @@
-"""Bring frames of another layout into the recording layout of DESIGN.md section 3.
+"""Bring frames of another layout into the recording layout of docs/design.md section 3.
 
 Everything written here is all-or-nothing: :func:`staged_dir` builds the output in a temporary sibling
 folder and swaps it in at the end, so a failure midway leaves no partial folder and keeps the old one;

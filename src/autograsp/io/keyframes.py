@@ -1,7 +1,7 @@
 """Keyframes of a pile being cleared: one depth frame per stable state of the scene.
 
 A continuous recording (a ROS bag) shows the pile, an arm reaching in, the pile with one object fewer,
-and so on. The recording layout of DESIGN.md section 3 wants one frame per state: frame 0 the full
+and so on. The recording layout of docs/design.md section 3 wants one frame per state: frame 0 the full
 pile, frame k the pile after k removals. This module picks those frames from depth alone.
 
 The rule

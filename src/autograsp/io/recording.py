@@ -1,4 +1,4 @@
-"""Recordings in the DESIGN.md section 3 layout: validation and the frames / manual-label tables.
+"""Recordings in the docs/design.md section 3 layout: validation and the frames / manual-label tables.
 
 ``scan_recordings`` never raises on one bad sequence: it skips it and reports why, naming the file.
 
@@ -170,7 +170,7 @@ def scan_recordings(raw_dir, root=None, decode: bool = True) -> ScanResult:
     Parameters
     ----------
     raw_dir : str or Path
-        The recordings (DESIGN.md section 3 layout).
+        The recordings (docs/design.md section 3 layout).
     root : str or Path, optional
         Paths in the tables are written relative to it where they lie under it, else as given.
     decode : bool
@@ -227,6 +227,6 @@ def scan_recordings(raw_dir, root=None, decode: bool = True) -> ScanResult:
                         manual.append(dict(split=split_dir.name, sequence=seq_dir.name, frame=k, rect=i,
                                            x=r[0], y=r[1], theta=r[2], w=r[3], h=r[4]))
     fdf = pd.DataFrame(frames, columns=list(FRAME_COLUMNS))
-    mdf = pd.DataFrame(manual, columns=["split", "sequence", "frame", "rect", "x", "y", "theta", "w", "h"])
+    mdf = pd.DataFrame(manual, columns=["split", "sequence", "frame", "rect", *R.COLUMNS])
     return ScanResult(fdf.astype({"frame": "int64", "width": "int64", "height": "int64"}),
                       mdf.astype({"frame": "int64", "rect": "int64"}), skipped, warns)

@@ -41,13 +41,21 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
 
     Parameters
     ----------
-    before, after : (H, W) float32 depth in metres (0 = no reading) of frames k and k + 1.
-    diff, refine : the ``diff`` and ``refine`` params.
-    change : the raw change, when the caller has computed it already.
+    before, after : (H, W) float32 ndarray
+        Depth in metres (0 = no reading) of frames k and k + 1.
+    diff : autograsp.config.DiffParams
+    refine : autograsp.config.RefineParams
+        The ``diff`` and ``refine`` params.
+    change : Change, optional
+        The raw change, when the caller has computed it already (else :func:`depth_change`).
 
     Returns
     -------
-    (RefinedMask, stats) with the PAIRS columns area_px ... outside_change_share.
+    mask : RefinedMask
+        :func:`autograsp.label.refine.refine_mask` of the grown pixels.
+    stats : dict
+        The PAIRS columns ``area_px`` ... ``outside_change_share`` (:data:`autograsp.io.schemas.PAIRS`):
+        areas and bbox in px, shares in [0, 1], ``mean_depth_change_m`` in metres.
     """
     ch = change if change is not None else depth_change(before, after, diff)
     rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, refine.large_component_px)
@@ -80,15 +88,24 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
 
     Parameters
     ----------
-    mask : (H, W) uint8, 1 = the removed object.
-    bbox : (x0, y0, x1, y1) inclusive px of the mask, or None.
-    depth_before : (H, W) float32 metres of the frame before, to convert ``grasps.jaw_width_m`` to px;
-        None (or no ``fx``) uses ``grasps.jaw_width_px``.
-    fx : focal length, px.
+    mask : (H, W) uint8 ndarray
+        1 = the removed object.
+    bbox : tuple of 4 int or None
+        (x0, y0, x1, y1) inclusive px of the mask; None computes it.
+    depth_before : (H, W) float32 ndarray or None
+        Depth in metres of the frame before, to convert ``grasps.jaw_width_m`` to px; None (or no ``fx``)
+        uses ``grasps.jaw_width_px``.
+    fx : float or None
+        Focal length, px.
+    grasps : autograsp.config.GraspParams
+        The ``grasps`` params.
 
     Returns
     -------
-    (rects (N, 5) float64 x, y, theta, w, h; dict of the SPINES columns but pair_id)
+    rects : (N, 5) float64 ndarray
+        ``x, y, theta, w, h`` (px, degrees), rows with a non-finite value dropped; (0, 5) without a spine.
+    spine : dict
+        The SPINES columns but ``pair_id`` (:data:`autograsp.io.schemas.SPINES`), lengths in px.
     """
     sp = fit_spine(mask, bbox, scale=grasps.skeleton_scale)
     empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
@@ -140,7 +157,21 @@ def _pair_base(b, f, diff: DiffParams) -> dict:
 
 
 def masks_for_sequence(args) -> list[dict]:
-    """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png``."""
+    """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png``.
+
+    Parameters
+    ----------
+    args : tuple
+        ``(root, seq_frames, diff, refine, mask_dir)``: the repository root (paths in the table are
+        relative to it), the FRAMES rows of one sequence, the ``diff`` and ``refine`` params, and the
+        folder of the mask PNGs (0/255 uint8). One tuple so a process pool can map it.
+
+    Returns
+    -------
+    list of dict
+        One PAIRS row per consecutive pair, in frame order; an unreadable pair has ``error`` set and no
+        mask.
+    """
     root, seq_frames, diff, refine, mask_dir = args
     root, mask_dir = Path(root), Path(mask_dir)
     truth = TruthCache(root)
@@ -159,7 +190,25 @@ def masks_for_sequence(args) -> list[dict]:
 
 
 def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
-    """Rectangles and spine stats for every pair (with a mask) of one sequence."""
+    """Rectangles and spine stats for every pair (with a mask) of one sequence.
+
+    Parameters
+    ----------
+    args : tuple
+        ``(root, seq_pairs, (fx, depth_scale_m), grasps)``: the repository root, the PAIRS rows of one
+        sequence, its focal length (px; 0: no intrinsics, ``grasps.jaw_width_px`` is used) and
+        depth scale (m per unit), and the ``grasps`` params.
+
+    Returns
+    -------
+    rect_rows, spine_rows : list of dict
+        GRASPS rows and SPINES rows (:mod:`autograsp.io.schemas`), in frame order.
+
+    Raises
+    ------
+    BadInput
+        A mask PNG listed in the table cannot be read (the message names it).
+    """
     root, seq_pairs, fx_by_seq, grasps = args
     root = Path(root)
     rect_rows, spine_rows = [], []
@@ -198,7 +247,28 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
                   workers: int) -> pd.DataFrame:
     """Masks of every pair of ``frames`` (FRAMES table) -> the PAIRS table; writes ``mask_dir/<pair_id>.png``.
 
-    A pair that cannot be read gets ``error`` set (and no mask); the others are processed."""
+    A pair that cannot be read gets ``error`` set (and no mask); the others are processed.
+
+    Parameters
+    ----------
+    frames : pandas.DataFrame
+        The FRAMES table (:data:`autograsp.io.schemas.FRAMES`).
+    root : str or Path
+        The folder the table's paths are relative to (the repository root).
+    diff : autograsp.config.DiffParams
+    refine : autograsp.config.RefineParams
+        The ``diff`` and ``refine`` params.
+    mask_dir : str or Path
+        Where the mask PNGs go (uint8, 0/255, one per processed pair).
+    workers : int
+        Worker processes (the ``workers`` param); the output does not depend on it.
+
+    Returns
+    -------
+    pandas.DataFrame
+        The PAIRS table, columns in schema order, sequences sorted, pairs in frame order; int columns
+        -1 and str columns '' where a pair was not processed.
+    """
     jobs = [(str(root), g, diff, refine, str(mask_dir)) for _, g in frames.groupby(["split", "sequence"], sort=True)]
     rows = [r for rs in _map(masks_for_sequence, jobs, workers) for r in rs]
     df = pd.DataFrame(rows).reindex(columns=list(schemas.PAIRS))
@@ -211,7 +281,28 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
 
 
 def compute_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, grasps: GraspParams, workers: int):
-    """Rectangles and spines of every pair with a mask -> (GRASPS table, SPINES table)."""
+    """Rectangles and spines of every pair with a mask -> (GRASPS table, SPINES table).
+
+    Parameters
+    ----------
+    pairs : pandas.DataFrame
+        The PAIRS table of :func:`compute_masks`.
+    frames : pandas.DataFrame
+        The FRAMES table (for each sequence's ``fx`` and ``depth_scale_m``).
+    root : str or Path
+        The folder the tables' paths are relative to.
+    grasps : autograsp.config.GraspParams
+        The ``grasps`` params.
+    workers : int
+        Worker processes; the output does not depend on it.
+
+    Returns
+    -------
+    rects : pandas.DataFrame
+        The GRASPS table (:data:`autograsp.io.schemas.GRASPS`), rectangles in px and degrees.
+    spines : pandas.DataFrame
+        The SPINES table (:data:`autograsp.io.schemas.SPINES`).
+    """
     cams = frames.groupby(["split", "sequence"]).agg(fx=("fx", "first"), scale=("depth_scale_m", "first"))
     jobs = []
     for (split, seq), g in pairs.groupby(["split", "sequence"], sort=True):

@@ -14,6 +14,8 @@ import numpy as np
 
 @dataclass
 class Change:
+    """The raw change of a pair: three (H, W) bool masks and the signed depth difference (m)."""
+
     grew: np.ndarray  # bool (H, W): depth grew beyond the threshold (something removed)
     shrank: np.ndarray  # bool (H, W): depth shrank beyond the threshold (something added or moved)
     valid: np.ndarray  # bool (H, W): both frames have a reading
@@ -26,10 +28,38 @@ def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float, a: 
 
     Parameters
     ----------
-    before, after : (H, W) float32 depth in metres, 0 = no reading.
-    min_m, a, b, c : the threshold's coefficients (m, 1/m, 1, m): ``diff.*`` of params.yaml.
+    before, after : (H, W) float32 ndarray
+        Depth in metres of frames k and k + 1, 0 = no reading.
+    min_m, a, b, c : float
+        The threshold's coefficients (m, 1/m, 1, m): ``diff.min_m``, ``diff.a``, ``diff.b``, ``diff.c``.
+
+    Returns
+    -------
+    Change
+        ``grew`` / ``shrank``: (H, W) bool, after - before above the threshold / below minus it;
+        ``valid``: (H, W) bool, both frames have a reading; ``delta_m``: (H, W) float32, after - before
+        in metres, 0 where not valid.
 
     Pixels where either frame has no reading (0) are ignored (EasyLabel's rule).
+
+    Examples
+    --------
+    At z = 0.5 m the threshold is 0.004 + 0.004 * 0.25 = 5 mm: 2 cm farther grew, 1 cm closer shrank, and
+    the pixel without a reading is neither.
+
+    >>> before = np.full((3, 4), 0.5, np.float32)
+    >>> after = before.copy(); after[1, 1:3] = 0.52; after[0, 0] = 0.49; after[2, 3] = 0
+    >>> ch = depth_change_metric(before, after, 0.004, 0.004, 0.0, 0.0)
+    >>> ch.grew.astype(int)
+    array([[0, 0, 0, 0],
+           [0, 1, 1, 0],
+           [0, 0, 0, 0]])
+    >>> ch.shrank.astype(int)
+    array([[1, 0, 0, 0],
+           [0, 0, 0, 0],
+           [0, 0, 0, 0]])
+    >>> int(ch.valid.sum()), ch.delta_m.dtype
+    (11, dtype('float32'))
     """
     valid = (before > 0) & (after > 0)
     delta = np.subtract(after, before, dtype=np.float32)
@@ -53,6 +83,19 @@ def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float) 
 
     The sign of I2 - I1 tells grew from shrank. Missing readings take part (they are 0 in both images),
     as in the seed; refinement removes the speckle they leave.
+
+    Parameters
+    ----------
+    before, after : (H, W) float32 ndarray
+        Depth in metres of frames k and k + 1, 0 = no reading.
+    threshold : float
+        On the 0-255 normalised difference (``diff.paper_threshold``), grey levels.
+
+    Returns
+    -------
+    Change
+        ``grew`` / ``shrank``: (H, W) bool, I2 - I1 above ``threshold`` / below ``-threshold``; ``valid``
+        and ``delta_m`` (float32 metres) as in :func:`depth_change_metric`.
     """
     i1 = cv2.normalize(before, None, 0, 255, cv2.NORM_MINMAX, dtype=cv2.CV_32F)
     i2 = cv2.normalize(after, None, 0, 255, cv2.NORM_MINMAX, dtype=cv2.CV_32F)
@@ -63,7 +106,20 @@ def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float) 
 
 
 def depth_change(before: np.ndarray, after: np.ndarray, p) -> Change:
-    """The change of a pair by the method of ``p`` (:class:`autograsp.config.DiffParams`)."""
+    """The change of a pair by the method of ``p`` (:class:`autograsp.config.DiffParams`).
+
+    Parameters
+    ----------
+    before, after : (H, W) float32 ndarray
+        Depth in metres, 0 = no reading.
+    p : autograsp.config.DiffParams
+        ``method`` (``metric`` | ``paper``) and that method's coefficients.
+
+    Returns
+    -------
+    Change
+        Of :func:`depth_change_metric` or :func:`depth_change_paper`.
+    """
     if p.method == "paper":
         return depth_change_paper(before, after, p.paper_threshold)
     if p.method == "metric":

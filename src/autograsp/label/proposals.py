@@ -18,7 +18,29 @@ from autograsp.label.spine import Spine
 def centre_positions(n: int, t_com: float, length: float, spread: float, end_margin: float) -> np.ndarray:
     """Arc-length positions (pixels from the spine start) of n centres: Gaussian quantiles around the
     centre of mass with std ``spread * length``, clipped to keep ``end_margin * length`` free at each end.
-    Deterministic: no random draw."""
+    Deterministic: no random draw.
+
+    Parameters
+    ----------
+    n : int
+        Number of centres (``grasps.per_object``).
+    t_com : float
+        Arc length (px) of the mask's centre of mass projected on the spine; clamped into the free range.
+    length : float
+        Spine length, px.
+    spread : float
+        Std of the positions as a share of ``length`` (``grasps.spread``).
+    end_margin : float
+        Share of ``length`` kept free at each end (``grasps.end_margin``).
+
+    Returns
+    -------
+    (n,) float64 ndarray
+        Positions in px, ascending; empty when ``n <= 0`` or the margins leave nothing.
+
+    >>> centre_positions(5, 30.0, 60.0, 0.2, 0.1).round(2)
+    array([14.62, 23.71, 30.  , 36.29, 45.38])
+    """
     lo, hi = end_margin * length, (1 - end_margin) * length
     if n <= 0 or hi <= lo:
         return np.zeros(0)
@@ -28,7 +50,30 @@ def centre_positions(n: int, t_com: float, length: float, spread: float, end_mar
 
 def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float = 0.5,
           max_px: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Distances (px) from each centre to the mask boundary along +normal and -normal."""
+    """Distances (px) from each centre to the mask boundary along +normal and -normal.
+
+    Parameters
+    ----------
+    mask : (H, W) ndarray
+        Non-zero = the object.
+    centres : (N, 2) float ndarray
+        (x, y) px.
+    normal : (2,) float ndarray
+        Unit direction (x, y) to march along.
+    step : float
+        Sampling step, px; the boundary is placed half a step before the first sample outside.
+    max_px : float, optional
+        Longest march, px (default: the image diagonal).
+
+    Returns
+    -------
+    plus, minus : (N,) float64 ndarray
+        Distances in px along +normal and -normal.
+
+    >>> mask = np.zeros((40, 80), np.uint8); mask[15:25, 10:70] = 1  # rows 15..24
+    >>> chord(mask, np.array([[40.0, 20.0]]), np.array([0.0, 1.0]))
+    (array([4.75]), array([5.25]))
+    """
     H, W = mask.shape
     if max_px is None:
         max_px = float(np.hypot(H, W))
@@ -53,19 +98,40 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
 
     Parameters
     ----------
-    mask : (H, W) uint8, 1 = the object.
-    spine : its fitted spine (px).
-    n : rectangles to place (``grasps.per_object``).
-    spread : std of the centres along the spine, share of its length.
-    end_margin : share of the spine kept free of centres at each end.
-    open_margin : h = chord across the mask along the normal x (1 + open_margin).
-    jaw_px : the jaw extent w in px: a number, or a function of the (N, 2) centres giving one per centre
-        (e.g. a metric jaw width converted with the local depth).
+    mask : (H, W) uint8 ndarray
+        1 = the object.
+    spine : Spine
+        Its fitted spine (px), :func:`autograsp.label.spine.fit_spine`.
+    n : int
+        Rectangles to place (``grasps.per_object``).
+    spread : float
+        Std of the centres along the spine, share of its length (``grasps.spread``).
+    end_margin : float
+        Share of the spine kept free of centres at each end (``grasps.end_margin``).
+    open_margin : float
+        h = chord across the mask along the normal x (1 + open_margin) (``grasps.open_margin``).
+    jaw_px : float or callable
+        The jaw extent w in px: a number, or a function of the (N, 2) centres giving one per centre
+        (e.g. :func:`jaw_px_from_depth`, a metric jaw width converted with the local depth).
 
     Returns
     -------
-    (N, 5) float64 ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.rect`), N <= n: centres outside the
-    mask are dropped.
+    (N, 5) float64 ndarray
+        ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.rect`), N <= n: centres outside the mask are
+        dropped. theta is the spine's normal wrapped to [-90, 90); w may be NaN where ``jaw_px`` gives no
+        value (the caller drops those rows).
+
+    Examples
+    --------
+    A horizontal bar 10 px across: vertical closing axes (theta -90) with h = 10 px x 1.3.
+
+    >>> from autograsp.label.spine import fit_spine
+    >>> mask = np.zeros((40, 80), np.uint8); mask[15:25, 10:70] = 1
+    >>> r = grasp_rects(mask, fit_spine(mask), 3, 0.2, 0.1, 0.3, 12.0)
+    >>> r[:, 2:].round(6)
+    array([[-90.,  12.,  13.],
+           [-90.,  12.,  13.],
+           [-90.,  12.,  13.]])
     """
     d = spine.direction
     nrm = np.array([-d[1], d[0]])
@@ -95,7 +161,30 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
 
 def jaw_px_from_depth(depth_m: np.ndarray, mask: np.ndarray, jaw_width_m: float, fx: float, win: int = 3):
     """A function giving w in pixels per centre: jaw_width_m * fx / z, z the median valid depth in a
-    (2 win + 1)^2 window at the centre, or the mask's median depth when the window has no reading."""
+    (2 win + 1)^2 window at the centre, or the mask's median depth when the window has no reading.
+
+    Parameters
+    ----------
+    depth_m : (H, W) float ndarray
+        Depth in metres of the frame before the removal, 0 = no reading.
+    mask : (H, W) ndarray
+        Non-zero = the object.
+    jaw_width_m : float
+        Jaw extent, metres (``grasps.jaw_width_m``).
+    fx : float
+        Focal length, px.
+    win : int
+        Half-size of the depth window, px.
+
+    Returns
+    -------
+    callable
+        ``f(centres)``: (N, 2) (x, y) px -> (N,) float64 w in px, NaN where no depth is known.
+
+    >>> depth = np.full((20, 20), 0.5); mask = np.ones((20, 20), np.uint8)
+    >>> jaw_px_from_depth(depth, mask, 0.04, 500.0)(np.array([[10.0, 10.0]]))
+    array([40.])
+    """
     H, W = depth_m.shape
     vals = depth_m[(mask > 0) & (depth_m > 0)]
     z_mask = float(np.median(vals)) if len(vals) else 0.0

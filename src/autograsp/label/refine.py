@@ -10,6 +10,8 @@ import numpy as np
 
 @dataclass
 class RefinedMask:
+    """The kept component of a refined change and the counts QA reads (areas in px)."""
+
     mask: np.ndarray  # uint8 (H, W), 1 = the removed object (largest component)
     area_px: int
     bbox: tuple[int, int, int, int]  # x0, y0, x1, y1 inclusive pixel indices; (-1,)*4 when empty
@@ -30,10 +32,35 @@ def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
 
     Parameters
     ----------
-    changed : (H, W) bool, the raw change (depth grew).
-    open_px, close_px : kernel sizes (px) of the opening and closing; 1 or less skips the step.
-    sigma : Gaussian sigma (px); 0 skips it.
-    large_component_px : a component of at least this area (px) counts as large (a second object).
+    changed : (H, W) bool ndarray
+        The raw change (depth grew), :attr:`autograsp.label.diff.Change.grew`.
+    open_px, close_px : int
+        Kernel sizes (px) of the opening and closing (``refine.open_px``, ``refine.close_px``); 1 or less
+        skips the step.
+    sigma : float
+        Gaussian sigma (px, ``refine.sigma``); 0 skips it.
+    large_component_px : int
+        A component of at least this area (px) counts as large: a second object
+        (``refine.large_component_px``).
+
+    Returns
+    -------
+    RefinedMask
+        ``mask``: (H, W) uint8, 1 on the largest 8-connected component; ``area_px`` (int); ``bbox``
+        (x0, y0, x1, y1) inclusive px, (-1, -1, -1, -1) when nothing survived; ``n_components`` and
+        ``n_large_components`` (int, the kept one included); ``largest_share`` (float in [0, 1], 0 when
+        empty); ``refined``: (H, W) uint8, every component.
+
+    Examples
+    --------
+    With the morphology and the Gaussian off only the component choice is left: the 150 px block is kept,
+    the 32 px one counts as large (>= 20 px), the single pixel does not.
+
+    >>> changed = np.zeros((30, 30), bool)
+    >>> changed[5:15, 5:20] = True; changed[20:28, 2:6] = True; changed[25, 25] = True
+    >>> r = refine_mask(changed, open_px=1, close_px=1, sigma=0.0, large_component_px=20)
+    >>> r.area_px, r.bbox, r.n_components, r.n_large_components, round(r.largest_share, 4)
+    (150, (5, 5, 19, 14), 3, 2, 0.8197)
 
     After the opening (whole frame), the rest runs on the bounding box of what survived, padded so the
     closing and the Gaussian see the same neighbourhood as on the whole frame: same result, less work.

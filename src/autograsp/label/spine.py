@@ -11,6 +11,8 @@ from skimage.morphology import skeletonize
 
 @dataclass
 class Spine:
+    """A fitted spine: a line segment in full-frame pixels (x right, y down) and the skeleton it fits."""
+
     p0: np.ndarray  # (2,) segment start, pixels (x, y)
     p1: np.ndarray  # (2,) segment end
     skeleton_px: int  # number of skeleton pixels
@@ -40,6 +42,32 @@ def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2, scale: float = 1.0) -> 
     ``scale`` < 1 thins a resized crop (INTER_AREA, re-thresholded) and maps the skeleton back to
     full-resolution pixels: the line barely moves and the thinning, the costliest step, runs on
     ``scale^2`` of the pixels.
+
+    Parameters
+    ----------
+    mask : (H, W) uint8 or bool ndarray
+        Non-zero = the object.
+    bbox : tuple of 4 int, optional
+        (x0, y0, x1, y1) inclusive px of the mask (:attr:`RefinedMask.bbox`); computed when None; x0 < 0
+        means an empty mask.
+    pad : int
+        Pixels added around the bounding box before thinning.
+    scale : float
+        In (0, 1]: the crop is thinned at this scale (``grasps.skeleton_scale``); crops whose short side
+        would fall below 8 px are thinned at full resolution.
+
+    Returns
+    -------
+    Spine or None
+        ``p0``, ``p1``: (2,) float64 segment ends (x, y) px; ``skeleton_px`` (int); ``skeleton_xy``:
+        (K, 2) float32 px. None for an empty mask. A blob too small to thin fits its own pixels.
+
+    Examples
+    --------
+    >>> mask = np.zeros((40, 80), np.uint8); mask[15:25, 10:70] = 1  # a horizontal bar, 60 x 10 px
+    >>> sp = fit_spine(mask)
+    >>> round(sp.angle_deg, 6), bool(40 < sp.length < 60)
+    (0.0, True)
     """
     if bbox is None:
         ys, xs = np.nonzero(mask)

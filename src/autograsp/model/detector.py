@@ -1,7 +1,9 @@
 """Detector construction. Never downloads: ImageNet weights come from a local file or torchvision's cache.
 
-Grasp encoding (DESIGN.md section 4): a rectangle (x, y, theta, w, h) becomes the axis-aligned box with x
-extent h and y extent w around (x, y), labelled with its angle class + 1 (0 is torchvision's background).
+Grasp encoding (docs/design.md section 4): a rectangle (x, y, theta, w, h) becomes the axis-aligned box with
+x extent h and y extent w around (x, y), labelled with its angle class + 1 (0 is torchvision's background).
+In torchvision's words the box width (x2 - x1) is our h and its height (y2 - y1) our w, so
+``model.aspect_ratios`` (torchvision: height / width) are ratios w / h (:func:`autograsp.rect.to_axis_boxes`).
 """
 
 from __future__ import annotations
@@ -75,7 +77,24 @@ class DetectorConfig:
 
 
 def imagenet_state_dict(name: str, weights_path: str = "", log=print):
-    """ImageNet weights of ``name`` from ``weights_path`` or torchvision's cache, else None (with a note)."""
+    """ImageNet weights of ``name`` from ``weights_path`` or torchvision's cache, else None (with a note).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`BACKBONES` (``model.backbone``: ``resnet18`` | ``resnet50``).
+    weights_path : str
+        A local ``.pth`` state_dict file (``model.backbone_weights``); '' looks only in torchvision's cache
+        (``$TORCH_HOME/hub/checkpoints/<file of the weights enum>``).
+    log : callable
+        Receives one line saying where the weights came from, or that there were none.
+
+    Returns
+    -------
+    dict of str to torch.Tensor, or None
+        The ResNet's state_dict, loaded with ``weights_only=True`` on the CPU; None when no file exists
+        (the caller then keeps the random initialisation). Never downloads.
+    """
     _, enum, _ = BACKBONES[name]
     candidates = [Path(weights_path)] if weights_path else []
     candidates.append(Path(torch.hub.get_dir()) / "checkpoints" / Path(enum.url).name)
@@ -97,6 +116,29 @@ class C4Backbone(nn.Sequential):
 
 
 def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> FasterRCNN:
+    """The grasp detector: torchvision Faster R-CNN on a ResNet C4 backbone, one class per angle bin.
+
+    Parameters
+    ----------
+    cfg : DetectorConfig
+        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd``), ``size`` (px, the square input side),
+        anchor sizes (px) and aspect ratios (torchvision's height / width, i.e. our w / h), RPN proposal
+        counts, RoI batch and sampling, head width.
+    pretrained : bool
+        Load ImageNet weights into the backbone when a local file has them
+        (:func:`imagenet_state_dict`); False leaves a random initialisation (tests, checkpoint loading).
+    log : callable
+        Receives the weights note.
+
+    Returns
+    -------
+    torchvision.models.detection.FasterRCNN
+        In training mode. Input: a list of (3, size, size) float32 tensors in [0, 1] (RGB, or RGD with
+        depth as the third channel, normalised with the matching mean and std). Targets and outputs:
+        ``boxes`` (K, 4) float32 ``x1, y1, x2, y2`` px (x extent = our h, y extent = our w) and ``labels``
+        (K,) int64 = angle class + 1 in ``1..angle_bins``; outputs also ``scores`` (K,) float32. Decode
+        with :func:`autograsp.rect.from_axis_boxes` (labels - 1).
+    """
     ctor, _, channels = BACKBONES[cfg.backbone]
     resnet = ctor(weights=None)
     if pretrained:

@@ -21,7 +21,28 @@ def pick_device(name: str) -> torch.device:
 
 
 def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, train_cfg: dict, losses: list) -> None:
-    """Atomic write of {state_dict, optimizer, step, config, train, losses} (no pickled model)."""
+    """Atomic write of {state_dict, optimizer, step, config, train, losses} (no pickled model).
+
+    Parameters
+    ----------
+    path : str or Path
+        The checkpoint file; written as ``<path>.tmp`` in the same folder then renamed.
+    model : torch.nn.Module
+        Its ``state_dict()`` is saved.
+    optimizer : torch.optim.Optimizer or None
+        Its state, for resuming; None for the final model file.
+    step : int
+        Optimiser steps done.
+    cfg : DetectorConfig
+        Saved as a plain dict (``config``), so :class:`DetectorConfig` can rebuild the network.
+    train_cfg : dict
+        ``labels``, ``iterations``, ``batch_size``, ``lr``, ``seed`` (plain values).
+    losses : list of float
+        The total loss of every step so far.
+
+    Everything saved is tensors and plain Python values, so it loads with ``torch.load(...,
+    weights_only=True)``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_suffix(".tmp")
@@ -38,6 +59,51 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
 
     With ``resume_path`` holding a checkpoint of the same config, labels and seed, training goes on from its
     step. ``live_dir``: dvclive folder for the loss curves.
+
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        Augmentation shard rows (:func:`autograsp.augment.read_shards`): ``rgb_png`` (bytes), ``depth_png``
+        (bytes, for ``rgd``), ``auto_rects`` / ``manual_rects`` (lists of ``[x, y, theta, w, h]`` in the
+        augmented image's px and degrees). Rows without a rectangle of ``labels`` are skipped.
+    cfg : DetectorConfig
+        The network (:func:`autograsp.model.detector.build_detector`); saved in every checkpoint.
+    labels : str
+        ``auto`` | ``manual`` (``train.labels``): which rectangle column to learn.
+    iterations : int
+        Optimiser steps in all (``train.iterations``), counting the resumed ones.
+    batch_size : int
+        Images per step (``train.batch_size``).
+    lr : float
+        Adam learning rate (``train.lr``).
+    seed : int
+        Seeds torch (weights of the heads, RPN sampling) and the image order (a numpy Generator).
+    device : str
+        ``auto`` | ``cpu`` | ``cuda`` (``train.device``; ``auto``: CUDA when available).
+    out_path : str or Path
+        The final model (state_dict + config, no optimiser), written atomically.
+    resume_path : str or Path, optional
+        A working checkpoint, read to resume and rewritten every ``checkpoint_every`` steps.
+    live_dir : str or Path, optional
+        dvclive folder for per-step losses; None logs nothing.
+    checkpoint_every : int
+        Steps between working checkpoints (``train.checkpoint_every``).
+    log : callable
+        Receives progress notes (weights source, resuming).
+    progress : bool
+        Show a tqdm bar (off when not a terminal).
+
+    Returns
+    -------
+    dict
+        ``images`` (int, training images with ``labels`` rectangles), ``steps`` (int, run this call),
+        ``loss_first_10pct`` and ``loss_last_10pct`` (float, mean total loss), ``device`` (str), and
+        ``timing``: ``{"seconds", "images_per_s"}`` (float, wall clock: keep out of hashed outputs).
+
+    Raises
+    ------
+    ValueError
+        No image of ``table`` has ``labels`` rectangles.
     """
     torch.manual_seed(seed)
     dev = pick_device(device)
