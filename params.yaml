@@ -17,9 +17,35 @@ sim:
   test_eye: [0.28, 0.20, 0.88]    # the test split: another camera position, as in the seed
   jaw_width_m: 0.04     # w of the manual (truth) labels, as grasps.jaw_width_m
   manual_open_factor: 1.3   # h of the manual labels = true apparent diameter x this (as 1 + grasps.open_margin)
-  noise_sigma0_m: 0.0012          # sigma(z) = sigma0 + k (z - 0.4)^2
+  sensor: d435         # d435 (active stereo) | tof (Kinect v2-like) | normalised8 (d435 shipped as 8-bit depth) | ideal
+  noise_sigma0_m: 0.0012          # ideal: sigma(z) = sigma0 + k (z - 0.4)^2
   noise_k_per_m: 0.0019
-  random_dropout: 0.003
+  random_dropout: 0.003           # ideal: share of readings lost anywhere
+  d435:                # sim/sensor.py apply_d435: numbers and sources
+    subpixel_px: 0.08       # RMS disparity error; sigma(z) = z^2 subpixel / (fx baseline)
+    baseline_m: 0.050       # also sets the occlusion band left of near objects: fx B (1/z_near - 1/z_far) px
+    edge_jump_m: 0.01       # a 3x3 depth range above this is a depth edge
+    flying_share: 0.3       # edge pixels that mix foreground and background depth
+    edge_dropout: 0.25      # per-frame holes within edge_band_px of an edge (they flicker)
+    edge_band_px: 2
+    lowtex_dropout: 0.01    # per-frame holes where the 5x5 grey std is below lowtex_std
+    lowtex_std: 2.0
+    random_dropout: 0.002
+  tof:                 # sim/sensor.py apply_tof: sigma = (sigma0 + sigma2 z^2) / sqrt(albedo / 0.5)
+    sigma0_m: 0.0013
+    sigma2_per_m: 0.0003
+    edge_jump_m: 0.01
+    flying_share: 0.6       # mixed pixels on depth edges
+    multipath_px: 2         # edge zone blurred by multipath
+    dark_albedo: 0.12       # mean RGB / 255 below which readings drop out ...
+    dark_dropout: 0.6       # ... up to this probability at black
+    random_dropout: 0.001
+  normalised8:         # camera.json depth_encoding linear8: value v -> depth_min_m + v (max - min) / 255, 0 = none
+    depth_min_m: 0.5
+    depth_max_m: 1.8        # 5.1 mm per step
+  rgb_drift:           # per-frame colour drift of every sensor but ideal
+    exposure_sigma: 0.015
+    white_balance_sigma: 0.008
   faults:              # per-step probabilities, train split only (the test split has none)
     two_removed: 0.05
     nothing_removed: 0.05
@@ -52,6 +78,9 @@ grasps:
   jaw_width_m: 0.04    # w: jaw extent in metres, converted with local depth and fx
   jaw_width_px: 12     # w when a recording has no intrinsics
   skeleton_scale: 0.5  # thin the mask crop at this scale (1 = full resolution; the line barely moves)
+  propagate: true      # also label earlier frames where the removed log was provably free (depth unchanged on it)
+  propagate_margin_px: 8   # guard band around its mask that must stay unchanged too, px
+  propagate_noise_px: 4    # opening (px) dropping sensor noise from each pair's depth change (diff threshold)
 
 qa:
   min_area_px: 500
@@ -64,7 +93,6 @@ qa:
   max_opening_dev: 0.6        # |h_pair / h_sequence_median - 1| above this is an outlier
   min_largest_share: 0.75     # the largest component holds at least this share of the change
   bad_iou: 0.7                # scoring only: a no-fault pair whose mask IoU is below this is bad anyway
-  rejects_csv: qa/rejects.csv
 
 validity:              # a valid grasp (judged with simulation truth), for the qa stage's label metrics and evaluate
   max_angle_deg: 20    # closing axis within this of the log's normal
@@ -122,3 +150,5 @@ evaluate:
   top_k: 10
   rect_iou: 0.25
   rect_angle_deg: 30
+  bootstrap: 1000      # resamples of the test images for the 95 % intervals in metrics.json (seeded by seed)
+  free_rects_per_log: 5    # true rectangles per free log for rect_*_free (as the simulated manual labels)

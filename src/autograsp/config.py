@@ -162,7 +162,7 @@ class D435Params(_Block):
     flying_share: float = 0.3         # probability that an edge pixel mixes fg and bg depth
     edge_dropout: float = 0.25        # per-frame probability of a missing reading within edge_band_px of an edge
     edge_band_px: int = 2             # half-width of that edge zone, px
-    lowtex_dropout: float = 0.02      # per-frame dropout on textureless pixels (local grey std < lowtex_std)
+    lowtex_dropout: float = 0.01      # per-frame dropout on textureless pixels (local grey std < lowtex_std)
     lowtex_std: float = 2.0           # 8-bit grey levels, 5x5 std
     random_dropout: float = 0.002     # per-frame dropout anywhere
 
@@ -279,10 +279,16 @@ class GraspParams(_Block):
     jaw_width_m: float = 0.04
     jaw_width_px: float = 12.0
     skeleton_scale: float = 0.5
+    propagate: bool = True            # also label earlier frames where the log was provably free (label/propagate.py)
+    propagate_margin_px: int = 8      # guard band around the mask that must not change either, px
+    propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
 
     def validate(self) -> None:
         if not 0 < self.skeleton_scale <= 1:
             raise ValueError(f"skeleton_scale {self.skeleton_scale} must be in (0, 1]")
+        if self.propagate_margin_px < 0 or self.propagate_noise_px < 0:
+            raise ValueError(f"propagate_margin_px {self.propagate_margin_px} and propagate_noise_px "
+                             f"{self.propagate_noise_px} must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -363,6 +369,8 @@ class EvaluateParams(_Block):
     top_k: int = 10
     rect_iou: float = 0.25
     rect_angle_deg: float = 30.0
+    bootstrap: int = 1000             # resamples of the test images for the 95 % intervals (seeded by `seed`)
+    free_rects_per_log: int = 5       # true rectangles per free log (rect_*_free), as the simulated manual labels
 
 
 def _default_profiles() -> dict:

@@ -206,7 +206,11 @@ def estimate_pair_noise(before: np.ndarray, after: np.ndarray, k: float, *, bin_
         Radius (px) by which the first pass's change is grown before it is excluded.
     """
     first = estimate_noise(before, after, bin_m=bin_m, min_pixels=min_pixels)
-    changed = _changed(before, after, first, k)
+    # A removed object is nearer than what it uncovers and may fill the nearest depth bins on its own, where
+    # it would pass for noise. Noise does not fall with depth on any of our sensors: for this first pass take
+    # each bin's sigma as at most that of every farther bin (the lower envelope from the far end).
+    envelope = np.minimum.accumulate(first.sigma_z[::-1])[::-1]
+    changed = _changed(before, after, NoiseEstimate(first.bins_z, envelope, first.quantum_m, first.n_pixels), k)
     if exclude_px > 0:
         ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * exclude_px + 1,) * 2)
         changed = cv2.dilate(changed.astype(np.uint8), ker) > 0

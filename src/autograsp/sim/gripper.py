@@ -84,6 +84,9 @@ class GripperSpec:
         A log other than the lifted one that moved farther than this (m) is reported as disturbed.
     max_steps : int
         Step budget of one trial (physics steps of the client's time step).
+    stop_force_n : float
+        Guarded approach: the descent stops when the contact force on the hand exceeds this (N), as an
+        arm with a wrist force sensor does; a lighter touch (a finger grazing a neighbour) goes on.
     """
 
     finger_length_m: float = 0.06
@@ -104,11 +107,12 @@ class GripperSpec:
     success_rise_frac: float = 0.5
     disturb_m: float = 0.02
     max_steps: int = 3000
+    stop_force_n: float = 10.0
 
     def __post_init__(self):
         positive = ("finger_length_m", "finger_width_m", "finger_thickness_m", "max_opening_m", "force_n",
                     "lift_m", "approach_speed_m_s", "lift_speed_m_s", "close_speed_m_s", "palm_height_m",
-                    "arm_force_n", "disturb_m", "max_steps")
+                    "arm_force_n", "disturb_m", "max_steps", "stop_force_n")
         bad = [k for k in positive if not getattr(self, k) > 0]
         if bad:
             raise ValueError(f"GripperSpec: {', '.join(bad)} must be positive")
@@ -304,6 +308,18 @@ class _Hand:
                if cp[2] != self.body and cp[8] < _TOUCH_M]
         return min(hit) if hit else -1
 
+    def pressing(self) -> tuple[int, float]:
+        """(body pushing hardest on the hand, total normal force on the hand in N) of the last step;
+        (-1, 0.0) without contact. What a wrist force sensor reads during a guarded move."""
+        per: dict[int, float] = {}
+        for cp in pb.getContactPoints(bodyA=self.body, physicsClientId=self.c):
+            if cp[2] != self.body:
+                per[cp[2]] = per.get(cp[2], 0.0) + cp[9]
+        if not per:
+            return -1, 0.0
+        body = min(per, key=lambda b: (-per[b], b))
+        return body, float(sum(per.values()))
+
     def finger_speed(self) -> float:
         return max(abs(s[1]) for s in pb.getJointStates(self.body, [0, 1], physicsClientId=self.c))
 
@@ -380,7 +396,8 @@ def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_wor
 
     lifted_id, slipped, reason = -1, False, ""
     try:
-        # descend along the ray, stopping at the first touch (possibly at the start pose)
+        # a guarded move along the ray: blocked when the hand starts inside something, or when the contact
+        # force on it exceeds stop_force_n (a light touch pushes on, shoving a neighbour as a real hand does)
         pb.performCollisionDetection(physicsClientId=client)
         hit = hand.touched()
         n_descend = int(np.ceil(np.linalg.norm(goal - start) / (spec.approach_speed_m_s * dt)))
@@ -389,7 +406,9 @@ def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_wor
             k += 1
             hand.move_to(start + (goal - start) * k / n_descend)
             step()
-            hit = hand.touched()
+            body, force = hand.pressing()
+            if force > spec.stop_force_n:
+                hit = body
         if hit >= 0:
             hand.move_to(hand.base())
         else:

@@ -4,10 +4,17 @@ Faults injected at the rates given (train split only): ``two_removed`` (two logs
 ``nothing_removed`` (a frame saved with nothing taken), ``camera_bumped`` (the camera shifts or turns a
 little before the frame is saved, and stays there). ``truth/steps.parquet`` has one row per frame with the
 fault of the step that produced it; ``truth/objects.parquet`` one row per frame and log present.
+
+The depth sensor is ``SimConfig.sensor`` (see ``sim/sensor.py``): ``d435``, ``tof`` and ``ideal`` write
+uint16 depth at ``depth_scale_m``; ``normalised8`` writes 16-bit PNGs holding 0..255 and marks camera.json
+with ``"depth_encoding": "linear8"``, ``depth_min_m``, ``depth_max_m`` (``io/depthcodec.py``), its
+``depth_scale_m`` being the step.
 """
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -15,13 +22,16 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
-from autograsp.io.camera import Camera, write_camera
-from autograsp.io.images import write_depth, write_png, write_rgb
+from autograsp.config import D435Params, Normalised8Params, RGBDriftParams, ToFParams
+from autograsp.io.camera import Camera
+from autograsp.io.depthcodec import encode_depth
+from autograsp.io.images import write_png, write_rgb
+from autograsp.io.labelformats import write_cornell
 from autograsp.io.tables import write_table
 from autograsp.seeding import rng_for
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.sim.scene import LogPile, LogSpec
-from autograsp.sim.sensor import NoiseModel, apply_noise
+from autograsp.sim.sensor import SENSORS, NoiseModel, apply_d435, apply_noise, apply_tof, drift_rgb
 
 FAULTS = ("none", "two_removed", "nothing_removed", "camera_bumped")
 
@@ -50,12 +60,52 @@ class SimConfig:
     jaw_width_m: float = 0.04
     manual_per_object: int = 5
     manual_open_factor: float = 1.3
-    noise: NoiseModel = field(default_factory=NoiseModel)
+    sensor: str = "ideal"  # d435 | tof | normalised8 | ideal (sim.sensor; SimParams defaults to d435)
+    noise: NoiseModel = field(default_factory=NoiseModel)  # the ideal sensor
+    d435: D435Params = field(default_factory=D435Params)
+    tof: ToFParams = field(default_factory=ToFParams)
+    normalised8: Normalised8Params = field(default_factory=Normalised8Params)
+    rgb_drift: RGBDriftParams = field(default_factory=RGBDriftParams)
+
+    def __post_init__(self):
+        if self.sensor not in SENSORS:
+            raise ValueError(f"sensor {self.sensor!r} is not one of {', '.join(SENSORS)}")
+
+    def depth_encoding(self) -> dict:
+        """The camera.json fields that say how depth/NNNN.png encodes metres (io/depthcodec.py)."""
+        if self.sensor == "normalised8":
+            lo, hi = self.normalised8.depth_min_m, self.normalised8.depth_max_m
+            return {"depth_scale_m": (hi - lo) / 255.0, "depth_encoding": "linear8", "depth_min_m": lo,
+                    "depth_max_m": hi}
+        return {"depth_scale_m": self.depth_scale_m}
 
     def camera(self) -> SimCamera:
         intr = Camera(self.width, self.height, self.fx, self.fy, (self.width - 1) / 2, (self.height - 1) / 2,
                       self.depth_scale_m)
         return SimCamera(intr, look_at(self.eye, self.target))
+
+
+def sense_frame(cfg: SimConfig, rgb: np.ndarray, clean_m: np.ndarray, fx: float,
+                rng: np.random.Generator, rgb_rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """One rendered frame through the configured sensor -> (RGB uint8 (H, W, 3), stored depth uint16 (H, W)).
+
+    ``rng`` draws the depth noise and holes, ``rgb_rng`` the colour drift; both seeded per frame. The stored
+    depth decodes to metres by ``cfg.depth_encoding()`` (``io/depthcodec.decode_depth``).
+    """
+    if cfg.sensor == "ideal":
+        return rgb, encode_depth(apply_noise(clean_m, cfg.noise, rng), cfg.depth_encoding())
+    if cfg.sensor == "tof":
+        depth = apply_tof(clean_m, rgb, cfg.tof, rng)
+    else:  # d435, and normalised8: a d435 shipped as 8 bits
+        depth = apply_d435(clean_m, rgb, fx, cfg.d435, rng)
+    return drift_rgb(rgb, cfg.rgb_drift, rgb_rng), encode_depth(depth, cfg.depth_encoding())
+
+
+def _write_json(path: Path, d: dict) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(d, indent=2) + "\n", encoding="utf-8")
+    os.replace(tmp, path)
 
 
 def _bumped(cam: SimCamera, rng: np.random.Generator, cfg: SimConfig) -> SimCamera:
@@ -135,7 +185,8 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
         specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*cfg.length_m)))
     pile = LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=tex_rng)
     cam = cfg.camera()
-    write_camera(out / "camera.json", Camera(**{**cam.intr.to_dict(), "T_world_camera": cam.T_world_camera.round(6).tolist()}))
+    _write_json(out / "camera.json", {**cam.intr.to_dict(), **cfg.depth_encoding(),
+                                       "T_world_camera": cam.T_world_camera.round(6).tolist()})
     fault_rng = rng_for(cfg.seed, split, seq, "faults")
     objects, steps = [], []
     removal_frame: dict[int, int] = {}
@@ -144,10 +195,11 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
         while True:
             free = set(pile.free_logs())
             rgb, clean, ids = pile.render(cam)
-            noisy = apply_noise(clean, cfg.noise, rng_for(cfg.seed, split, seq, "noise", frame))
+            rgb_out, depth_raw = sense_frame(cfg, rgb, clean, cam.intr.fx, rng_for(cfg.seed, split, seq, "noise", frame),
+                                             rng_for(cfg.seed, split, seq, "rgb", frame))
             name = f"{frame:04d}.png"
-            write_rgb(out / "rgb" / name, rgb)
-            write_depth(out / "depth" / name, noisy, cfg.depth_scale_m)
+            write_rgb(out / "rgb" / name, rgb_out)
+            write_png(out / "depth" / name, depth_raw)
             write_png(out / "truth" / "seg" / name, ids)
             rows = _log_rows(pile, cam, ids, frame, free)
             objects += rows
@@ -171,7 +223,7 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
             rects = [manual_rects(vis[lid], ids, cam, cfg) for lid in removed]
             rects = np.concatenate(rects) if rects else np.zeros((0, 5))
             (out / "labels_manual").mkdir(parents=True, exist_ok=True)
-            R.write_cornell(out / "labels_manual" / f"{frame:04d}.txt", rects)
+            write_cornell(out / "labels_manual" / f"{frame:04d}.txt", rects)
             for lid in removed:
                 pile.remove(lid)
                 removal_frame[lid] = frame + 1
