@@ -63,6 +63,7 @@ stages:
       - workers
       - diff
       - refine
+      - motion
     outs:
       - data/masks
       - data/pairs.parquet
@@ -85,6 +86,7 @@ stages:
       - ${ingest.raw_dir}
     params:
       - workers
+      - diff
       - grasps
     outs:
       - data/grasps.parquet
@@ -201,6 +203,7 @@ stages:
       - src/autograsp/augment.py
       - src/autograsp/validity.py
       - src/autograsp/evaluate.py
+      - src/autograsp/plots.py
       - src/autograsp/viz.py
       - src/autograsp/io
       - src/autograsp/model
@@ -208,15 +211,21 @@ stages:
       - data/augmented
       - data/frames.parquet
       - data/manual.parquet
+      - reports/train/plots
       - ${ingest.raw_dir}
     params:
+      - seed
       - evaluate
       - validity
+      - sim.jaw_width_m
+      - sim.manual_open_factor
       - train.labels
       - train.threads
     outs:
       - data/eval
       - reports/figures/predictions.png
+      - reports/figures/loss_curves.png
+      - reports/figures/valid_vs_threshold.png
     metrics:
       - reports/metrics.json:
           cache: false

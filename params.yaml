@@ -55,20 +55,27 @@ ingest:
   raw_dir: data/raw
 
 diff:
-  method: metric       # metric | paper
-  # metric: a pixel changed when depth grew by more than  min_m + a z^2 + b z + c  (z in m)
+  method: adaptive     # adaptive | metric | paper
+  # adaptive: a pixel changed when |after - before| > k * sigma_diff(z) + quantum, with the sensor's noise
+  #   sigma(z) and depth quantum measured on each pair's static part (one set of params for every sensor)
+  k: 4.0
+  # metric: depth grew by more than  min_m + a z^2 + b z + c  (z in m)
   min_m: 0.004
   a: 0.004
   b: 0.0
   c: 0.0
-  # paper: both depth images normalised to 0-255, |I1 - I2| > paper_threshold
+  # paper (the seed's): both depth images normalised to 0-255, |I1 - I2| > paper_threshold
   paper_threshold: 8
 
 refine:
-  open_px: 5           # elliptical kernel sizes of the binary opening and closing
+  open_px: 5           # elliptical kernel sizes (px) of the binary opening and closing: per-pixel speckle
   close_px: 7
-  sigma: 1.0           # Gaussian after the morphology (the seed: 1)
-  large_component_px: 1500  # another component at least this big counts as a second object
+  sigma: 1.0           # Gaussian after the morphology, px (the seed: 1)
+  large_component_cm2: 36.0  # another component of at least this area (cm^2 at its depth) is a second object
+
+motion:                # camera motion between the frames of a pair, by registration of what did not change
+  correct: false       # warp the second frame onto the first and label the pair anyway (masks stage) ...
+  max_correct_px: 15.0 # ... when the motion is at most this (px); QA rejects larger ones as camera_moved
 
 grasps:
   per_object: 10
@@ -82,16 +89,18 @@ grasps:
   propagate_margin_px: 8   # guard band around its mask that must stay unchanged too, px
   propagate_noise_px: 4    # opening (px) dropping sensor noise from each pair's depth change (diff threshold)
 
-qa:
-  min_area_px: 500
-  max_area_px: 20000
-  max_large_components: 1
-  max_outside_change: 0.1     # share of the frame away from the mask that changed: camera moved
-  max_shrunk_share: 0.004     # share of the frame that came closer: object added or moved / camera moved
-  min_skeleton_px: 25
-  min_elongation: 1.3         # spine length / median opening
+qa:                   # each threshold: its name, its unit, why
+  objects: any                # any | logs: logs also rejects masks that are not elongated (a shape prior)
+  min_area_cm2: 10.0          # mask below this (cm^2 at its depth): nothing was removed
+  max_area_cm2: 2500.0        # mask above this: not one object (a pile collapse, a lighting change)
+  max_large_components: 1     # more large components than this: two objects taken
+  min_largest_share: 0.75     # the largest component holds at least this share of the change, else two objects
+  max_motion_px: 0.7          # camera motion found by registration above this (px), uncorrected: camera moved
+  max_outside_change: 0.1     # share of the valid frame away from the mask that changed: the scene was disturbed
+  max_shrunk_cm2: 30.0        # area that came closer beyond the noise (cm^2): something added or moved
+  min_spine_cm: 3.0           # spine shorter than this: no line to grasp along
+  min_elongation: 1.3         # qa.objects=logs only: spine length / median opening below this
   max_opening_dev: 0.6        # |h_pair / h_sequence_median - 1| above this is an outlier
-  min_largest_share: 0.75     # the largest component holds at least this share of the change
   bad_iou: 0.7                # scoring only: a no-fault pair whose mask IoU is below this is bad anyway
 
 validity:              # a valid grasp (judged with simulation truth), for the qa stage's label metrics and evaluate

@@ -32,7 +32,7 @@ def main(repeat: int = 4) -> None:
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
-            pairs = compute_masks(frames, ROOT, p.diff, p.refine, tmp, workers=workers)
+            pairs = compute_masks(frames, ROOT, p.diff, p.refine, p.motion, tmp, workers=workers)
             rects, spines = compute_grasps(pairs, frames, ROOT, p.grasps, workers=workers)
             qa_reasons(pairs, spines, p.qa)
             dt = time.perf_counter() - t

@@ -123,27 +123,30 @@ def test_refine_on_crop_equals_whole_frame(where):
 
 
 def _pairs_row(**kw):
-    base = dict(pair_id="train/s/0000", split="train", sequence="s", error="", area_px=6000, n_large_components=1,
-                largest_share=1.0, outside_change_share=0.003, shrunk_share=0.0)
+    base = dict(pair_id="train/s/0000", split="train", sequence="s", error="", area_px=6000, area_cm2=140.0,
+                n_large_components=1, largest_share=1.0, outside_change_share=0.003, shrunk_cm2=0.0,
+                motion_px=0.02, motion_corrected=False)
     base.update(kw)
     return base
 
 
 def _spine_row(pid="train/s/0000", **kw):
-    base = dict(pair_id=pid, spine_length_px=150.0, elongation=3.5, n_rects=10, h_median_px=45.0)
+    base = dict(pair_id=pid, spine_length_px=150.0, spine_length_cm=23.0, elongation=3.5, n_rects=10,
+                h_median_px=45.0)
     base.update(kw)
     return base
 
 
 @pytest.mark.parametrize("pair_kw,spine_kw,reason", [
     (dict(error="x.png: unreadable or corrupt PNG"), {}, "unreadable"),
-    (dict(area_px=100), {}, "mask_too_small"),
-    (dict(area_px=50000), {}, "mask_too_large"),
+    (dict(area_cm2=5.0), {}, "mask_too_small"),
+    (dict(area_cm2=4000.0), {}, "mask_too_large"),
     (dict(n_large_components=2), {}, "multiple_objects"),
     (dict(largest_share=0.5), {}, "multiple_objects"),
-    (dict(outside_change_share=0.3), {}, "camera_moved"),
-    (dict(shrunk_share=0.02), {}, "depth_shrank"),
-    ({}, dict(spine_length_px=10.0), "skeleton_short"),
+    (dict(motion_px=2.5), {}, "camera_moved"),
+    (dict(outside_change_share=0.3), {}, "scene_disturbed"),
+    (dict(shrunk_cm2=45.0), {}, "depth_shrank"),
+    ({}, dict(spine_length_cm=2.0), "skeleton_short"),
     ({}, dict(elongation=1.1), "not_elongated"),
     ({}, dict(n_rects=0), "no_grasps"),
     ({}, dict(h_median_px=90.0), "opening_outlier"),
@@ -151,13 +154,37 @@ def _spine_row(pid="train/s/0000", **kw):
 def test_each_qa_reason(pair_kw, spine_kw, reason):
     from autograsp.qa import qa_reasons
 
-    # a sequence of three clean pairs and the crafted one
+    # a sequence of three clean pairs and the crafted one (the shape prior of logs switched on)
     pairs = [_pairs_row(pair_id=f"train/s/{i:04d}") for i in range(1, 4)] + [_pairs_row(**pair_kw)]
     spines = [_spine_row(f"train/s/{i:04d}") for i in range(1, 4)] + [_spine_row(**spine_kw)]
-    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), P.qa).set_index("pair_id")
+    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), P.qa.replace(objects="logs")).set_index("pair_id")
     assert qa.loc["train/s/0000", "reasons"].split(";")[0] == reason
     assert not qa.loc["train/s/0000", "keep"]
     assert qa.drop("train/s/0000")["keep"].all()
+
+
+def test_compact_objects_are_kept_by_default_and_a_corrected_bump_is_kept():
+    from autograsp.qa import qa_reasons
+
+    pairs = [_pairs_row(pair_id=f"train/s/{i:04d}") for i in range(1, 4)]
+    pairs += [_pairs_row(), _pairs_row(pair_id="train/s/0004", motion_px=3.0, motion_corrected=True)]
+    spines = [_spine_row(f"train/s/{i:04d}") for i in range(1, 5)] + [_spine_row(elongation=1.05)]
+    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), P.qa).set_index("pair_id")
+    assert P.qa.objects == "any" and qa["keep"].all(), qa
+    qa = qa_reasons(pd.DataFrame(pairs), pd.DataFrame(spines), P.qa.replace(objects="logs")).set_index("pair_id")
+    assert qa.loc["train/s/0000", "reasons"] == "not_elongated"
+
+
+def test_compact_mask_grasps_go_across_the_shorter_extent():
+    # a 60 x 40 px box rotated by 30 degrees: the closing axis is along its 40 px side (normal to the long side)
+    mask = np.zeros((200, 200), np.uint8)
+    box = cv2.boxPoints(((100, 100), (60, 40), 30.0)).astype(np.int32)
+    cv2.fillPoly(mask, [box], 1)
+    rects, st = grasp_pair(mask, None, None, None, P.grasps)
+    assert st["compact"] and len(rects)
+    long_axis = 30.0
+    assert np.all(R.angle_diff(rects[:, 2], long_axis + 90) < 8), rects[:, 2]
+    assert np.median(rects[:, 4]) == pytest.approx(40 * (1 + P.grasps.open_margin), rel=0.15)
 
 
 def test_manual_rejects_csv(tmp_path):
@@ -175,8 +202,8 @@ def test_manual_rejects_csv(tmp_path):
 
 def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     frames = scan_recordings(sim_raw).frames
-    p1 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m1", workers=1)
-    p2 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m2", workers=2)
+    p1 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m1", workers=1)
+    p2 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m2", workers=2)
     assert p1.drop(columns="mask_path").equals(p2.drop(columns="mask_path"))
     for a, b in zip(p1["mask_path"], p2["mask_path"]):
         assert filecmp.cmp(a, b, shallow=False)
@@ -210,7 +237,7 @@ def test_auto_labels_are_valid_by_the_truth(sim_raw, tmp_path):
     from autograsp.label_quality import label_validity
 
     frames = scan_recordings(sim_raw).frames
-    pairs = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m", workers=1)
+    pairs = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m", workers=1)
     rects, _ = compute_grasps(pairs, frames, sim_raw, P.grasps, workers=1)
     v = label_validity(rects, frames, sim_raw, P.validity)
     assert v["valid"].mean() > 0.85
@@ -226,7 +253,16 @@ def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
     for cam in "01":
         before = cv2.imread(str(realdata / f"input-{cam}.depth.png"), cv2.IMREAD_UNCHANGED) * np.float32(scale)
         after = cv2.imread(str(realdata / f"background-{cam}.depth.png"), cv2.IMREAD_UNCHANGED) * np.float32(scale)
-        rm, st = mask_pair(before, after, P.diff, P.refine)
+        from autograsp.io.images import read_rgb
+        from autograsp.label.batch import register_pair
+        from autograsp.label.diff import pair_change
+
+        change = pair_change(before, after, P.diff)
+        _, motion = register_pair(read_rgb(realdata / f"input-{cam}.color.png"),
+                                  read_rgb(realdata / f"background-{cam}.color.png"), before, after, change[2],
+                                  P.motion)
+        rm, st = mask_pair(before, after, P.diff, P.refine, 619.87, change=change)
+        st.update(motion)
         if cam == "0":
             for x0, y0, x1, y1 in boxes0:
                 assert rm.refined[y0:y1, x0:x1].sum() > 800, (x0, y0)

@@ -132,29 +132,40 @@ def augment_image(args) -> list[dict]:
 
 def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, grasps: pd.DataFrame,
                  manual: pd.DataFrame, root, factor: int) -> list[dict]:
-    """One job per source image: the RGB frame before each QA-kept train pair (with its auto and manual
-    rectangles), and every test frame that has manual labels (centre transform only, for evaluation)."""
+    """One job per source image: each train frame with at least one auto label of a QA-kept pair, and every
+    test frame that has manual labels (centre transform only, for evaluation).
+
+    Auto labels are grouped by the frame they label (``split, sequence, frame`` of the GRASPS table): a
+    frame's own pair and, with ``grasps.propagate``, the later removals propagated back to it; a train
+    frame keeps only the rows whose source pair (``pair_id``) QA kept, in (removal_rank, pair_id) order.
+    ``source_pair`` of a job is the pair id of the frame itself (the pair id is the frame's key).
+    Test frames take all their auto rows (they are not trained on)."""
     root = Path(root)
     key = frame_key
     man = {k: R.from_frame(g) for k, g in manual.groupby(keys_of(manual))} if len(manual) else {}
-    auto = {k: R.from_frame(g) for k, g in grasps.groupby("pair_id")} if len(grasps) else {}
-    fr = frames.set_index(["split", "sequence", "frame"])
+    keep = set(qa.loc[qa["keep"].astype(bool), "pair_id"]) & set(pairs["pair_id"])
+    g = grasps.copy()
+    if "removal_rank" not in g.columns:
+        g["removal_rank"] = 0
+    g = g.sort_values(["split", "sequence", "frame", "removal_rank", "pair_id"], kind="stable")
+    by_frame = ["split", "sequence", "frame"]
+    auto_all = {key(*t): R.from_frame(x) for t, x in g.groupby(by_frame, sort=True)} if len(g) else {}
+    kept_rows = g[g["pair_id"].isin(keep) & (g["split"] == "train")]
+    fr = frames.set_index(by_frame)
     jobs = []
-    kept = pairs.merge(qa, on="pair_id")
-    kept = kept[kept["keep"] & (kept["split"] == "train")].sort_values("pair_id")
-    for p in kept.itertuples(index=False):
-        f = fr.loc[(p.split, p.sequence, p.frame_before)]
-        k = key(p.split, p.sequence, p.frame_before)
-        jobs.append(dict(split="train", frame_key=k, source_pair=p.pair_id, random=True, factor=factor,
+    for (split, seq, fno), x in kept_rows.groupby(by_frame, sort=True) if len(kept_rows) else []:
+        k = key(split, seq, fno)
+        f = fr.loc[(split, seq, fno)]
+        jobs.append(dict(split="train", frame_key=k, source_pair=k, random=True, factor=factor,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=auto.get(p.pair_id, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5)))))
+                         auto=R.from_frame(x), manual=man.get(k, np.zeros((0, 5)))))
     for (s, q, fno), f in fr.loc["test":"test"].iterrows() if "test" in fr.index.get_level_values(0) else []:
         k = key(s, q, fno)
         if k not in man:
             continue
         jobs.append(dict(split="test", frame_key=k, source_pair=k, random=False, factor=1,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=auto.get(k, np.zeros((0, 5))), manual=man[k]))
+                         auto=auto_all.get(k, np.zeros((0, 5))), manual=man[k]))
     return jobs
 
 

@@ -168,7 +168,7 @@ def label(
     if out.exists() and force:
         shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
-    pairs = compute_masks(frames, Path.cwd(), p.diff, p.refine, out.resolve() / "masks", workers=1)
+    pairs = compute_masks(frames, Path.cwd(), p.diff, p.refine, p.motion, out.resolve() / "masks", workers=1)
     if pairs.empty:
         typer.echo(f"error: {recording}: no consecutive frame pair to label (one frame per sequence?)", err=True)
         raise typer.Exit(2)
@@ -254,7 +254,7 @@ def predict(
         det = Detector.load(model)
         rgb = read_rgb(image)
         cam = read_camera(camera) if camera else None
-        d = read_depth(depth, cam.depth_scale_m) if (depth and cam) else None
+        d = read_depth(depth, cam.depth_scale_m, cam.depth_offset_m) if (depth and cam) else None
         check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
         grasps = det.predict(rgb, depth=d, camera=cam, score_threshold=score_threshold, top_k=top_k)
     except BadInput as e:

@@ -248,11 +248,17 @@ class IngestParams(_Block):
 
 @dataclass(frozen=True)
 class DiffParams(_Block):
-    """Depth difference. ``metric``: depth grew by more than ``min_m + a z^2 + b z + c`` m (z in m);
-    ``paper``: both depth images min-max normalised to 0-255, ``|I1 - I2| > paper_threshold``."""
+    """Depth difference of a pair.
+
+    ``adaptive`` (default): a pixel changed when ``|after - before| > k * sigma_diff(z) + quantum``, with the
+    noise sigma(z) and the quantum measured on the pair itself (label/noise.py): one set of params for every
+    sensor. ``metric``: depth grew by more than ``min_m + a z^2 + b z + c`` m (z in m). ``paper`` (the seed's):
+    both depth images min-max normalised to 0-255, ``|I1 - I2| > paper_threshold``.
+    """
 
     BLOCK = "diff"
-    method: Literal["metric", "paper"] = "metric"
+    method: Literal["adaptive", "metric", "paper"] = "adaptive"
+    k: float = 4.0
     min_m: float = 0.004
     a: float = 0.004
     b: float = 0.0
@@ -262,11 +268,14 @@ class DiffParams(_Block):
 
 @dataclass(frozen=True)
 class RefineParams(_Block):
+    """Refinement of the raw change. Kernel sizes and sigma are in pixels: they remove per-pixel speckle,
+    which lives at the sensor's pixel scale whatever the resolution. Component size is metric."""
+
     BLOCK = "refine"
     open_px: int = 5
     close_px: int = 7
     sigma: float = 1.0
-    large_component_px: int = 1500
+    large_component_cm2: float = 36.0
 
 
 @dataclass(frozen=True)
@@ -292,17 +301,35 @@ class GraspParams(_Block):
 
 
 @dataclass(frozen=True)
+class MotionParams(_Block):
+    """Camera motion between the two frames of a pair, found by registration (label/motion.py). With
+    ``correct``, the masks stage warps the second frame onto the first when the motion is at most
+    ``max_correct_px`` and labels the pair anyway (a bumped tripod no longer ends a recording); QA's
+    ``camera_moved`` then only rejects what was not corrected."""
+
+    BLOCK = "motion"
+    correct: bool = False
+    max_correct_px: float = 15.0
+
+
+@dataclass(frozen=True)
 class QAParams(_Block):
+    """Thresholds of the named QA reasons (qa.py). Areas and lengths are metric (through the depth and fx),
+    shares are of the frame's valid pixels, camera motion is in pixels of registration: none depends on the
+    image size or on one sensor's noise."""
+
     BLOCK = "qa"
-    min_area_px: int = 500
-    max_area_px: int = 20000
+    objects: Literal["any", "logs"] = "any"
+    min_area_cm2: float = 10.0
+    max_area_cm2: float = 2500.0
     max_large_components: int = 1
+    min_largest_share: float = 0.75
+    max_motion_px: float = 0.7
     max_outside_change: float = 0.1
-    max_shrunk_share: float = 0.004
-    min_skeleton_px: float = 25.0
+    max_shrunk_cm2: float = 30.0
+    min_spine_cm: float = 3.0
     min_elongation: float = 1.3
     max_opening_dev: float = 0.6
-    min_largest_share: float = 0.75
     bad_iou: float = 0.7
 
 
@@ -373,6 +400,97 @@ class EvaluateParams(_Block):
     free_rects_per_log: int = 5       # true rectangles per free log (rect_*_free), as the simulated manual labels
 
 
+# --- grasp trials --------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class GripperParams(_Block):
+    """The simulated parallel-jaw gripper and its trial protocol (``sim/gripper.py`` says how each is used).
+
+    Lengths in metres, forces in newtons, times in seconds. Defaults: a Robotiq 2F-85-sized hand (85 mm
+    stroke, 22 mm pads) on an arm with a 150 N protective stop (a UR e-Series default)."""
+
+    finger_length_m: float = 0.06     # palm face to fingertip, along the approach
+    finger_width_m: float = 0.022     # pad extent across the closing axis: the jaw extent w
+    finger_thickness_m: float = 0.01  # finger extent along the closing axis
+    max_opening_m: float = 0.085      # stroke: largest gap between the pads
+    force_n: float = 40.0             # force limit of each finger's motor
+    lift_m: float = 0.15              # lift after closing
+    hold_s: float = 1.0               # hold at the top before the outcome is read
+    approach_clearance_m: float = 0.08  # the fingertips start this far before the surface point's depth
+    depth_frac: float = 0.25          # fingertips stop this x opening beyond the grasp centre
+    approach_speed_m_s: float = 0.1
+    lift_speed_m_s: float = 0.1
+    close_speed_m_s: float = 0.05
+    finger_friction: float = 1.0      # Coulomb friction of the pads
+    palm_height_m: float = 0.02
+    arm_force_n: float = 500.0        # strength of the constraint that moves the palm
+    success_rise_frac: float = 0.5    # lifted = rose by at least this x lift_m
+    disturb_m: float = 0.02           # another log that moved farther than this is disturbed
+    max_steps: int = 3000             # physics steps (1/240 s) per trial; beyond: failure "timeout"
+    stop_force_n: float = 150.0       # guarded descent: stop when the contact force exceeds this
+    approach: Literal["vertical", "ray"] = "vertical"  # straight down, or along the camera ray
+    centre_depth_frac: float = 0.5    # grasp centre = visible surface point + this x opening along the ray
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        positive = ("finger_length_m", "finger_width_m", "finger_thickness_m", "max_opening_m", "force_n",
+                    "lift_m", "approach_speed_m_s", "lift_speed_m_s", "close_speed_m_s", "palm_height_m",
+                    "arm_force_n", "disturb_m", "max_steps", "stop_force_n")
+        bad = [k for k in positive if not getattr(self, k) > 0]
+        if bad:
+            raise ValueError(f"gripper: {', '.join(bad)} must be positive")
+        if min(self.hold_s, self.approach_clearance_m, self.depth_frac, self.finger_friction,
+               self.centre_depth_frac) < 0:
+            raise ValueError("gripper: hold_s, approach_clearance_m, depth_frac, centre_depth_frac and "
+                             "finger_friction must be >= 0")
+        if not 0 < self.success_rise_frac <= 1:
+            raise ValueError("gripper: success_rise_frac must lie in (0, 1]")
+        if self.approach not in ("vertical", "ray"):
+            raise ValueError(f"gripper: approach {self.approach!r} is not one of 'vertical', 'ray'")
+
+    @property
+    def tip_offset_m(self) -> float:
+        """Distance from the palm centre to the fingertips along the approach axis (m)."""
+        return self.palm_height_m / 2 + self.finger_length_m
+
+
+TrialPolicy = Literal["detector", "oracle", "naive"]
+
+
+@dataclass(frozen=True)
+class TrialsParams(_Block):
+    """Grasp trials on test scenes rebuilt from the truth (``trials.py``, stage ``trials``)."""
+
+    BLOCK = "trials"
+    policies: tuple[TrialPolicy, ...] = ("detector", "oracle", "naive")  # one trial per policy and frame
+    max_frames: int = 24              # test frames tried, evenly spread over the test split's labelled frames
+    clearing_policies: tuple[TrialPolicy, ...] = ("detector", "naive")  # "oracle" has no labels after a pick
+    clearing_piles: int = 3           # test piles cleared from their frame 0 by each clearing policy
+    max_failures: int = 3             # clearing stops after this many failed picks in a row
+    max_picks_per_log: float = 2.0    # ... or after ceil(this x logs in the pile) picks
+    score_threshold: float = 0.0      # detector: its top-1 candidate at or above this score
+    nms_iou: float = 0.3              # detector: rotated NMS before taking the top one
+    naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
+    naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
+    naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke
+    figure_trials: int = 4            # detector trials shown before/after in reports/figures/trials.png
+    threads: int = 2                  # torch CPU threads of the detector
+    gripper: GripperParams = field(default_factory=GripperParams)
+
+    def validate(self) -> None:
+        if "oracle" in self.clearing_policies:
+            raise ValueError("clearing_policies: 'oracle' needs the manual label of each new scene; there is none")
+        if min(self.max_frames, self.clearing_piles, self.figure_trials) < 0 or self.max_failures < 1 \
+                or self.max_picks_per_log <= 0 or self.naive_window_px < 1 or self.threads < 1:
+            raise ValueError("max_frames, clearing_piles, figure_trials must be >= 0; max_failures, "
+                             "naive_window_px, threads >= 1; max_picks_per_log > 0")
+        if not 0 < self.naive_open_frac <= 1 or self.naive_band_m <= 0:
+            raise ValueError("naive_open_frac must lie in (0, 1] and naive_band_m be positive")
+
+
 def _default_profiles() -> dict:
     return {"cpu": {}, "paper": {"backbone": "resnet50", "iterations": 50000, "batch_size": 8, "device": "cuda",
                                  "roi_batch": 128, "roi_sampling": 2, "rpn_pre_nms_train": 600,
@@ -389,6 +507,7 @@ class Params(_Block):
     ingest: IngestParams = field(default_factory=IngestParams)
     diff: DiffParams = field(default_factory=DiffParams)
     refine: RefineParams = field(default_factory=RefineParams)
+    motion: MotionParams = field(default_factory=MotionParams)
     grasps: GraspParams = field(default_factory=GraspParams)
     qa: QAParams = field(default_factory=QAParams)
     validity: ValidityParams = field(default_factory=ValidityParams)
@@ -397,6 +516,7 @@ class Params(_Block):
     train: TrainParams = field(default_factory=TrainParams)
     profiles: dict[str, dict] = field(default_factory=_default_profiles)
     evaluate: EvaluateParams = field(default_factory=EvaluateParams)
+    trials: TrialsParams = field(default_factory=TrialsParams)
 
     def validate(self) -> None:
         if self.train.profile not in self.profiles:

@@ -6,6 +6,23 @@
   reference rectangle is > ``rect_iou`` and the axis angles differ by < ``rect_angle_deg`` (the wrap at
   +-90 degrees included). ``rect_top1_accuracy``: share of images whose top-scoring candidate matches;
   ``rect_precision``: share of all candidates that match.
+- ``rect_top1_accuracy_free`` / ``rect_precision_free``: the same metric against the true rectangles of
+  *every* free log of the frame (simulation truth), built as the simulator builds its manual labels
+  (:func:`free_log_rects`): a valid grasp on another free log is not a miss. Only frames with truth count.
+- ``<rate>_ci``: per-image bootstrap 95 % interval of each rate of :data:`RATES`: the test images resampled
+  with replacement ``evaluate.bootstrap`` times (a Generator seeded by the top-level ``seed``), each rate
+  recomputed as a ratio of summed per-image counts (:func:`image_counts`, :func:`bootstrap_intervals`).
+
+How: each test image of the augmentation shards (``data/augmented/test``, the centre transform) goes
+through the detector; candidates above the lowest threshold of :data:`THRESHOLDS` are kept by rotated NMS
+(:func:`select`), mapped back to the source frame's pixels (:func:`autograsp.augment.unwarp_rects`) and
+scored there (:func:`score_candidates`) with the truth of :mod:`autograsp.io.truth` and the ``validity``
+params, the same block the qa stage's label metrics use. A real recording has no truth: its candidates get
+``fail = "no_truth"`` and count only in the rectangle metric. :func:`summarise` turns a scored table into
+``reports/metrics.json`` (also ``fail_<rule>``: share of judged candidates breaking each rule of
+:data:`autograsp.validity.RULES`, and ``images_without_candidates``); :func:`evaluate` returns it with the
+per-candidate table at ``evaluate.score_threshold`` (:data:`autograsp.io.schemas.CANDIDATES`, rectangles
+in source px and degrees) and the valid-rate-vs-threshold curve. Units and conventions: docs/design.md.
 """
 
 from __future__ import annotations
@@ -22,9 +39,18 @@ from autograsp.config import EvaluateParams, ValidityParams
 from autograsp.io.images import decode_png
 from autograsp.io.truth import TruthCache
 from autograsp.keys import keys_of, parse_key
+from autograsp.seeding import rng_for
 from autograsp.validity import RULES, validity_of
 
 THRESHOLDS = np.round(np.arange(0.05, 1.0, 0.05), 2)
+#: the rates of metrics.json that get a bootstrap interval ``<rate>_ci``
+RATES = ("valid_rate", "rect_precision", "rect_top1_accuracy", "rect_precision_free", "rect_top1_accuracy_free")
+#: per-image counts (:func:`image_counts`) the rates are ratios of
+COUNTS = ("n", "n_match", "top1_match", "n_judged", "n_valid", "n_match_free", "top1_match_free", "image",
+          "truth_image")
+_RATIO = {"valid_rate": ("n_valid", "n_judged"), "rect_precision": ("n_match", "n"),
+          "rect_top1_accuracy": ("top1_match", "image"), "rect_precision_free": ("n_match_free", "n_judged"),
+          "rect_top1_accuracy_free": ("top1_match_free", "truth_image")}
 
 
 def select(rects, scores, score_threshold: float, nms_iou: float, top_k: int) -> np.ndarray:
@@ -36,53 +62,222 @@ def select(rects, scores, score_threshold: float, nms_iou: float, top_k: int) ->
     return idx[keep][:top_k]
 
 
+def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_m: float, open_factor: float,
+                   per_log: int) -> np.ndarray:
+    """The true rectangles of every free log of a frame, made as the simulator makes its manual labels
+    (``sim/record.py:manual_rects``), from truth/objects.parquet and the segmentation alone.
+
+    Centres at ``per_log`` quantiles (15 % .. 85 %) of the visible stretch of the projected axis (61 samples
+    from 5 % to 95 % of it, visible where ``seg`` shows the log; fewer than 3 visible: no rectangle);
+    closing axis normal to the projected axis; opening ``h`` = apparent diameter x ``open_factor``; jaw
+    extent ``w`` = ``jaw_width_m`` at the axis point's depth. Depth and radius are linear along the axis
+    (camera depth is an affine function of the 3-D point), so no camera model is needed.
+
+    Parameters
+    ----------
+    objects : DataFrame
+        The frame's rows of truth/objects.parquet (log_id, free, u0_px, v0_px, u1_px, v1_px, z0_cam_m,
+        z1_cam_m, radius0_m, radius1_m, axis_angle_deg).
+    seg : (H, W) uint16
+        Truth instance ids of the frame (0 = ground).
+    fx : float
+        Focal length, px.
+    jaw_width_m : float
+        Jaw extent of the reference gripper, m (``sim.jaw_width_m``).
+    open_factor : float
+        Opening / apparent diameter (``sim.manual_open_factor``).
+    per_log : int
+        Rectangles per log (``evaluate.free_rects_per_log``).
+
+    Returns
+    -------
+    (N, 5) float64 ``x, y, theta, w, h`` (px, degrees), logs in log_id order.
+    """
+    out = []
+    H, W = seg.shape
+    ts = np.linspace(0.05, 0.95, 61)
+    for _, log in objects[objects["free"].astype(bool)].sort_values("log_id").iterrows():
+        p0 = np.array([log["u0_px"], log["v0_px"]], float)
+        p1 = np.array([log["u1_px"], log["v1_px"]], float)
+        pts = p0[None] + ts[:, None] * (p1 - p0)[None]
+        ui, vi = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+        inside = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+        vis = np.zeros(len(ts), bool)
+        vis[inside] = seg[vi[inside], ui[inside]] == log["log_id"]
+        if vis.sum() < 3:
+            continue
+        pick = np.quantile(ts[vis], np.linspace(0.15, 0.85, per_log))
+        c = p0[None] + pick[:, None] * (p1 - p0)[None]
+        z = log["z0_cam_m"] + pick * (log["z1_cam_m"] - log["z0_cam_m"])
+        r = log["radius0_m"] + pick * (log["radius1_m"] - log["radius0_m"])
+        theta = np.full(len(pick), float(R.normal_angle(log["axis_angle_deg"])))
+        out.append(np.stack([c[:, 0], c[:, 1], theta, jaw_width_m * fx / z, 2 * r * fx / z * open_factor], 1))
+    return np.concatenate(out) if out else np.zeros((0, 5))
+
+
 def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: EvaluateParams,
-                     validity: ValidityParams) -> pd.DataFrame:
+                     validity: ValidityParams, jaw_width_m: float, open_factor: float) -> pd.DataFrame:
     """Validity and rectangle-metric columns for candidates of many images (source-pixel rects).
 
-    ``frame_info``: frame key -> dict(row = the FRAMES row, fx, manual = (M, 5) manual rects)."""
+    ``frame_info``: frame key -> dict(row = the FRAMES row, fx, manual = (M, 5) manual rects).
+    ``jaw_width_m``, ``open_factor``: how the free logs' true rectangles are made (:func:`free_log_rects`).
+    Adds log_id, angle_err_deg, open_ratio, fail, valid, match and match_free (NaN without truth)."""
     truth = TruthCache(root)
     out = []
     for key, g in cands.groupby("frame_key", sort=True):
         info = frame_info[key]
         g = g.reset_index(drop=True)
         r = R.from_frame(g)
+        g["match"] = R.rect_matches(r, info["manual"], ev.rect_iou, ev.rect_angle_deg)
         if truth.has_truth(info["row"]):
-            v = validity_of(r, truth.seg(info["row"]), truth.objects(info["row"]), info["fx"], validity)
-        else:  # a real recording: no truth, only the rectangle metric
+            seg, objs = truth.seg(info["row"]), truth.objects(info["row"])
+            v = validity_of(r, seg, objs, info["fx"], validity)
+            free = free_log_rects(objs, seg, info["fx"], jaw_width_m, open_factor, ev.free_rects_per_log)
+            g["match_free"] = pd.Series(R.rect_matches(r, free, ev.rect_iou, ev.rect_angle_deg), dtype=object)
+        else:  # a real recording: no truth, only the rectangle metric against the manual labels
             v = pd.DataFrame(dict(log_id=-1, angle_err_deg=np.nan, open_ratio=np.nan, fail="no_truth", valid=np.nan),
                              index=range(len(g)))
-        g["match"] = R.rect_matches(r, info["manual"], ev.rect_iou, ev.rect_angle_deg)
+            g["match_free"] = pd.Series([np.nan] * len(g), dtype=object)
         out.append(pd.concat([g, v], axis=1))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
 
-def summarise(scored: pd.DataFrame, n_images: int, label_source: str) -> dict:
-    n = len(scored)
-    top1 = scored[scored["rank"] == 0] if n else scored
-    judged = scored[scored["fail"] != "no_truth"] if n else scored
+def image_counts(scored: pd.DataFrame, image_keys, truth_keys) -> pd.DataFrame:
+    """Per test image, the counts every rate is a ratio of (:data:`COUNTS`).
+
+    Parameters
+    ----------
+    scored : DataFrame
+        Candidates kept at one threshold: frame_key, rank (0 = top-1), valid, match, fail ('no_truth' where
+        the frame has no truth) and, where scored against the truth, match_free.
+    image_keys : sequence of str
+        Every test image (an image without a candidate counts: a top-1 miss).
+    truth_keys : collection of str
+        The images that have simulation truth (the denominator of ``rect_top1_accuracy_free``).
+
+    Returns
+    -------
+    DataFrame of int64, one row per image in ``image_keys`` order (index frame_key), columns :data:`COUNTS`:
+    n candidates, n_match, top1_match (0/1), n_judged (candidates with truth), n_valid, n_match_free,
+    top1_match_free (0/1), image (1), truth_image (0/1).
+    """
+    keys = list(image_keys)
+    truth_keys = set(truth_keys)
+    c = pd.DataFrame(0, index=pd.Index(keys, name="frame_key"), columns=list(COUNTS), dtype=np.int64)
+    c["image"] = 1
+    c["truth_image"] = np.array([k in truth_keys for k in keys], np.int64)
+    s = scored[scored["frame_key"].isin(keys)] if len(scored) else scored
+    if not len(s):
+        return c
+    judged = (s["fail"] != "no_truth").to_numpy()
+    top = (s["rank"] == 0).to_numpy()
+    m = s["match"].astype(bool).to_numpy()
+    mf = (s["match_free"].fillna(False).astype(bool).to_numpy() if "match_free" in s.columns
+          else np.zeros(len(s), bool)) & judged
+    ok = s["valid"].fillna(False).astype(bool).to_numpy() & judged
+    per = pd.DataFrame(dict(n=1, n_match=m, top1_match=m & top, n_judged=judged, n_valid=ok, n_match_free=mf,
+                            top1_match_free=mf & top), index=s.index).astype(np.int64)
+    agg = per.groupby(s["frame_key"].to_numpy()).sum()
+    c.loc[agg.index, agg.columns] = agg.to_numpy()
+    return c
+
+
+def rates_of(sums) -> dict:
+    """The :data:`RATES` as ratios of summed counts.
+
+    ``sums``: a mapping or Series of the :data:`COUNTS` (-> floats), or an (..., len(COUNTS)) array in that
+    column order (-> arrays). NaN where the denominator is 0."""
+    if isinstance(sums, (dict, pd.Series)):
+        a = np.array([sums[k] for k in COUNTS], float)
+    else:
+        a = np.asarray(sums, float)
+    ix = {k: i for i, k in enumerate(COUNTS)}
+    out = {}
+    for name, (num, den) in _RATIO.items():
+        d = a[..., ix[den]]
+        r = np.divide(a[..., ix[num]], d, out=np.full(np.shape(d), np.nan), where=d > 0)
+        out[name] = float(r) if np.ndim(r) == 0 else r
+    return out
+
+
+def bootstrap_intervals(counts: pd.DataFrame, n_resamples: int, rng: np.random.Generator) -> dict:
+    """Per-image bootstrap 95 % percentile intervals of the :data:`RATES`.
+
+    Parameters
+    ----------
+    counts : DataFrame
+        :func:`image_counts` of the test images, one row per image.
+    n_resamples : int
+        Bootstrap resamples; each draws len(counts) images with replacement.
+    rng : numpy.random.Generator
+        The seeded generator: the same seed gives the same intervals.
+
+    Returns
+    -------
+    dict ``<rate>_ci`` -> [lo, hi] floats ([NaN, NaN] when no resample has a denominator for that rate).
+
+    Examples
+    --------
+    >>> one = dict(n=1, n_match=1, top1_match=1, n_judged=1, n_valid=1, n_match_free=1, top1_match_free=1,
+    ...            image=1, truth_image=1)
+    >>> c = pd.DataFrame([one] * 10 + [{**one, "n_valid": 0}] * 10)
+    >>> ci = bootstrap_intervals(c, 2000, np.random.default_rng(0))
+    >>> lo, hi = ci["valid_rate_ci"]
+    >>> bool(0.2 < lo < 0.5 < hi < 0.8), ci["rect_precision_ci"]
+    (True, [1.0, 1.0])
+    """
+    n = len(counts)
+    nan2 = [float("nan"), float("nan")]
+    if n == 0 or n_resamples <= 0:
+        return {f"{k}_ci": list(nan2) for k in RATES}
+    idx = rng.integers(0, n, size=(n_resamples, n))
+    weights = np.zeros((n_resamples, n))
+    np.add.at(weights, (np.repeat(np.arange(n_resamples), n), idx.ravel()), 1.0)
+    rates = rates_of(weights @ counts[list(COUNTS)].to_numpy(float))
+    out = {}
+    for k in RATES:
+        v = rates[k][np.isfinite(rates[k])]
+        out[f"{k}_ci"] = [float(x) for x in np.quantile(v, [0.025, 0.975])] if len(v) else list(nan2)
+    return out
+
+
+def summarise(scored: pd.DataFrame, image_keys, truth_keys, label_source: str) -> dict:
+    """Point metrics of the candidates kept at one threshold over the test images ``image_keys`` (those in
+    ``truth_keys`` have simulation truth): the :data:`RATES` (see the module docstring), n_test_images,
+    n_truth_images, n_candidates, images_without_candidates and ``fail_<rule>`` shares."""
+    keys = list(image_keys)
+    counts = image_counts(scored, keys, truth_keys)
+    n = int(counts["n"].sum())
+    s = scored[scored["frame_key"].isin(keys)] if len(scored) else scored
+    judged = s[s["fail"] != "no_truth"] if len(s) else s
     m = {
-        "label_source": label_source, "n_test_images": int(n_images), "n_candidates": int(n),
-        "valid_rate": float(judged["valid"].astype(float).mean()) if len(judged) else float("nan"),
-        "rect_precision": float(scored["match"].mean()) if n else 0.0,
-        "rect_top1_accuracy": float(top1["match"].sum() / n_images) if n_images else 0.0,
-        "images_without_candidates": int(n_images - (scored["frame_key"].nunique() if n else 0)),
+        "label_source": label_source, "n_test_images": len(keys), "n_truth_images": int(counts["truth_image"].sum()),
+        "n_candidates": n, "images_without_candidates": int((counts["n"] == 0).sum()),
+        **rates_of(counts.sum()),
     }
+    if n == 0:  # as before: no candidate is no match
+        m["rect_precision"] = 0.0
     for rule in RULES:
         m[f"fail_{rule}"] = float((judged["fail"] == rule).mean()) if len(judged) else float("nan")
     return m
 
 
 def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: pd.DataFrame, root,
-             ev: EvaluateParams, validity: ValidityParams, label_source: str
-             ) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+             ev: EvaluateParams, validity: ValidityParams, label_source: str, jaw_width_m: float,
+             open_factor: float, seed: int) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
     """Run the detector on every test image of the augmentation shards (centre transform) and score it.
 
-    Returns (metrics, per-candidate table at the params' threshold, valid-rate-vs-threshold curve).
+    ``jaw_width_m``, ``open_factor``: how the simulator made its manual labels (``sim.jaw_width_m``,
+    ``sim.manual_open_factor``), for the free logs' true rectangles; ``seed``: the bootstrap's seed.
+
+    Returns (metrics with the ``<rate>_ci`` intervals, per-candidate table at the params' threshold,
+    valid-rate-vs-threshold curve).
     """
     fr = frames.set_index(["split", "sequence", "frame"])
     man_by_key = dict(list(manual.groupby(keys_of(manual)))) if len(manual) else {}
+    truth = TruthCache(root)
     info = {}
+    truth_keys = set()
     raw = []
     for row in test_table.itertuples(index=False):
         split, seq, f = parse_key(row.frame_key)
@@ -90,6 +285,8 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
         fi["frame"] = f
         man = man_by_key.get(row.frame_key, manual.iloc[:0])
         info[row.frame_key] = dict(row=fi, fx=float(fi["fx"]), manual=R.from_frame(man))
+        if truth.has_truth(fi):
+            truth_keys.add(row.frame_key)
         rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
         dep = decode_png(row.depth_png) if detector.cfg.input == "rgd" else None
         rects, scores, cls = detector.predict_resized(rgb, dep)
@@ -100,8 +297,9 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
             raw.append(dict(frame_key=row.frame_key, x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=float(s),
                             angle_class=int(c), nms_rank=k))
     allc = pd.DataFrame(raw, columns=["frame_key", "x", "y", "theta", "w", "h", "score", "angle_class", "nms_rank"])
-    scored_all = (score_candidates(allc, info, root, ev, validity) if len(allc)
-                  else allc.assign(valid=[], match=[], fail=[]))
+    scored_all = (score_candidates(allc, info, root, ev, validity, jaw_width_m, open_factor) if len(allc)
+                  else allc.assign(match=[], match_free=[], log_id=[], angle_err_deg=[], open_ratio=[], fail=[], valid=[]))
+    keys = list(test_table["frame_key"])
 
     def at(th):
         s = scored_all[scored_all["score"] >= th].copy()
@@ -109,9 +307,12 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
         return s[s["rank"] < ev.top_k]
 
     chosen = at(ev.score_threshold)
-    metrics = summarise(chosen, len(test_table), label_source)
-    curve = pd.DataFrame([dict(threshold=float(t), **{k: summarise(at(t), len(test_table), label_source)[k]
-                                                      for k in ("valid_rate", "rect_precision", "n_candidates")})
+    metrics = summarise(chosen, keys, truth_keys, label_source)
+    metrics.update(bootstrap_intervals(image_counts(chosen, keys, truth_keys), ev.bootstrap,
+                                       rng_for(seed, "evaluate", "bootstrap")))
+    curve = pd.DataFrame([dict(threshold=float(t), **{k: summarise(at(t), keys, truth_keys, label_source)[k]
+                                                      for k in ("valid_rate", "rect_precision", "rect_precision_free",
+                                                                "n_candidates")})
                           for t in THRESHOLDS])
     return metrics, chosen.reset_index(drop=True), curve
 

@@ -39,7 +39,7 @@ def pipeline_figures(pairs, qa, diff, refine, grasps_cfg, frames, root, out_dir,
     (``diff``, ``refine``, ``grasps_cfg``: the params, as the masks and grasps stages used them)."""
     from autograsp.io.images import read_depth, read_rgb
     from autograsp.label.batch import grasp_pair, mask_pair
-    from autograsp.label.diff import depth_change
+    from autograsp.label.diff import pair_change
     from autograsp.label.spine import fit_spine
 
     root = Path(root)
@@ -48,11 +48,11 @@ def pipeline_figures(pairs, qa, diff, refine, grasps_cfg, frames, root, out_dir,
     fr = frames.set_index(["split", "sequence", "frame"])
     for r in kept.itertuples(index=False):
         f = fr.loc[(r.split, r.sequence, r.frame_before)]
-        b = read_depth(root / r.depth_before_path, f["depth_scale_m"])
-        a = read_depth(root / r.depth_after_path, f["depth_scale_m"])
-        change = depth_change(b, a, diff)
-        rm, _ = mask_pair(b, a, diff, refine, change=change)
+        b = read_depth(root / r.depth_before_path, f["depth_scale_m"], f["depth_offset_m"])
+        a = read_depth(root / r.depth_after_path, f["depth_scale_m"], f["depth_offset_m"])
+        change = pair_change(b, a, diff)
+        rm, _ = mask_pair(b, a, diff, refine, float(f["fx"]), change=change)
         rects, _ = grasp_pair(rm.mask, rm.bbox, b, f["fx"], grasps_cfg)
-        pipeline_figure(Path(out_dir) / f"pipeline_{r.pair_id.replace('/', '_')}.png", b, a, change.grew, rm.mask,
+        pipeline_figure(Path(out_dir) / f"pipeline_{r.pair_id.replace('/', '_')}.png", b, a, change[0].grew, rm.mask,
                         fit_spine(rm.mask, rm.bbox, scale=grasps_cfg.skeleton_scale), rects,
                         read_rgb(root / r.rgb_path), title=r.pair_id)

@@ -35,6 +35,8 @@ EVAL_DIR = "data/eval"
 METRICS = "reports/metrics.json"
 VALID_CURVE = "reports/plots/valid_vs_threshold.csv"
 PREDICTIONS_FIGURE = "reports/figures/predictions.png"
+LOSS_FIGURE = "reports/figures/loss_curves.png"  # the dvc plots as PNGs (plots.py)
+VALID_CURVE_FIGURE = "reports/figures/valid_vs_threshold.png"
 
 #: stage -> (data it reads, files it writes), as dvc.yaml must list them (code deps are checked apart).
 STAGE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -45,5 +47,6 @@ STAGE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "qa": ((FRAMES, PAIRS, SPINES, GRASPS, MANUAL, MASKS, REJECTS, RAW), (QA, QA_PAGE, LABEL_FIGURES, LABELS_REPORT)),
     "augment": ((FRAMES, PAIRS, QA, GRASPS, MANUAL, RAW), (AUGMENTED,)),
     "train": ((AUGMENTED, FRAMES), (MODEL, TRAIN_PLOTS, TRAIN_METRICS, TRAIN_SUMMARY)),
-    "evaluate": ((MODEL, AUGMENTED, FRAMES, MANUAL, RAW), (EVAL_DIR, PREDICTIONS_FIGURE, METRICS, VALID_CURVE)),
+    "evaluate": ((MODEL, AUGMENTED, FRAMES, MANUAL, RAW, TRAIN_PLOTS),
+                 (EVAL_DIR, PREDICTIONS_FIGURE, METRICS, VALID_CURVE, LOSS_FIGURE, VALID_CURVE_FIGURE)),
 }

@@ -1,17 +1,23 @@
 """Automatic quality checks of label pairs, each with a named reason, plus a person's reject list.
 
-A pair is kept when no reason applies. Reasons:
+A pair is kept when no reason applies. Every threshold is scale-free: areas and lengths in cm (through the
+mask's depth and fx), shares of the valid frame, camera motion in pixels of registration, depth change in
+multiples of the noise measured on the pair (``diff.method: adaptive``). Reasons:
 
-- ``unreadable``: a frame of the pair could not be read (the message is in pairs.error)
-- ``mask_too_small`` / ``mask_too_large``: refined mask area outside [min_area_px, max_area_px]
-- ``multiple_objects``: more than ``max_large_components`` large components, or the largest holds less
-  than ``min_largest_share`` of the change (two objects taken)
-- ``camera_moved``: change of either sign spread away from the mask (> ``max_outside_change`` of the
-  pixels farther than 15 px from it): a bumped camera moves every depth edge
-- ``depth_shrank``: depth that came closer on more than ``max_shrunk_share`` of the frame (something added
-  or moved)
-- ``skeleton_short`` / ``not_elongated``: spine shorter than ``min_skeleton_px`` / spine length over
-  median opening below ``min_elongation``
+- ``unreadable``: a frame of the pair could not be read, or has no valid depth (the message is in pairs.error)
+- ``mask_too_small`` / ``mask_too_large``: refined mask area outside [``min_area_cm2``, ``max_area_cm2``]
+  (nothing removed / not one object)
+- ``multiple_objects``: more than ``max_large_components`` components of at least
+  ``refine.large_component_cm2``, or the largest holds less than ``min_largest_share`` of the change (two
+  objects taken)
+- ``camera_moved``: the registration of what did not change finds a motion above ``max_motion_px``
+  (unless ``correct_motion`` warped it away, up to ``max_correct_px``)
+- ``scene_disturbed``: change of either sign beyond the noise on more than ``max_outside_change`` of the
+  valid frame away from the mask (the pile resettled, a hand left something)
+- ``depth_shrank``: more than ``max_shrunk_cm2`` came closer beyond the noise (something added or moved)
+- ``skeleton_short``: spine shorter than ``min_spine_cm``
+- ``not_elongated``: with ``objects: logs`` only, spine length over median opening below ``min_elongation``
+  (a shape prior of logs; ``objects: any``, the default, keeps boxes and bowls)
 - ``opening_outlier``: the pair's median opening h more than ``max_opening_dev`` (relative) from its
   sequence's median
 - ``no_grasps``: no rectangle could be placed
@@ -25,8 +31,8 @@ import pandas as pd
 
 from autograsp.config import QAParams
 
-REASONS = ("unreadable", "mask_too_small", "mask_too_large", "multiple_objects", "camera_moved", "depth_shrank",
-           "skeleton_short", "not_elongated", "opening_outlier", "no_grasps")
+REASONS = ("unreadable", "mask_too_small", "mask_too_large", "multiple_objects", "camera_moved", "scene_disturbed",
+           "depth_shrank", "skeleton_short", "not_elongated", "opening_outlier", "no_grasps")
 
 
 def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects: dict[str, str] | None = None
@@ -64,22 +70,26 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects
         if r.error:
             why.append("unreadable")
         else:
-            if r.area_px < cfg.min_area_px:
+            big_enough = r.area_cm2 >= cfg.min_area_cm2
+            if not big_enough:
                 why.append("mask_too_small")
-            if r.area_px > cfg.max_area_px:
+            if r.area_cm2 > cfg.max_area_cm2:
                 why.append("mask_too_large")
-            if r.area_px >= cfg.min_area_px:
-                if r.n_large_components > cfg.max_large_components or r.largest_share < cfg.min_largest_share:
-                    why.append("multiple_objects")
-            if r.outside_change_share > cfg.max_outside_change:
+            if big_enough and (r.n_large_components > cfg.max_large_components
+                               or r.largest_share < cfg.min_largest_share):
+                why.append("multiple_objects")
+            if r.motion_px > cfg.max_motion_px and not r.motion_corrected:
                 why.append("camera_moved")
-            if r.shrunk_share > cfg.max_shrunk_share:
+            if r.outside_change_share > cfg.max_outside_change:
+                why.append("scene_disturbed")
+            if r.shrunk_cm2 > cfg.max_shrunk_cm2:
                 why.append("depth_shrank")
-            if r.area_px >= cfg.min_area_px:
+            if big_enough:
                 n_rects = 0 if pd.isna(r.n_rects) else int(r.n_rects)
-                if (r.spine_length_px if not pd.isna(r.spine_length_px) else 0) < cfg.min_skeleton_px:
+                spine_cm = r.spine_length_cm if not pd.isna(r.spine_length_cm) else 0.0
+                if spine_cm < cfg.min_spine_cm:
                     why.append("skeleton_short")
-                elif (r.elongation if not pd.isna(r.elongation) else 0) < cfg.min_elongation:
+                elif cfg.objects == "logs" and (r.elongation if not pd.isna(r.elongation) else 0) < cfg.min_elongation:
                     why.append("not_elongated")
                 if n_rects == 0:
                     why.append("no_grasps")

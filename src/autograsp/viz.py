@@ -68,7 +68,7 @@ def sim_preview(raw_dir, out_png, per_split: int = 3) -> None:
         frames = sorted((seq / "rgb").glob("*.png"))
         for f in [frames[i] for i in np.linspace(0, len(frames) - 2, per_split).astype(int)]:
             panels.append((f"{split}/{seq.name}/{f.stem}", read_rgb(f),
-                           depth_to_rgb(read_depth(seq / "depth" / f.name, cam.depth_scale_m))))
+                           depth_to_rgb(read_depth(seq / "depth" / f.name, cam.depth_scale_m, cam.depth_offset_m))))
     fig, ax = plt.subplots(2, len(panels), figsize=(3.2 * len(panels), 5.2), squeeze=False)
     for i, (title, rgb, dep) in enumerate(panels):
         ax[0, i].imshow(rgb)

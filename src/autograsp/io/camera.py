@@ -27,6 +27,8 @@ class Camera:
     cy: float
     depth_scale_m: float = 0.001
     T_world_camera: list | None = field(default=None)
+    depth_offset_m: float = 0.0  # metres added to every reading (linear8 encoding: depth_min_m); 0 = scaled
+    depth_encoding: dict | None = field(default=None)  # camera.json's encoding fields (io/depthcodec.py)
 
     def K(self) -> np.ndarray:
         return np.array([[self.fx, 0, self.cx], [0, self.fy, self.cy], [0, 0, 1.0]])
@@ -40,7 +42,9 @@ class Camera:
         d = asdict(self)
         if d["T_world_camera"] is None:
             del d["T_world_camera"]
-        return d
+        del d["depth_offset_m"]
+        enc = d.pop("depth_encoding") or {}
+        return {**d, **enc}
 
 
 INTEGER_FIELDS = ("width", "height")
@@ -107,8 +111,16 @@ def read_camera(path) -> Camera:
             ok = False
         if not ok:
             raise BadInput(f"{path}: field T_world_camera must be a 4x4 array of finite numbers")
+    scale, offset, enc = v["depth_scale_m"], 0.0, None
+    if "depth_encoding" in d:
+        from autograsp.io.depthcodec import depth_quantum
+
+        enc = {k: d[k] for k in ("depth_encoding", "depth_min_m", "depth_max_m") if k in d}
+        q = depth_quantum(d, str(path))  # validates the encoding's name and fields
+        if enc["depth_encoding"] == "linear8":
+            scale, offset = q, float(enc["depth_min_m"])
     cam = Camera(width=int(v["width"]), height=int(v["height"]), fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"],
-                 depth_scale_m=v["depth_scale_m"], T_world_camera=T)
+                 depth_scale_m=scale, T_world_camera=T, depth_offset_m=offset, depth_encoding=enc)
     bad = [k for k in ("width", "height", "fx", "fy", "depth_scale_m") if v[k] <= 0]
     if bad:
         raise BadInput(f"{path}: field(s) {', '.join(bad)} must be positive, found "

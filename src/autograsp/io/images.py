@@ -111,9 +111,14 @@ def read_depth_raw(path) -> np.ndarray:
     return d
 
 
-def read_depth(path, depth_scale_m: float) -> np.ndarray:
-    """Read a uint16 depth PNG as float32 metres (0 = no reading)."""
-    return read_depth_raw(path).astype(np.float32) * np.float32(depth_scale_m)
+def read_depth(path, depth_scale_m: float, depth_offset_m: float = 0.0) -> np.ndarray:
+    """Read a uint16 depth PNG as float32 metres: ``value * depth_scale_m + depth_offset_m`` where value > 0,
+    0 = no reading. ``depth_offset_m`` is 0 except for camera.json's ``linear8`` encoding (io/depthcodec.py)."""
+    raw = read_depth_raw(path)
+    d = raw.astype(np.float32) * np.float32(depth_scale_m)
+    if depth_offset_m:
+        d[raw > 0] += np.float32(depth_offset_m)
+    return d
 
 
 def write_depth(path, depth_m: np.ndarray, depth_scale_m: float) -> None:

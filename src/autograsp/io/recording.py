@@ -40,7 +40,7 @@ FRAME_COLUMNS = {
     "split": "str, train | test", "sequence": "str", "frame": "int64, 0 = full pile",
     "rgb_path": "str", "depth_path": "str", "width": "int64 px", "height": "int64 px",
     "fx": "float64 px", "fy": "float64 px", "cx": "float64 px", "cy": "float64 px",
-    "depth_scale_m": "float64 m per unit", "seg_path": "str or empty (simulation truth)",
+    "depth_scale_m": "float64 m per unit", "depth_offset_m": "float64 m added to readings (linear8)", "seg_path": "str or empty (simulation truth)",
     "objects_path": "str or empty", "steps_path": "str or empty", "labels_manual_path": "str or empty",
 }
 
@@ -208,7 +208,7 @@ def scan_recordings(raw_dir, root=None, decode: bool = True) -> ScanResult:
                     split=split_dir.name, sequence=seq_dir.name, frame=k,
                     rgb_path=_rel(sq.rgb[k], root), depth_path=_rel(sq.depth[k], root),
                     width=cam.width, height=cam.height, fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy,
-                    depth_scale_m=cam.depth_scale_m,
+                    depth_scale_m=cam.depth_scale_m, depth_offset_m=cam.depth_offset_m,
                     seg_path=_rel(seg, root) if seg is not None else "",
                     objects_path=_rel(truth / "objects.parquet", root) if (truth / "objects.parquet").is_file() else "",
                     steps_path=_rel(truth / "steps.parquet", root) if (truth / "steps.parquet").is_file() else "",

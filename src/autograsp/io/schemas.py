@@ -33,6 +33,7 @@ FRAMES: Schema = {
     "depth_path": ("str", "uint16 depth PNG"), "width": ("int", "px"), "height": ("int", "px"),
     "fx": ("float", "px"), "fy": ("float", "px"), "cx": ("float", "px"), "cy": ("float", "px"),
     "depth_scale_m": ("float", "metres per depth unit"),
+    "depth_offset_m": ("float", "metres added to every reading: 0, or depth_min_m of a linear8 encoding"),
     "seg_path": ("str", "truth instance ids, '' without truth"),
     "objects_path": ("str", "truth/objects.parquet, '' without truth"),
     "steps_path": ("str", "truth/steps.parquet, '' without truth"),
@@ -50,6 +51,8 @@ PAIRS: Schema = {
     "rgb_path": ("str", "RGB of the frame before (the labelled image)"), "depth_before_path": ("str", ""),
     "depth_after_path": ("str", ""), "mask_path": ("str", "refined mask PNG (0/255), '' when not processed"),
     "method": ("str", "diff.method"), "area_px": ("int", "refined mask area, -1 when not processed"),
+    "area_cm2": ("float", "refined mask area in cm^2 at its median depth"),
+    "z_median_m": ("float", "median depth of the frame before inside the mask, m"),
     "bbox_x0": ("int", "px, inclusive"), "bbox_y0": ("int", ""), "bbox_x1": ("int", ""), "bbox_y1": ("int", ""),
     "n_components": ("int", "components after refinement"),
     "n_large_components": ("int", "components of at least refine.large_component_px"),
@@ -57,27 +60,39 @@ PAIRS: Schema = {
     "mean_depth_change_m": ("float", "mean depth growth inside the mask, m"),
     "changed_share": ("float", "raw grown pixels / valid pixels"),
     "shrunk_share": ("float", "pixels that came closer (after an erosion) / valid pixels"),
+    "shrunk_cm2": ("float", "area that came closer beyond the noise, cm^2"),
     "outside_change_share": ("float", "raw change of either sign away from the mask / valid pixels there"),
+    "noise_sigma_m": ("float", "measured sensor noise at the frame's median depth, m (diff.method adaptive)"),
+    "quantum_m": ("float", "measured depth quantum, m (diff.method adaptive)"),
+    "motion_px": ("float", "camera motion by registration: largest pixel displacement, px"),
+    "motion_dx_px": ("float", ""), "motion_dy_px": ("float", ""), "motion_rot_deg": ("float", ""),
+    "motion_corrected": ("bool", "the after frame was warped onto the before frame (qa.correct_motion)"),
     "error": ("str", "why the pair could not be processed, '' otherwise"),
     "truth_removed": ("int", "logs removed (simulation truth), -1 unknown"),
     "truth_fault": ("str", "injected fault (simulation truth), '' unknown"),
     "truth_iou": ("float", "mask IoU with the true visible mask, NaN unknown"),
 }
 
-#: data/grasps.parquet (grasps): one row per automatic label rectangle.
+#: data/grasps.parquet (grasps): one row per automatic label rectangle and labelled frame
+#: (label/propagate.py copies a label back to earlier frames where its log was provably free).
 GRASPS: Schema = {
-    "pair_id": ("str", ""), "split": ("str", ""), "sequence": ("str", ""),
-    "frame": ("int", "the RGB frame before the removal, which the label belongs to"),
-    "removal_index": ("int", "= frame_after: the k-th removal"), "rgb_path": ("str", ""), **_RECT,
+    "pair_id": ("str", "the source pair: the removal the label was made from (its QA verdict applies)"),
+    "split": ("str", ""), "sequence": ("str", ""),
+    "frame": ("int", "the labelled RGB frame: the frame before the removal, or an earlier one"),
+    "removal_index": ("int", "= frame_after of the source pair: the k-th removal"),
+    "rgb_path": ("str", "RGB of the labelled frame"), **_RECT,
     "source": ("str", "auto"),
+    "removal_rank": ("int", "0 = the log taken next; k - j for a label propagated from pair k to frame j"),
 }
 
 #: data/spines.parquet (grasps): one row per pair with a mask.
 SPINES: Schema = {
     "pair_id": ("str", ""), "spine_x0": ("float", "px"), "spine_y0": ("float", "px"), "spine_x1": ("float", "px"),
-    "spine_y1": ("float", "px"), "spine_length_px": ("float", ""), "skeleton_px": ("int", "skeleton pixels"),
+    "spine_y1": ("float", "px"), "spine_length_px": ("float", ""),
+    "spine_length_cm": ("float", "at the mask's median depth"), "skeleton_px": ("int", "skeleton pixels"),
     "n_rects": ("int", ""), "h_median_px": ("float", "median opening"),
     "elongation": ("float", "spine length / median opening"),
+    "compact": ("bool", "compact mask: spine = long axis of its minimum-area rectangle"),
 }
 
 #: data/qa.parquet (qa): one row per pair.
@@ -88,7 +103,9 @@ QA: Schema = {"pair_id": ("str", ""), "keep": ("bool", "no reason applies"),
 CANDIDATES: Schema = {
     "frame_key": ("str", "keys.frame_key"), **_RECT, "score": ("float", ""), "angle_class": ("int", ""),
     "nms_rank": ("int", ""), "rank": ("int", "rank in its image after the score threshold"),
-    "match": ("bool", "rectangle metric vs the manual labels"), "log_id": ("int", "truth log under the centre"),
+    "match": ("bool", "rectangle metric vs the manual labels"),
+    "match_free": ("any", "rectangle metric vs every free log's true rectangles (NaN without truth)"),
+    "log_id": ("int", "truth log under the centre"),
     "valid": ("any", "validity (NaN without truth)"), "fail": ("str", "first validity rule broken"),
 }
 

@@ -105,23 +105,44 @@ def depth_change_paper(before: np.ndarray, after: np.ndarray, threshold: float) 
     return Change(grew=d > threshold, shrank=d < -threshold, valid=valid, delta_m=delta)
 
 
-def depth_change(before: np.ndarray, after: np.ndarray, p) -> Change:
-    """The change of a pair by the method of ``p`` (:class:`autograsp.config.DiffParams`).
+def fill_unknown(grew: np.ndarray, valid: np.ndarray, win: int = 7) -> np.ndarray:
+    """Decide the pixels without a reading in either frame by a vote of their neighbours: a missing pixel
+    counts as grown when more than half of the valid pixels in its ``win`` x ``win`` window grew.
 
-    Parameters
-    ----------
-    before, after : (H, W) float32 ndarray
-        Depth in metres, 0 = no reading.
-    p : autograsp.config.DiffParams
-        ``method`` (``metric`` | ``paper``) and that method's coefficients.
+    Active-stereo and ToF sensors lose readings in bands along edges and in flickering holes; left out, they
+    cut the removed object's change into pieces that the opening and the largest-component rule then drop.
+    """
+    k = (win, win)
+    n_valid = cv2.boxFilter(valid.astype(np.float32), -1, k, normalize=False)
+    n_grew = cv2.boxFilter((grew & valid).astype(np.float32), -1, k, normalize=False)
+    return grew | (~valid & (n_valid > 0) & (n_grew > 0.5 * n_valid))
+
+
+def pair_change(before: np.ndarray, after: np.ndarray, p):
+    """The change of a pair by the method of ``p`` (:class:`autograsp.config.DiffParams`).
 
     Returns
     -------
-    Change
-        Of :func:`depth_change_metric` or :func:`depth_change_paper`.
+    (Change, NoiseEstimate or None, threshold)
+        the change; the pair's measured noise (``adaptive`` only); the |delta| threshold in metres, an
+        (H, W) float32 array or a number (the ``paper`` method has none in metres: NaN).
     """
+    if p.method == "adaptive":
+        from autograsp.label.noise import depth_change_adaptive, estimate_pair_noise
+
+        noise = estimate_pair_noise(before, after, p.k)
+        ch = depth_change_adaptive(before, after, p.k, noise=noise)
+        ch = Change(grew=fill_unknown(ch.grew, ch.valid), shrank=ch.shrank, valid=ch.valid, delta_m=ch.delta_m)
+        return ch, noise, noise.threshold_pair(before, after, p.k).astype(np.float32)
     if p.method == "paper":
-        return depth_change_paper(before, after, p.paper_threshold)
+        return depth_change_paper(before, after, p.paper_threshold), None, float("nan")
     if p.method == "metric":
-        return depth_change_metric(before, after, p.min_m, p.a, p.b, p.c)
+        z = before.astype(np.float32)
+        thr = np.float32(p.a) * z * z + np.float32(p.b) * z + np.float32(p.min_m + p.c)
+        return depth_change_metric(before, after, p.min_m, p.a, p.b, p.c), None, thr
     raise ValueError(f"diff.method {p.method!r}: unknown")
+
+
+def depth_change(before: np.ndarray, after: np.ndarray, p) -> Change:
+    """The change of a pair by the method of ``p`` (:class:`autograsp.config.DiffParams`)."""
+    return pair_change(before, after, p)[0]

@@ -12,11 +12,21 @@ vectors in the world frame of the pybullet client (z up) unless a name says othe
 One trial (``execute_grasp``):
 
 1. open to ``min(opening_m, max_opening_m)`` (an opening beyond the stroke is clipped and flagged);
-2. place the fingertips ``approach_clearance_m`` before the grasp's surface point on the approach ray;
-3. descend along the ray until the fingertips are ``depth_frac * opening`` beyond the surface point, or
-   stop where the hand first touches anything (``collision_on_approach``);
-4. close with at most ``force_n`` per finger and wait until the fingers stop;
-5. lift ``lift_m`` straight up (world +z) and hold ``hold_s``.
+2. the grasp centre: ``centre_depth_frac * opening`` beyond the grasp's visible surface point along the
+   camera ray (an object's middle lies about half its width behind the surface the camera sees, and a
+   well-sized opening is about 1.3 widths); the approach direction: the camera ray (``approach="ray"``) or
+   straight down (``"vertical"``, a top-down 4-DoF grasp; the closing axis is then made horizontal);
+3. place the fingertips ``approach_clearance_m`` before the surface point's depth, above the centre;
+4. a guarded descent until the fingertips are ``depth_frac * opening`` beyond the centre, stopped early
+   when the hand starts inside something or the contact force on it exceeds ``stop_force_n``
+   (``collision_on_approach``); a lighter touch goes on, pushing a neighbour as a real arm does;
+5. close with at most ``force_n`` per finger and wait until the fingers stop;
+6. lift ``lift_m`` straight up (world +z) and hold ``hold_s``.
+
+Why these defaults: with the camera-ray approach of the test camera (about 30 degrees off vertical) the
+closing axis tilts with the ray and the low finger lands on the ground or a neighbour; the oracle (the
+manual rectangles) lifted 82 % of the logs of 4 simulated piles (125 trials) that way, 92 % with the
+vertical approach, this centre estimate and a 150 N stop force (a UR e-Series arm's default protective stop).
 
 Success: at the end of the hold a log has risen by at least ``success_rise_frac * lift_m``. The whole
 trial has a step budget (``max_steps``); running out of it is a failure with reason ``"timeout"``.
@@ -37,6 +47,7 @@ _TOUCH_M = 5e-4  # a contact point closer than this (metres) is a touch
 _FINGER_SETTLED_M_S = 2e-3  # finger joint speed below which closing is over (m/s)
 _SETTLE_STEPS = 12  # consecutive slow steps that end the closing phase
 _ARRIVE_S = 0.1  # time given to the hand to reach the grasp depth before closing (s)
+APPROACHES = ("vertical", "ray")
 
 
 class _Timeout(Exception):
@@ -87,6 +98,11 @@ class GripperSpec:
     stop_force_n : float
         Guarded approach: the descent stops when the contact force on the hand exceeds this (N), as an
         arm with a wrist force sensor does; a lighter touch (a finger grazing a neighbour) goes on.
+    approach : str
+        ``"vertical"`` (straight down, world -z) or ``"ray"`` (along the camera ray through the grasp).
+    centre_depth_frac : float
+        The grasp centre lies this fraction of the opening beyond the visible surface point, along the
+        camera ray (dimensionless).
     """
 
     finger_length_m: float = 0.06
@@ -97,7 +113,7 @@ class GripperSpec:
     lift_m: float = 0.15
     hold_s: float = 1.0
     approach_clearance_m: float = 0.08
-    depth_frac: float = 0.5
+    depth_frac: float = 0.25
     approach_speed_m_s: float = 0.1
     lift_speed_m_s: float = 0.1
     close_speed_m_s: float = 0.05
@@ -107,7 +123,9 @@ class GripperSpec:
     success_rise_frac: float = 0.5
     disturb_m: float = 0.02
     max_steps: int = 3000
-    stop_force_n: float = 10.0
+    stop_force_n: float = 150.0
+    approach: str = "vertical"
+    centre_depth_frac: float = 0.5
 
     def __post_init__(self):
         positive = ("finger_length_m", "finger_width_m", "finger_thickness_m", "max_opening_m", "force_n",
@@ -116,8 +134,12 @@ class GripperSpec:
         bad = [k for k in positive if not getattr(self, k) > 0]
         if bad:
             raise ValueError(f"GripperSpec: {', '.join(bad)} must be positive")
-        if self.hold_s < 0 or self.approach_clearance_m < 0 or self.depth_frac < 0 or self.finger_friction < 0:
-            raise ValueError("GripperSpec: hold_s, approach_clearance_m, depth_frac and finger_friction must be >= 0")
+        if self.hold_s < 0 or self.approach_clearance_m < 0 or self.depth_frac < 0 or self.finger_friction < 0 \
+                or self.centre_depth_frac < 0:
+            raise ValueError("GripperSpec: hold_s, approach_clearance_m, depth_frac, centre_depth_frac and "
+                             "finger_friction must be >= 0")
+        if self.approach not in APPROACHES:
+            raise ValueError(f"GripperSpec: approach {self.approach!r} is not one of {', '.join(APPROACHES)}")
         if not 0 < self.success_rise_frac <= 1:
             raise ValueError("GripperSpec: success_rise_frac must lie in (0, 1]")
 
@@ -138,9 +160,11 @@ class TrialOutcome:
     lifted_id : int
         The lifted log's id (the key of ``bodies``), -1 when none.
     collision_on_approach : bool
-        The hand touched something before the fingertips reached the grasp depth (or at its start pose).
+        The descent was blocked before the fingertips reached the grasp depth: the hand started inside
+        something, or the contact force on it exceeded ``spec.stop_force_n``.
     collided_with : int
-        What it touched first: a log id, 0 for anything else (the ground), -1 when it touched nothing.
+        What blocked it (pushing hardest on the hand): a log id, 0 for anything else (the ground), -1 when
+        the descent was not blocked.
     slipped : bool
         A log was up at the end of the lift but not at the end of the hold.
     disturbed : tuple of int
@@ -339,13 +363,15 @@ def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_wor
     spec : GripperSpec
         The hand and the protocol.
     center_world : array_like (3,)
-        The grasp's surface point (m, world), e.g. the back-projected rectangle centre.
+        The grasp's visible surface point (m, world), e.g. the back-projected rectangle centre; the
+        grasp centre is taken ``spec.centre_depth_frac * opening`` beyond it along ``approach_dir_world``.
     closing_axis_world : array_like (3,)
         Closing axis (any length; its component along the approach is dropped).
     opening_m : float
         Requested gap between the fingers (m), > 0; clipped to ``spec.max_opening_m``.
     approach_dir_world : array_like (3,)
-        Direction of travel of the hand (toward the scene), e.g. the camera ray through the centre.
+        The camera ray through the surface point (toward the scene): the hand's direction of travel when
+        ``spec.approach == "ray"``; with ``"vertical"`` only the centre estimate uses it.
     bodies : dict
         ``{log_id: pybullet body id}`` of the objects that can be lifted or disturbed.
 
@@ -357,16 +383,21 @@ def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_wor
     """
     if not np.isfinite(opening_m) or opening_m <= 0:
         raise ValueError(f"opening_m must be a positive number of metres, got {opening_m}")
-    Rg = frame_from_axes(closing_axis_world, approach_dir_world)
-    z = Rg[:, 2]
-    center = np.asarray(center_world, float).reshape(3)
-    if not np.all(np.isfinite(center)):
-        raise ValueError(f"center_world must be finite, got {center}")
+    surface = np.asarray(center_world, float).reshape(3)
+    if not np.all(np.isfinite(surface)):
+        raise ValueError(f"center_world must be finite, got {surface}")
+    ray = np.asarray(approach_dir_world, float).reshape(3)
+    if not np.all(np.isfinite(ray)) or np.linalg.norm(ray) == 0:
+        raise ValueError(f"approach_dir_world must be finite and non-zero, got {ray}")
+    ray = ray / np.linalg.norm(ray)
     dt = pb.getPhysicsEngineParameters(physicsClientId=client)["fixedTimeStep"]
     opening = float(min(opening_m, spec.max_opening_m))
     clipped = bool(opening_m > spec.max_opening_m)
+    center = surface + ray * spec.centre_depth_frac * opening
+    Rg = frame_from_axes(closing_axis_world, ray if spec.approach == "ray" else np.array([0.0, 0.0, -1.0]))
+    z = Rg[:, 2]
     orn = quat_from_matrix(Rg)
-    tip_start = center - z * spec.approach_clearance_m
+    tip_start = center - z * (spec.approach_clearance_m + spec.centre_depth_frac * opening)
     tip_goal = center + z * spec.depth_frac * opening
     start = tip_start - z * spec.tip_offset_m
     goal = tip_goal - z * spec.tip_offset_m

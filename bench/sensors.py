@@ -1,0 +1,97 @@
+"""Labels and QA on every simulated sensor profile with the SAME default params (issue: real sensors).
+
+For each profile (d435, tof, normalised8, ideal) simulate fresh train piles (another seed than the default
+data) with every fault rate at ``rate``, label them with params.yaml as it is (only ``sim.sensor`` and the
+fault rates change), and print one table row: pairs, mask IoU median / 10th percentile, QA fault recall,
+false rejects of clean pairs, label valid rate; then, per QA rule, what it catches that no other rule does
+(on faulty pairs) and which clean pairs it alone rejects. Last line:
+``worst recall=<r> worst false_rejects=<f> worst iou_median=<m>``.
+
+Usage: python bench/sensors.py [piles per profile, default 6] [fault rate, default 0.10]
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+import time
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+from autograsp.config import FaultParams, load_params
+from autograsp.io.recording import scan_recordings
+from autograsp.label.batch import compute_grasps, compute_masks
+from autograsp.label_quality import labels_metrics
+from autograsp.qa import REASONS, qa_reasons
+from autograsp.sim.pipeline import config_from_params
+from autograsp.sim.record import simulate_sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+PROFILES = ("d435", "tof", "normalised8", "ideal")
+
+
+def _sim(args):
+    raw, cfg, name = args
+    simulate_sequence(Path(raw) / "train" / name, cfg, "train", name, faults=True)
+
+
+def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path) -> tuple[dict, Counter, Counter]:
+    sim = p.sim.replace(sensor=sensor, faults=FaultParams(rate, rate, rate))
+    cfg = config_from_params(sim, p.seed + 1000, "train")
+    raw = tmp / sensor
+    jobs = [(str(raw), cfg, f"s{i:02d}") for i in range(piles)]
+    with ProcessPoolExecutor(p.workers) as ex:
+        list(ex.map(_sim, jobs))
+    res = scan_recordings(raw, root=raw)
+    frames = res.frames
+    pairs = compute_masks(frames, raw, p.diff, p.refine, p.motion, tmp / f"masks-{sensor}", workers=p.workers)
+    grasps, spines = compute_grasps(pairs, frames, raw, p.grasps, workers=p.workers)
+    qa = qa_reasons(pairs, spines, p.qa)
+    m = labels_metrics(pairs, qa, grasps, res.manual, frames, raw, p.validity, p.qa.bad_iou)
+    df = pairs.merge(qa, on="pair_id")
+    unique_catch, unique_false = Counter(), Counter()
+    for r in df.itertuples():
+        why = [w for w in r.reasons.split(";") if w]
+        if len(why) != 1:
+            continue
+        if r.truth_fault not in ("", "none"):
+            unique_catch[why[0]] += 1
+        elif r.truth_fault == "none" and r.truth_iou >= p.qa.bad_iou:
+            unique_false[why[0]] += 1
+    return m, unique_catch, unique_false
+
+
+def main(piles: int = 6, rate: float = 0.10) -> None:
+    p = load_params(ROOT / "params.yaml")
+    print(f"{piles} piles per profile, faults at {rate:.2f} per kind, diff.method={p.diff.method} k={p.diff.k}, "
+          f"qa.objects={p.qa.objects}")
+    head = (f"| {'sensor':<11} | pairs | faults | mask IoU median / p10 | QA fault recall | false rejects "
+            f"| label valid rate | s |")
+    print(head)
+    print("|---|---|---|---|---|---|---|---|")
+    worst = dict(recall=1.0, false=0.0, iou=1.0)
+    catches, falses = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for sensor in PROFILES:
+            t = time.perf_counter()
+            m, uc, uf = run_profile(p, sensor, piles, rate, Path(tmp))
+            catches[sensor], falses[sensor] = uc, uf
+            print(f"| {sensor:<11} | {m['pairs']} | {m['qa_faults']} | {m['mask_iou_median']:.3f} / "
+                  f"{m['mask_iou_p10']:.3f} | {m['qa_fault_recall']:.2f} | {m['qa_false_reject_rate']:.3f} "
+                  f"({round(m['qa_false_reject_rate'] * m['qa_clean_pairs'])} of {m['qa_clean_pairs']}) | "
+                  f"{m['label_valid_rate']:.3f} | {time.perf_counter() - t:.0f} |", flush=True)
+            worst["recall"] = min(worst["recall"], m["qa_fault_recall"])
+            worst["false"] = max(worst["false"], m["qa_false_reject_rate"])
+            worst["iou"] = min(worst["iou"], m["mask_iou_median"])
+    print()
+    print("QA rule: faulty pairs only it rejects / clean pairs only it rejects, per sensor")
+    for rule in REASONS:
+        cells = " ".join(f"{s}={catches[s][rule]}/{falses[s][rule]}" for s in PROFILES)
+        print(f"  {rule:<17} {cells}")
+    print(f"worst recall={worst['recall']:.3f} worst false_rejects={worst['false']:.3f} "
+          f"worst iou_median={worst['iou']:.3f}")
+
+
+if __name__ == "__main__":
+    main(*(int(a) if i == 0 else float(a) for i, a in enumerate(sys.argv[1:])))
