@@ -90,8 +90,15 @@ def test_cli_prints_verdicts_and_writes_the_snippet(profile_recordings, tmp_path
     assert "depth quantum: 5.10 mm" in res.output and "noise at" in res.output
     assert res.output.strip().splitlines()[-1].startswith("verdict: ")
     snip = yaml.safe_load(out.read_text())
-    assert set(snip["diff"]) == {"k", "min_m", "a", "b", "c"}
-    assert set(snip["qa"]) == {"max_outside_change", "max_shrunk_share"}
+    assert set(snip["diff"]) == {"method", "k", "min_m", "a", "b", "c"}
+    # the snippet is valid params: it loads over the defaults
+    from autograsp.config import Params, to_dict
+
+    d = to_dict(Params())
+    for block, keys in snip.items():
+        d[block].update(keys)
+    Params.from_dict(d)
+    assert set(snip["qa"]) == {"max_outside_change", "max_motion_px"}
     # 8-bit depth: the metric floor holds at least one quantum
     assert snip["diff"]["min_m"] >= 1.3 / 255
 

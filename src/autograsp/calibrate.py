@@ -13,7 +13,7 @@ Each check prints a verdict (``ok``, ``warn``, ``bad``) and the params snippet t
   lowered from the one asked for when the threshold would not stay under half the smallest change;
 - ``diff.min_m``, ``diff.a`` (``b`` = ``c`` = 0): the same threshold for today's ``metric`` method,
   ``k sqrt(2) (s0 + s2 z^2) + quantum`` = ``min_m + a z^2`` with (s0, s2) fitted to the measured curve;
-- ``qa.max_outside_change``, ``qa.max_shrunk_share``: above what the static scene already shows at that
+- ``qa.max_outside_change``, ``qa.max_motion_px``: above what the static scene already shows at that
   threshold (95th percentile over the pairs x 3, never below ``floor`` values).
 
 Depth in metres, pixels x right / y down, as everywhere in autograsp.
@@ -99,22 +99,24 @@ class Calibration:
     n_steady: int
     checks: tuple = field(default=())
 
-    def snippet(self, floor_outside_change: float = 0.1, floor_shrunk_share: float = 0.004) -> dict:
+    def snippet(self, floor_outside_change: float = 0.1, floor_motion_px: float = 0.7) -> dict:
         """The params suggested by the measurement (``diff.*``, ``qa.*``) as a params.yaml-shaped dict.
 
-        ``diff.min_m`` and ``diff.a`` give the ``metric`` method the same threshold as the adaptive one at
-        ``k``; ``qa.max_outside_change`` / ``qa.max_shrunk_share`` are 3x the 95th percentile of what the
-        static scene shows at that threshold, never below the floors (today's defaults)."""
+        ``diff.method: adaptive`` with the suggested ``k``; ``diff.min_m`` and ``diff.a`` give the ``metric``
+        method the same threshold at ``k`` (for a user who keeps it); ``qa.max_outside_change`` is 3x the 95th
+        percentile of what the static scene shows at that threshold and ``qa.max_motion_px`` 3x the steady
+        pairs' registration jitter, never below the floors (the defaults)."""
         s0, s2 = self.noise.fit_quadratic()
         s0, s2 = max(s0, 0.0), max(s2, 0.0)
         r2 = float(np.sqrt(2.0))
         out_p95 = float(np.percentile(self.static_change_share, 95))
-        shr_p95 = float(np.percentile(self.static_shrunk_share, 95))
+        steady = [m for m in self.motion_px if m < MOTION_LIMITS_PX[0]] or list(self.motion_px) or [0.0]
+        jitter = float(np.percentile(steady, 95))
         return {
-            "diff": {"k": _r(self.k), "min_m": _r(self.k * r2 * s0 + self.noise.quantum_m),
+            "diff": {"method": "adaptive", "k": _r(self.k), "min_m": _r(self.k * r2 * s0 + self.noise.quantum_m),
                      "a": _r(self.k * r2 * s2), "b": 0.0, "c": 0.0},
             "qa": {"max_outside_change": _r(max(floor_outside_change, 3 * out_p95)),
-                   "max_shrunk_share": _r(max(floor_shrunk_share, 3 * shr_p95))},
+                   "max_motion_px": _r(max(floor_motion_px, 3 * jitter))},
         }
 
     def report(self) -> str:
