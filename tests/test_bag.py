@@ -475,3 +475,22 @@ def test_compressed_streams_in_an_mcap_ros2_bag(tmp_path, pile):
     for (_, rgb, d), (_, rgbe, de) in zip(s.frames(), frames[:3]):
         np.testing.assert_array_equal(rgb, rgbe)
         np.testing.assert_array_equal(d, np.round(de * 1000).astype(np.float32) * np.float32(0.001))
+
+
+def test_an_imported_bag_is_labelled_by_the_unchanged_pipeline(tmp_path, bags):
+    """import bag -> `autograsp label` with the default params: every removal is one kept pair with grasps
+    (boxes and discs: compact objects, kept by the default qa.objects=any)."""
+    from typer.testing import CliRunner
+
+    from autograsp.cli import app
+    from autograsp.io.tables import read_table
+
+    seq = tmp_path / "raw" / "train" / "seq01"
+    B.import_bag(bags["ros1"], seq, settle_s=SETTLE_S)
+    res = CliRunner().invoke(app, ["label", str(seq), "--out", str(tmp_path / "labels"),
+                                   "--params", str(tmp_path / "absent.yaml")])
+    assert res.exit_code == 0, res.output
+    qa = read_table(tmp_path / "labels/qa.parquet")
+    grasps = read_table(tmp_path / "labels/grasps.parquet")
+    assert len(qa) == 3 and qa["keep"].all(), qa
+    assert grasps.groupby("pair_id").size().min() >= 5

@@ -184,8 +184,9 @@ COMPACT_ASPECT = 1.5  # a mask whose minimum-area rectangle is less elongated th
 
 def compact_spine(mask: np.ndarray, spine):
     """For a compact mask (a box, a bowl: its minimum-area rectangle's sides within COMPACT_ASPECT of each
-    other) the Lee skeleton is a cross or a point and its line fit is arbitrary: use the rectangle's long
-    axis instead, so the grasps close across the shorter extent. Elongated masks keep their spine.
+    other, or a skeleton line shorter than the object is wide) the Lee skeleton is a cross, a point or a stub
+    and its line fit says little: use the rectangle's long axis instead, so the grasps close across the
+    shorter extent. Elongated masks (logs) keep their spine.
 
     Returns
     -------
@@ -197,7 +198,7 @@ def compact_spine(mask: np.ndarray, spine):
     if pts is None or len(pts) < 5:
         return spine, False
     (cx, cy), (w, h), ang = cv2.minAreaRect(pts)
-    if min(w, h) <= 0 or max(w, h) / min(w, h) >= COMPACT_ASPECT:
+    if min(w, h) <= 0 or (max(w, h) / min(w, h) >= COMPACT_ASPECT and spine.length >= min(w, h)):
         return spine, False
     t = np.deg2rad(ang if w >= h else ang + 90.0)
     d = np.array([np.cos(t), np.sin(t)])
