@@ -16,7 +16,13 @@ stages:
       - src/autograsp/seeding.py
       - src/autograsp/viz.py
       - src/autograsp/io
-      - src/autograsp/sim
+      - src/autograsp/sim/__init__.py
+      - src/autograsp/sim/camera.py
+      - src/autograsp/sim/pipeline.py
+      - src/autograsp/sim/record.py
+      - src/autograsp/sim/scene.py
+      - src/autograsp/sim/sensor.py
+      - src/autograsp/sim/texture.py
     params:
       - seed
       - workers
@@ -234,6 +240,53 @@ stages:
           cache: false
           x: threshold
           y: valid_rate
+
+  # Grasps executed by a simulated gripper on the test scenes rebuilt from the truth. Its metrics live in
+  # their own file (reports/metrics.json is evaluate's): `dvc metrics diff` lists both, so
+  # grasp_success_rate and clearance_rate compare auto- and manual-label runs like the evaluate metrics.
+  trials:
+    cmd: python stages/trials.py
+    deps:
+      - stages/trials.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/augment.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/seeding.py
+      - src/autograsp/trials.py
+      - src/autograsp/viz.py
+      - src/autograsp/io/__init__.py
+      - src/autograsp/io/camera.py
+      - src/autograsp/io/depthcodec.py
+      - src/autograsp/io/images.py
+      - src/autograsp/io/schemas.py
+      - src/autograsp/io/tables.py
+      - src/autograsp/model/__init__.py
+      - src/autograsp/model/data.py
+      - src/autograsp/model/detector.py
+      - src/autograsp/model/predict.py
+      - src/autograsp/sim/__init__.py
+      - src/autograsp/sim/camera.py
+      - src/autograsp/sim/gripper.py
+      - src/autograsp/sim/rebuild.py
+      - src/autograsp/sim/scene.py
+      - src/autograsp/sim/texture.py
+      - models/detector.pt
+      - data/frames.parquet
+      - data/manual.parquet
+      - ${ingest.raw_dir}
+    params:
+      - seed
+      - trials
+    outs:
+      - data/trials.parquet
+      - reports/figures/trials.png
+    metrics:
+      - reports/trials.json:
+          cache: false
 
 plots:
   - reports/train/plots/metrics:

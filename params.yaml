@@ -5,7 +5,7 @@ workers: 2             # worker processes of simulate, masks, grasps and augment
 sim:
   out_dir: data/raw
   train_sequences: 8
-  test_sequences: 3
+  test_sequences: 8     # another camera position, no faults: 8 piles give about 90 test frames
   logs_min: 9          # logs per pile (uniform integer range)
   logs_max: 12
   radius_m: [0.025, 0.042]
@@ -161,3 +161,39 @@ evaluate:
   rect_angle_deg: 30
   bootstrap: 1000      # resamples of the test images for the 95 % intervals in metrics.json (seeded by seed)
   free_rects_per_log: 5    # true rectangles per free log for rect_*_free (as the simulated manual labels)
+
+trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
+  max_frames: 20       # test frames tried (one trial each of detector, oracle, naive), spread over the test split
+  clearing_piles: 2    # test piles cleared from frame 0: pick -> re-render -> predict -> pick
+  clear_naive: true    # the naive baseline clears them too (the oracle has no labels after a pick)
+  max_failures: 3      # a clearing run stops after this many failed picks in a row
+  max_picks_per_log: 1.5   # ... or after ceil(this x logs) picks
+  score_threshold: 0.0 # detector: its top-1 candidate at or above this score
+  nms_iou: 0.3
+  naive_window_px: 20  # naive: neighbourhood radius of the highest point
+  naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
+  naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m
+  figure_trials: 4     # detector trials shown in reports/figures/trials.png
+  threads: 2           # torch CPU threads
+  gripper:             # a Robotiq 2F-85-sized parallel-jaw hand on an arm (sim/gripper.py)
+    finger_length_m: 0.06
+    finger_width_m: 0.022      # pad extent: the jaw extent w
+    finger_thickness_m: 0.01
+    max_opening_m: 0.085       # stroke
+    force_n: 40.0              # per finger
+    lift_m: 0.15
+    hold_s: 1.0
+    approach_clearance_m: 0.08
+    depth_frac: 0.25           # fingertips stop this x opening beyond the grasp centre
+    approach_speed_m_s: 0.1
+    lift_speed_m_s: 0.1
+    close_speed_m_s: 0.05
+    finger_friction: 1.0
+    palm_height_m: 0.02
+    arm_force_n: 500.0
+    success_rise_frac: 0.5     # lifted = rose by at least this x lift_m at the end of the hold
+    disturb_m: 0.02            # another log that moved farther is disturbed
+    max_steps: 3000            # per trial (1/240 s steps); beyond: failure "timeout"
+    stop_force_n: 150.0        # guarded descent stops above this contact force (UR e-Series protective stop)
+    approach: vertical         # vertical | ray (along the camera ray)
+    centre_depth_frac: 0.5     # grasp centre = visible surface point + this x opening along the camera ray

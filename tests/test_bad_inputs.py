@@ -12,6 +12,8 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bad_inputs_cases as C  # noqa: E402
 
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
 from autograsp.io.camera import Camera  # noqa: E402
 from autograsp.io.images import BadInput, read_depth_raw, read_rgb, write_png  # noqa: E402
 from autograsp.model.data import image_tensor  # noqa: E402
@@ -179,3 +181,15 @@ def test_write_png_replaces_atomically(tmp_path):
     write_png(tmp_path / "a.png", np.full((4, 4), 7, np.uint16))
     assert [p.name for p in tmp_path.iterdir()] == ["a.png"]  # no temporary file left behind
     assert read_depth_raw(tmp_path / "a.png").max() == 7
+
+
+def test_readme_bad_input_table_is_the_generated_one():
+    """README's table of bad inputs is generated from these cases (tools/bad_inputs_table.py --write)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("bad_inputs_table", REPO_ROOT / "tools" / "bad_inputs_table.py")
+    tool = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(tool)
+    readme = (REPO_ROOT / "README.md").read_text()
+    a, b = readme.index(tool.START) + len(tool.START), readme.index(tool.END)
+    assert readme[a:b].strip() == tool.table().strip(), "run: python tools/bad_inputs_table.py --write"

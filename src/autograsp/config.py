@@ -210,7 +210,7 @@ class SimParams(_Block):
     BLOCK = "sim"
     out_dir: str = "data/raw"
     train_sequences: int = 8
-    test_sequences: int = 3
+    test_sequences: int = 8
     logs_min: int = 9
     logs_max: int = 12
     radius_m: tuple[float, float] = (0.025, 0.042)
@@ -457,20 +457,18 @@ class GripperParams(_Block):
         return self.palm_height_m / 2 + self.finger_length_m
 
 
-TrialPolicy = Literal["detector", "oracle", "naive"]
-
-
 @dataclass(frozen=True)
 class TrialsParams(_Block):
-    """Grasp trials on test scenes rebuilt from the truth (``trials.py``, stage ``trials``)."""
+    """Grasp trials on test scenes rebuilt from the truth (``trials.py``, stage ``trials``): every test
+    frame tried gets one trial of each policy (detector, oracle, naive); the detector, and the naive
+    baseline with ``clear_naive``, also clear ``clearing_piles`` piles."""
 
     BLOCK = "trials"
-    policies: tuple[TrialPolicy, ...] = ("detector", "oracle", "naive")  # one trial per policy and frame
-    max_frames: int = 24              # test frames tried, evenly spread over the test split's labelled frames
-    clearing_policies: tuple[TrialPolicy, ...] = ("detector", "naive")  # "oracle" has no labels after a pick
-    clearing_piles: int = 3           # test piles cleared from their frame 0 by each clearing policy
+    max_frames: int = 20              # test frames tried, evenly spread over the test split's labelled frames
+    clearing_piles: int = 2           # test piles cleared from their frame 0 (pick, re-render, predict, pick)
+    clear_naive: bool = True          # the naive baseline clears them too (the oracle has no labels after a pick)
     max_failures: int = 3             # clearing stops after this many failed picks in a row
-    max_picks_per_log: float = 2.0    # ... or after ceil(this x logs in the pile) picks
+    max_picks_per_log: float = 1.5    # ... or after ceil(this x logs in the pile) picks
     score_threshold: float = 0.0      # detector: its top-1 candidate at or above this score
     nms_iou: float = 0.3              # detector: rotated NMS before taking the top one
     naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
@@ -481,8 +479,6 @@ class TrialsParams(_Block):
     gripper: GripperParams = field(default_factory=GripperParams)
 
     def validate(self) -> None:
-        if "oracle" in self.clearing_policies:
-            raise ValueError("clearing_policies: 'oracle' needs the manual label of each new scene; there is none")
         if min(self.max_frames, self.clearing_piles, self.figure_trials) < 0 or self.max_failures < 1 \
                 or self.max_picks_per_log <= 0 or self.naive_window_px < 1 or self.threads < 1:
             raise ValueError("max_frames, clearing_piles, figure_trials must be >= 0; max_failures, "

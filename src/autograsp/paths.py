@@ -37,6 +37,9 @@ VALID_CURVE = "reports/plots/valid_vs_threshold.csv"
 PREDICTIONS_FIGURE = "reports/figures/predictions.png"
 LOSS_FIGURE = "reports/figures/loss_curves.png"  # the dvc plots as PNGs (plots.py)
 VALID_CURVE_FIGURE = "reports/figures/valid_vs_threshold.png"
+TRIALS = "data/trials.parquet"
+TRIALS_REPORT = "reports/trials.json"  # a metrics file of its own: dvc metrics diff shows it beside metrics.json
+TRIALS_FIGURE = "reports/figures/trials.png"
 
 #: stage -> (data it reads, files it writes), as dvc.yaml must list them (code deps are checked apart).
 STAGE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
@@ -49,4 +52,5 @@ STAGE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "train": ((AUGMENTED, FRAMES), (MODEL, TRAIN_PLOTS, TRAIN_METRICS, TRAIN_SUMMARY)),
     "evaluate": ((MODEL, AUGMENTED, FRAMES, MANUAL, RAW, TRAIN_PLOTS),
                  (EVAL_DIR, PREDICTIONS_FIGURE, METRICS, VALID_CURVE, LOSS_FIGURE, VALID_CURVE_FIGURE)),
+    "trials": ((MODEL, FRAMES, MANUAL, RAW), (TRIALS, TRIALS_REPORT, TRIALS_FIGURE)),
 }

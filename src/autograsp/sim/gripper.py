@@ -43,110 +43,21 @@ from pathlib import Path
 import numpy as np
 import pybullet as pb
 
+from autograsp.config import GripperParams
+
 _TOUCH_M = 5e-4  # a contact point closer than this (metres) is a touch
 _FINGER_SETTLED_M_S = 2e-3  # finger joint speed below which closing is over (m/s)
 _SETTLE_STEPS = 12  # consecutive slow steps that end the closing phase
 _ARRIVE_S = 0.1  # time given to the hand to reach the grasp depth before closing (s)
-APPROACHES = ("vertical", "ray")
 
 
 class _Timeout(Exception):
     """The trial ran out of its step budget."""
 
 
-@dataclass(frozen=True)
-class GripperSpec:
-    """Geometry, drive and protocol of the simulated gripper (defaults: a Robotiq 2F-85-sized hand).
-
-    Attributes
-    ----------
-    finger_length_m : float
-        Finger extent along the approach axis, from the palm face to the fingertip (m).
-    finger_width_m : float
-        Finger (pad) extent along the gripper y axis, i.e. the jaw extent ``w`` (m).
-    finger_thickness_m : float
-        Finger extent along the closing axis (m).
-    max_opening_m : float
-        Stroke: the largest gap between the fingers' inner faces (m). Robotiq 2F-85: 0.085.
-    force_n : float
-        Force limit of each finger's motor (N).
-    lift_m : float
-        How far the hand rises after closing (m).
-    hold_s : float
-        How long the hand holds still at the top before the outcome is read (s).
-    approach_clearance_m : float
-        Distance along the approach ray from the fingertips' start to the grasp's surface point (m).
-    depth_frac : float
-        Grasp depth beyond the surface point, as a fraction of the commanded opening (dimensionless):
-        the fingertips stop at ``surface + approach_dir * depth_frac * opening``.
-    approach_speed_m_s, lift_speed_m_s : float
-        Hand speed while descending and while lifting (m/s).
-    close_speed_m_s : float
-        Speed of each finger while closing (m/s).
-    finger_friction : float
-        Lateral (Coulomb) friction coefficient of the fingers.
-    palm_height_m : float
-        Palm thickness along the approach axis (m).
-    arm_force_n : float
-        Largest force of the constraint that moves the palm (N): the arm's strength.
-    success_rise_frac : float
-        A log counts as lifted when it rose by at least this fraction of ``lift_m``.
-    disturb_m : float
-        A log other than the lifted one that moved farther than this (m) is reported as disturbed.
-    max_steps : int
-        Step budget of one trial (physics steps of the client's time step).
-    stop_force_n : float
-        Guarded approach: the descent stops when the contact force on the hand exceeds this (N), as an
-        arm with a wrist force sensor does; a lighter touch (a finger grazing a neighbour) goes on.
-    approach : str
-        ``"vertical"`` (straight down, world -z) or ``"ray"`` (along the camera ray through the grasp).
-    centre_depth_frac : float
-        The grasp centre lies this fraction of the opening beyond the visible surface point, along the
-        camera ray (dimensionless).
-    """
-
-    finger_length_m: float = 0.06
-    finger_width_m: float = 0.022
-    finger_thickness_m: float = 0.01
-    max_opening_m: float = 0.085
-    force_n: float = 40.0
-    lift_m: float = 0.15
-    hold_s: float = 1.0
-    approach_clearance_m: float = 0.08
-    depth_frac: float = 0.25
-    approach_speed_m_s: float = 0.1
-    lift_speed_m_s: float = 0.1
-    close_speed_m_s: float = 0.05
-    finger_friction: float = 1.0
-    palm_height_m: float = 0.02
-    arm_force_n: float = 500.0
-    success_rise_frac: float = 0.5
-    disturb_m: float = 0.02
-    max_steps: int = 3000
-    stop_force_n: float = 150.0
-    approach: str = "vertical"
-    centre_depth_frac: float = 0.5
-
-    def __post_init__(self):
-        positive = ("finger_length_m", "finger_width_m", "finger_thickness_m", "max_opening_m", "force_n",
-                    "lift_m", "approach_speed_m_s", "lift_speed_m_s", "close_speed_m_s", "palm_height_m",
-                    "arm_force_n", "disturb_m", "max_steps", "stop_force_n")
-        bad = [k for k in positive if not getattr(self, k) > 0]
-        if bad:
-            raise ValueError(f"GripperSpec: {', '.join(bad)} must be positive")
-        if self.hold_s < 0 or self.approach_clearance_m < 0 or self.depth_frac < 0 or self.finger_friction < 0 \
-                or self.centre_depth_frac < 0:
-            raise ValueError("GripperSpec: hold_s, approach_clearance_m, depth_frac, centre_depth_frac and "
-                             "finger_friction must be >= 0")
-        if self.approach not in APPROACHES:
-            raise ValueError(f"GripperSpec: approach {self.approach!r} is not one of {', '.join(APPROACHES)}")
-        if not 0 < self.success_rise_frac <= 1:
-            raise ValueError("GripperSpec: success_rise_frac must lie in (0, 1]")
-
-    @property
-    def tip_offset_m(self) -> float:
-        """Distance from the palm centre to the fingertips along the approach axis (m)."""
-        return self.palm_height_m / 2 + self.finger_length_m
+#: The hand and the protocol: ``config.GripperParams`` (params ``trials.gripper.*``, defaults and checks
+#: there, written once); every length, force and time named in this module is one of its fields.
+GripperSpec = GripperParams
 
 
 @dataclass(frozen=True)

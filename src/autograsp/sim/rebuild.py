@@ -5,7 +5,10 @@ pose (``x_m, y_m, z_m`` metres; quaternion ``qx, qy, qz, qw``, local z = the log
 (``radius0_m, radius1_m, length_m``). ``rebuild_scene`` puts the same frustum meshes (``scene.frustum_mesh``)
 at those poses on the same ground in a fresh DIRECT client and lets them settle briefly;
 ``render_ids`` draws the instance mask with the recording's camera, and ``instance_iou`` compares it with
-the recorded ``truth/seg/NNNN.png``. Lengths in metres, angles in radians.
+the recorded ``truth/seg/NNNN.png``. ``RebuiltPile`` is a rebuilt frame that renders like the recording
+(``scene.LogPile.render``: the same lighting and the bark and soil textures that ``pile_textures`` draws
+again from the recording's seed), so a pile can be re-rendered after each pick of a clearing run.
+Lengths in metres, angles in radians.
 """
 
 from __future__ import annotations
@@ -21,8 +24,10 @@ import pybullet as pb
 from autograsp.io.camera import read_camera
 from autograsp.io.images import BadInput
 from autograsp.io.tables import read_table
+from autograsp.seeding import rng_for
 from autograsp.sim.camera import SimCamera
-from autograsp.sim.scene import frustum_mesh
+from autograsp.sim.scene import LogPile, LogSpec, frustum_mesh
+from autograsp.sim.texture import BarkTexture, GroundTexture
 
 POSE_COLUMNS = ("frame", "log_id", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "radius0_m", "radius1_m",
                 "length_m")
@@ -219,3 +224,56 @@ def rebuild_iou(seq_dir, frame: int, dyn: PileDynamics) -> dict[int, float]:
         return instance_iou(render_ids(client, cam, bodies), seg)
     finally:
         pb.disconnect(client)
+
+
+def pile_textures(seed: int, split: str, sequence: str, n_logs: int) -> tuple[GroundTexture, dict[int, BarkTexture]]:
+    """The textures ``sim.record.simulate_sequence`` drew for a pile: the ground, then logs 1..n_logs.
+
+    ``LogPile`` draws them from ``rng_for(seed, split, sequence, "texture")`` in that order, so with the
+    recording's top-level ``seed`` (params ``seed``) they are the recording's textures exactly; with another
+    seed they are other bark of the same kind (the RGB then differs from the recorded frames').
+
+    Parameters
+    ----------
+    seed : int
+        The simulation's top-level seed.
+    split, sequence : str
+        The recording's split and sequence folder name.
+    n_logs : int
+        Logs in the pile (its frame 0): ids 1..n_logs.
+    """
+    trng = rng_for(seed, split, sequence, "texture")
+    ground = GroundTexture(trng)
+    return ground, {i: BarkTexture(trng) for i in range(1, n_logs + 1)}
+
+
+class RebuiltPile(LogPile):
+    """A frame rebuilt from the truth (``rebuild_scene``) that renders, removes and settles like ``LogPile``.
+
+    Parameters
+    ----------
+    rows : DataFrame
+        One frame's rows of ``truth/objects.parquet`` (``frame_rows``).
+    dyn : PileDynamics
+        Physics of the rebuild.
+    ground_texture : GroundTexture
+    textures : dict
+        ``{log_id: BarkTexture}`` covering every log of ``rows`` (``pile_textures``).
+
+    ``client`` is its own DIRECT pybullet client (``close()`` disconnects it); ``body_of`` maps log ids to
+    bodies, as ``execute_grasp`` takes them.
+    """
+
+    def __init__(self, rows: pd.DataFrame, dyn: PileDynamics, ground_texture: GroundTexture,
+                 textures: dict[int, BarkTexture]):
+        missing = sorted(set(int(i) for i in rows["log_id"]) - set(textures))
+        if missing:
+            raise ValueError(f"no texture for log(s) {missing}")
+        self.client, bodies = rebuild_scene(rows, dyn)
+        self.ground = None  # LogPile keeps its ground's id; nothing here needs it
+        self.ground_texture = ground_texture
+        self.specs = {int(r.log_id): LogSpec(int(r.log_id), float(r.radius0_m), float(r.radius1_m), float(r.length_m))
+                      for r in rows.itertuples(index=False)}
+        self.textures = {i: textures[i] for i in self.specs}
+        self.body_of = dict(bodies)
+        self.log_of = {b: i for i, b in bodies.items()}

@@ -1,0 +1,33 @@
+"""DVC stage `trials`: grasps executed by a simulated gripper on the rebuilt test scenes -> data/trials.parquet,
+reports/trials.json (its own metrics file: grasp_success_rate, clearance_rate, oracle / naive rates, failure
+shares; `dvc metrics diff` lists it beside reports/metrics.json), reports/figures/trials.png."""
+
+import torch
+
+from _common import ROOT, logger, params, path
+
+from autograsp import paths as P
+from autograsp.io import schemas
+from autograsp.io.tables import read_table, write_table
+from autograsp.model.predict import Detector
+from autograsp.trials import TRIALS, run_trials, trials_figure, write_summary_json
+
+
+def main() -> None:
+    p = params()
+    log = logger("trials")
+    torch.set_num_threads(p.trials.threads)
+    det = Detector.load(path(P.MODEL))
+    frames = read_table(path(P.FRAMES), schemas.FRAMES)
+    manual = read_table(path(P.MANUAL), schemas.MANUAL)
+    table, summary, figure = run_trials(frames, manual, ROOT, p.trials, p.seed, det, log=log.info)
+    write_table(path(P.TRIALS), table, TRIALS)
+    write_summary_json(path(P.TRIALS_REPORT), summary)
+    trials_figure(path(P.TRIALS_FIGURE), figure)
+    log.info("%d trials on %d frames: detector %s, oracle %s, naive %s; clearance %s",
+             summary["n_trials"], summary["n_frames"], summary["grasp_success_rate"],
+             summary["oracle_success_rate"], summary["naive_success_rate"], summary["clearance_rate"])
+
+
+if __name__ == "__main__":
+    main()
