@@ -137,6 +137,8 @@ train:
   iterations: 1500
   batch_size: 4
   lr: 0.0001
+  schedule: constant    # constant | cosine (decay to 0 over the iterations)
+  warmup_steps: 0       # linear learning-rate warm-up
   device: auto          # auto | cpu | cuda
   checkpoint_every: 250
   threads: 2

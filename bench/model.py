@@ -52,7 +52,8 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
         cfg = DetectorConfig.from_dict({**DetectorConfig.from_params(p.model, p.augment, 0.001).to_dict(),
                                         "backbone": bb, "crop_px": size, **extra})
         with tempfile.TemporaryDirectory() as tmp:
-            s = train(table(batch * steps, size), cfg, "auto", steps + 2, batch, 1e-4, 0, device=dev,
+            s = train(table(batch * steps, size), cfg, "auto", steps + 2, batch, 1e-4, 0, schedule="constant",
+                      warmup_steps=0, device=dev,
                       out_path=Path(tmp) / "d.pt", progress=False, log=lambda *_: None)
             det = Detector.load(Path(tmp) / "d.pt", device=dev)
         img = (np.random.default_rng(1).random((size, size, 3)) * 255).astype(np.uint8)

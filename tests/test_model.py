@@ -32,7 +32,8 @@ def _tiny_table(n=6, size=96, seed=0):
 def test_a_few_training_steps_lower_the_loss(tmp_path):
     torch.set_num_threads(2)
     cfg = DetectorConfig(**SMALL)
-    s = train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, out_path=tmp_path / "d.pt",
+    s = train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, schedule="constant", warmup_steps=0,
+              out_path=tmp_path / "d.pt",
               progress=False, log=lambda *_: None)
     ck = torch.load(tmp_path / "d.pt", weights_only=True)
     losses = ck["losses"]
@@ -41,7 +42,7 @@ def test_a_few_training_steps_lower_the_loss(tmp_path):
     assert s["images"] == 6 and ck["config"] == cfg.to_dict() and "state_dict" in ck
     # images without rectangles of the chosen set are left out: none has manual rectangles
     with pytest.raises(ValueError, match="manual"):
-        train(_tiny_table(), cfg, "manual", 1, 1, 1e-4, 0, out_path=tmp_path / "m.pt", progress=False,
+        train(_tiny_table(), cfg, "manual", 1, 1, 1e-4, 0, schedule="constant", warmup_steps=0, out_path=tmp_path / "m.pt", progress=False,
               log=lambda *_: None)
 
 
@@ -63,7 +64,8 @@ def test_checkpoint_reloads_and_predicts_the_same_boxes(tmp_path):
 
 def test_resume_continues_from_the_checkpoint(tmp_path):
     cfg = DetectorConfig(**SMALL)
-    kw = dict(lr=1e-4, seed=0, progress=False, log=lambda *_: None, resume_path=tmp_path / "last.pt",
+    kw = dict(lr=1e-4, seed=0, schedule="constant", warmup_steps=0, progress=False, log=lambda *_: None,
+              resume_path=tmp_path / "last.pt",
               checkpoint_every=5, out_path=tmp_path / "d.pt")
     train(_tiny_table(), cfg, "auto", iterations=5, batch_size=2, **kw)
     s = train(_tiny_table(), cfg, "auto", iterations=8, batch_size=2, **kw)

@@ -383,6 +383,8 @@ class TrainParams(_Block):
     iterations: int = 1500
     batch_size: int = 4
     lr: float = 1e-4
+    schedule: Literal["constant", "cosine"] = "constant"
+    warmup_steps: int = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"
     checkpoint_every: int = 250
     threads: int = 2

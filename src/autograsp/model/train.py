@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from pathlib import Path
@@ -51,8 +52,24 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
     os.replace(tmp, path)
 
 
-def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: int, lr: float, seed: int,
-          device: str = "auto", out_path="models/detector.pt", resume_path=None, live_dir=None,
+def lr_at(step: int, lr: float, iterations: int, schedule: str, warmup_steps: int) -> float:
+    """Learning rate of a step: linear warm-up over ``warmup_steps``, then constant or cosine decay to 0.
+
+    >>> lr_at(0, 1e-3, 100, "constant", 0), lr_at(49, 1e-3, 100, "constant", 50)
+    (0.001, 0.001)
+    >>> round(lr_at(50, 1e-3, 100, "cosine", 0), 6)
+    0.0005
+    """
+    f = min(1.0, (step + 1) / warmup_steps) if warmup_steps > 0 else 1.0
+    if schedule == "cosine":
+        f *= 0.5 * (1 + math.cos(math.pi * step / max(iterations, 1)))
+    elif schedule != "constant":
+        raise ValueError(f"train.schedule {schedule!r}: unknown (constant | cosine)")
+    return lr * f
+
+
+def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: int, lr: float, seed: int, *,
+          schedule: str, warmup_steps: int, device: str = "auto", out_path="models/detector.pt", resume_path=None, live_dir=None,
           checkpoint_every: int = 250, log=print, progress: bool = True) -> dict:
     """Train on the shard table's rows with ``labels`` rectangles. Returns a summary dict; its ``timing``
     (wall-clock seconds, images/s) varies run to run, so the caller keeps it out of hashed outputs.
@@ -110,15 +127,16 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
     ds = ShardDataset(table, labels, cfg.angle_bins, cfg.input)
     if len(ds) == 0:
         raise ValueError(f"no training image has {labels} rectangles")
-    train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed)
+    train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed,
+                     schedule=schedule, warmup_steps=warmup_steps)
     model = build_detector(cfg, log=log).to(dev)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
     start, losses = 0, []
     if resume_path and Path(resume_path).is_file():
         ck = torch.load(resume_path, map_location=dev, weights_only=True)
-        same = ck.get("config") == cfg.to_dict() and {k: ck["train"].get(k) for k in ("labels", "seed", "lr",
-                                                                                        "batch_size")} == \
-            {k: train_cfg[k] for k in ("labels", "seed", "lr", "batch_size")}
+        keys = ("labels", "seed", "lr", "batch_size", "schedule", "warmup_steps")
+        same = ck.get("config") == cfg.to_dict() and {k: ck["train"].get(k) for k in keys} == \
+            {k: train_cfg[k] for k in keys}
         if same and ck["step"] < iterations:
             model.load_state_dict(ck["state_dict"])
             opt.load_state_dict(ck["optimizer"])
@@ -140,6 +158,8 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         images, tg = collate([ds[int(i)] for i in idx])
         images = [im.to(dev) for im in images]
         tg = [{k: v.to(dev) for k, v in t.items()} for t in tg]
+        for g in opt.param_groups:
+            g["lr"] = lr_at(step, lr, iterations, schedule, warmup_steps)
         loss_dict = model(images, tg)
         loss = sum(loss_dict.values())
         opt.zero_grad()
