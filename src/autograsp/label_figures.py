@@ -25,7 +25,10 @@ def qa_items(pairs, qa, grasps, root) -> list[dict]:
         except (BadInput, OSError):  # a thumbnail must not stop the report; the pair is 'unreadable' anyway
             rgb = np.zeros((480, 640, 3), np.uint8)
         mask = cv2.imread(str(root / r.mask_path), cv2.IMREAD_GRAYSCALE) if r.mask_path else None
-        g = R.from_frame(grasps[grasps["pair_id"] == r.pair_id])
+        own = grasps[grasps["pair_id"] == r.pair_id]
+        if "removal_rank" in own:  # the pair's own labels; propagated copies belong to earlier frames
+            own = own[own["removal_rank"] == 0]
+        g = R.from_frame(own)
         info = f"area {r.area_px} px, IoU {r.truth_iou:.2f}" if np.isfinite(r.truth_iou) else f"area {r.area_px} px"
         if r.truth_fault and r.truth_fault != "none":
             info += f", injected: {r.truth_fault}"
