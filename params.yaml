@@ -5,7 +5,7 @@ workers: 2             # worker processes of simulate, masks, grasps and augment
 sim:
   out_dir: data/raw
   train_sequences: 8
-  test_sequences: 8     # another camera position, no faults: 8 piles give about 90 test frames
+  test_sequences: 9     # another camera position, no faults: 9 piles give about 88 labelled test frames
   logs_min: 9          # logs per pile (uniform integer range)
   logs_max: 12
   radius_m: [0.025, 0.042]

@@ -210,7 +210,7 @@ class SimParams(_Block):
     BLOCK = "sim"
     out_dir: str = "data/raw"
     train_sequences: int = 8
-    test_sequences: int = 8
+    test_sequences: int = 9
     logs_min: int = 9
     logs_max: int = 12
     radius_m: tuple[float, float] = (0.025, 0.042)

@@ -64,7 +64,9 @@ PAIRS: Schema = {
     "outside_change_share": ("float", "raw change of either sign away from the mask / valid pixels there"),
     "noise_sigma_m": ("float", "measured sensor noise at the frame's median depth, m (diff.method adaptive)"),
     "quantum_m": ("float", "measured depth quantum, m (diff.method adaptive)"),
-    "motion_px": ("float", "camera motion by registration: largest pixel displacement, px"),
+    "motion_px": ("float", "camera motion by registration, verified on the depth: largest pixel displacement, "
+                           "px (0 when warping by it does not explain the depth)"),
+    "motion_fit_px": ("float", "what the registration found, verified or not, px"),
     "motion_dx_px": ("float", ""), "motion_dy_px": ("float", ""), "motion_rot_deg": ("float", ""),
     "motion_corrected": ("bool", "the after frame was warped onto the before frame (qa.correct_motion)"),
     "error": ("str", "why the pair could not be processed, '' otherwise"),

@@ -110,27 +110,50 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     return rm, stats
 
 
-def register_pair(rgb_before, rgb_after, before, after, threshold, motion: MotionParams):
+def _mismatch(before, after, threshold, keep) -> float:
+    """Share of the pixels of ``keep`` valid in both frames whose depth differs by more than ``threshold``."""
+    valid = keep & (before > 0) & (after > 0)
+    n = int(np.count_nonzero(valid))
+    if n == 0:
+        return 0.0
+    return float(np.count_nonzero(valid & (np.abs(after - before) > threshold)) / n)
+
+
+VERIFY_GAIN = 0.75  # a registered motion must cut the depth mismatch away from the change by a quarter
+
+
+def register_pair(rgb_before, rgb_after, before, after, threshold, motion: MotionParams, exclude=None):
     """Camera motion between the two frames of a pair, by registration of what did not change
-    (:func:`autograsp.label.motion.estimate_pair_motion`), and, with ``motion.correct`` and a motion of at
-    most ``motion.max_correct_px``, the ``after`` depth warped onto ``before`` (nearest neighbour).
+    (:func:`autograsp.label.motion.estimate_pair_motion`), verified on the depth; and, with ``motion.correct``
+    and a verified motion of at most ``motion.max_correct_px``, the ``after`` depth warped onto ``before``
+    (nearest neighbour).
+
+    A registration always returns some motion, also where the scene gives it little to hold on to (an almost
+    empty table, a large removal): a motion counts only when warping by it cuts the share of pixels whose
+    depth disagrees beyond the noise by at least a quarter (a camera that also translates shows parallax that
+    a 2-D motion leaves), away from the change (``exclude``, e.g. the removed object's mask grown
+    by a margin). A still camera's registration jitter and a failed registration then read as 0 px.
 
     Returns
     -------
-    (after depth to use, stats dict: motion_px (largest displacement of a pixel), motion_dx_px, motion_dy_px,
-    motion_rot_deg, motion_corrected)
+    (after depth to use, stats dict: motion_px (largest displacement of a pixel, 0 when not verified),
+    motion_fit_px (what the registration found), motion_dx_px, motion_dy_px, motion_rot_deg, motion_corrected)
     """
     from autograsp.label.motion import estimate_pair_motion, warp_to
 
     thr = threshold if np.ndim(threshold) or np.isfinite(threshold) else 0.02
     mo = estimate_pair_motion(rgb_before, rgb_after, before, after, thr)
     H, W = before.shape
-    mpx = float(mo.max_displacement_px(W, H))
-    corrected = bool(motion.correct and mpx <= motion.max_correct_px)
-    if corrected:
-        after = warp_to(after, mo, cv2.INTER_NEAREST)
-    return after, dict(motion_px=mpx, motion_dx_px=float(mo.dx_px), motion_dy_px=float(mo.dy_px),
-                       motion_rot_deg=float(mo.rot_deg), motion_corrected=corrected)
+    fit = float(mo.max_displacement_px(W, H))
+    keep = np.ones(before.shape, bool) if exclude is None else ~exclude
+    warped = warp_to(after, mo, cv2.INTER_NEAREST)
+    e_id, e_w = _mismatch(before, after, thr, keep), _mismatch(before, warped, thr, keep)
+    verified = e_w < VERIFY_GAIN * e_id
+    mpx = fit if verified else 0.0
+    corrected = bool(motion.correct and verified and mpx <= motion.max_correct_px)
+    return (warped if corrected else after), dict(
+        motion_px=mpx, motion_fit_px=fit, motion_dx_px=float(mo.dx_px), motion_dy_px=float(mo.dy_px),
+        motion_rot_deg=float(mo.rot_deg), motion_corrected=corrected)
 
 
 def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: float | None, grasps: GraspParams):
@@ -273,10 +296,14 @@ def masks_for_sequence(args) -> list[dict]:
             rows.append({**base, "mask_path": "", "error": err})
             continue
         change = pair_change(before, after, diff)
-        after_used, mstats = register_pair(rgbs[0], rgbs[1], before, after, change[2], motion)
+        rm, stats = mask_pair(before, after, diff, refine, float(b.fx), change=change)
+        margin = int(round(MARGIN_M * float(b.fx) / max(stats["z_median_m"], 1e-6)))
+        ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin + 1,) * 2)
+        exclude = cv2.dilate((rm.refined > 0).astype(np.uint8), ker) > 0
+        after_used, mstats = register_pair(rgbs[0], rgbs[1], before, after, change[2], motion, exclude)
         if mstats["motion_corrected"]:
             change = pair_change(before, after_used, diff)
-        rm, stats = mask_pair(before, after_used, diff, refine, float(b.fx), change=change)
+            rm, stats = mask_pair(before, after_used, diff, refine, float(b.fx), change=change)
         mpath = mask_dir / f"{base['pair_id']}.png"
         write_png(mpath, rm.mask * 255, compression=1)
         rows.append({**base, "mask_path": _rel(mpath, root), **stats, **mstats, "error": "",
