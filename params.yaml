@@ -86,7 +86,7 @@ grasps:
   jaw_width_px: 12     # w when a recording has no intrinsics
   skeleton_scale: 0.5  # thin the mask crop at this scale (1 = full resolution; the line barely moves)
   propagate: true      # also label earlier frames where the removed log was provably free (depth unchanged on it)
-  propagate_margin_px: 8   # guard band around its mask that must stay unchanged too, px
+  propagate_margin_m: 0.013   # guard band around its mask that must stay unchanged too, m at its depth (8 px here)
   propagate_noise_px: 4    # opening (px) dropping sensor noise from each pair's depth change (diff threshold)
 
 qa:                   # each threshold: its name, its unit, why

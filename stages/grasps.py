@@ -21,7 +21,7 @@ def main() -> None:
     rects, spines = compute_grasps(pairs, frames, ROOT, p.grasps, workers=p.workers)
     n_pairs = rects["pair_id"].nunique()
     if p.grasps.propagate:
-        rects = propagate_labels(rects, pairs, frames, ROOT, p.diff, p.grasps.propagate_margin_px,
+        rects = propagate_labels(rects, pairs, frames, ROOT, p.diff, p.grasps.propagate_margin_m,
                                  p.grasps.propagate_noise_px, workers=p.workers)
     else:
         rects = rects.assign(removal_rank=0)

@@ -14,6 +14,7 @@ from conftest import capsule_mask
 METHODS = sorted({"metric", DiffParams().method})
 SHAPE = (120, 200)
 GROUND = 1.0  # m
+FX = 600.0  # px
 
 
 def _pile(noise_m: float = 0.003, seed: int = 0):
@@ -47,7 +48,7 @@ def _rects(k: int, n: int = 3) -> pd.DataFrame:
 
 
 def _frames():
-    return [dict(frame=i, rgb_path=f"rgb/{i:04d}.png") for i in range(5)]
+    return [dict(frame=i, rgb_path=f"rgb/{i:04d}.png", fx=FX) for i in range(5)]
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -76,7 +77,7 @@ def test_earliest_free_frame_stops_at_the_last_change():
 def test_a_label_goes_back_until_something_rested_on_it(method):
     depths, masks = _pile()
     rects = pd.concat([_rects(k) for k in range(4)], ignore_index=True)
-    out = propagate_sequence(rects, masks, depths, _frames(), DiffParams(method=method), margin_px=0, noise_px=4)
+    out = propagate_sequence(rects, masks, depths, _frames(), DiffParams(method=method), margin_m=0.0, noise_px=4)
     got = {(p, f): r for (p, f), r in out.groupby(["pair_id", "frame"])["removal_rank"].first().items()}
     # A (pair 3): free since B went at pair 1 -> frame 2 (rank 1); D beside it does not count without margin
     # B (pair 1): nothing on it -> frame 0 (rank 1); D (pair 2): -> frames 0, 1; C (pair 0): first frame
@@ -92,7 +93,7 @@ def test_a_label_goes_back_until_something_rested_on_it(method):
 def test_the_margin_guards_the_neighbourhood(method):
     depths, masks = _pile()
     rects = pd.concat([_rects(k) for k in range(4)], ignore_index=True)
-    wide = propagate_sequence(rects, masks, depths, _frames(), DiffParams(method=method), margin_px=8, noise_px=4)
+    wide = propagate_sequence(rects, masks, depths, _frames(), DiffParams(method=method), margin_m=8 * (GROUND - 0.06) / FX, noise_px=4)
     # D (taken at pair 2) lay 3 px beside A: with an 8 px guard A gets no earlier frame
     assert "train/s/0003" not in set(wide["pair_id"])
     assert ("train/s/0002", 0) in set(zip(wide["pair_id"], wide["frame"]))  # D itself still goes back
@@ -109,10 +110,10 @@ def test_a_moved_camera_stops_propagation(method):
     depths = [z + rng.normal(0, 0.003, SHAPE).astype(np.float32)
               for z in (base, moved, moved, moved, np.full(SHAPE, GROUND, np.float32))]
     mask = {"train/s/0003": np.roll(a, (6, 6), axis=(0, 1))}
-    out = propagate_sequence(_rects(3), mask, depths, _frames(), diff, margin_px=0, noise_px=4)
+    out = propagate_sequence(_rects(3), mask, depths, _frames(), diff, margin_m=0.0, noise_px=4)
     assert sorted(set(zip(out["frame"], out["removal_rank"]))) == [(1, 2), (2, 1)]  # not frame 0
     depths[2] = None  # an unreadable frame: nothing before it is proven
-    assert len(propagate_sequence(_rects(3), mask, depths, _frames(), diff, margin_px=0, noise_px=4)) == 0
+    assert len(propagate_sequence(_rects(3), mask, depths, _frames(), diff, margin_m=0.0, noise_px=4)) == 0
 
 
 def _sim_tables(sim_raw, tmp_path):
@@ -131,7 +132,7 @@ def test_propagated_labels_on_a_simulated_pile_are_valid(sim_raw, tmp_path):
 
     p, frames, pairs, rects = _sim_tables(sim_raw, tmp_path)
     g = p.grasps
-    out = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_px, g.propagate_noise_px,
+    out = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_m, g.propagate_noise_px,
                            workers=1)
     assert (out["removal_rank"] == 0).sum() == len(rects)
     prop = out[out["removal_rank"] > 0]
@@ -144,7 +145,7 @@ def test_propagated_labels_on_a_simulated_pile_are_valid(sim_raw, tmp_path):
     per = labels_per_frame(out)
     assert per["logs"].max() >= 2 and (per["logs"] >= per["logs_rank0"]).all()
     # deterministic and independent of the workers; a propagated table is not propagated twice
-    out2 = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_px, g.propagate_noise_px,
+    out2 = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_m, g.propagate_noise_px,
                             workers=2)
     pd.testing.assert_frame_equal(out, out2)
     from autograsp.io import schemas

@@ -289,14 +289,14 @@ class GraspParams(_Block):
     jaw_width_px: float = 12.0
     skeleton_scale: float = 0.5
     propagate: bool = True            # also label earlier frames where the log was provably free (label/propagate.py)
-    propagate_margin_px: int = 8      # guard band around the mask that must not change either, px
+    propagate_margin_m: float = 0.013  # guard band around the mask that must not change either, m at its depth
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
 
     def validate(self) -> None:
         if not 0 < self.skeleton_scale <= 1:
             raise ValueError(f"skeleton_scale {self.skeleton_scale} must be in (0, 1]")
-        if self.propagate_margin_px < 0 or self.propagate_noise_px < 0:
-            raise ValueError(f"propagate_margin_px {self.propagate_margin_px} and propagate_noise_px "
+        if self.propagate_margin_m < 0 or self.propagate_noise_px < 0:
+            raise ValueError(f"propagate_margin_m {self.propagate_margin_m} and propagate_noise_px "
                              f"{self.propagate_noise_px} must be >= 0")
 
 

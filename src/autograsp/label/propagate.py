@@ -4,7 +4,7 @@ provably free.
 A log removed between frames k and k + 1 has the mask ``M_k`` of pair k (its visible region in frame k)
 and the label rectangles of that pair. In an earlier frame j < k the same rectangles are a correct label
 when the log was already free there and lay in the same place: that is proven when the depth on ``M_k``
-dilated by ``margin_px`` did not change in any consecutive pair (i, i + 1), j <= i < k. Nothing was taken
+dilated by ``margin_m`` (in px at its depth) did not change in any consecutive pair (i, i + 1), j <= i < k. Nothing was taken
 off it (so nothing rested on it), it did not move, and nothing came to lie next to it.
 
 "No change" is judged with the labeller's own depth difference (:func:`autograsp.label.diff.depth_change`
@@ -107,8 +107,16 @@ def earliest_free_frame(region: np.ndarray, changes: list, k: int) -> int:
     return j
 
 
+def margin_px_at(margin_m: float, fx: float, depth_m, mask: np.ndarray) -> int:
+    """The guard band in pixels: ``margin_m`` at the mask's median depth (m) for focal length ``fx`` (px)."""
+    if depth_m is None:
+        return 0
+    z = depth_m[(mask > 0) & (depth_m > 0)]
+    return int(round(margin_m * fx / float(np.median(z)))) if len(z) else 0
+
+
 def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_rows: list, diff: DiffParams,
-                       margin_px: int, noise_px: int) -> pd.DataFrame:
+                       margin_m: float, noise_px: int) -> pd.DataFrame:
     """Propagated rows of one sequence (pure: arrays in, rows out).
 
     Parameters
@@ -120,8 +128,11 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
     depths : list of (H, W) float32 or None
         Depth (m) of the sequence's frames in order; None where unreadable.
     frame_rows : list of dict
-        The sequence's frames in the same order, each with ``frame`` and ``rgb_path``.
-    diff, margin_px, noise_px : see :func:`change_mask` and :func:`guarded_region`.
+        The sequence's frames in the same order, each with ``frame``, ``rgb_path`` and ``fx`` (px).
+    diff, noise_px : see :func:`change_mask`.
+    margin_m : float
+        Guard band around the removed log's mask (m, at its depth: :func:`margin_px_at`), see
+        :func:`guarded_region`.
 
     Returns
     -------
@@ -138,7 +149,7 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
         m = masks.get(pid)
         if m is None or k == 0:
             continue
-        region = guarded_region(m, margin_px)
+        region = guarded_region(m, margin_px_at(margin_m, float(frame_rows[k]["fx"]), depths[k], m))
         if changes[k - 1] is not None and region.shape != changes[k - 1].shape:
             continue
         for j in range(earliest_free_frame(region, changes, k), k):
@@ -151,13 +162,13 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
 
 
 def _sequence_job(args) -> pd.DataFrame:
-    root, rects, seq_pairs, seq_frames, diff, margin_px, noise_px = args
+    root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px = args
     root = Path(root)
     frames = seq_frames.sort_values("frame")
     depths = []
     for f in frames.itertuples(index=False):
         try:
-            depths.append(read_depth(root / f.depth_path, f.depth_scale_m))
+            depths.append(read_depth(root / f.depth_path, f.depth_scale_m, f.depth_offset_m))
         except BadInput:
             depths.append(None)
     masks = {}
@@ -166,12 +177,12 @@ def _sequence_job(args) -> pd.DataFrame:
         if m is None:
             raise BadInput(f"{root / p.mask_path}: unreadable mask PNG of pair {p.pair_id}")
         masks[p.pair_id] = m
-    rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path) for f in frames.itertuples(index=False)]
-    return propagate_sequence(rects, masks, depths, rows, diff, margin_px, noise_px)
+    rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path, fx=float(f.fx)) for f in frames.itertuples(index=False)]
+    return propagate_sequence(rects, masks, depths, rows, diff, margin_m, noise_px)
 
 
 def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,
-                     margin_px: int, noise_px: int, workers: int) -> pd.DataFrame:
+                     margin_m: float, noise_px: int, workers: int) -> pd.DataFrame:
     """The GRASPS table with every label also given to the earlier frames where its log was provably free.
 
     Parameters
@@ -185,8 +196,8 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
         Folder the tables' paths are relative to.
     diff : DiffParams
         The ``diff`` params (the change threshold).
-    margin_px : int
-        Guard band (px) around the removed log's mask that must stay unchanged too.
+    margin_m : float
+        Guard band (m at the log's depth) around the removed log's mask that must stay unchanged too.
     noise_px : int
         Opening (px) that removes sensor noise from each pair's change.
     workers : int
@@ -204,7 +215,7 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
     for (split, seq), r in g.groupby(["split", "sequence"], sort=True):
         sp = pairs[(pairs["split"] == split) & (pairs["sequence"] == seq)]
         sf = frames[(frames["split"] == split) & (frames["sequence"] == seq)]
-        jobs.append((str(root), r, sp, sf, diff, margin_px, noise_px))
+        jobs.append((str(root), r, sp, sf, diff, margin_m, noise_px))
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(workers) as ex:
             extra = list(ex.map(_sequence_job, jobs))
