@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import math
 import os
 import time
@@ -50,6 +51,17 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
     torch.save({"state_dict": model.state_dict(), "optimizer": optimizer.state_dict() if optimizer else None,
                 "step": step, "config": cfg.to_dict(), "train": train_cfg, "losses": losses}, tmp)
     os.replace(tmp, path)
+
+
+def data_fingerprint(table, label_col: str) -> str:
+    """SHA-256 of the training rows (image id, RGB PNG bytes, rectangles): a resume continues only on the
+    very data it started on, so a resumed run equals an uninterrupted one byte for byte."""
+    h = hashlib.sha256()
+    for iid, png, rects in zip(table["image_id"], table["rgb_png"], table[label_col]):
+        h.update(str(iid).encode())
+        h.update(png)
+        h.update(np.asarray([list(r) for r in rects], np.float64).tobytes())
+    return h.hexdigest()
 
 
 def lr_at(step: int, lr: float, iterations: int, schedule: str, warmup_steps: int) -> float:
@@ -128,13 +140,13 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
     if len(ds) == 0:
         raise ValueError(f"no training image has {labels} rectangles")
     train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed,
-                     schedule=schedule, warmup_steps=warmup_steps)
+                     schedule=schedule, warmup_steps=warmup_steps, data=data_fingerprint(ds.t, ds.col))
     model = build_detector(cfg, log=log).to(dev)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
     start, losses = 0, []
     if resume_path and Path(resume_path).is_file():
         ck = torch.load(resume_path, map_location=dev, weights_only=True)
-        keys = ("labels", "seed", "lr", "batch_size", "schedule", "warmup_steps")
+        keys = ("labels", "seed", "lr", "batch_size", "schedule", "warmup_steps", "data")
         same = ck.get("config") == cfg.to_dict() and {k: ck["train"].get(k) for k in keys} == \
             {k: train_cfg[k] for k in keys}
         if same and ck["step"] < iterations:
