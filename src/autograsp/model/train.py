@@ -57,7 +57,8 @@ def data_fingerprint(table, label_col: str) -> str:
     """SHA-256 of the training rows (image id, RGB PNG bytes, rectangles): a resume continues only on the
     very data it started on, so a resumed run equals an uninterrupted one byte for byte."""
     h = hashlib.sha256()
-    for iid, png, rects in zip(table["image_id"], table["rgb_png"], table[label_col]):
+    ids = table["image_id"] if "image_id" in table else table.index
+    for iid, png, rects in zip(ids, table["rgb_png"], table[label_col]):
         h.update(str(iid).encode())
         h.update(png)
         h.update(np.asarray([list(r) for r in rects], np.float64).tobytes())
