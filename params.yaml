@@ -8,13 +8,23 @@ sim:
   test_sequences: 9     # another camera position, no faults: 9 piles give about 88 labelled test frames
   logs_min: 9          # logs per pile (uniform integer range)
   logs_max: 12
-  radius_m: [0.025, 0.042]
-  length_m: [0.22, 0.40]
+  radius_m:
+  - 0.025
+  - 0.042
+  length_m:
+  - 0.22
+  - 0.40
   taper: 0.15          # largest relative loss of radius from one end of a log to the other
   spread_m: 0.11       # half-width of the square the logs are dropped into
   depth_scale_m: 0.001
-  train_eye: [0.0, -0.30, 0.95]   # camera position (m), looking at the origin
-  test_eye: [0.28, 0.20, 0.88]    # the test split: another camera position, as in the seed
+  train_eye:                      # camera position (m), looking at the origin
+  - 0.0
+  - -0.30
+  - 0.95
+  test_eye:                       # the test split: another camera position, as in the seed
+  - 0.28
+  - 0.20
+  - 0.88
   jaw_width_m: 0.04     # w of the manual (truth) labels, as grasps.jaw_width_m
   manual_open_factor: 1.3   # h of the manual labels = true apparent diameter x this (as 1 + grasps.open_margin)
   sensor: d435         # d435 (active stereo) | tof (Kinect v2-like) | normalised8 (d435 shipped as 8-bit depth) | ideal
@@ -118,11 +128,18 @@ augment:
 
 model:
   backbone: resnet18   # resnet18 | resnet50
-  backbone_weights: ""  # local ImageNet weights file; empty: torchvision cache, else random init
+  backbone_weights: ''  # local ImageNet weights file; empty: torchvision cache, else random init
   angle_bins: 19
   input: rgb           # rgb | rgd
-  anchor_sizes: [8, 16, 24, 28]
-  aspect_ratios: [0.5, 1.0, 2.0]
+  anchor_sizes:
+  - 8
+  - 16
+  - 24
+  - 28
+  aspect_ratios:
+  - 0.5
+  - 1.0
+  - 2.0
   rpn_pre_nms_train: 300   # proposal counts, RoI batch and sampling dominate a CPU step (bench/model.py)
   rpn_post_nms_train: 150
   rpn_pre_nms_test: 300
@@ -136,9 +153,9 @@ train:
   labels: auto          # auto | manual
   iterations: 1500
   batch_size: 4
-  lr: 0.0001
-  schedule: constant    # constant | cosine (decay to 0 over the iterations)
-  warmup_steps: 0       # linear learning-rate warm-up
+  lr: 0.0003            # Adam; the seed's 1e-4 constant (profile paper) trains slower from random init
+  schedule: cosine      # constant | cosine (decay to 0 over the iterations): +5.7 points valid rate here
+  warmup_steps: 100     # linear learning-rate warm-up
   device: auto          # auto | cpu | cuda
   checkpoint_every: 250
   threads: 2
@@ -154,6 +171,9 @@ profiles:
     roi_sampling: 2
     rpn_pre_nms_train: 600
     rpn_post_nms_train: 300
+    lr: 0.0001          # the seed's Adam learning rate, constant
+    schedule: constant
+    warmup_steps: 0
 
 evaluate:
   score_threshold: 0.3

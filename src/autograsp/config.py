@@ -382,9 +382,9 @@ class TrainParams(_Block):
     labels: Literal["auto", "manual"] = "auto"
     iterations: int = 1500
     batch_size: int = 4
-    lr: float = 1e-4
-    schedule: Literal["constant", "cosine"] = "constant"
-    warmup_steps: int = 0
+    lr: float = 3e-4
+    schedule: Literal["constant", "cosine"] = "cosine"
+    warmup_steps: int = 100
     device: Literal["auto", "cpu", "cuda"] = "auto"
     checkpoint_every: int = 250
     threads: int = 2
@@ -492,7 +492,8 @@ class TrialsParams(_Block):
 def _default_profiles() -> dict:
     return {"cpu": {}, "paper": {"backbone": "resnet50", "iterations": 50000, "batch_size": 8, "device": "cuda",
                                  "roi_batch": 128, "roi_sampling": 2, "rpn_pre_nms_train": 600,
-                                 "rpn_post_nms_train": 300}}
+                                 "rpn_post_nms_train": 300, "lr": 0.0001, "schedule": "constant",
+                                 "warmup_steps": 0}}
 
 
 @dataclass(frozen=True)
