@@ -9,7 +9,6 @@ the untrained detector mean nothing; the oracle's and the naive baseline's do.
 Usage: ``python bench/trials.py [n_piles] [max_frames]`` (defaults 1 and 8).
 """
 
-import math
 import sys
 import tempfile
 import time

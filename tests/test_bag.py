@@ -9,7 +9,6 @@ has 1 mm gaussian noise and random holes that come and go (and bursts of many ho
 from __future__ import annotations
 
 import doctest
-from pathlib import Path
 
 import numpy as np
 import pytest

@@ -4,7 +4,6 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from autograsp import rect as R
 from autograsp.io.labelformats import read_cornell
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.sim.record import simulate_sequence

@@ -38,7 +38,6 @@ from typing import Callable
 import cv2
 import numpy as np
 import pandas as pd
-import pybullet as pb
 
 from autograsp import rect as R
 from autograsp.config import GripperParams, TrialsParams

@@ -21,13 +21,12 @@ from __future__ import annotations
 
 import csv
 import io
-import os
-import tempfile
 import unicodedata
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
 from autograsp.io.images import BadInput
+from autograsp.io.importer import write_text_atomic
 
 HEADER = ("pair_id", "reason")
 MAX_REASON_CHARS = 200
@@ -194,20 +193,7 @@ def write_rejects(path, rejects: Mapping[str, str]) -> None:
     ValueError
         When a pair id or a reason is invalid; nothing is written then.
     """
-    path = Path(path)
-    text = format_rejects(rejects)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_text_atomic(path, format_rejects(rejects))
 
 
 def check_rejects(rejects: Mapping[str, str], known_pair_ids: Iterable[str]) -> list[str]:

@@ -42,8 +42,8 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
     losses : list of float
         The total loss of every step so far.
 
-    Everything saved is tensors and plain Python values, so it loads with ``torch.load(...,
-    weights_only=True)``.
+    Everything saved is tensors and plain Python values, so it loads with torch's safe loader
+    (``weights_only=True``).
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
