@@ -5,8 +5,8 @@ import tempfile
 import time
 from pathlib import Path
 
-import yaml
 
+from autograsp.config import load_params
 from autograsp.sim.pipeline import config_from_params
 from autograsp.sim.record import simulate_sequence
 
@@ -14,8 +14,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(n_piles: int = 2) -> None:
-    p = yaml.safe_load((ROOT / "params.yaml").read_text())
-    cfg = config_from_params(p["sim"], p["seed"], "train")
+    p = load_params(ROOT / "params.yaml")
+    cfg = config_from_params(p.sim, p.seed, "train")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(n_piles):
