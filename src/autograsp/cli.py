@@ -3,10 +3,21 @@
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Optional
 
 import typer
+
+@contextmanager
+def exit_2_on(*errors):
+    """A command's failure on bad input: ``error: <message>`` on stderr and exit status 2."""
+    try:
+        yield
+    except errors as e:
+        typer.echo(f"error: {e}", err=True)
+        raise typer.Exit(2) from None
+
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 import_app = typer.Typer(no_args_is_help=True, help="Convert recordings of other layouts into autograsp's.")
@@ -32,7 +43,7 @@ def import_frames_cmd(
     from autograsp.io.images import BadInput
     from autograsp.io.importer import check_intrinsics, expand_globs, import_frames, read_intrinsics_txt
 
-    try:
+    with exit_2_on(BadInput):
         if intrinsics is not None:
             k = read_intrinsics_txt(intrinsics)
         elif None not in (fx, fy, cx, cy):
@@ -41,9 +52,6 @@ def import_frames_cmd(
             raise BadInput("give --intrinsics FILE or all of --fx --fy --cx --cy")
         n = import_frames(expand_globs(src, rgb, sort), expand_globs(src, depth, sort), out,
                           Camera(0, 0, *k, depth_scale_m=depth_scale), depth_scale, force=force)
-    except BadInput as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     typer.echo(f"wrote {n} frames to {out}")
 
 
@@ -64,11 +72,8 @@ def import_bag_cmd(
     from autograsp.io.bag import import_bag
     from autograsp.io.images import BadInput
 
-    try:
+    with exit_2_on(BadInput):
         n = import_bag(bag, out, settle, rgb_topic, depth_topic, info_topic, depth_scale, force)
-    except BadInput as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     typer.echo(f"wrote {n} frames to {out}")
 
 
@@ -83,11 +88,8 @@ def import_labels_cmd(
     from autograsp.io.images import BadInput
     from autograsp.io.labelformats import import_labels
 
-    try:
+    with exit_2_on(BadInput):
         written = import_labels(src[0] if len(src) == 1 else src, into, fmt, force=force)
-    except BadInput as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     typer.echo(f"wrote {len(written)} label file(s) to {into / 'labels_manual'}")
 
 
@@ -105,7 +107,7 @@ def export_labels_cmd(
     from autograsp.io.labelformats import GRASP_COLUMNS, QA_COLUMNS, check_columns, export_labels
     from autograsp.io.tables import read_table
 
-    try:
+    with exit_2_on(BadInput):
         tables = {}
         for name, path, cols in (("grasps", grasps, GRASP_COLUMNS), ("qa", qa, QA_COLUMNS)):
             if not path.is_file():
@@ -116,9 +118,6 @@ def export_labels_cmd(
                 raise BadInput(f"{path}: not a Parquet table ({e})") from e
             check_columns(tables[name], cols, str(path))
         res = export_labels(tables["grasps"], tables["qa"], out, fmt, root, force=force)
-    except BadInput as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     typer.echo(f"wrote {res['rectangles']} rectangles of {res['frames']} frames to {res['path']}")
 
 
@@ -144,12 +143,9 @@ def label(
     from autograsp.io.rejects import check_rejects, read_rejects
     from autograsp.qa import qa_reasons
 
-    try:
+    with exit_2_on(ParamsError, BadInput, ValueError):
         p = load_params(params_file) if params_file.is_file() else Params()
         rej = read_rejects(rejects) if rejects else {}
-    except (ParamsError, BadInput, ValueError) as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     if out.exists() and any(out.iterdir()) and not force:
         typer.echo(f"error: {out} is not empty: give another --out or --force to replace it", err=True)
         raise typer.Exit(2)
@@ -202,11 +198,8 @@ def calibrate(
     from autograsp.calibrate import calibrate_recording, pooled_snippet, write_snippet
     from autograsp.io.images import BadInput
 
-    try:
+    with exit_2_on(BadInput, ValueError):
         cals = calibrate_recording(recording, k, min_change_m, max_frames)
-    except (BadInput, ValueError) as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     worst = "ok"
     for name, cal in cals.items():
         typer.echo(f"{name}:")
@@ -246,7 +239,7 @@ def predict(
     from autograsp.model.predict import Detector, check_frame
     from autograsp.viz import draw_rects
 
-    try:
+    with exit_2_on(BadInput):
         if (depth is None) != (camera is None):
             given, other = ("--depth", "--camera") if depth is not None else ("--camera", "--depth")
             raise BadInput(f"{given} needs {other}: depth is read with camera.json's depth scale, and the 3-D "
@@ -257,9 +250,6 @@ def predict(
         d = read_depth(depth, cam.depth_scale_m, cam.depth_offset_m) if (depth and cam) else None
         check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
         grasps = det.predict(rgb, depth=d, camera=cam, score_threshold=score_threshold, top_k=top_k)
-    except BadInput as e:
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(json.dumps({"grasps": grasps}, indent=2) + "\n")
@@ -287,7 +277,7 @@ def review(
     from autograsp.io.tables import read_table
     from autograsp.review import serve
 
-    try:
+    with exit_2_on(BadInput, OSError):  # FileNotFoundError: no page or table yet; OSError: port in use
         table = read_table(pairs)
         if "pair_id" not in table.columns:
             raise BadInput(f"{pairs}: no 'pair_id' column")
@@ -295,9 +285,6 @@ def review(
         for pid in check_rejects(read_rejects(rejects), known):
             typer.echo(f"warning: {rejects} lists {pid}, which is not in {pairs}", err=True)
         serve(reports, rejects, known, host=host, port=port, open_browser=not no_browser, echo=typer.echo)
-    except (BadInput, OSError) as e:  # FileNotFoundError: no page or table yet; OSError: port in use
-        typer.echo(f"error: {e}", err=True)
-        raise typer.Exit(2)
 
 
 if __name__ == "__main__":
