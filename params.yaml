@@ -159,6 +159,7 @@ train:
   device: auto          # auto | cpu | cuda
   checkpoint_every: 250
   threads: 2
+  seed: 0               # added to `seed` for the training run only (init, sampling, order): -S train.seed=1 repeats it
 
 profiles:
   cpu: {}     # model.* and train.* as written above: about 10 minutes of training on 2 CPU cores

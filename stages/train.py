@@ -25,7 +25,7 @@ def main() -> None:
         sys.exit(f"train: model.input rgd needs one depth scale, the train recordings have {scales}")
     cfg = DetectorConfig.from_params(model_p, p.augment, scales[0] if scales else 0.001)
     table = read_shards(path(P.AUGMENTED) / "train")
-    summary = train(table, cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed, schedule=tr.schedule,
+    summary = train(table, cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed + tr.seed, schedule=tr.schedule,
                     warmup_steps=tr.warmup_steps, device=tr.device,
                     out_path=path(P.MODEL), resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE),
                     checkpoint_every=tr.checkpoint_every, log=log.info)

@@ -388,6 +388,7 @@ class TrainParams(_Block):
     device: Literal["auto", "cpu", "cuda"] = "auto"
     checkpoint_every: int = 250
     threads: int = 2
+    seed: int = 0                     # added to `seed` for this run only (init, sampling, image order): repeats
 
 
 @dataclass(frozen=True)
