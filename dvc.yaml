@@ -195,6 +195,34 @@ stages:
       - reports/train/summary.json:
           cache: false
 
+  finetune:
+    cmd: python stages/finetune.py
+    deps:
+      - stages/finetune.py
+      - stages/_common.py
+      - src/autograsp/__init__.py
+      - src/autograsp/config.py
+      - src/autograsp/keys.py
+      - src/autograsp/paths.py
+      - src/autograsp/rect.py
+      - src/autograsp/seeding.py
+      - src/autograsp/augment.py
+      - src/autograsp/io
+      - src/autograsp/model
+      - models/detector.pt
+      - data/augmented
+    params:
+      - seed
+      - finetune
+      - model
+      - train
+      - profiles
+    outs:
+      - models/final.pt
+    metrics:
+      - reports/finetune.json:
+          cache: false
+
   evaluate:
     cmd: python stages/evaluate.py
     deps:
@@ -213,7 +241,7 @@ stages:
       - src/autograsp/viz.py
       - src/autograsp/io
       - src/autograsp/model
-      - models/detector.pt
+      - models/final.pt
       - data/augmented
       - data/frames.parquet
       - data/manual.parquet
@@ -227,6 +255,7 @@ stages:
       - sim.manual_open_factor
       - train.labels
       - train.threads
+      - finetune.frames
     outs:
       - data/eval
       - reports/figures/predictions.png
@@ -274,7 +303,7 @@ stages:
       - src/autograsp/sim/rebuild.py
       - src/autograsp/sim/scene.py
       - src/autograsp/sim/texture.py
-      - models/detector.pt
+      - models/final.pt
       - data/frames.parquet
       - data/manual.parquet
       - ${ingest.raw_dir}

@@ -98,6 +98,8 @@ grasps:
   propagate: true      # also label earlier frames where the removed log was provably free (depth unchanged on it)
   propagate_margin_m: 0.013   # guard band around its mask that must stay unchanged too, m at its depth (8 px here)
   propagate_noise_px: 4    # opening (px) dropping sensor noise from each pair's depth change (diff threshold)
+  opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
+  ablate: none         # none | axis | opening | centres | qa: swap that part of the auto labels for the truth (simulation only)
 
 qa:                   # each threshold: its name, its unit, why
   objects: any                # any | logs: logs also rejects masks that are not elongated (a shape prior)
@@ -175,6 +177,13 @@ profiles:
     lr: 0.0001          # the seed's Adam learning rate, constant
     schedule: constant
     warmup_steps: 0
+
+finetune:              # the seed's proposal: pre-train on the auto labels, fine-tune on N manually labelled frames
+  frames: 0            # train frames with manual labels (a seeded draw, 5 within 10 within 20): 0 = none, -1 = all
+  iterations: 300      # steps on their augmented images, from models/detector.pt (about 2 min on 2 CPU cores)
+  lr: 0.0001           # Adam
+  schedule: cosine     # constant | cosine
+  warmup_steps: 0
 
 evaluate:
   score_threshold: 0.3

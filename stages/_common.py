@@ -6,9 +6,12 @@ import logging
 import sys
 from pathlib import Path
 
-from autograsp.config import Params, load_params
-
 ROOT = Path(__file__).resolve().parents[1]
+# the library of this checkout, not whatever an editable install points at: `dvc exp run --temp` runs the
+# stages in a copy of the repository, and must run the copy's code
+sys.path.insert(0, str(ROOT / "src"))
+
+from autograsp.config import Params, load_params  # noqa: E402
 
 
 def params() -> Params:

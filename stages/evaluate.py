@@ -18,11 +18,13 @@ def main() -> None:
     p = params()
     log = logger("evaluate")
     torch.set_num_threads(p.train.threads)
-    det = Detector.load(path(P.MODEL))
+    det = Detector.load(path(P.FINAL_MODEL))
     test = read_shards(path(P.AUGMENTED) / "test")
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     manual = read_table(path(P.MANUAL), schemas.MANUAL)
-    metrics, chosen, curve = evaluate(det, test, frames, manual, ROOT, p.evaluate, p.validity, p.train.labels,
+    source = p.train.labels if p.finetune.frames == 0 else \
+        f"{p.train.labels}, fine-tuned on {'all' if p.finetune.frames < 0 else p.finetune.frames} manual frames"
+    metrics, chosen, curve = evaluate(det, test, frames, manual, ROOT, p.evaluate, p.validity, source,
                                       p.sim.jaw_width_m, p.sim.manual_open_factor, p.seed)
     write_json(path(P.METRICS), metrics)
     write_table(path(P.EVAL_DIR) / "candidates.parquet", chosen, schemas.CANDIDATES)

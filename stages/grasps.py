@@ -9,6 +9,7 @@ from _common import ROOT, logger, params, path
 from autograsp import paths as P
 from autograsp.io import schemas
 from autograsp.io.tables import read_table, write_table
+from autograsp.label.ablate import ablate_grasps
 from autograsp.label.batch import compute_grasps
 from autograsp.label.propagate import labels_per_frame, propagate_labels
 
@@ -20,6 +21,9 @@ def main() -> None:
     pairs = read_table(path(P.PAIRS), schemas.PAIRS)
     rects, spines = compute_grasps(pairs, frames, ROOT, p.grasps, workers=p.workers)
     n_pairs = rects["pair_id"].nunique()
+    if p.grasps.ablate != "none":
+        rects = ablate_grasps(rects, pairs, frames, ROOT, p.grasps.ablate, p.grasps.open_margin, p.grasps.per_object)
+        log.info("grasps.ablate %s: that part of the labels comes from the simulation truth", p.grasps.ablate)
     if p.grasps.propagate:
         rects = propagate_labels(rects, pairs, frames, ROOT, p.diff, p.grasps.propagate_margin_m,
                                  p.grasps.propagate_noise_px, workers=p.workers)

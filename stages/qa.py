@@ -7,6 +7,7 @@ from _common import ROOT, logger, params, path
 from autograsp import paths as P
 from autograsp.io import schemas
 from autograsp.io.tables import read_table, write_json, write_table
+from autograsp.label.ablate import truth_keep
 from autograsp.label_quality import labels_metrics
 from autograsp.io.rejects import check_rejects, read_rejects
 from autograsp.qa import qa_reasons
@@ -26,6 +27,9 @@ def main() -> None:
     for pid in check_rejects(rejects, pairs["pair_id"]):
         log.warning("%s: pair %r is not a pair of this recording set (ignored)", P.REJECTS, pid)
     qa = qa_reasons(pairs, spines, p.qa, rejects)
+    if p.grasps.ablate == "qa":
+        qa = truth_keep(qa, pairs, p.qa.bad_iou)
+        log.info("grasps.ablate qa: the kept set is the true one (%d of %d)", qa["keep"].sum(), len(qa))
     write_table(path(P.QA), qa, schemas.QA)
     metrics = labels_metrics(pairs, qa, grasps, manual, frames, ROOT, p.validity, p.qa.bad_iou)
     write_json(path(P.LABELS_REPORT), metrics)

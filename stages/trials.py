@@ -17,7 +17,7 @@ def main() -> None:
     p = params()
     log = logger("trials")
     torch.set_num_threads(p.trials.threads)
-    det = Detector.load(path(P.MODEL))
+    det = Detector.load(path(P.FINAL_MODEL))
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     manual = read_table(path(P.MANUAL), schemas.MANUAL)
     table, summary, figure = run_trials(frames, manual, ROOT, p.trials, p.seed, det, log=log.info)

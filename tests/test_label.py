@@ -273,3 +273,20 @@ def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
     qa = qa_reasons(pd.DataFrame(rows), pd.DataFrame(spines), P.qa)
     assert (~qa["keep"]).all()
     assert qa["reasons"].str.contains("multiple_objects").all(), qa
+
+
+def test_robust_opening_ignores_a_notch():
+    """A bar 12 px across with a 6 px deep notch (another log covered part of it): the chord method's
+    rectangle at the notch is too small for the bar, the robust one spans the bar's full width."""
+    mask = np.zeros((60, 120), np.uint8)
+    mask[24:36, 10:110] = 1
+    mask[24:30, 50:70] = 0                       # the notch, around the centre of mass
+    sp = fit_spine(mask)
+    kw = dict(n=9, spread=0.05, end_margin=0.1, open_margin=0.0, jaw_px=8)
+    plain = grasp_rects(mask, sp, **kw)
+    robust = grasp_rects(mask, sp, opening="robust", **kw)
+    assert plain[:, 4].min() < 9.0                # at the notch: only the 6 px left, give or take the spine
+    assert robust[:, 4].min() >= 11.0             # the bar's width (12 px, chord sampling -1)
+    np.testing.assert_array_equal(plain[:, :4], robust[:, :4])
+    with pytest.raises(ValueError, match="opening"):
+        grasp_rects(mask, sp, opening="widest", **kw)

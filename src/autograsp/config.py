@@ -291,6 +291,8 @@ class GraspParams(_Block):
     propagate: bool = True            # also label earlier frames where the log was provably free (label/propagate.py)
     propagate_margin_m: float = 0.013  # guard band around the mask that must not change either, m at its depth
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
+    opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
+    ablate: Literal["none", "axis", "opening", "centres", "qa"] = "none"  # swap one part for the truth (label/ablate.py)
 
     def validate(self) -> None:
         if not 0 < self.skeleton_scale <= 1:
@@ -389,6 +391,23 @@ class TrainParams(_Block):
     checkpoint_every: int = 250
     threads: int = 2
     seed: int = 0                     # added to `seed` for this run only (init, sampling, image order): repeats
+
+
+@dataclass(frozen=True)
+class FinetuneParams(_Block):
+    """Stage ``finetune``: the pre-trained (auto-label) model fine-tuned on the manual labels of a few train
+    frames (model/finetune.py). Its own block, not ``train.*``: a change here reruns only finetune onwards."""
+
+    BLOCK = "finetune"
+    frames: int = 0                   # manually labelled train frames: 0 = no fine-tuning (a copy), -1 = all
+    iterations: int = 300             # optimiser steps on those frames' augmented images
+    lr: float = 1e-4                  # Adam, from the pre-trained weights
+    schedule: Literal["constant", "cosine"] = "cosine"
+    warmup_steps: int = 0
+
+    def validate(self) -> None:
+        if self.frames < -1 or self.iterations < 1 or self.lr <= 0 or self.warmup_steps < 0:
+            raise ValueError("frames must be >= -1, iterations >= 1, lr > 0, warmup_steps >= 0")
 
 
 @dataclass(frozen=True)
@@ -515,6 +534,7 @@ class Params(_Block):
     model: ModelParams = field(default_factory=ModelParams)
     train: TrainParams = field(default_factory=TrainParams)
     profiles: dict[str, dict] = field(default_factory=_default_profiles)
+    finetune: FinetuneParams = field(default_factory=FinetuneParams)
     evaluate: EvaluateParams = field(default_factory=EvaluateParams)
     trials: TrialsParams = field(default_factory=TrialsParams)
 

@@ -31,6 +31,8 @@ TRAIN_PLOTS = "reports/train/plots"
 TRAIN_METRICS = "reports/train/metrics.json"
 TRAIN_SUMMARY = "reports/train/summary.json"
 TRAIN_TIMING = "reports/train/timing.json"  # wall-clock seconds: git-ignored, not hashed by DVC
+FINAL_MODEL = "models/final.pt"  # what evaluate and trials use: detector.pt, fine-tuned when finetune.frames != 0
+FINETUNE_REPORT = "reports/finetune.json"
 EVAL_DIR = "data/eval"
 METRICS = "reports/metrics.json"
 VALID_CURVE = "reports/plots/valid_vs_threshold.csv"
@@ -50,7 +52,8 @@ STAGE_IO: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     "qa": ((FRAMES, PAIRS, SPINES, GRASPS, MANUAL, MASKS, REJECTS, RAW), (QA, QA_PAGE, LABEL_FIGURES, LABELS_REPORT)),
     "augment": ((FRAMES, PAIRS, QA, GRASPS, MANUAL, RAW), (AUGMENTED,)),
     "train": ((AUGMENTED, FRAMES), (MODEL, TRAIN_PLOTS, TRAIN_METRICS, TRAIN_SUMMARY)),
-    "evaluate": ((MODEL, AUGMENTED, FRAMES, MANUAL, RAW, TRAIN_PLOTS),
+    "finetune": ((MODEL, AUGMENTED), (FINAL_MODEL, FINETUNE_REPORT)),
+    "evaluate": ((FINAL_MODEL, AUGMENTED, FRAMES, MANUAL, RAW, TRAIN_PLOTS),
                  (EVAL_DIR, PREDICTIONS_FIGURE, METRICS, VALID_CURVE, LOSS_FIGURE, VALID_CURVE_FIGURE)),
-    "trials": ((MODEL, FRAMES, MANUAL, RAW), (TRIALS, TRIALS_REPORT, TRIALS_FIGURE)),
+    "trials": ((FINAL_MODEL, FRAMES, MANUAL, RAW), (TRIALS, TRIALS_REPORT, TRIALS_FIGURE)),
 }

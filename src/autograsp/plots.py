@@ -151,3 +151,36 @@ def line_figure(out_png, series: dict[str, tuple], xlabel: str, ylabel: str, tit
     fig.tight_layout()
     _save(fig, out_png, dpi=90)
     plt.close(fig)
+
+
+def finetune_curve_figure(out_png, curve: pd.DataFrame, auto_rate: float | None = None,
+                          manual_rate: float | None = None) -> None:
+    """Valid rate (with its 95 % interval) against the manually labelled frames fine-tuned on.
+
+    ``curve``: the table of reports/plots/finetune_curve.csv (``frames``: int, the N of ``finetune.frames``
+    with -1 drawn at the number of frames it stands for, given in ``frames_used``; ``valid_rate``,
+    ``ci_low``, ``ci_high``: shares). ``auto_rate`` / ``manual_rate``: the auto-only and manual-only
+    detectors, drawn as horizontal lines.
+    """
+    from autograsp.viz import _plt
+
+    for col in ("frames_used", "valid_rate", "ci_low", "ci_high"):
+        if col not in curve.columns:
+            raise BadInput(f"fine-tune curve: missing column {col!r} (has {list(curve.columns)})")
+    c = curve.sort_values("frames_used")
+    plt = _plt()
+    fig, a = plt.subplots(figsize=(6.0, 4.0))
+    a.fill_between(c["frames_used"], c["ci_low"], c["ci_high"], color="C0", alpha=0.2, label="95 % interval")
+    a.plot(c["frames_used"], c["valid_rate"], "o-", color="C0", label="auto labels, then fine-tuned on N frames")
+    for rate, colour, name in ((auto_rate, "C2", "auto labels only"), (manual_rate, "C3", "manual labels only")):
+        if rate is not None:
+            a.axhline(rate, color=colour, ls="--", lw=1, label=name)
+    a.set_xscale("symlog", linthresh=5)
+    a.set_xlabel("manually labelled train frames N")
+    a.set_ylabel("valid rate on the test frames")
+    a.grid(alpha=0.3)
+    a.legend(fontsize=8, loc="lower right")
+    a.set_title("pre-train on auto labels, fine-tune on N manual frames")
+    fig.tight_layout()
+    _save(fig, out_png, dpi=90)
+    plt.close(fig)

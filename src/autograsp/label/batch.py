@@ -191,7 +191,8 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         jaw = jaw_px_from_depth(depth_before, mask, grasps.jaw_width_m, fx)
     else:
         jaw = float(grasps.jaw_width_px)
-    rects = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin, grasps.open_margin, jaw)
+    rects = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin, grasps.open_margin, jaw,
+                        opening=grasps.opening)
     rects = rects[np.isfinite(rects).all(axis=1)]
     hmed = float(np.median(rects[:, 4])) if len(rects) else np.nan
     z = _median_valid(depth_before[mask > 0]) if depth_before is not None else 0.0

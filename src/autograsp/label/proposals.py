@@ -92,8 +92,12 @@ def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float
     return out[0], out[1]
 
 
+#: stations along the spine's interior whose chords give the robust opening's floor
+ROBUST_STATIONS = 21
+
+
 def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margin: float, open_margin: float,
-                jaw_px) -> np.ndarray:
+                jaw_px, opening: str = "chord") -> np.ndarray:
     """Dense grasp rectangles along the spine of a mask.
 
     Parameters
@@ -113,6 +117,11 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
     jaw_px : float or callable
         The jaw extent w in px: a number, or a function of the (N, 2) centres giving one per centre
         (e.g. :func:`jaw_px_from_depth`, a metric jaw width converted with the local depth).
+    opening : str
+        ``chord`` (the seed's): each centre's own chord. ``robust``: each centre's chord, but at least the
+        median chord of ``ROBUST_STATIONS`` stations along the spine between the end margins, so a notch
+        (where another log covered part of this one, or a hole in the depth) does not shrink the opening
+        below the log's width (``grasps.opening``).
 
     Returns
     -------
@@ -145,18 +154,33 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
     if len(t) == 0:
         return np.zeros((0, 5))
     c = spine.p0[None] + t[:, None] * d[None]
-    ci = np.round(c).astype(int)
-    H, W = mask.shape
-    ok = (ci[:, 0] >= 0) & (ci[:, 0] < W) & (ci[:, 1] >= 0) & (ci[:, 1] < H)
-    ok[ok] = mask[ci[ok, 1], ci[ok, 0]] > 0
-    c = c[ok]
+    c = c[on_mask(mask, c)]
     if len(c) == 0:
         return np.zeros((0, 5))
-    dp, dm = chord(mask, c, nrm, max_px=float(np.hypot(bw, bh)) + 2)
-    h = (dp + dm) * (1 + open_margin)
+    reach = float(np.hypot(bw, bh)) + 2
+    dp, dm = chord(mask, c, nrm, max_px=reach)
+    width = dp + dm
+    if opening == "robust":
+        ts = np.linspace(end_margin, 1 - end_margin, ROBUST_STATIONS) * spine.length
+        st = spine.p0[None] + ts[:, None] * d[None]
+        sp_, sm_ = chord(mask, st[on_mask(mask, st)], nrm, max_px=reach)
+        if len(sp_):
+            width = np.maximum(width, float(np.median(sp_ + sm_)))
+    elif opening != "chord":
+        raise ValueError(f"grasps.opening {opening!r}: unknown (chord | robust)")
+    h = width * (1 + open_margin)
     w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
     theta = np.full(len(c), float(R.wrap_angle(np.degrees(np.arctan2(nrm[1], nrm[0])))))
     return np.stack([c[:, 0], c[:, 1], theta, w, h], axis=1)
+
+
+def on_mask(mask: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Which (x, y) px points fall on the mask (rounded to the nearest pixel; outside the image: False)."""
+    pi = np.round(pts).astype(int)
+    H, W = mask.shape
+    ok = (pi[:, 0] >= 0) & (pi[:, 0] < W) & (pi[:, 1] >= 0) & (pi[:, 1] < H)
+    ok[ok] = mask[pi[ok, 1], pi[ok, 0]] > 0
+    return ok
 
 
 def jaw_px_from_depth(depth_m: np.ndarray, mask: np.ndarray, jaw_width_m: float, fx: float, win: int = 3):

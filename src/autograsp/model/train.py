@@ -83,7 +83,7 @@ def lr_at(step: int, lr: float, iterations: int, schedule: str, warmup_steps: in
 
 def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: int, lr: float, seed: int, *,
           schedule: str, warmup_steps: int, device: str = "auto", out_path="models/detector.pt", resume_path=None, live_dir=None,
-          checkpoint_every: int = 250, log=print, progress: bool = True) -> dict:
+          checkpoint_every: int = 250, log=print, progress: bool = True, init_state: dict | None = None) -> dict:
     """Train on the shard table's rows with ``labels`` rectangles. Returns a summary dict; its ``timing``
     (wall-clock seconds, images/s) varies run to run, so the caller keeps it out of hashed outputs.
 
@@ -122,6 +122,9 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         Receives progress notes (weights source, resuming).
     progress : bool
         Show a tqdm bar (off when not a terminal).
+    init_state : dict, optional
+        A ``state_dict`` of the same network to start from (fine-tuning, stage ``finetune``) instead of the
+        backbone weights or random initialisation.
 
     Returns
     -------
@@ -142,7 +145,9 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         raise ValueError(f"no training image has {labels} rectangles")
     train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed,
                      schedule=schedule, warmup_steps=warmup_steps, data=data_fingerprint(ds.t, ds.col))
-    model = build_detector(cfg, log=log).to(dev)
+    model = build_detector(cfg, pretrained=init_state is None, log=log).to(dev)
+    if init_state is not None:
+        model.load_state_dict(init_state)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
     start, losses = 0, []
     if resume_path and Path(resume_path).is_file():
