@@ -320,3 +320,7 @@ stages:
 plots:
   - reports/train/plots/metrics:
       x: step
+  - reports/plots/finetune_curve.csv:   # written by tools/exp_table.py finetune from the ft* experiments
+      x: frames_used
+      y: valid_rate
+      title: valid rate against the manual frames fine-tuned on (0 = auto labels only)

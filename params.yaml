@@ -6,6 +6,7 @@ sim:
   out_dir: data/raw
   train_sequences: 8
   test_sequences: 9     # another camera position, no faults: 9 piles give about 88 labelled test frames
+  pile: scatter        # scatter: logs_min..logs_max logs over spread_m | heap: 16-24 logs, most on another (sim.heap)
   logs_min: 9          # logs per pile (uniform integer range)
   logs_max: 12
   radius_m:
@@ -60,6 +61,17 @@ sim:
     two_removed: 0.05
     nothing_removed: 0.05
     camera_bumped: 0.05
+  heap:                # sim.pile: heap, like the seed's Figure 2: most logs lie on another (sim/scene.py LogPile)
+    logs_min: 16            # logs per heap (uniform integer range)
+    logs_max: 24
+    spread_m: 0.2           # half-width of the square the spots' centres are drawn in (m) ...
+    reach_m: 0.3            # ... spots with an end farther out (m) last: 0.3 m keeps logs in both eyes' views
+    tries: 50               # random spots drawn per log
+    trials: 6               # the lowest of them on other logs are test-dropped (0.5 s; and one on the ground):
+                            #   the log takes the lowest where nothing rolls, so the heap does not collapse
+    lift_m: 0.05            # a place on another log counts this much lower (m): the heap grows up, not only out
+    min_resting_share: 0.6  # a heap with fewer of its logs on another collapsed while built: built again ...
+    attempts: 3             # ... up to this many times in all, from the same logs (the best is kept)
 
 ingest:
   raw_dir: data/raw

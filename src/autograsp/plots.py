@@ -176,6 +176,7 @@ def finetune_curve_figure(out_png, curve: pd.DataFrame, auto_rate: float | None 
         if rate is not None:
             a.axhline(rate, color=colour, ls="--", lw=1, label=name)
     a.set_xscale("symlog", linthresh=5)
+    a.set_xticks(list(c["frames_used"]), [str(int(v)) for v in c["frames_used"]])
     a.set_xlabel("manually labelled train frames N")
     a.set_ylabel("valid rate on the test frames")
     a.grid(alpha=0.3)

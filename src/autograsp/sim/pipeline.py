@@ -25,8 +25,8 @@ def config_from_params(sim: SimParams, seed: int, split: str) -> SimConfig:
     train = split == "train"
     f = sim.faults
     return SimConfig(
-        seed=seed, logs_min=sim.logs_min, logs_max=sim.logs_max, radius_m=tuple(sim.radius_m),
-        length_m=tuple(sim.length_m), taper=sim.taper, spread_m=sim.spread_m,
+        seed=seed, pile=sim.pile, heap=sim.heap, logs_min=sim.logs_min, logs_max=sim.logs_max,
+        radius_m=tuple(sim.radius_m), length_m=tuple(sim.length_m), taper=sim.taper, spread_m=sim.spread_m,
         depth_scale_m=sim.depth_scale_m, jaw_width_m=sim.jaw_width_m, manual_open_factor=sim.manual_open_factor,
         eye=tuple(sim.train_eye if train else sim.test_eye),
         p_two_removed=f.two_removed if train else 0.0,

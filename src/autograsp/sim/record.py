@@ -1,5 +1,9 @@
 """Simulate one recording: build a pile, clear it one free log at a time, write the DESIGN.md layout.
 
+The pile is ``SimConfig.pile`` (``sim.pile``): ``scatter``, ``logs_min``..``logs_max`` logs dropped over a
+square of half-width ``spread_m``, or ``heap``, a heap of ``heap.logs_min``..``heap.logs_max`` logs most of
+which lie on another (``build_pile``, ``scene.LogPile``).
+
 Faults injected at the rates given (train split only): ``two_removed`` (two logs taken in one step),
 ``nothing_removed`` (a frame saved with nothing taken), ``camera_bumped`` (the camera shifts or turns a
 little before the frame is saved, and stays there). ``truth/steps.parquet`` has one row per frame with the
@@ -22,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
-from autograsp.config import D435Params, Normalised8Params, RGBDriftParams, ToFParams
+from autograsp.config import D435Params, HeapParams, Normalised8Params, RGBDriftParams, ToFParams
 from autograsp.io.camera import Camera
 from autograsp.io.depthcodec import encode_depth
 from autograsp.io.images import write_png, write_rgb
@@ -30,15 +34,17 @@ from autograsp.io.labelformats import write_cornell
 from autograsp.io.tables import write_table
 from autograsp.seeding import rng_for
 from autograsp.sim.camera import SimCamera, look_at
-from autograsp.sim.scene import LogPile, LogSpec
+from autograsp.sim.scene import LogPile, LogSpec, resting_share
 from autograsp.sim.sensor import SENSORS, NoiseModel, apply_d435, apply_noise, apply_tof, drift_rgb
 
 FAULTS = ("none", "two_removed", "nothing_removed", "camera_bumped")
+PILES = ("scatter", "heap")
 
 
 @dataclass
 class SimConfig:
     seed: int = 0
+    pile: str = "scatter"  # scatter (logs_min..logs_max over spread_m) | heap (``heap``, sim.heap)
     logs_min: int = 9
     logs_max: int = 12
     radius_m: tuple = (0.025, 0.042)
@@ -66,10 +72,13 @@ class SimConfig:
     tof: ToFParams = field(default_factory=ToFParams)
     normalised8: Normalised8Params = field(default_factory=Normalised8Params)
     rgb_drift: RGBDriftParams = field(default_factory=RGBDriftParams)
+    heap: HeapParams = field(default_factory=HeapParams)
 
     def __post_init__(self):
         if self.sensor not in SENSORS:
             raise ValueError(f"sensor {self.sensor!r} is not one of {', '.join(SENSORS)}")
+        if self.pile not in PILES:
+            raise ValueError(f"pile {self.pile!r} is not one of {', '.join(PILES)}")
 
     def depth_encoding(self) -> dict:
         """The camera.json fields that say how depth/NNNN.png encodes metres (io/depthcodec.py)."""
@@ -171,19 +180,50 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
     return np.stack([centres[:, 0], centres[:, 1], theta, w, diam * cfg.manual_open_factor], 1)
 
 
-def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: bool) -> dict:
-    """Simulate one pile cleared log by log into ``out_dir`` (the sequence folder). Returns a summary."""
-    out = Path(out_dir)
+def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
+    """The settled pile of one sequence (``cfg.pile``: ``scatter`` or ``heap``), as ``simulate_sequence``
+    builds it before frame 0. The caller closes it.
+
+    Both kinds draw the log count, then each log's radius, taper and length, from
+    ``rng_for(seed, split, seq, "pile")``, and the textures from ``rng_for(seed, split, seq, "texture")``
+    (``rebuild.pile_textures``). ``heap`` takes its count from ``cfg.heap`` and heaps the logs
+    (``LogPile``); a heap with fewer than ``cfg.heap.min_resting_share`` of its logs on another log is built
+    again from the same logs, the pile generator drawing on, up to ``cfg.heap.attempts`` times in all, and
+    the heap with the largest share is kept.
+    """
     rng = rng_for(cfg.seed, split, seq, "pile")
-    tex_rng = rng_for(cfg.seed, split, seq, "texture")
-    n = int(rng.integers(cfg.logs_min, cfg.logs_max + 1))
+    heap = cfg.pile == "heap"
+    lo, hi = (cfg.heap.logs_min, cfg.heap.logs_max) if heap else (cfg.logs_min, cfg.logs_max)
+    n = int(rng.integers(lo, hi + 1))
     specs = []
     for i in range(n):
         r = rng.uniform(*cfg.radius_m)
         t = 1 - rng.uniform(0, cfg.taper)
         r0, r1 = (r, r * t) if rng.random() < 0.5 else (r * t, r)
         specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*cfg.length_m)))
-    pile = LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=tex_rng)
+    if not heap:
+        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"))
+    best, best_share = None, -1.0
+    for attempt in range(1, cfg.heap.attempts + 1):
+        pile = LogPile(specs, rng, texture_rng=rng_for(cfg.seed, split, seq, "texture"), heap=cfg.heap)
+        share = resting_share(pile.rests_on())
+        if share > best_share:
+            if best is not None:
+                best.close()
+            best, best_share = pile, share
+        else:
+            pile.close()
+        if best_share >= cfg.heap.min_resting_share:
+            break
+    best.attempts = attempt
+    return best
+
+
+def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: bool) -> dict:
+    """Simulate one pile cleared log by log into ``out_dir`` (the sequence folder). Returns a summary."""
+    out = Path(out_dir)
+    pile = build_pile(cfg, split, seq)
+    n = len(pile.present)
     cam = cfg.camera()
     _write_json(out / "camera.json", {**cam.intr.to_dict(), **cfg.depth_encoding(),
                                        "T_world_camera": cam.T_world_camera.round(6).tolist()})

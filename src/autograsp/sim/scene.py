@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pybullet as pb
 
+from autograsp.config import HeapParams
 from autograsp.sim.camera import SimCamera
 from autograsp.sim.texture import BarkTexture, GroundTexture
 
@@ -59,12 +60,63 @@ def frustum_mesh(r0: float, r1: float, length: float, segments: int = 20):
     return verts, idx, normals
 
 
+TRIAL_S = 0.5  # s: a heap's test drop (a log that starts to roll has moved centimetres by then)
+STILL_M = 0.01  # m: a test drop keeps its spot when no log moved, or would move in another TRIAL_S, farther
+
+
+def axis_of(yaw: float) -> tuple[float, float]:
+    """Horizontal unit axis (x, y) of a log laid down with Euler angles (pi/2, 0, yaw), as ``LogPile`` lays
+    them: rolling the local z axis by 90 degrees points it along -y, the yaw then turns it."""
+    return float(np.sin(yaw)), float(-np.cos(yaw))
+
+
+def support_layers(on: dict[int, set[int]]) -> dict[int, int]:
+    """Layer of each log from ``{log: logs resting on it}`` (``LogPile.rests_on``): 1 on nothing but the
+    ground, else 1 + the highest layer of the logs it rests on. A cycle of contacts (two logs each
+    resting on the other somewhere) is cut where the walk meets it.
+
+    >>> support_layers({1: {2, 3}, 2: {3}, 3: set(), 4: set()})
+    {1: 1, 2: 2, 3: 3, 4: 1}
+    """
+    below: dict[int, set[int]] = {i: set() for i in on}
+    for b, above in on.items():
+        for a in above:
+            below.setdefault(a, set()).add(b)
+    layer: dict[int, int] = {}
+
+    def visit(i: int, path: frozenset) -> int:
+        if i not in layer:
+            layer[i] = 1 + max((visit(b, path | {i}) for b in sorted(below[i]) if b not in path), default=0)
+        return layer[i]
+
+    for i in sorted(below):
+        visit(i, frozenset())
+    return {i: layer[i] for i in sorted(on)}
+
+
+def resting_share(on: dict[int, set[int]]) -> float:
+    """Share of the logs that rest on another log, from ``{log: logs resting on it}`` (``LogPile.rests_on``).
+
+    >>> resting_share({1: {2, 3}, 2: {3}, 3: set(), 4: set()})
+    0.5
+    """
+    return len(set().union(*on.values())) / len(on) if on else 0.0
+
+
 class LogPile:
     """A pile of logs on textured ground in its own headless pybullet world."""
 
     def __init__(self, specs: list[LogSpec], rng: np.random.Generator, spread_m: float = 0.12,
-                 texture_rng: np.random.Generator | None = None):
+                 texture_rng: np.random.Generator | None = None, heap: HeapParams | None = None):
+        """Drop ``specs`` one at a time at poses drawn from ``rng``, settle, lay down logs left on their ends.
+
+        ``heap=None`` (a scatter): each log at a uniform yaw and a uniform point of the square of half-width
+        ``spread_m``, dropped from above the pile's highest log. ``heap`` (``sim.heap``): each log is laid
+        just above what lies under it, at a spot where it stays (``_heap_place``), preferably across two logs,
+        so that the heap grows in layers; ``spread_m`` is then unused.
+        """
         self.client = pb.connect(pb.DIRECT)
+        self.attempts = 1  # heaps built to get this one (``record.build_pile`` sets it)
         c = self.client
         pb.setGravity(0, 0, -9.81, physicsClientId=c)
         pb.setTimeStep(1 / 240, physicsClientId=c)
@@ -80,16 +132,19 @@ class LogPile:
         self.textures = {s.log_id: BarkTexture(trng) for s in specs}
         self.body_of: dict[int, int] = {}
         self.log_of: dict[int, int] = {}
-        for k, s in enumerate(specs):
+        for s in specs:
             verts, idx, normals = frustum_mesh(s.radius0, s.radius1, s.length)
             col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=c)
             vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx,
                                        normals=normals.tolist(), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
-            yaw = rng.uniform(0, np.pi)
-            tilt = rng.normal(0, 0.05)
-            # just above the current pile top, so logs land rather than fall and stand up
-            top = max([self.pose(i)[0][2] for i in self.body_of] + [0.0])
-            pos = [rng.uniform(-spread_m, spread_m), rng.uniform(-spread_m, spread_m), top + 2 * s.radius + 0.03]
+            if heap:  # placed by _heap_place once it exists
+                pos, yaw, tilt = [0.0, 0.0, 5.0], 0.0, 0.0
+            else:
+                yaw = rng.uniform(0, np.pi)
+                tilt = rng.normal(0, 0.05)
+                # just above the current pile top, so logs land rather than fall and stand up
+                top = max([self.pose(i)[0][2] for i in self.body_of] + [0.0])
+                pos = [rng.uniform(-spread_m, spread_m), rng.uniform(-spread_m, spread_m), top + 2 * s.radius + 0.03]
             # local z (the log's axis) lies horizontal: roll it by 90 degrees, then yaw
             orn = pb.getQuaternionFromEuler([np.pi / 2 + tilt, 0, yaw])
             mass = float(np.pi * s.radius ** 2 * s.length * 600)  # wood, 600 kg/m^3
@@ -98,21 +153,24 @@ class LogPile:
                               linearDamping=0.1, angularDamping=0.3, physicsClientId=c)
             self.body_of[s.log_id] = b
             self.log_of[b] = s.log_id
+            if heap:
+                self._heap_place(s.log_id, heap, rng)
             # drop one at a time so they stack into a pile rather than explode
             self.settle(seconds=0.3, max_seconds=1.0, v_tol=0.02)
         self.settle(seconds=1.0, max_seconds=3.0)
-        # a log that landed on its end is laid down again where it stands (people do not pile logs upright)
+        # a log that landed on its end is laid down again where it stands (people do not pile logs upright);
+        # in a heap, where a new log would go
         for _ in range(3):
             standing = [i for i in self.present if abs(self.rotation(i)[2, 2]) > 0.5]
             if not standing:
                 break
             for i in standing:
-                pos, _ = self.pose(i)
-                top = max(self.pose(j)[0][2] for j in self.present)
-                orn = pb.getQuaternionFromEuler([np.pi / 2, 0, rng.uniform(0, np.pi)])
-                pb.resetBasePositionAndOrientation(self.body_of[i], [pos[0], pos[1], top + 0.06], orn,
-                                                   physicsClientId=c)
-                pb.resetBaseVelocity(self.body_of[i], [0, 0, 0], [0, 0, 0], physicsClientId=c)
+                if heap:
+                    self._heap_place(i, heap, rng)
+                else:
+                    pos, _ = self.pose(i)
+                    top = max(self.pose(j)[0][2] for j in self.present)
+                    self._lay(i, [pos[0], pos[1], top + 0.06], rng.uniform(0, np.pi))
                 self.settle(seconds=0.3, max_seconds=1.0, v_tol=0.02)
         self.settle(seconds=1.0, max_seconds=3.0)
 
@@ -147,6 +205,77 @@ class LogPile:
         _, q = self.pose(log_id)
         return np.array(pb.getMatrixFromQuaternion(q)).reshape(3, 3)
 
+    def _lay(self, log_id: int, pos, yaw: float) -> None:
+        """Put a log at ``pos`` (m) with its axis horizontal at ``yaw`` (rad), at rest."""
+        orn = pb.getQuaternionFromEuler([np.pi / 2, 0, yaw])
+        pb.resetBasePositionAndOrientation(self.body_of[log_id], pos, orn, physicsClientId=self.client)
+        pb.resetBaseVelocity(self.body_of[log_id], [0, 0, 0], [0, 0, 0], physicsClientId=self.client)
+
+    def _heap_place(self, log_id: int, heap: HeapParams, rng: np.random.Generator) -> None:
+        """Lay a log of a heap where it stays, on other logs if it can.
+
+        ``heap.tries`` random spots (centre in the square of half-width ``heap.spread_m``, any yaw), each just
+        above what lies under it (``landing``); those with an end farther out than ``heap.reach_m`` come last.
+        Spots above other logs are test-dropped for ``TRIAL_S``, lowest first, at most ``heap.trials`` of
+        them, the world restored after each, until one comes to rest with nothing moving more than
+        ``STILL_M``; the log goes there unless the bare-ground spot nearest the centre lies more than
+        ``heap.lift_m`` lower (then there, if it holds too), else where things moved least.
+        """
+        s, body = self.specs[log_id], self.body_of[log_id]
+        spots = []
+        for _ in range(heap.tries):
+            x, y = rng.uniform(-heap.spread_m, heap.spread_m), rng.uniform(-heap.spread_m, heap.spread_m)
+            yaw = rng.uniform(0, np.pi)
+            ax, ay = axis_of(yaw)
+            far = float(np.hypot(abs(x) + abs(ax) * s.length / 2, abs(y) + abs(ay) * s.length / 2)) > heap.reach_m
+            spots.append((far, self.landing(x, y, yaw, s, ignore=body), float(np.hypot(x, y)), x, y, yaw))
+        on_ground = s.radius + 0.002
+        above = sorted((t for t in spots if t[1] >= on_ground), key=lambda t: t[:2])
+        ground = sorted((t for t in spots if t[1] < on_ground), key=lambda t: (t[0], t[2]))[:1]
+        state = pb.saveState(physicsClientId=self.client)
+        before = {i: self.pose(i)[0] for i in self.present if i != log_id}
+
+        def trial(far, z, _, x, y, yaw):
+            pb.restoreState(stateId=state, physicsClientId=self.client)
+            self._lay(log_id, [x, y, z + 0.003], yaw)
+            for _ in range(round(TRIAL_S * 240)):
+                pb.stepSimulation(physicsClientId=self.client)
+            # how far things moved, and how far they would go on at their present speed
+            moved = max([np.linalg.norm(self.pose(i)[0] - p) for i, p in before.items()] +
+                        [np.linalg.norm(self.pose(log_id)[0][:2] - [x, y])] +
+                        [np.linalg.norm(pb.getBaseVelocity(b, physicsClientId=self.client)[0]) * TRIAL_S
+                         for b in self.log_of])
+            return (far or moved >= STILL_M, moved, [x, y, z + 0.003], yaw)
+
+        results = []
+        for spot in above[:heap.trials]:
+            results.append(trial(*spot))
+            if not results[-1][0]:
+                break
+        if ground and (results == [] or results[-1][0] or ground[0][1] < results[-1][2][2] - heap.lift_m):
+            g = trial(*ground[0])
+            results.insert(0, g) if not g[0] else results.append(g)
+        pb.restoreState(stateId=state, physicsClientId=self.client)
+        pb.removeState(state, physicsClientId=self.client)
+        best = next((r for r in results if not r[0]), None) or min(results, key=lambda r: r[1])
+        self._lay(log_id, best[2], best[3])
+
+    def landing(self, x: float, y: float, yaw: float, spec: LogSpec, ignore: int = -1) -> float:
+        """Height (m) of the axis of ``spec`` lying at (x, y) with that yaw, lowered straight down until it
+        touches what lies under it (vertical rays over its length and width; body ``ignore`` is looked
+        through)."""
+        along = np.linspace(-spec.length / 2, spec.length / 2, 13)
+        across = np.linspace(-1, 1, 5) * spec.radius
+        a, b = (v.ravel() for v in np.meshgrid(along, across))
+        ax, ay = axis_of(yaw)
+        px, py = x + a * ax + b * ay, y + a * ay - b * ax
+        frm = np.stack([px, py, np.full_like(px, 2.0)], 1).tolist()
+        to = np.stack([px, py, np.full_like(px, -0.01)], 1).tolist()
+        z = np.array([h[3][2] if h[0] >= 0 and h[0] != ignore else 0.0
+                      for h in pb.rayTestBatch(frm, to, physicsClientId=self.client)])
+        # the log's underside lies sqrt(r^2 - b^2) below its axis at offset b across it
+        return float((z + np.sqrt(np.maximum(spec.radius ** 2 - b ** 2, 0.0))).max())
+
     def rests_on(self) -> dict[int, set[int]]:
         """{log: set of logs resting on it}: a contact between A and B whose normal points up into A
         means A rests on B (the ground is not a log)."""
@@ -165,6 +294,11 @@ class LogPile:
                     elif nz < -0.25:
                         on[a].add(b)
         return on
+
+    def layers(self) -> dict[int, int]:
+        """{log: its layer}: 1 for a log that rests on no other log, else 1 + the highest layer it rests on
+        (``rests_on``). The largest value is the pile's number of layers."""
+        return support_layers(self.rests_on())
 
     def free_logs(self) -> list[int]:
         on = self.rests_on()
