@@ -37,7 +37,7 @@ from autograsp import rect as R
 from autograsp.augment import Transform, unwarp_rects
 from autograsp.config import EvaluateParams, ValidityParams
 from autograsp.io.images import decode_png
-from autograsp.io.truth import TruthCache
+from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.keys import keys_of, parse_key
 from autograsp.seeding import rng_for
 from autograsp.validity import RULES, validity_of
@@ -94,19 +94,12 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
     (N, 5) float64 ``x, y, theta, w, h`` (px, degrees), logs in log_id order.
     """
     out = []
-    H, W = seg.shape
-    ts = np.linspace(0.05, 0.95, 61)
     for _, log in objects[objects["free"].astype(bool)].sort_values("log_id").iterrows():
         p0 = np.array([log["u0_px"], log["v0_px"]], float)
         p1 = np.array([log["u1_px"], log["v1_px"]], float)
-        pts = p0[None] + ts[:, None] * (p1 - p0)[None]
-        ui, vi = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
-        inside = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-        vis = np.zeros(len(ts), bool)
-        vis[inside] = seg[vi[inside], ui[inside]] == log["log_id"]
-        if vis.sum() < 3:
+        pick = visible_axis_positions(log, seg, per_log)
+        if pick is None:
             continue
-        pick = np.quantile(ts[vis], np.linspace(0.15, 0.85, per_log))
         c = p0[None] + pick[:, None] * (p1 - p0)[None]
         z = log["z0_cam_m"] + pick * (log["z1_cam_m"] - log["z0_cam_m"])
         r = log["radius0_m"] + pick * (log["radius1_m"] - log["radius0_m"])

@@ -82,3 +82,33 @@ def pair_truth(truth: TruthCache, frame_before_row, mask: np.ndarray) -> dict:
         union = np.count_nonzero(true | m)
         iou = float(np.count_nonzero(true & m) / union) if union else np.nan
     return dict(truth_removed=int(len(removed)), truth_fault=fault, truth_iou=iou)
+
+
+#: where along a log's visible axis the manual labels sit: these quantiles of its visible samples
+MANUAL_QUANTILES = (0.15, 0.85)
+
+
+def visible_axis_positions(log, ids: np.ndarray, n: int) -> np.ndarray | None:
+    """Positions (shares 0..1 from end 0) of ``n`` labels along a log's projected axis, as the simulated
+    person places them: 61 samples over 0.05..0.95 of the axis from (``u0_px``, ``v0_px``) to (``u1_px``,
+    ``v1_px``), the ones where ``ids`` shows this log (``log_id``), then ``MANUAL_QUANTILES`` of those.
+
+    Returns None when fewer than 3 samples are visible (the log is hidden: no labels).
+
+    >>> ids = np.zeros((10, 100), np.uint16); ids[:, 50:] = 7
+    >>> t = visible_axis_positions(dict(u0_px=0.0, v0_px=5.0, u1_px=99.0, v1_px=5.0, log_id=7), ids, 3)
+    >>> bool(t.min() > 0.5), len(t)
+    (True, 3)
+    """
+    p0 = np.array([log["u0_px"], log["v0_px"]])
+    p1 = np.array([log["u1_px"], log["v1_px"]])
+    ts = np.linspace(0.05, 0.95, 61)
+    pts = p0[None] + ts[:, None] * (p1 - p0)[None]
+    H, W = ids.shape
+    ui, vi = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
+    inside = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
+    vis = np.zeros(len(ts), bool)
+    vis[inside] = ids[vi[inside], ui[inside]] == log["log_id"]
+    if vis.sum() < 3:
+        return None
+    return np.quantile(ts[vis], np.linspace(*MANUAL_QUANTILES, n))

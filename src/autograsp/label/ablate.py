@@ -9,7 +9,7 @@ replaces one part, keeps the rest automatic, and the detector is trained and eva
 - ``opening``: the mask chord -> the log's true apparent diameter at each centre (taper and depth
   interpolated along the axis), times ``1 + grasps.open_margin`` as the chord is.
 - ``centres``: the placement of centres around the centre of mass -> the manual labels' placement
-  (quantiles 0.15 to 0.85 of the visible part of the true axis); theta and opening stay automatic
+  (:func:`autograsp.io.truth.visible_axis_positions`, as the simulator places them); theta and opening stay automatic
   (the spine's normal, the mask chord at those centres).
 - ``qa``: the set of pairs QA keeps -> the true set (one log removed, no fault, mask IoU >= qa.bad_iou);
   applied by the qa stage (:func:`truth_keep`), the rectangles are untouched.
@@ -27,14 +27,10 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
-from autograsp.io.truth import TruthCache
+from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.label.proposals import chord, on_mask
 
 ABLATIONS = ("none", "axis", "opening", "centres", "qa")
-
-#: the part of the axis the manual labels place their centres on (as sim.record.manual_rects)
-MANUAL_QUANTILES = (0.15, 0.85)
-
 
 def _axis(log: dict):
     p0 = np.array([log["u0_px"], log["v0_px"]], float)
@@ -115,17 +111,10 @@ def ablate_rects(rects: np.ndarray, what: str, mask: np.ndarray, log: dict, seg:
     if what == "centres":
         if seg is None:
             raise ValueError("grasps.ablate centres: needs the true segmentation")
-        ts = np.linspace(0.05, 0.95, 61)
-        pts = p0[None] + (ts * L)[:, None] * d[None]
-        H, W = seg.shape
-        ui, vi = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
-        vis = np.zeros(len(ts), bool)
-        inb = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-        vis[inb] = seg[vi[inb], ui[inb]] == int(log["log_id"])
-        if vis.sum() < 3:
+        pick = visible_axis_positions(log, seg, n)
+        if pick is None:
             return rects
-        pick = np.quantile(ts[vis], np.linspace(*MANUAL_QUANTILES, n))
-        c = p0[None] + (pick * L)[:, None] * d[None]
+        c = p0[None] + pick[:, None] * (L * d)[None]
         c = c[on_mask(mask, c)]
         th = float(np.median(rects[:, 2]))
         an = np.array([np.cos(np.radians(th)), np.sin(np.radians(th))])

@@ -28,6 +28,7 @@ import pandas as pd
 from autograsp import rect as R
 from autograsp.config import D435Params, HeapParams, Normalised8Params, RGBDriftParams, ToFParams
 from autograsp.io.camera import Camera
+from autograsp.io.truth import visible_axis_positions
 from autograsp.io.depthcodec import encode_depth
 from autograsp.io.images import write_png, write_rgb
 from autograsp.io.labelformats import write_cornell
@@ -157,17 +158,9 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
     visible, closing axis normal to it, opening = true apparent diameter x ``manual_open_factor``."""
     p0 = np.array([row["u0_px"], row["v0_px"]])
     p1 = np.array([row["u1_px"], row["v1_px"]])
-    ts = np.linspace(0.05, 0.95, 61)
-    pts = p0[None] + ts[:, None] * (p1 - p0)[None]
-    H, W = ids.shape
-    ui, vi = np.round(pts[:, 0]).astype(int), np.round(pts[:, 1]).astype(int)
-    inside = (ui >= 0) & (ui < W) & (vi >= 0) & (vi < H)
-    vis = np.zeros(len(ts), bool)
-    vis[inside] = ids[vi[inside], ui[inside]] == row["log_id"]
-    if vis.sum() < 3:
+    pick = visible_axis_positions(row, ids, cfg.manual_per_object)
+    if pick is None:
         return np.zeros((0, 5))
-    good = ts[vis]
-    pick = np.quantile(good, np.linspace(0.15, 0.85, cfg.manual_per_object))
     centres = p0[None] + pick[:, None] * (p1 - p0)[None]
     # depth of the axis point under each centre, for the apparent diameter and jaw width there
     axis_pts = np.array([row["x_m"], row["y_m"], row["z_m"]])[None] + (pick - 0.5)[:, None] * row["length_m"] * \
