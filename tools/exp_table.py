@@ -73,7 +73,7 @@ def cmd_seeds(groups):
     print("| row | seeds | valid rate, mean ± sd (min – max) | each seed | top-1 free, mean |")
     print("|---|---|---|---|---|")
     for g in groups:
-        label, names = g.split("=", 1)
+        label, names = g.rsplit("=", 1)
         rs = [row(n, refs) for n in names.split(",")]
         v = np.array([r["valid_rate"] for r in rs]) * 100
         each = ", ".join(f"{x:.1f}" for x in v)
