@@ -8,6 +8,7 @@ from ``dvc exp run --temp -S grasps.ablate=<part> evaluate``; this one shows wha
 labels themselves, in a minute per row.
 
 Usage: python bench/ablate_labels.py [split: train (default) | test | all] [grasps.opening: as params.yaml | chord | robust]
+                                    [grasps.open_margin: as params.yaml]
 """
 
 from __future__ import annotations
@@ -30,10 +31,12 @@ from autograsp.qa import qa_reasons
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main(split: str = "train", opening: str = "") -> None:
+def main(split: str = "train", opening: str = "", open_margin: str = "") -> None:
     p = load_params(ROOT / "params.yaml")
     if opening:
         p = dataclasses.replace(p, grasps=dataclasses.replace(p.grasps, opening=opening))
+    if open_margin:
+        p = dataclasses.replace(p, grasps=dataclasses.replace(p.grasps, open_margin=float(open_margin)))
     frames = read_table(ROOT / P.FRAMES, schemas.FRAMES)
     pairs = read_table(ROOT / P.PAIRS, schemas.PAIRS)
     manual = read_table(ROOT / P.MANUAL, schemas.MANUAL)
@@ -42,7 +45,7 @@ def main(split: str = "train", opening: str = "") -> None:
     rects0, spines = compute_grasps(pairs, frames, ROOT, p.grasps, workers=p.workers)
     qa0 = qa_reasons(pairs, spines, p.qa, None)
     print(f"label-level ablation on the {split} pairs ({len(pairs)}), default params, propagate "
-          f"{p.grasps.propagate}, opening {p.grasps.opening}")
+          f"{p.grasps.propagate}, opening {p.grasps.opening}, open_margin {p.grasps.open_margin}")
     print(f"| ablate | pairs kept | labels | label valid | off log | angle | too small | too big | covered | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for what in ABLATIONS:
@@ -62,4 +65,4 @@ def main(split: str = "train", opening: str = "") -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:3])
+    main(*sys.argv[1:4])
