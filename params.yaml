@@ -145,6 +145,7 @@ model:
   backbone_weights: ''  # local ImageNet weights file; empty: torchvision cache, else random init
   angle_bins: 19
   input: rgb           # rgb | rgd
+  norm: batch          # batch | group: the backbone's normalisation (GroupNorm: batch-size independent, random init only)
   anchor_sizes:
   - 8
   - 16

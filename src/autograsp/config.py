@@ -394,6 +394,7 @@ class ModelParams(_Block):
     backbone_weights: str = ""
     angle_bins: int = 19
     input: Literal["rgb", "rgd"] = "rgb"
+    norm: Literal["batch", "group"] = "batch"   # the backbone's normalisation layers
     anchor_sizes: tuple[int, ...] = (8, 16, 24, 28)
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)
     rpn_pre_nms_train: int = 300

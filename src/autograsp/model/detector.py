@@ -45,6 +45,7 @@ class DetectorConfig:
     backbone_weights: str = _M.backbone_weights
     angle_bins: int = _M.angle_bins
     input: str = _M.input  # rgb | rgd
+    norm: str = _M.norm  # batch | group: the backbone's normalisation layers
     size: int = _A.size
     crop_px: int = _A.crop_px
     anchor_sizes: list = field(default_factory=lambda: list(_M.anchor_sizes))
@@ -106,6 +107,20 @@ def imagenet_state_dict(name: str, weights_path: str = "", log=print):
     return None
 
 
+GROUPS = 32  # GroupNorm groups (Wu and He 2018); every ResNet width here is a multiple of it
+
+
+def _norm_layer(norm: str):
+    """The backbone's normalisation: ``batch`` (torchvision's BatchNorm2d, batch statistics in training,
+    running ones at inference) or ``group`` (GroupNorm of :data:`GROUPS` groups: the same statistics in
+    training and inference, independent of the batch size; for small batches and random initialisation)."""
+    if norm == "batch":
+        return nn.BatchNorm2d
+    if norm == "group":
+        return lambda channels: nn.GroupNorm(GROUPS, channels)
+    raise ValueError(f"model.norm: {norm!r} is not batch or group")
+
+
 class C4Backbone(nn.Sequential):
     """ResNet up to layer3 (stride 16), as Chu et al.'s C4 detector."""
 
@@ -121,7 +136,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> F
     Parameters
     ----------
     cfg : DetectorConfig
-        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd``), ``size`` (px, the square input side),
+        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd``), ``norm`` (``batch`` | ``group``), ``size`` (px, the square input side),
         anchor sizes (px) and aspect ratios (torchvision's height / width, i.e. our w / h), RPN proposal
         counts, RoI batch and sampling, head width.
     pretrained : bool
@@ -140,8 +155,10 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> F
         with :func:`autograsp.rect.from_axis_boxes` (labels - 1).
     """
     ctor, _, channels = BACKBONES[cfg.backbone]
-    resnet = ctor(weights=None)
-    if pretrained:
+    resnet = ctor(weights=None, norm_layer=_norm_layer(cfg.norm))
+    if pretrained and cfg.norm == "group":
+        log(f"backbone {cfg.backbone}: model.norm=group, ImageNet weights (BatchNorm) not used; random initialisation")
+    elif pretrained:
         sd = imagenet_state_dict(cfg.backbone, cfg.backbone_weights, log)
         if sd is not None:
             resnet.load_state_dict(sd)
