@@ -144,7 +144,7 @@ model:
   backbone: resnet18   # resnet18 | resnet50
   backbone_weights: ''  # local ImageNet weights file; empty: torchvision cache, else random init
   angle_bins: 19
-  input: rgb           # rgb | rgd
+  input: rgd           # rgd (the seed's: blue replaced by depth) | rgb
   norm: batch          # batch | group: the backbone's normalisation (GroupNorm: batch-size independent, random init only)
   anchor_sizes:
   - 8

@@ -14,7 +14,7 @@ SMALL = dict(size=96, crop_px=96, head_width=64, roi_batch=32, rpn_pre_nms_train
 
 
 def _tiny_table(n=6, size=96, seed=0):
-    """Bright horizontal bars on a dark ground; one grasp across each bar's middle."""
+    """Bright horizontal bars on a dark ground (and nearer in depth); one grasp across each bar's middle."""
     import cv2
 
     rng = np.random.default_rng(seed)
@@ -23,8 +23,10 @@ def _tiny_table(n=6, size=96, seed=0):
         img = np.full((size, size, 3), 30, np.uint8)
         y = int(rng.integers(25, 70))
         img[y - 8:y + 8, 15:80] = (200, 150, 90)
+        depth = np.full((size, size), 1000, np.uint16)   # mm: the ground at 1 m, the bar 4 cm nearer
+        depth[y - 8:y + 8, 15:80] = 960
         rect = [[47.5, y - 0.5, -90.0, 8.0, 20.0]]
-        rows.append(dict(rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)), depth_png=b"",
+        rows.append(dict(rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)), depth_png=encode_png(depth),
                          auto_rects=rect, manual_rects=[]))
     return pd.DataFrame(rows)
 
@@ -56,8 +58,9 @@ def test_checkpoint_reloads_and_predicts_the_same_boxes(tmp_path):
     for d in (a, b):
         d.model.roi_heads.score_thresh = 0.0
     img = (np.random.default_rng(1).random((96, 96, 3)) * 255).astype(np.uint8)
-    ra, sa, ca = a.predict_resized(img)
-    rb, sb, cb = b.predict_resized(img)
+    dep = (900 + np.random.default_rng(2).random((96, 96)) * 100).astype(np.uint16)  # rgd: depth in mm
+    ra, sa, ca = a.predict_resized(img, dep)
+    rb, sb, cb = b.predict_resized(img, dep)
     assert len(ra) > 0
     assert np.array_equal(ra, rb) and np.array_equal(sa, sb) and np.array_equal(ca, cb)
 
@@ -125,7 +128,7 @@ def test_group_norm_backbone_is_independent_of_the_batch(tmp_path):
             feats[norm] = [m.backbone(torch.cat([a, o]))[0] for o in others]
     assert torch.allclose(*feats["group"], atol=1e-5)
     assert not torch.allclose(*feats["batch"], atol=1e-3)
-    assert any("norm=group" in x and "random initialisation" in x for x in msgs)
+    assert any("norm=group" in x and "not loaded" in x for x in msgs)
 
 
 def test_predict_cli_writes_grasps_with_3d(tmp_path):

@@ -393,7 +393,7 @@ class ModelParams(_Block):
     backbone: Literal["resnet18", "resnet50"] = "resnet18"
     backbone_weights: str = ""
     angle_bins: int = 19
-    input: Literal["rgb", "rgd"] = "rgb"
+    input: Literal["rgb", "rgd"] = "rgd"
     norm: Literal["batch", "group"] = "batch"   # the backbone's normalisation layers
     anchor_sizes: tuple[int, ...] = (8, 16, 24, 28)
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)

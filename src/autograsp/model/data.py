@@ -44,6 +44,9 @@ class ShardDataset(torch.utils.data.Dataset):
         col = f"{labels}_rects"
         keep = table[col].apply(len) > 0
         self.t = table[keep].reset_index(drop=True)
+        if mode == "rgd" and len(self.t) and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any():
+            raise ValueError("model.input=rgd needs depth, and augmentation images without it were found: run "
+                             "augment with augment.with_depth: true, or train with model.input: rgb")
         self.col, self.bins, self.mode = col, bins, mode
 
     def __len__(self):

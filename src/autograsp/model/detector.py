@@ -156,11 +156,12 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> F
     """
     ctor, _, channels = BACKBONES[cfg.backbone]
     resnet = ctor(weights=None, norm_layer=_norm_layer(cfg.norm))
-    if pretrained and cfg.norm == "group":
-        log(f"backbone {cfg.backbone}: model.norm=group, ImageNet weights (BatchNorm) not used; random initialisation")
-    elif pretrained:
+    if pretrained:
         sd = imagenet_state_dict(cfg.backbone, cfg.backbone_weights, log)
-        if sd is not None:
+        if sd is not None and cfg.norm == "group":
+            log(f"backbone {cfg.backbone}: model.norm=group: those weights (trained with BatchNorm) are not "
+                "loaded; random initialisation")
+        elif sd is not None:
             resnet.load_state_dict(sd)
     backbone = C4Backbone(resnet, channels)
     anchors = AnchorGenerator(sizes=(tuple(cfg.anchor_sizes),), aspect_ratios=(tuple(cfg.aspect_ratios),))
