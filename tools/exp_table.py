@@ -29,7 +29,8 @@ def _git(*args) -> str:
 
 
 def exp_refs() -> dict[str, str]:
-    """{experiment name: ref}; the newest of a name wins. ``HEAD`` is the current commit."""
+    """{experiment name: ref}; the newest of a name wins. ``HEAD`` is the current commit; any other git
+    revision (a commit of main) is accepted too by :func:`read`."""
     out = {"HEAD": "HEAD"}
     rows = _git("for-each-ref", "--sort=committerdate", "--format=%(refname)", "refs/exps").split()
     for ref in rows:
@@ -40,6 +41,11 @@ def exp_refs() -> dict[str, str]:
 
 
 def read(name: str, refs: dict, rel: str = "reports/metrics.json"):
+    if name not in refs:   # a git revision: a commit of main whose reports are those of its default run
+        rev = subprocess.run(["git", "rev-parse", "--verify", "--quiet", f"{name}^{{commit}}"], cwd=ROOT,
+                             capture_output=True, text=True).stdout.strip()
+        if rev:
+            refs[name] = rev
     if name not in refs:
         raise SystemExit(f"no experiment named {name!r} (have: {', '.join(sorted(refs))})")
     text = _git("show", f"{refs[name]}:{rel}")
@@ -51,6 +57,7 @@ def row(name: str, refs: dict) -> dict:
     lo, hi = m.get("valid_rate_ci", [np.nan, np.nan])
     return dict(name=name, labels=m.get("label_source", p["train"]["labels"]), seed=p["train"].get("seed", 0),
                 ablate=p["grasps"].get("ablate", "none"), pile=p["sim"].get("pile", "scatter"),
+                input=p["model"].get("input", "rgb"),
                 finetune=p.get("finetune", {}).get("frames", 0), valid_rate=m["valid_rate"], ci_low=lo, ci_high=hi,
                 n_candidates=m["n_candidates"], n_test_images=m["n_test_images"],
                 top1_free=m.get("rect_top1_accuracy_free", np.nan), covered=m.get("fail_log_covered", np.nan))
@@ -58,12 +65,12 @@ def row(name: str, refs: dict) -> dict:
 
 def cmd_rows(names):
     refs = exp_refs()
-    print("| experiment | labels | seed | ablate | pile | valid rate [95 % CI] | candidates | test frames | "
+    print("| experiment | input | labels | seed | ablate | pile | valid rate [95 % CI] | candidates | test frames | "
           "top-1 free | on covered logs |")
-    print("|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for n in names:
         r = row(n, refs)
-        print(f"| {n} | {r['labels']} | {r['seed']} | {r['ablate']} | {r['pile']} | {100 * r['valid_rate']:.1f} % "
+        print(f"| {n} | {r['input']} | {r['labels']} | {r['seed']} | {r['ablate']} | {r['pile']} | {100 * r['valid_rate']:.1f} % "
               f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {r['n_test_images']} | "
               f"{r['top1_free']:.2f} | {100 * r['covered']:.1f} % |")
 
