@@ -28,6 +28,8 @@ sim:
   - 0.88
   jaw_width_m: 0.04     # w of the manual (truth) labels, as grasps.jaw_width_m
   manual_open_factor: 1.3   # h of the manual labels = true apparent diameter x this (as 1 + grasps.open_margin)
+  manual_logs: next    # the simulated person labels, in each train frame: next (the log taken next) | free (every
+                       #   visible free log, as an annotator marking all graspable logs); test: always next
   sensor: d435         # d435 (active stereo) | tof (Kinect v2-like) | normalised8 (d435 shipped as 8-bit depth) | ideal
   noise_sigma0_m: 0.0012          # ideal: sigma(z) = sigma0 + k (z - 0.4)^2
   noise_k_per_m: 0.0019

@@ -70,6 +70,30 @@ def test_manual_labels_sit_on_the_next_removed_log(sim_raw):
         assert set(ids.tolist()) <= set(nxt)
 
 
+def test_manual_labels_of_every_free_log(tmp_path, sim_raw):
+    """sim.manual_logs=free: each frame's manual labels sit on its visible free logs, every one of them (the
+    next log among them); the recording is otherwise the same bytes as with the next log only."""
+    import cv2
+
+    out = tmp_path / "free"
+    simulate_sequence(out, small_config(manual_logs="free"), "train", "pile00", faults=False)
+    ref = sim_raw / "train/pile00"
+    obj = pd.read_parquet(out / "truth/objects.parquet")
+    more = 0
+    for k in range(obj["frame"].max() + 1):
+        rects = read_cornell(out / f"labels_manual/{k:04d}.txt")
+        seg = cv2.imread(str(out / f"truth/seg/{k:04d}.png"), cv2.IMREAD_UNCHANGED)
+        o = obj[obj.frame == k]
+        free = set(o[o["free"] & (o["visible_px"] >= 150)]["log_id"])
+        ids = set(seg[np.round(rects[:, 1]).astype(int), np.round(rects[:, 0]).astype(int)].tolist())
+        assert ids <= free and len(free - ids) == 0, k
+        assert set(o[o.removal_frame == k + 1]["log_id"]) <= ids
+        more += len(rects) > len(read_cornell(ref / f"labels_manual/{k:04d}.txt"))
+    assert more > 0   # some frame had more than one free log
+    files = sorted(p.relative_to(ref) for p in ref.rglob("*") if p.is_file() and "labels_manual" not in p.parts)
+    assert len(files) > 20 and all(filecmp.cmp(ref / f, out / f, shallow=False) for f in files)
+
+
 def test_simulation_is_byte_identical(tmp_path, sim_raw):
     out = tmp_path / "again"
     simulate_sequence(out, small_config(), "train", "pile00", faults=False)

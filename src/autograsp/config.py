@@ -249,6 +249,7 @@ class SimParams(_Block):
     test_eye: tuple[float, float, float] = (0.28, 0.20, 0.88)
     jaw_width_m: float = 0.04
     manual_open_factor: float = 1.3
+    manual_logs: Literal["next", "free"] = "next"   # train split: the next log only | every visible free log
     sensor: Literal["d435", "tof", "normalised8", "ideal"] = "d435"
     noise_sigma0_m: float = 0.0012    # ideal: sigma(z) = sigma0 + k (z - 0.4)^2
     noise_k_per_m: float = 0.0019

@@ -29,6 +29,7 @@ def config_from_params(sim: SimParams, seed: int, split: str) -> SimConfig:
         radius_m=tuple(sim.radius_m), length_m=tuple(sim.length_m), taper=sim.taper, spread_m=sim.spread_m,
         depth_scale_m=sim.depth_scale_m, jaw_width_m=sim.jaw_width_m, manual_open_factor=sim.manual_open_factor,
         eye=tuple(sim.train_eye if train else sim.test_eye),
+        manual_logs=sim.manual_logs if train else "next",
         p_two_removed=f.two_removed if train else 0.0,
         p_nothing_removed=f.nothing_removed if train else 0.0,
         p_camera_bumped=f.camera_bumped if train else 0.0,

@@ -67,6 +67,7 @@ class SimConfig:
     jaw_width_m: float = 0.04
     manual_per_object: int = 5
     manual_open_factor: float = 1.3
+    manual_logs: str = "next"  # next: the log(s) removed next | free: every visible free log (sim.manual_logs)
     sensor: str = "ideal"  # d435 | tof | normalised8 | ideal (sim.sensor; SimParams defaults to d435)
     noise: NoiseModel = field(default_factory=NoiseModel)  # the ideal sensor
     d435: D435Params = field(default_factory=D435Params)
@@ -252,8 +253,9 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
                 elif u < cfg.p_two_removed + cfg.p_nothing_removed + cfg.p_camera_bumped:
                     fault = "camera_bumped"
             removed = [] if fault == "nothing_removed" else candidates[: 2 if fault == "two_removed" else 1]
-            # manual labels of this frame: the log(s) removed next, from the truth
-            rects = [manual_rects(vis[lid], ids, cam, cfg) for lid in removed]
+            # manual labels of this frame, from the truth: the log(s) removed next, or every visible free log
+            labelled = candidates if cfg.manual_logs == "free" else removed
+            rects = [manual_rects(vis[lid], ids, cam, cfg) for lid in labelled]
             rects = np.concatenate(rects) if rects else np.zeros((0, 5))
             (out / "labels_manual").mkdir(parents=True, exist_ok=True)
             write_cornell(out / "labels_manual" / f"{frame:04d}.txt", rects)
