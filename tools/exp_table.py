@@ -60,19 +60,21 @@ def row(name: str, refs: dict) -> dict:
                 input=p["model"].get("input", "rgb"),
                 finetune=p.get("finetune", {}).get("frames", 0), valid_rate=m["valid_rate"], ci_low=lo, ci_high=hi,
                 n_candidates=m["n_candidates"], n_test_images=m["n_test_images"],
-                top1_free=m.get("rect_top1_accuracy_free", np.nan), covered=m.get("fail_log_covered", np.nan))
+                top1_free=m.get("rect_top1_accuracy_free", np.nan), covered=m.get("fail_log_covered", np.nan),
+                too_small=m.get("fail_too_small", np.nan), too_big=m.get("fail_too_big", np.nan))
 
 
 def cmd_rows(names):
     refs = exp_refs()
     print("| experiment | input | labels | seed | ablate | pile | valid rate [95 % CI] | candidates | test frames | "
-          "top-1 free | on covered logs |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          "top-1 free | on covered logs | too small / too big |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in names:
         r = row(n, refs)
         print(f"| {n} | {r['input']} | {r['labels']} | {r['seed']} | {r['ablate']} | {r['pile']} | {100 * r['valid_rate']:.1f} % "
               f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {r['n_test_images']} | "
-              f"{r['top1_free']:.2f} | {100 * r['covered']:.1f} % |")
+              f"{r['top1_free']:.2f} | {100 * r['covered']:.1f} % | {100 * r['too_small']:.1f} / "
+              f"{100 * r['too_big']:.1f} % |")
 
 
 def cmd_seeds(groups):
