@@ -160,3 +160,14 @@ def test_predict_cli_writes_grasps_with_3d(tmp_path):
     assert set(g) >= {"x", "y", "theta", "w", "h", "score", "center_m", "axis", "opening_m"}
     assert g["center_m"][2] == pytest.approx(0.9)
     assert -90 <= g["theta"] < 90 and (tmp_path / "o.png").is_file()
+
+
+def test_rgd_training_refuses_shards_without_depth():
+    """augment.with_depth: false writes no depth; an rgd detector cannot train on that, and says which param."""
+    from autograsp.model.data import ShardDataset
+
+    t = _tiny_table(n=3)
+    t.loc[1, "depth_png"] = b""
+    with pytest.raises(ValueError, match="augment.with_depth"):
+        ShardDataset(t, "auto", 19, mode="rgd")
+    assert len(ShardDataset(t, "auto", 19, mode="rgb")) == 3   # colour-only training does not need it
