@@ -54,13 +54,15 @@ def test_tiles_cover_every_pixel_of_the_frame():
     for w, h, side in ((640, 480, 480.0), (640, 480, 300.0), (1280, 720, 271.3), (320, 240, 500.0),
                        (640, 480, 640.0)):
         views = T.frame_views(w, h, SIZE, side)
-        yy, xx = np.mgrid[:h, :w]
-        pts = np.stack([xx.ravel(), yy.ravel()], 1).astype(float)
-        covered = np.zeros(len(pts), bool)
+        covered = np.zeros((h, w), bool)  # every pixel of the frame, [y, x]
         for tf in views:
             assert tf.scale == pytest.approx(SIZE / side) and tf.angle_deg == 0
-            q = pts @ tf.M[:, :2].T + tf.M[:, 2]
-            covered |= np.all((q >= -0.5) & (q <= SIZE - 0.5), axis=1)
+            # no rotation: M = [[s, 0, tx], [0, s, ty]], so a pixel's view x depends on its x alone (and y on
+            # y): the pixels a view holds are the rows it holds x the columns it holds
+            assert tf.M[0, 1] == 0 and tf.M[1, 0] == 0
+            qx = np.arange(w) * tf.M[0, 0] + tf.M[0, 2]
+            qy = np.arange(h) * tf.M[1, 1] + tf.M[1, 2]
+            covered |= np.outer((qy >= -0.5) & (qy <= SIZE - 0.5), (qx >= -0.5) & (qx <= SIZE - 0.5))
         assert covered.all(), (w, h, side, (~covered).sum())
         n_x, n_y = len(T.tile_centres(w, side)), len(T.tile_centres(h, side))
         assert len(views) == n_x * n_y
@@ -197,7 +199,7 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
 
     torch.manual_seed(0)
     cfg = DetectorConfig(size=96, crop_px=480, head_width=64, roi_batch=32, rpn_pre_nms_test=100,
-                         rpn_post_nms_test=50, input_m_per_px=0.004)
+                         rpn_post_nms_test=50, input_m_per_px=0.008)  # 512 px views at 0.9 m: 2 tiles
     m = build_detector(cfg, pretrained=False, log=lambda *_: None)
     with torch.no_grad():
         m.roi_heads.box_predictor.cls_score.bias[0] = 30.0  # every RoI background: no candidate
@@ -211,7 +213,8 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
     assert res.exit_code == 0, res.output
     out = json.loads((tmp_path / "g.json").read_text())
     assert out["grasps"] == [] and out["info"]["view"] == "frame" and out["info"]["scale_from"] == "metric"
-    assert "the network returned no candidate at all" in res.output and "vs trained 4.00 mm/px" in res.output
+    assert out["info"]["views"] == 2 and out["info"]["side_px"] == pytest.approx(512.0)
+    assert "the network returned no candidate at all" in res.output and "vs trained 8.00 mm/px" in res.output
     bad = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
                                    "--view", "tiles", "--out", str(tmp_path / "g2.json")])
     assert bad.exit_code == 2 and "--view tiles: expected centre or frame" in bad.output

@@ -37,7 +37,8 @@ def site(tmp_path):
     csv = tmp_path / "qa" / "rejects.csv"
     write_rejects(csv, {"train/pile00/0002": "already, rejected"})
     srv, url = make_server(report, csv, PAIRS, port=0, token=TOKEN)
-    t = threading.Thread(target=srv.serve_forever, daemon=True)
+    # shutdown() waits for serve_forever's next poll: 0.5 s by default, per test
+    t = threading.Thread(target=srv.serve_forever, kwargs=dict(poll_interval=0.01), daemon=True)
     t.start()
     base = url.split("/?")[0]
     yield dict(srv=srv, url=url, base=base, csv=csv, report=report)
