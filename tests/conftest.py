@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +13,9 @@ from hypothesis import settings
 # property tests draw the same examples every run: a red CI is reproducible, never a lucky draw
 settings.register_profile("deterministic", derandomize=True, deadline=None)
 settings.load_profile("deterministic")
+
+# the labelling memo (label/memo.py) of a test session: its own folder, never the user's ~/.cache
+os.environ.setdefault("AUTOGRASP_CACHE", tempfile.mkdtemp(prefix="autograsp-memo-"))
 
 from autograsp.sim.pipeline import config_from_params
 from autograsp.sim.record import SimConfig, simulate_sequence

@@ -206,11 +206,11 @@ def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     frames = scan_recordings(sim_raw).frames
     p1 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m1", workers=1)
     p2 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m2", workers=2)
-    assert p1.drop(columns="mask_path").equals(p2.drop(columns="mask_path"))
+    assert p1.drop(columns=["mask_path", "change_path"]).equals(p2.drop(columns=["mask_path", "change_path"]))
     for a, b in zip(p1["mask_path"], p2["mask_path"]):
         assert filecmp.cmp(a, b, shallow=False)
-    write_table(tmp_path / "a.parquet", p1.drop(columns="mask_path"))
-    write_table(tmp_path / "b.parquet", p2.drop(columns="mask_path"))
+    write_table(tmp_path / "a.parquet", p1.drop(columns=["mask_path", "change_path"]))
+    write_table(tmp_path / "b.parquet", p2.drop(columns=["mask_path", "change_path"]))
     assert filecmp.cmp(tmp_path / "a.parquet", tmp_path / "b.parquet", shallow=False)
     assert p1["truth_iou"].median() > 0.85
     rects, spines = compute_grasps(p1, frames, sim_raw, P.grasps, workers=1)

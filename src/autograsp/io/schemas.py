@@ -51,6 +51,8 @@ PAIRS: Schema = {
     "sequence": ("str", ""), "frame_before": ("int", ""), "frame_after": ("int", ""),
     "rgb_path": ("str", "RGB of the frame before (the labelled image)"), "depth_before_path": ("str", ""),
     "depth_after_path": ("str", ""), "mask_path": ("str", "refined mask PNG (0/255), '' when not processed"),
+    "change_path": ("str", "the pair's depth change of either sign before any motion correction (PNG 0/255, "
+                           "label.diff.pair_change), which propagation reads; '' when not processed"),
     "method": ("str", "diff.method"), "area_px": ("int", "refined mask area, -1 when not processed"),
     "area_cm2": ("float", "refined mask area in cm^2 at its median depth"),
     "z_median_m": ("float", "median depth of the frame before inside the mask, m"),

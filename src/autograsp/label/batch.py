@@ -21,10 +21,16 @@ import pandas as pd
 from autograsp import rect as R
 from autograsp.config import DiffParams, GraspParams, MotionParams, RefineParams
 from autograsp.io import schemas
-from autograsp.io.images import BadInput, read_depth, read_rgb, write_png
+from autograsp.io.atomic import write_bytes_atomic
+from autograsp.io.images import BadInput, encode_png, read_depth, read_rgb
 from autograsp.io.truth import TruthCache, pair_truth
 from autograsp.keys import pair_id
+from autograsp.label import memo
+from autograsp.label.diff import pair_change
 from autograsp.label.pair import grasp_pair, label_pair
+
+FRAME_FILES = ("rgb_path", "depth_path", "seg_path", "objects_path", "steps_path")  # what the masks step reads
+CHANGE_SUFFIX = ".change.png"  # beside each mask: the pair's depth change (PAIRS change_path)
 
 
 def _depth(root: Path, row) -> np.ndarray:
@@ -63,7 +69,8 @@ def _pair_base(b, f, diff: DiffParams) -> dict:
 
 
 def masks_for_sequence(args) -> list[dict]:
-    """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png``.
+    """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png`` and the pair's depth
+    change ``mask_dir/<pair_id>.change.png`` (propagation reads it instead of measuring the change again).
 
     Parameters
     ----------
@@ -80,8 +87,16 @@ def masks_for_sequence(args) -> list[dict]:
     """
     root, seq_frames, diff, refine, motion, mask_dir = args
     root, mask_dir = Path(root), Path(mask_dir)
+    key = memo.step_key("masks", root, [seq_frames], {0: FRAME_FILES}, (diff, refine, motion))
+    hit = memo.load("masks", key)
+    if hit is not None:  # the rows as computed, their mask_path for this mask_dir
+        for name, data in hit["masks"].items():
+            write_bytes_atomic(mask_dir / name, data)
+        return [{**r, "mask_path": _rel(mask_dir / f"{r['pair_id']}.png", root),
+                 "change_path": _rel(mask_dir / f"{r['pair_id']}{CHANGE_SUFFIX}", root)} if r["mask_path"] else r
+                for r in hit["rows"]]
     truth = TruthCache(root)
-    rows = []
+    rows, pngs = [], {}
     for b, f, before, after, err, rgbs in _depth_pairs(root, seq_frames, with_rgb=True):
         base = _pair_base(b, f, diff)
         if not err and not np.any(before > 0):
@@ -89,11 +104,17 @@ def masks_for_sequence(args) -> list[dict]:
         if err:
             rows.append({**base, "mask_path": "", "error": err})
             continue
-        rm, stats, mstats = label_pair(before, after, rgbs[0], rgbs[1], diff, refine, motion, float(b.fx), float(b.fy))
-        mpath = mask_dir / f"{base['pair_id']}.png"
-        write_png(mpath, rm.mask * 255, compression=1)
-        rows.append({**base, "mask_path": _rel(mpath, root), **stats, **mstats, "error": "",
-                     **pair_truth(truth, b, rm.mask)})
+        change = pair_change(before, after, diff)
+        rm, stats, mstats = label_pair(before, after, rgbs[0], rgbs[1], diff, refine, motion, float(b.fx), float(b.fy),
+                                       change=change)
+        name, cname = f"{base['pair_id']}.png", f"{base['pair_id']}{CHANGE_SUFFIX}"
+        pngs[name] = encode_png(rm.mask * 255)
+        pngs[cname] = encode_png((change[0].grew | change[0].shrank).view(np.uint8) * np.uint8(255))
+        for n in (name, cname):
+            write_bytes_atomic(mask_dir / n, pngs[n])
+        rows.append({**base, "mask_path": _rel(mask_dir / name, root), "change_path": _rel(mask_dir / cname, root),
+                     **stats, **mstats, "error": "", **pair_truth(truth, b, rm.mask)})
+    memo.store("masks", key, {"rows": rows, "masks": pngs})
     return rows
 
 
@@ -119,6 +140,11 @@ def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
     """
     root, seq_pairs, fx_by_seq, grasps = args
     root = Path(root)
+    key = memo.step_key("grasps", root, [seq_pairs], {0: ("mask_path", "depth_before_path")}, (grasps,),
+                        tuple(fx_by_seq))
+    hit = memo.load("grasps", key)
+    if hit is not None:
+        return hit
     rect_rows, spine_rows = [], []
     for p in seq_pairs.sort_values("frame_before").itertuples(index=False):
         if not p.mask_path:
@@ -134,6 +160,7 @@ def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
         rect_rows += R.to_frame(rects, pair_id=p.pair_id, split=p.split, sequence=p.sequence, frame=p.frame_before,
                                 removal_index=p.frame_after, rgb_path=p.rgb_path).assign(
                                     source="auto", removal_rank=0).to_dict("records")
+    memo.store("grasps", key, (rect_rows, spine_rows))
     return rect_rows, spine_rows
 
 
@@ -184,7 +211,7 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
     ints = ["area_px", "bbox_x0", "bbox_y0", "bbox_x1", "bbox_y1", "n_components", "n_large_components",
             "truth_removed"]
     df[ints] = df[ints].fillna(-1).astype("int64")
-    for c in ("mask_path", "error", "truth_fault"):
+    for c in ("mask_path", "change_path", "error", "truth_fault"):
         df[c] = df[c].fillna("").astype(str)
     df["motion_corrected"] = df["motion_corrected"].fillna(False).astype(bool)
     return df

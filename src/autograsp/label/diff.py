@@ -10,7 +10,7 @@ import cv2
 import numpy as np
 
 from autograsp.label.change import Change
-from autograsp.label.noise import depth_change_adaptive, estimate_pair_noise
+from autograsp.label.noise import NOISE_STRIDE, depth_change_adaptive, estimate_pair_noise
 
 __all__ = ["Change", "depth_change_metric", "depth_change_paper", "fill_unknown", "pair_change", "depth_change"]
 
@@ -117,19 +117,23 @@ def pair_change(before: np.ndarray, after: np.ndarray, p):
     Returns
     -------
     (Change, NoiseEstimate or None, threshold)
-        the change; the pair's measured noise (``adaptive`` only); the |delta| threshold in metres, an
-        (H, W) float32 array or a number (the ``paper`` method has none in metres: NaN).
+        the change; the pair's measured noise (``adaptive`` only, on every :data:`NOISE_STRIDE`-th pixel);
+        and ``threshold(z_before, z_after)``, the |delta| threshold in metres for two depth images (an
+        array of their shape, float32, or a number; the ``paper`` method has none in metres: NaN). It is a
+        function so that the whole map is computed only where a caller needs one (the registration of a
+        pair that may have moved).
     """
     if p.method == "adaptive":
-        noise = estimate_pair_noise(before, after, p.k)
+        noise = estimate_pair_noise(before, after, p.k, stride=NOISE_STRIDE)
         ch = depth_change_adaptive(before, after, p.k, noise=noise)
         ch = Change(grew=fill_unknown(ch.grew, ch.valid), shrank=ch.shrank, valid=ch.valid, delta_m=ch.delta_m)
-        return ch, noise, noise.threshold_pair(before, after, p.k).astype(np.float32)
+        return ch, noise, lambda zb, za: noise.threshold_pair(zb, za, p.k).astype(np.float32)
     if p.method == "paper":
-        return depth_change_paper(before, after, p.paper_threshold), None, float("nan")
+        return depth_change_paper(before, after, p.paper_threshold), None, lambda zb, za: float("nan")
     if p.method == "metric":
-        z = before.astype(np.float32)
-        thr = np.float32(p.a) * z * z + np.float32(p.b) * z + np.float32(p.min_m + p.c)
+        def thr(zb, za):
+            z = np.asarray(zb, np.float32)
+            return np.float32(p.a) * z * z + np.float32(p.b) * z + np.float32(p.min_m + p.c)
         return depth_change_metric(before, after, p.min_m, p.a, p.b, p.c), None, thr
     raise ValueError(f"diff.method {p.method!r}: unknown")
 

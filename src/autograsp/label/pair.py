@@ -117,13 +117,17 @@ def _mismatch(before, after, threshold, keep) -> float:
 
 
 VERIFY_GAIN = 0.75  # a registered motion must cut the depth mismatch away from the change by a quarter
+UNSEEN_PX = 0.5     # a motion that moves no pixel by this much leaves a nearest-neighbour warp the identity
+REGISTER_MARGIN_PX = 10  # the pair's change, grown by this (px), takes no part in the registration ...
+MIN_STATIC_SHARE = 0.2   # ... unless less than this share of the frame is left (a moved camera changes every edge)
 
 
-def register_pair(rgb_before, rgb_after, before, after, threshold, motion: MotionParams, exclude=None):
+def register_pair(rgb_before, rgb_after, before, after, threshold, motion: MotionParams, exclude=None,
+                  change=None):
     """Camera motion between the two frames of a pair, by registration of what did not change
-    (:func:`autograsp.label.motion.estimate_pair_motion`), verified on the depth; and, with ``motion.correct``
-    and a verified motion of at most ``motion.max_correct_px``, the ``after`` depth warped onto ``before``
-    (nearest neighbour).
+    (:func:`autograsp.label.motion.estimate_motion_pyramid`), verified on the depth; and, with
+    ``motion.correct`` and a verified motion of at most ``motion.max_correct_px``, the ``after`` depth warped
+    onto ``before`` (nearest neighbour).
 
     A registration always returns some motion, also where the scene gives it little to hold on to (an almost
     empty table, a large removal): a motion counts only when warping by it cuts the share of pixels whose
@@ -131,21 +135,62 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
     a 2-D motion leaves), away from the change (``exclude``, e.g. the removed object's mask grown
     by a margin). A still camera's registration jitter and a failed registration then read as 0 px.
 
+    Coarse to fine, for speed: the registration at a quarter of the frame's size comes first; a motion that
+    moves no pixel by ``UNSEEN_PX`` there cannot be verified (the nearest-neighbour warp of a still camera's
+    jitter is the identity, and cuts no mismatch), so the pair stops there with 0 px; the others (a tenth of
+    the default data's pairs, and every bumped one) are registered at half size and verified at full
+    resolution.
+
+    Parameters
+    ----------
+    rgb_before, rgb_after : (H, W, 3) uint8 ndarray
+    before, after : (H, W) float32 ndarray
+        Depth in metres, 0 = no reading.
+    threshold : callable, float or ndarray
+        |depth difference| above this is a change, metres: ``threshold(z_before, z_after)`` (the third value
+        of :func:`autograsp.label.diff.pair_change`), or a number or an (H, W) map.
+    motion : autograsp.config.MotionParams
+    exclude : (H, W) bool ndarray, optional
+        The removed object and a margin: no part of the registration or the verification.
+    change : autograsp.label.change.Change, optional
+        The pair's change (``before`` to ``after`` at ``threshold``): its mismatch at rest comes free, and
+        all of it, grown by ``REGISTER_MARGIN_PX``, takes no part in the registration (unless less than
+        ``MIN_STATIC_SHARE`` of the frame is left).
+
     Returns
     -------
     (after depth to use, stats dict: motion_px (largest displacement of a pixel, 0 when not verified),
     motion_fit_px (what the registration found), motion_dx_px, motion_dy_px, motion_rot_deg, motion_corrected)
     """
-    from autograsp.label.motion import estimate_pair_motion, warp_to
+    from autograsp.label.motion import Pyramid, estimate_motion_pyramid, warp_to
 
-    thr = threshold if np.ndim(threshold) or np.isfinite(threshold) else 0.02
-    mo = estimate_pair_motion(rgb_before, rgb_after, before, after, thr)
+    def thr_fn(zb, za):  # the paper method has no threshold in metres: 2 cm
+        t = threshold(zb, za) if callable(threshold) else threshold
+        return t if np.ndim(t) or np.isfinite(t) else 0.02
+
     H, W = before.shape
-    fit = float(mo.max_displacement_px(W, H))
     keep = np.ones(before.shape, bool) if exclude is None else ~exclude
-    warped = warp_to(after, mo, cv2.INTER_NEAREST)
-    e_id, e_w = _mismatch(before, after, thr, keep), _mismatch(before, warped, thr, keep)
-    verified = e_w < VERIFY_GAIN * e_id
+    reg_exclude = exclude
+    if change is not None:  # anything else that changed (a neighbour that rolled) would bias it too
+        ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * REGISTER_MARGIN_PX + 1,) * 2)
+        moved = cv2.dilate(((change.grew | change.shrank) & change.valid).view(np.uint8), ker) > 0
+        if exclude is not None:
+            moved |= exclude
+        if 1.0 - moved.mean() >= MIN_STATIC_SHARE:  # else a moved camera changed everything: the mask's region only
+            reg_exclude = moved
+    mo = estimate_motion_pyramid(Pyramid(rgb_before, rgb_after, before, after), reg_exclude, stop_px=UNSEEN_PX)
+    fit = float(mo.max_displacement_px(W, H))
+    warped, verified = after, False
+    if fit >= UNSEEN_PX:
+        if change is not None:
+            n_keep = int(np.count_nonzero(change.valid & keep))
+            moved = (change.grew | change.shrank) & change.valid & keep
+            e_id = float(np.count_nonzero(moved) / n_keep) if n_keep else 0.0
+        else:
+            e_id = _mismatch(before, after, thr_fn(before, after), keep)
+        warped = warp_to(after, mo, cv2.INTER_NEAREST)
+        e_w = _mismatch(before, warped, thr_fn(before, warped), keep)
+        verified = e_w < VERIFY_GAIN * e_id
     mpx = fit if verified else 0.0
     corrected = bool(motion.correct and verified and mpx <= motion.max_correct_px)
     return (warped if corrected else after), dict(
@@ -154,7 +199,8 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
 
 
 def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rgb_after: np.ndarray,
-               diff: DiffParams, refine: RefineParams, motion: MotionParams, fx: float, fy: float | None = None):
+               diff: DiffParams, refine: RefineParams, motion: MotionParams, fx: float, fy: float | None = None,
+               change=None):
     """One pair labelled from its arrays: the change, the mask, the camera motion verified away from the
     mask (grown by MARGIN_M at its depth) and, when that motion is corrected, the mask again on the
     registered ``after``.
@@ -169,6 +215,8 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
         The ``diff``, ``refine`` and ``motion`` params.
     fx, fy : float
         Focal lengths, px (fy None: square pixels).
+    change : tuple, optional
+        ``label.diff.pair_change(before, after, diff)`` when the caller has computed it already.
 
     Returns
     -------
@@ -179,12 +227,12 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
     motion_stats : dict
         The motion PAIRS columns (:func:`register_pair`).
     """
-    change = pair_change(before, after, diff)
+    change = pair_change(before, after, diff) if change is None else change
     rm, stats = mask_pair(before, after, diff, refine, fx, fy, change=change)
     mx, my = margin_px(stats["z_median_m"], fx, fy)
     ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * mx + 1, 2 * my + 1))
     exclude = cv2.dilate((rm.refined > 0).astype(np.uint8), ker) > 0
-    after_used, mstats = register_pair(rgb_before, rgb_after, before, after, change[2], motion, exclude)
+    after_used, mstats = register_pair(rgb_before, rgb_after, before, after, change[2], motion, exclude, change[0])
     if mstats["motion_corrected"]:
         change = pair_change(before, after_used, diff)
         rm, stats = mask_pair(before, after_used, diff, refine, fx, fy, change=change)

@@ -31,6 +31,7 @@ import pandas as pd
 from autograsp.config import DiffParams
 from autograsp.io import schemas
 from autograsp.io.images import BadInput, read_depth
+from autograsp.label import memo
 from autograsp.label.diff import depth_change
 
 
@@ -116,7 +117,7 @@ def margin_px_at(margin_m: float, fx: float, depth_m, mask: np.ndarray) -> int:
 
 
 def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_rows: list, diff: DiffParams,
-                       margin_m: float, noise_px: int) -> pd.DataFrame:
+                       margin_m: float, noise_px: int, changes: list | None = None) -> pd.DataFrame:
     """Propagated rows of one sequence (pure: arrays in, rows out).
 
     Parameters
@@ -133,16 +134,20 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
     margin_m : float
         Guard band around the removed log's mask (m, at its depth: :func:`margin_px_at`), see
         :func:`guarded_region`.
+    changes : list, optional
+        ``changes[i]``: the change mask of the pair (i, i + 1) when known already (:func:`change_mask`'s
+        array), else None: computed here from ``depths``.
 
     Returns
     -------
     DataFrame of the propagated rows only (GRASPS columns), sorted by (pair_id, frame).
     """
     pos = {int(f["frame"]): i for i, f in enumerate(frame_rows)}
+    known = changes if changes is not None else [None] * max(len(depths) - 1, 0)
     changes = []
-    for a, b in zip(depths[:-1], depths[1:]):
+    for a, b, c in zip(depths[:-1], depths[1:], known):
         ok = a is not None and b is not None and a.shape == b.shape
-        changes.append(change_mask(a, b, diff, noise_px) if ok else None)
+        changes.append(c if c is not None else change_mask(a, b, diff, noise_px) if ok else None)
     out = []
     for pid, g in rects.groupby("pair_id", sort=True):
         k = pos[int(g["frame"].iloc[0])]
@@ -164,21 +169,61 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
 def _sequence_job(args) -> pd.DataFrame:
     root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px = args
     root = Path(root)
+    key = memo.step_key("propagate", root, [rects, seq_pairs, seq_frames],
+                        {1: ("mask_path", "change_path"), 2: ("depth_path",)}, (diff, margin_m, noise_px))
+    hit = memo.load("propagate", key)
+    if hit is not None:
+        return hit
+    out = _sequence_rows(root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px)
+    memo.store("propagate", key, out)
+    return out
+
+
+def _read_change(root: Path, rel: str, noise_px: int) -> np.ndarray:
+    """A pair's stored change (the masks step's ``change_path``) as :func:`change_mask` gives it."""
+    m = cv2.imread(str(root / rel), cv2.IMREAD_GRAYSCALE)
+    if m is None:
+        raise BadInput(f"{root / rel}: unreadable change PNG")
+    m = (m > 0).astype(np.uint8)
+    if noise_px > 1:
+        m = cv2.morphologyEx(m, cv2.MORPH_OPEN, _disk(noise_px))
+    return m.astype(bool)
+
+
+def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noise_px) -> pd.DataFrame:
+    """The propagated rows of one sequence from its files: each pair's change from the masks step's PNG
+    where the PAIRS row has one (``change_path``; the same array :func:`change_mask` computes), else from
+    the depth; the depth itself only where a label's guard band needs its scale."""
     frames = seq_frames.sort_values("frame")
+    stored = {}
+    if "change_path" in seq_pairs.columns:
+        stored = {int(p.frame_before): p.change_path for p in seq_pairs.itertuples(index=False)
+                  if isinstance(p.change_path, str) and p.change_path}
+    flist = list(frames.itertuples(index=False))
+    labelled = set(rects["frame"].astype(int))
+    need_depth = {i for i, f in enumerate(flist) if int(f.frame) in labelled}
+    for i, f in enumerate(flist[:-1]):
+        if int(f.frame) not in stored:
+            need_depth |= {i, i + 1}
     depths = []
-    for f in frames.itertuples(index=False):
-        try:
-            depths.append(read_depth(root / f.depth_path, f.depth_scale_m, f.depth_offset_m))
-        except BadInput:
-            depths.append(None)
+    for i, f in enumerate(flist):
+        d = None
+        if i in need_depth:
+            try:
+                d = read_depth(root / f.depth_path, f.depth_scale_m, f.depth_offset_m)
+            except BadInput:
+                d = None
+        depths.append(d)
     masks = {}
     for p in seq_pairs[seq_pairs["pair_id"].isin(rects["pair_id"])].itertuples(index=False):
         m = cv2.imread(str(root / p.mask_path), cv2.IMREAD_GRAYSCALE) if p.mask_path else None
         if m is None:
             raise BadInput(f"{root / p.mask_path}: unreadable mask PNG of pair {p.pair_id}")
         masks[p.pair_id] = m
-    rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path, fx=float(f.fx)) for f in frames.itertuples(index=False)]
-    return propagate_sequence(rects, masks, depths, rows, diff, margin_m, noise_px)
+    changes = [_read_change(root, stored[int(f.frame)], noise_px) if int(f.frame) in stored else None
+               for f in flist[:-1]]
+    rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path, fx=float(f.fx)) for f in flist]
+    return propagate_sequence(rects, masks, depths, rows, diff, margin_m, noise_px, changes=changes)
 
 
 def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,

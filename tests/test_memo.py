@@ -1,0 +1,137 @@
+"""Incremental labelling (label/memo.py): a recording added to N is the only one labelled, and the tables and
+masks equal those of a full run byte for byte."""
+
+from __future__ import annotations
+
+import filecmp
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autograsp.config import Params
+from autograsp.io.camera import Camera, write_camera
+from autograsp.io.images import write_depth, write_rgb
+from autograsp.io.recording import scan_recordings
+from autograsp.io.tables import write_table
+from autograsp.label import batch, memo
+from autograsp.label.chain import label_recording
+
+H, W = 120, 160
+
+
+def _recording(seq: Path, seed: int) -> None:
+    """A noisy table at 0.8 m (1 mm steps) with three boxes 6 cm high on a textured cloth; frame k has the
+    first k boxes removed (3 pairs)."""
+    rng = np.random.default_rng(seed)
+    boxes = [(20 + 3 * seed % 7, 30, 70, 45), (90, 60, 140, 76), (30, 88, 80, 102)]
+    cloth = rng.integers(40, 200, (H, W, 3), dtype=np.uint8)
+    for k in range(len(boxes) + 1):
+        d = np.full((H, W), 0.8, np.float32)
+        rgb = cloth.copy()
+        for x0, y0, x1, y1 in boxes[k:]:
+            d[y0:y1, x0:x1] = 0.74
+            rgb[y0:y1, x0:x1] = (200, 120, 40)
+        d += rng.normal(0, 0.0015, d.shape).astype(np.float32)
+        write_depth(seq / "depth" / f"{k:04d}.png", d, 0.001)
+        write_rgb(seq / "rgb" / f"{k:04d}.png", rgb)
+    write_camera(seq / "camera.json", Camera(W, H, 150.0, 150.0, 79.5, 59.5, 0.001))
+
+
+@pytest.fixture()
+def raw(tmp_path) -> Path:
+    raw = tmp_path / "raw"
+    for i in range(4):
+        _recording(raw / "train" / f"rec{i:02d}", seed=i)
+    _recording(raw / "test" / "rec00", seed=9)
+    return raw
+
+
+def _run(frames, root, out: Path, params=None):
+    """The chain as the stages run it: masks always into the same folder (the tables hold their paths), then
+    the tables and a copy of the masks kept in ``out``."""
+    masks = Path(root).parent / "masks"
+    shutil.rmtree(masks, ignore_errors=True)
+    labels = label_recording(frames, root, params or Params(), masks, workers=1)
+    for name in ("pairs", "grasps", "spines", "qa"):
+        write_table(out / f"{name}.parquet", getattr(labels, name))
+    shutil.copytree(masks, out / "masks")
+    return labels
+
+
+def _count_label_pair(monkeypatch) -> list:
+    calls = []
+    real = batch.label_pair
+
+    def counted(*a, **k):
+        calls.append(1)
+        return real(*a, **k)
+
+    monkeypatch.setattr(batch, "label_pair", counted)
+    return calls
+
+
+def _same_outputs(a: Path, b: Path) -> None:
+    for name in ("pairs", "grasps", "spines", "qa"):
+        assert filecmp.cmp(a / f"{name}.parquet", b / f"{name}.parquet", shallow=False), name
+    pngs = sorted(p.relative_to(a / "masks") for p in (a / "masks").rglob("*.png"))
+    assert pngs == sorted(p.relative_to(b / "masks") for p in (b / "masks").rglob("*.png"))
+    for p in pngs:
+        assert filecmp.cmp(a / "masks" / p, b / "masks" / p, shallow=False), p
+
+
+def test_adding_one_recording_labels_only_it_and_equals_a_full_run(raw, tmp_path, monkeypatch):
+    frames = scan_recordings(raw).frames
+    new = (frames["split"] == "train") & (frames["sequence"] == "rec03")
+    # the reference: every recording labelled from nothing, no memo
+    monkeypatch.setenv(memo.ENV, "off")
+    full = _run(frames, raw, tmp_path / "full")
+    assert len(full.pairs) == 15 and full.qa["keep"].sum() >= 12 and len(full.grasps) > 0
+    # a memo that has seen all but one recording
+    monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))
+    _run(frames[~new], raw, tmp_path / "before")
+    calls = _count_label_pair(monkeypatch)
+    _run(frames, raw, tmp_path / "incremental")
+    assert len(calls) == 3  # the three pairs of the new recording, nothing else
+    _same_outputs(tmp_path / "full", tmp_path / "incremental")
+    # and a second run labels nothing
+    calls.clear()
+    _run(frames, raw, tmp_path / "again")
+    assert calls == []
+    _same_outputs(tmp_path / "full", tmp_path / "again")
+
+
+def test_a_changed_frame_or_param_relabels(raw, tmp_path, monkeypatch):
+    frames = scan_recordings(raw).frames
+    monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))
+    _run(frames, raw, tmp_path / "a")
+    calls = _count_label_pair(monkeypatch)
+    # one depth PNG of one recording rewritten (a box moved): that recording only, its 3 pairs
+    seq = raw / "train" / "rec01"
+    _recording(seq, seed=11)
+    out = _run(frames, raw, tmp_path / "b")
+    assert len(calls) == 3
+    monkeypatch.setenv(memo.ENV, "off")
+    _run(frames, raw, tmp_path / "ref")
+    _same_outputs(tmp_path / "ref", tmp_path / "b")
+    assert len(out.pairs) == 15
+    # a labelling param changes every key
+    monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))
+    calls.clear()
+    p = Params()
+    _run(frames, raw, tmp_path / "c", replace(p, refine=replace(p.refine, sigma=1.5)))
+    assert len(calls) == 15
+
+
+def test_a_damaged_entry_is_computed_anew(raw, tmp_path, monkeypatch):
+    frames = scan_recordings(raw).frames
+    monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))
+    _run(frames, raw, tmp_path / "a")
+    for f in (tmp_path / "memo").rglob("*.pkl"):
+        f.write_bytes(b"not a pickle")
+    calls = _count_label_pair(monkeypatch)
+    _run(frames, raw, tmp_path / "b")
+    assert len(calls) == 15
+    _same_outputs(tmp_path / "a", tmp_path / "b")
