@@ -109,14 +109,26 @@ def test_save_checkpoint_loads_with_weights_only(tmp_path):
     assert det.depth_scale_m == 0.0001  # the checkpoint's config carries the training depth scale
 
 
-def _rgd_detector(scale):
+@pytest.fixture(scope="module")
+def rgd_net():
+    """One untrained rgd network (building one is most of these tests' time); each test wraps it in its own
+    :class:`Detector` with the depth scale it needs. Prediction does not change it."""
     torch.manual_seed(0)
-    cfg = DetectorConfig(**C.SMALL, input="rgd", depth_scale_m=scale)
-    return Detector(build_detector(cfg, pretrained=False, log=lambda *_: None), cfg)
+    return build_detector(DetectorConfig(**C.SMALL, input="rgd"), pretrained=False, log=lambda *_: None)
 
 
-def test_rgd_predict_converts_metres_with_the_training_scale(monkeypatch):
-    det = _rgd_detector(0.0001)
+@pytest.fixture(scope="module")
+def rgb_net():
+    torch.manual_seed(0)
+    return build_detector(DetectorConfig(**C.SMALL), pretrained=False, log=lambda *_: None)
+
+
+def _rgd_detector(net, scale):
+    return Detector(net, DetectorConfig(**C.SMALL, input="rgd", depth_scale_m=scale))
+
+
+def test_rgd_predict_converts_metres_with_the_training_scale(monkeypatch, rgd_net):
+    det = _rgd_detector(rgd_net, 0.0001)
     seen = {}
     real = det.predict_resized
 
@@ -144,14 +156,13 @@ def test_image_tensor_rgd_is_float32():
     assert float(x[2].max()) == 1.0 and float(x[2, 0, 0]) == 0.0
 
 
-def test_rgd_without_scale_is_refused():
+def test_rgd_without_scale_is_refused(rgd_net):
     with pytest.raises(BadInput, match="depth_scale_m"):
-        _rgd_detector(None).predict(np.zeros((C.H, C.W, 3), np.uint8), np.full((C.H, C.W), 0.9))
+        _rgd_detector(rgd_net, None).predict(np.zeros((C.H, C.W, 3), np.uint8), np.full((C.H, C.W), 0.9))
 
 
-def test_rgb_detector_needs_no_scale(tmp_path):
-    C.save_model(tmp_path / "old.pt")  # a checkpoint without depth_scale_m
-    det = Detector.load(tmp_path / "old.pt")
+def test_rgb_detector_needs_no_scale(models):
+    det = Detector.load(models / "model.pt")  # C.save_model(path, "rgb"): a checkpoint without depth_scale_m
     assert det.depth_scale_m is None
     assert isinstance(det.predict(np.zeros((C.H, C.W, 3), np.uint8), score_threshold=0.0), list)
 
@@ -160,9 +171,8 @@ def test_rgb_detector_needs_no_scale(tmp_path):
     ((24, 32), (C.W, C.H), "depth is 32x24 but the RGB image is 64x48"),
     ((C.H, C.W), (2 * C.W, 2 * C.H), "camera is 128x96 but the RGB image is 64x48"),
 ])
-def test_library_predict_refuses_other_sizes(depth_shape, cam_size, match):
-    det = Detector(build_detector(DetectorConfig(**C.SMALL), pretrained=False, log=lambda *_: None),
-                   DetectorConfig(**C.SMALL))
+def test_library_predict_refuses_other_sizes(depth_shape, cam_size, match, rgb_net):
+    det = Detector(rgb_net, DetectorConfig(**C.SMALL))
     cam = Camera(*cam_size, 60, 60, 31.5, 23.5, 0.001)
     with pytest.raises(BadInput, match=match):
         det.predict(np.zeros((C.H, C.W, 3), np.uint8), np.full(depth_shape, 0.9), cam)
@@ -183,6 +193,7 @@ def test_write_png_replaces_atomically(tmp_path):
     assert read_depth_raw(tmp_path / "a.png").max() == 7
 
 
+@pytest.mark.slow  # re-runs every case above (3 detectors built, 10 predict CLI runs) to regenerate the table
 def test_readme_bad_input_table_is_the_generated_one():
     """docs/bad-inputs.md's table of bad inputs is generated from these cases (tools/bad_inputs_table.py --write)."""
     import importlib.util
