@@ -68,6 +68,7 @@ def test_ingest_stage_fails_only_when_nothing_is_left(tmp_path):
     assert res.frames.empty
 
 
+@pytest.mark.slow  # `python -m autograsp.cli` in a subprocess (in-process: tests/test_importer.py)
 def test_import_frames_real_recordings(realdata, tmp_path):
     out = tmp_path / "real" / "cam0"
     cmd = [sys.executable, "-m", "autograsp.cli", "import", "frames", str(realdata), "--out", str(out),
@@ -87,6 +88,7 @@ def test_import_frames_real_recordings(realdata, tmp_path):
     assert np.array_equal(a, b)
 
 
+@pytest.mark.slow  # `python -m autograsp.cli` in a subprocess (in-process: tests/test_importer.py)
 def test_import_frames_reports_count_mismatch(realdata, tmp_path):
     cmd = [sys.executable, "-m", "autograsp.cli", "import", "frames", str(realdata), "--out", str(tmp_path / "x"),
            "--rgb", "*.color.png", "--depth", "input-0.depth.png", "--fx", "600", "--fy", "600", "--cx", "320",
