@@ -148,17 +148,27 @@ def depth_quantum(depth_m: np.ndarray, *, trim: float = 0.01) -> float:
     return float(np.median(np.diff(u)))
 
 
+def _median(x: np.ndarray) -> float:
+    """``np.median`` of a 1-d array, without its checks (the labeller takes thousands per second)."""
+    n = x.size
+    k = n // 2
+    if n % 2:
+        return float(np.partition(x, k)[k])
+    p = np.partition(x, (k - 1, k))
+    return float((p[k - 1] + p[k]) / 2.0)
+
+
 def robust_sigma_diff(d: np.ndarray, quantum: float) -> float:
     """Sigma of the difference of two readings: sigma-clipped standard deviation, started from the MAD
     (floored at one quantum: quantised differences often have a MAD of 0)."""
-    med = float(np.median(d))
-    s = max(mad_sigma(d, med), quantum, 1e-6)
+    med = _median(d)
+    s = max(MAD_TO_SIGMA * _median(np.abs(d - med)), quantum, 1e-6)
     for _ in range(3):
-        keep = np.abs(d - med) <= 4.0 * s
-        if keep.sum() < 2:
+        kept = d[np.abs(d - med) <= 4.0 * s]
+        if kept.size < 2:
             break
-        med = float(np.mean(d[keep]))
-        s = float(np.std(d[keep]))
+        med = float(kept.mean())
+        s = float(kept.std())
     return s
 
 
@@ -207,13 +217,16 @@ def estimate_noise(before: np.ndarray, after: np.ndarray, static: np.ndarray | N
     z = 0.5 * (b[ok] + a[ok])
     d = a[ok] - b[ok]
     idx = np.floor(z / bin_m).astype(np.int64)
+    # the bins as contiguous runs: a stable sort keeps each bin's values in their order, so every statistic is
+    # the one of ``d[idx == i]``, bit for bit, without a pass over all values per bin
+    order = np.argsort(idx, kind="stable")
+    z_s, d_s = z[order], d[order]
+    bins, start, n_in = np.unique(idx[order], return_index=True, return_counts=True)
     centres, sig, counts = [], [], []
-    bins, n_in = np.unique(idx, return_counts=True)
-    for i in bins[n_in >= min_pixels]:
-        g = idx == i
-        centres.append(float(np.median(z[g])))
-        sig.append(robust_sigma_diff(d[g], q))
-        counts.append(int(g.sum()))
+    for s0, n_b in zip(start[n_in >= min_pixels], n_in[n_in >= min_pixels]):
+        centres.append(_median(z_s[s0:s0 + n_b]))
+        sig.append(robust_sigma_diff(d_s[s0:s0 + n_b], q))
+        counts.append(int(n_b))
     if not centres:
         centres, sig, counts = [float(np.median(z))], [robust_sigma_diff(d, q)], [len(z)]
     s_diff = np.asarray(sig)
