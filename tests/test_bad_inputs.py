@@ -90,6 +90,7 @@ def test_payload_is_not_executed_by_detector_load(tmp_path, models):
         assert not (tmp_path / C.MARKER).exists()
 
 
+@pytest.mark.slow  # a training step of a detector, then a resume checkpoint loaded into a second one
 def test_save_checkpoint_loads_with_weights_only(tmp_path):
     torch.manual_seed(0)
     cfg = DetectorConfig(**C.SMALL, depth_scale_m=0.0001)

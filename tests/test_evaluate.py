@@ -205,6 +205,7 @@ def test_bootstrap_resamples_images_not_candidates():
     assert lo == 0.0 and hi == 1.0
 
 
+@pytest.mark.slow  # renders four matplotlib figures (each one twice: byte-identical)
 def test_plots_are_written_and_deterministic(tmp_path):
     import cv2
 

@@ -127,6 +127,7 @@ def test_local_weights_file_is_loaded(tmp_path):
     assert torch.equal(m.backbone[0].weight, sd["conv1.weight"])
 
 
+@pytest.mark.slow  # three ResNet-18s built and run in training mode
 def test_group_norm_backbone_is_independent_of_the_batch(tmp_path):
     """model.norm=group: no BatchNorm left, and in training mode an image's features do not depend on the
     other images of its batch (BatchNorm's do: that is what makes batch 4 noisy). ImageNet (BatchNorm)

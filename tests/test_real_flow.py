@@ -138,6 +138,7 @@ def _null_keys_have_reasons(m: dict) -> None:
             assert isinstance(reason, str) and reason, f"{k} is null without a reason"
 
 
+@pytest.mark.slow  # augmentation shards, then evaluate twice (its threshold curve: seconds a call)
 def test_evaluate_without_truth_or_manual_labels(tmp_path):
     from autograsp.augment import Transform, augment_jobs, read_shards, warp_rects, write_shards
     from autograsp.config import AugmentParams, EvaluateParams, ValidityParams
