@@ -5,9 +5,15 @@ The chain the masks, grasps and qa stages run (label/chain.py ``label_recording`
 in masks, grasps and propagation), on the pipeline's frames (data/frames.parquet, after `dvc repro`),
 repeated to a few hundred pairs. Prints one line per worker count, each ending in '<number> pairs/s'.
 
+Each line also gives the CPU milliseconds per pair (this process and its workers): on a machine shared with
+other work the wall-clock rate falls, the CPU cost per pair much less. The labelling memo is off
+(``AUTOGRASP_CACHE=off``): every pair is labelled.
+
 Usage: python bench/label.py [repeat, default 4]
 """
 
+import os
+import resource
 import sys
 import tempfile
 import time
@@ -32,13 +38,17 @@ def main(repeat: int = 4) -> None:
     n_pairs = int((frames.groupby(["split", "sequence"]).size() - 1).sum())
     w, h = int(frames["width"].iloc[0]), int(frames["height"].iloc[0])
     print(f"{n_pairs} pairs at {w}x{h}, diff.method={p.diff.method}, skeleton_scale={p.grasps.skeleton_scale}")
+    os.environ["AUTOGRASP_CACHE"] = "off"
     for workers in (1, 2):
+        ru0 = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
             labels = label_recording(frames, ROOT, p, tmp, workers=workers)
             dt = time.perf_counter() - t
+        ru1 = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
+        cpu = sum(b.ru_utime + b.ru_stime - a.ru_utime - a.ru_stime for a, b in zip(ru0, ru1))
         print(f"masks+grasps+propagate+qa, {workers} worker(s): {len(labels.grasps)} rectangles in {dt:.2f} s, "
-              f"{n_pairs / dt:.1f} pairs/s")
+              f"{1e3 * cpu / n_pairs:.0f} CPU ms/pair (load {os.getloadavg()[0]:.1f}), {n_pairs / dt:.1f} pairs/s")
 
 
 if __name__ == "__main__":

@@ -47,3 +47,20 @@ def test_areas_use_fx_and_fy():
     before, after = _pair(hole=False)
     rm, st = mask_pair(before, after, DiffParams(), RefineParams(), fx=300.0, fy=150.0)
     assert st["area_cm2"] == pytest.approx(rm.area_px * st["z_median_m"] ** 2 / (300.0 * 150.0) * 1e4)
+
+
+def test_grown_region_equals_the_whole_frame_dilation():
+    # the exclusion around a mask is dilated on a crop: same pixels as dilating the whole frame, also at borders
+    import cv2
+
+    from autograsp.label.pair import grown_region
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        m = np.zeros((60, 80), bool)
+        for _ in range(int(rng.integers(0, 3))):
+            x0, y0 = rng.integers(0, 75), rng.integers(0, 55)
+            m[y0:y0 + rng.integers(1, 10), x0:x0 + rng.integers(1, 10)] = True
+        mx, my = int(rng.integers(0, 9)), int(rng.integers(0, 9))
+        ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * mx + 1, 2 * my + 1))
+        assert np.array_equal(cv2.dilate(m.astype(np.uint8), ker) > 0, grown_region(m, mx, my))

@@ -235,13 +235,17 @@ class Pyramid:
         return cv2.resize(d, _level_size(d.shape, factor), interpolation=cv2.INTER_NEAREST)
 
 
-def _use_at(exclude: np.ndarray | None, size: tuple[int, int]) -> np.ndarray:
+def _use_at(exclude: np.ndarray | None, size: tuple[int, int], grow_px: int = 0) -> np.ndarray:
     """Pixels of a level of ``size`` (w, h) that register: those none of whose full-resolution pixels is in
-    ``exclude``."""
+    ``exclude`` grown by ``grow_px`` full-resolution px (grown at the level, a disc of ``grow_px`` / the
+    level's reduction, rounded up: the cost of a level, not of the frame)."""
     if exclude is None:
         return np.ones(size[::-1], bool)
-    ex = cv2.resize(np.asarray(exclude, np.uint8), size, interpolation=cv2.INTER_AREA)
-    return ex == 0
+    ex = cv2.resize(np.asarray(exclude, np.uint8), size, interpolation=cv2.INTER_AREA) > 0
+    if grow_px > 0:
+        r = int(np.ceil(grow_px * size[0] / exclude.shape[1]))
+        ex = cv2.dilate(ex.view(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2)) > 0
+    return ~ex
 
 
 def coarse_shift(pyr: Pyramid, factor: int = 4) -> Motion:
@@ -264,12 +268,12 @@ def coarse_shift(pyr: Pyramid, factor: int = 4) -> Motion:
 
 
 def _register_level(pyr: Pyramid, factor: int, use_full: np.ndarray | None, init: Motion | None,
-                    iterations: int, eps: float, features=(0, 1)) -> tuple[Motion, int] | None:
+                    iterations: int, eps: float, features=(0, 1), grow_px: int = 0) -> tuple[Motion, int] | None:
     """ECC at one level from ``init`` (None: phase correlation there), on the features named (0 grey,
     1 depth gradient), the better kept: (motion in full-resolution px, the feature) or None."""
     fa, fb, scale = pyr.level(factor)
     h, w = fa[0].shape
-    use = _use_at(use_full, (w, h))
+    use = _use_at(use_full, (w, h), grow_px)
     if use.sum() < 0.01 * h * w:
         return None
     best = None
@@ -290,7 +294,8 @@ def _register_level(pyr: Pyramid, factor: int, use_full: np.ndarray | None, init
 
 
 def estimate_motion_pyramid(pyr: Pyramid, exclude_mask: np.ndarray | None = None, *, levels=(4, 2),
-                            iterations=(30, 20), eps: float = 1e-4, stop_px: float = 0.0) -> Motion:
+                            iterations=(30, 20), eps: float = 1e-4, stop_px: float = 0.0,
+                            grow_px: int = 0) -> Motion:
     """The camera's image motion coarse to fine: the phase-correlation shift of the whole frame at the
     coarsest level (:func:`coarse_shift`), then ECC level by level, each from the level before, over the
     pixels outside ``exclude_mask`` (the whole frame where less than 1 % is left), on the grey image, or on the
@@ -305,7 +310,9 @@ def estimate_motion_pyramid(pyr: Pyramid, exclude_mask: np.ndarray | None = None
     pyr : Pyramid
         The pair's features.
     exclude_mask : (H, W) bool ndarray, optional
-        What changed (the removed object and a margin), in full-resolution px.
+        What changed (the removed object and a margin), in full-resolution px ...
+    grow_px : int
+        ... grown by this many full-resolution px (at each level).
     levels, iterations
         Reductions from coarse to fine and ECC's iteration limit at each.
     eps : float
@@ -326,7 +333,7 @@ def estimate_motion_pyramid(pyr: Pyramid, exclude_mask: np.ndarray | None = None
         res = None
         for ex in (exclude_mask, None) if exclude_mask is not None else (None,):
             for feats in ((feature,),) if feature is not None else ((0,), (1,)):
-                r = _register_level(pyr, f, ex, mo, it, eps, feats)
+                r = _register_level(pyr, f, ex, mo, it, eps, feats, grow_px if ex is not None else 0)
                 if r is not None and (res is None or r[0].score > res[0].score):
                     res = r
                 if res is not None and res[0].score >= 0.5:

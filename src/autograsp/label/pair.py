@@ -162,7 +162,7 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
     (after depth to use, stats dict: motion_px (largest displacement of a pixel, 0 when not verified),
     motion_fit_px (what the registration found), motion_dx_px, motion_dy_px, motion_rot_deg, motion_corrected)
     """
-    from autograsp.label.motion import Pyramid, estimate_motion_pyramid, warp_to
+    from autograsp.label.motion import Pyramid, _use_at, estimate_motion_pyramid, warp_to
 
     def thr_fn(zb, za):  # the paper method has no threshold in metres: 2 cm
         t = threshold(zb, za) if callable(threshold) else threshold
@@ -170,15 +170,16 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
 
     H, W = before.shape
     keep = np.ones(before.shape, bool) if exclude is None else ~exclude
-    reg_exclude = exclude
+    pyr = Pyramid(rgb_before, rgb_after, before, after)
+    reg_exclude, grow = exclude, 0
     if change is not None:  # anything else that changed (a neighbour that rolled) would bias it too
-        ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * REGISTER_MARGIN_PX + 1,) * 2)
-        moved = cv2.dilate(((change.grew | change.shrank) & change.valid).view(np.uint8), ker) > 0
+        moved = (change.grew | change.shrank) & change.valid
         if exclude is not None:
             moved |= exclude
-        if 1.0 - moved.mean() >= MIN_STATIC_SHARE:  # else a moved camera changed everything: the mask's region only
-            reg_exclude = moved
-    mo = estimate_motion_pyramid(Pyramid(rgb_before, rgb_after, before, after), reg_exclude, stop_px=UNSEEN_PX)
+        fa = pyr.level(4)[0][0]  # the static share as the coarsest level sees it, the change grown there
+        if _use_at(moved, fa.shape[::-1], REGISTER_MARGIN_PX).mean() >= MIN_STATIC_SHARE:
+            reg_exclude, grow = moved, REGISTER_MARGIN_PX  # else a moved camera changed everything: the mask only
+    mo = estimate_motion_pyramid(pyr, reg_exclude, stop_px=UNSEEN_PX, grow_px=grow)
     fit = float(mo.max_displacement_px(W, H))
     warped, verified = after, False
     if fit >= UNSEEN_PX:
@@ -196,6 +197,23 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
     return (warped if corrected else after), dict(
         motion_px=mpx, motion_fit_px=fit, motion_dx_px=float(mo.dx_px), motion_dy_px=float(mo.dy_px),
         motion_rot_deg=float(mo.rot_deg), motion_corrected=corrected)
+
+
+def grown_region(mask: np.ndarray, mx: int, my: int) -> np.ndarray:
+    """``mask`` dilated by an ellipse of half-axes ``mx``, ``my`` px: (H, W) bool. The dilation runs on the
+    bounding box of the mask's pixels grown by the margin: the same result as on the whole frame, for the
+    cost of a crop."""
+    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * mx + 1, 2 * my + 1))
+    m = mask.astype(np.uint8)
+    pts = cv2.findNonZero(m)
+    out = np.zeros(m.shape, bool)
+    if pts is None:
+        return out
+    H, W = m.shape
+    x, y, w, h = cv2.boundingRect(pts)
+    ys, xs = slice(max(y - my, 0), min(y + h + my, H)), slice(max(x - mx, 0), min(x + w + mx, W))
+    out[ys, xs] = cv2.dilate(m[ys, xs], ker, borderType=cv2.BORDER_CONSTANT, borderValue=0) > 0
+    return out
 
 
 def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rgb_after: np.ndarray,
@@ -230,8 +248,7 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
     change = pair_change(before, after, diff) if change is None else change
     rm, stats = mask_pair(before, after, diff, refine, fx, fy, change=change)
     mx, my = margin_px(stats["z_median_m"], fx, fy)
-    ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * mx + 1, 2 * my + 1))
-    exclude = cv2.dilate((rm.refined > 0).astype(np.uint8), ker) > 0
+    exclude = grown_region(rm.refined > 0, mx, my)
     after_used, mstats = register_pair(rgb_before, rgb_after, before, after, change[2], motion, exclude, change[0])
     if mstats["motion_corrected"]:
         change = pair_change(before, after_used, diff)
