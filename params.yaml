@@ -122,6 +122,9 @@ qa:                   # each threshold: its name, its unit, why
   max_large_components: 1     # more large components than this: two objects taken
   min_largest_share: 0.75     # the largest component holds at least this share of the change, else two objects
   max_motion_px: 0.7          # camera motion found by registration above this (px), uncorrected: camera moved
+  max_motion_fit_px: 3.5      # registration's fit above this (px) even unverified by the depth: camera moved (a still
+                              #   camera's fit stays below 2.8 px on every profile and under the pair's own noise, bumps
+                              #   give 4.4 px and up; the depth's verdict on a bump flips with its noise: bench/qa_stability.py)
   max_outside_change: 0.1     # share of the valid frame away from the mask that changed: the scene was disturbed
   max_shrunk_cm2: 30.0        # area that came closer beyond the noise (cm^2): something added or moved
   min_spine_cm: 3.0           # spine shorter than this: no line to grasp along

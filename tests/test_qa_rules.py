@@ -40,3 +40,16 @@ def test_a_rule_added_to_the_table_is_applied_and_reported_in_table_order():
     assert qa.loc["train/s/0001", "reasons"] == "skeleton_short"  # the table's own rules still apply
     assert qa.loc["train/s/0002", "reasons"] == "unreadable"  # an 'alone' rule: nothing else is looked at
     assert qa_reasons(pairs, spines, QAParams()).set_index("pair_id").loc["train/s/0000", "keep"]
+
+
+def test_camera_moved_by_an_unverified_fit_above_max_motion_fit_px_unless_corrected():
+    """The registration's fit counts even when the depth does not verify it, above qa.max_motion_fit_px (px)."""
+    c = QAParams()
+    pairs = pd.DataFrame([_pair("train/s/0000", motion_px=0.0, motion_fit_px=c.max_motion_fit_px + 1.0),
+                          _pair("train/s/0001", motion_px=0.0, motion_fit_px=c.max_motion_fit_px - 1.0),
+                          _pair("train/s/0002", motion_px=1.2, motion_fit_px=c.max_motion_fit_px + 1.0,
+                                motion_corrected=True),
+                          _pair("train/s/0003", motion_px=0.0, motion_fit_px=float("nan"))])
+    spines = pd.DataFrame([_spine(f"train/s/000{i}") for i in range(4)])
+    qa = qa_reasons(pairs, spines, c).set_index("pair_id")
+    assert qa["reasons"].tolist() == ["camera_moved", "", "", ""]

@@ -12,7 +12,10 @@ table, :data:`RULES` (name, the ``qa.*`` params it reads, its check); :data:`REA
   ``refine.large_component_cm2``, or the largest holds less than ``min_largest_share`` of the change (two
   objects taken)
 - ``camera_moved``: the registration of what did not change finds a motion above ``max_motion_px`` (px),
-  verified on the depth (unless ``motion.correct`` warped it away, up to ``motion.max_correct_px``)
+  verified on the depth (unless ``motion.correct`` warped it away, up to ``motion.max_correct_px``), or one
+  above ``max_motion_fit_px`` that the depth did not verify (a bump that mostly translates shows parallax a
+  2-D motion leaves; then only the change away from the mask told, and that depends on the noise: 13 % of
+  the frame on one pair, 2 % with the same pair's noise added, ``bench/qa_stability.py``)
 - ``scene_disturbed``: change of either sign beyond the noise on more than ``max_outside_change`` of the
   valid frame away from the mask (the pile resettled, a hand left something)
 - ``depth_shrank``: more than ``max_shrunk_cm2`` came closer beyond the noise (something added or moved)
@@ -56,6 +59,12 @@ def _big(r, c) -> bool:  # the mask is large enough for its shape to be judged
     return r.area_cm2 >= c.min_area_cm2
 
 
+def _moved(r, c) -> bool:  # the fit is from the colour frames: it does not move with millimetres of depth noise
+    fit = getattr(r, "motion_fit_px", 0.0)
+    return not r.motion_corrected and (r.motion_px > c.max_motion_px
+                                       or bool(np.isfinite(fit) and fit > c.max_motion_fit_px))
+
+
 def _outlier(r, c) -> bool:
     m = r.seq_h_median_px
     return bool(m and np.isfinite(m) and abs(r.h_median_px / m - 1) > c.max_opening_dev)
@@ -70,7 +79,7 @@ RULES = (
     Rule("multiple_objects", ("max_large_components", "min_largest_share"),
          lambda r, c: _big(r, c) and (r.n_large_components > c.max_large_components
                                       or r.largest_share < c.min_largest_share)),
-    Rule("camera_moved", ("max_motion_px",), lambda r, c: r.motion_px > c.max_motion_px and not r.motion_corrected),
+    Rule("camera_moved", ("max_motion_px", "max_motion_fit_px"), _moved),
     Rule("scene_disturbed", ("max_outside_change",), lambda r, c: r.outside_change_share > c.max_outside_change),
     Rule("depth_shrank", ("max_shrunk_cm2",), lambda r, c: r.shrunk_cm2 > c.max_shrunk_cm2),
     Rule("skeleton_short", ("min_spine_cm",), lambda r, c: _big(r, c) and r.spine_length_cm < c.min_spine_cm),

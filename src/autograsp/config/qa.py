@@ -21,6 +21,7 @@ class QAParams(Block):
     max_large_components: int = 1
     min_largest_share: float = 0.75
     max_motion_px: float = 0.7
+    max_motion_fit_px: float = 3.5
     max_outside_change: float = 0.1
     max_shrunk_cm2: float = 30.0
     min_spine_cm: float = 3.0
