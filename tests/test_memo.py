@@ -62,14 +62,23 @@ def _run(frames, root, out: Path, params=None):
 
 
 def _count_label_pair(monkeypatch) -> list:
+    """Calls of the per-pair work of each step: 'mask' (masks), 'grasp' (grasps), 'propagate' (per sequence)."""
+    from autograsp.label import propagate
+
     calls = []
-    real = batch.label_pair
 
-    def counted(*a, **k):
-        calls.append(1)
-        return real(*a, **k)
+    def counting(module, name, tag):
+        real = getattr(module, name)
 
-    monkeypatch.setattr(batch, "label_pair", counted)
+        def counted(*a, **k):
+            calls.append(tag)
+            return real(*a, **k)
+
+        monkeypatch.setattr(module, name, counted)
+
+    counting(batch, "label_pair", "mask")
+    counting(batch, "grasp_pair", "grasp")
+    counting(propagate, "propagate_sequence", "propagate")
     return calls
 
 
@@ -94,7 +103,8 @@ def test_adding_one_recording_labels_only_it_and_equals_a_full_run(raw, tmp_path
     _run(frames[~new], raw, tmp_path / "before")
     calls = _count_label_pair(monkeypatch)
     _run(frames, raw, tmp_path / "incremental")
-    assert len(calls) == 3  # the three pairs of the new recording, nothing else
+    # the new recording's three pairs are masked and grasped and its sequence propagated, nothing else
+    assert sorted(calls) == ["grasp"] * 3 + ["mask"] * 3 + ["propagate"]
     _same_outputs(tmp_path / "full", tmp_path / "incremental")
     # and a second run labels nothing
     calls.clear()
@@ -112,7 +122,7 @@ def test_a_changed_frame_or_param_relabels(raw, tmp_path, monkeypatch):
     seq = raw / "train" / "rec01"
     _recording(seq, seed=11)
     out = _run(frames, raw, tmp_path / "b")
-    assert len(calls) == 3
+    assert calls.count("mask") == 3
     monkeypatch.setenv(memo.ENV, "off")
     _run(frames, raw, tmp_path / "ref")
     _same_outputs(tmp_path / "ref", tmp_path / "b")
@@ -122,7 +132,20 @@ def test_a_changed_frame_or_param_relabels(raw, tmp_path, monkeypatch):
     calls.clear()
     p = Params()
     _run(frames, raw, tmp_path / "c", replace(p, refine=replace(p.refine, sigma=1.5)))
-    assert len(calls) == 15
+    assert calls.count("mask") == 15
+
+
+def test_the_masks_folder_may_move(raw, tmp_path, monkeypatch):
+    # grasps and propagation count a mask by its bytes, not its path: labelled into another folder, only
+    # the masks are written again (from the memo), nothing is recomputed
+    frames = scan_recordings(raw).frames
+    monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))
+    p = Params()
+    label_recording(frames, raw, p, tmp_path / "m1", workers=1)
+    calls = _count_label_pair(monkeypatch)
+    b = label_recording(frames, raw, p, tmp_path / "m2", workers=1)
+    assert calls == []
+    assert (tmp_path / "m2" / "train" / "rec00" / "0000.png").is_file() and len(b.grasps) > 0
 
 
 def test_a_damaged_entry_is_computed_anew(raw, tmp_path, monkeypatch):
@@ -133,5 +156,5 @@ def test_a_damaged_entry_is_computed_anew(raw, tmp_path, monkeypatch):
         f.write_bytes(b"not a pickle")
     calls = _count_label_pair(monkeypatch)
     _run(frames, raw, tmp_path / "b")
-    assert len(calls) == 15
+    assert calls.count("mask") == 15
     _same_outputs(tmp_path / "a", tmp_path / "b")

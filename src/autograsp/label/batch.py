@@ -141,7 +141,7 @@ def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
     root, seq_pairs, fx_by_seq, grasps = args
     root = Path(root)
     key = memo.step_key("grasps", root, [seq_pairs], {0: ("mask_path", "depth_before_path")}, (grasps,),
-                        tuple(fx_by_seq))
+                        tuple(fx_by_seq), content_only=("mask_path", "change_path"))
     hit = memo.load("grasps", key)
     if hit is not None:
         return hit

@@ -81,7 +81,7 @@ def file_digest(path: Path) -> bytes:
 
 
 def step_key(step: str, root, tables: list[pd.DataFrame], path_columns: dict[int, tuple[str, ...]],
-             params: tuple, extra: tuple = ()) -> str:
+             params: tuple, extra: tuple = (), content_only: tuple[str, ...] = ()) -> str:
     """The key of ``step`` on one sequence.
 
     Parameters
@@ -98,6 +98,9 @@ def step_key(step: str, root, tables: list[pd.DataFrame], path_columns: dict[int
         The params blocks (dataclasses) or values the step reads.
     extra : tuple
         Anything else that shapes the output, as strings.
+    content_only : tuple of str
+        Path columns that count by the content of their files only, not by the path itself (the step's output
+        does not hold them: the masks' folder may move between runs).
 
     Returns
     -------
@@ -113,11 +116,11 @@ def step_key(step: str, root, tables: list[pd.DataFrame], path_columns: dict[int
     for e in extra:
         h.update(str(e).encode() + b"\0")
     for i, t in enumerate(tables):
-        h.update(table_bytes(t))
+        h.update(table_bytes(t.drop(columns=[c for c in content_only if c in t.columns])))
         for col in path_columns.get(i, ()):
             for rel in t[col].tolist():
                 if isinstance(rel, str) and rel:
-                    h.update(rel.encode() + b"\0" + file_digest(root / rel))
+                    h.update((b"" if col in content_only else rel.encode()) + b"\0" + file_digest(root / rel))
     return h.hexdigest()
 
 

@@ -288,9 +288,36 @@ def _register_level(pyr: Pyramid, factor: int, use_full: np.ndarray | None, init
         else:
             warp0 = _motion_to_warp(init, w, h, scale)
         res = _ecc(sa, sb, use, warp0, iterations, eps)
-        if res is not None and (best is None or res[1] > best[0].score):
+        if res is None or not _plausible(res[0], warp0, w, h):
+            continue
+        if best is None or res[1] > best[0].score:
             best = (_warp_to_motion(res[0], w, h, scale, res[1]), i)
     return best
+
+
+MAX_ECC_STEP = 0.05  # ECC that moves the frame's corners by more than this share of its width from its start
+                     # has run off (a scene with little texture at that level): its result is dropped
+
+
+def _plausible(warp: np.ndarray, start: np.ndarray, w: int, h: int) -> bool:
+    """Whether an ECC result stays near its start: no corner of the w x h level moved by more than
+    ``MAX_ECC_STEP`` of the width (the start comes from the phase correlation or the coarser level)."""
+    corners = np.array([[0, 0, 1], [w - 1, 0, 1], [0, h - 1, 1], [w - 1, h - 1, 1]], float)
+    step = corners @ (warp - start).T
+    return bool(np.isfinite(step).all() and np.abs(step).max() <= MAX_ECC_STEP * w)
+
+
+def pyramid_levels(width: int, coarsest_px: int = 128) -> tuple[int, ...]:
+    """The reductions to register at, coarse to fine: the coarsest leaves the frame at least ``coarsest_px``
+    wide (4 for 640 px, 2 for 320 px, 1 below 256 px), then each half of the one before, down to the full
+    resolution (1)."""
+    f = 4
+    while f > 1 and width // f < coarsest_px:
+        f //= 2
+    levels = [f]
+    while levels[-1] > 1:
+        levels.append(levels[-1] // 2)
+    return tuple(levels)
 
 
 def estimate_motion_pyramid(pyr: Pyramid, exclude_mask: np.ndarray | None = None, *, levels=(4, 2),

@@ -118,6 +118,7 @@ def _mismatch(before, after, threshold, keep) -> float:
 
 VERIFY_GAIN = 0.75  # a registered motion must cut the depth mismatch away from the change by a quarter
 UNSEEN_PX = 0.5     # a motion that moves no pixel by this much leaves a nearest-neighbour warp the identity
+MIN_OVERLAP = 0.5   # a verified motion keeps at least this share of the read pixels in view
 REGISTER_MARGIN_PX = 10  # the pair's change, grown by this (px), takes no part in the registration ...
 MIN_STATIC_SHARE = 0.2   # ... unless less than this share of the frame is left (a moved camera changes every edge)
 
@@ -154,15 +155,15 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
         The removed object and a margin: no part of the registration or the verification.
     change : autograsp.label.change.Change, optional
         The pair's change (``before`` to ``after`` at ``threshold``): its mismatch at rest comes free, and
-        all of it, grown by ``REGISTER_MARGIN_PX``, takes no part in the registration (unless less than
-        ``MIN_STATIC_SHARE`` of the frame is left).
+        all of it, grown by ``REGISTER_MARGIN_PX``, takes no part in the registration instead of ``exclude``
+        (unless less than ``MIN_STATIC_SHARE`` of the frame is left).
 
     Returns
     -------
     (after depth to use, stats dict: motion_px (largest displacement of a pixel, 0 when not verified),
     motion_fit_px (what the registration found), motion_dx_px, motion_dy_px, motion_rot_deg, motion_corrected)
     """
-    from autograsp.label.motion import Pyramid, _use_at, estimate_motion_pyramid, warp_to
+    from autograsp.label.motion import Pyramid, _use_at, estimate_motion_pyramid, pyramid_levels, warp_to
 
     def thr_fn(zb, za):  # the paper method has no threshold in metres: 2 cm
         t = threshold(zb, za) if callable(threshold) else threshold
@@ -171,15 +172,15 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
     H, W = before.shape
     keep = np.ones(before.shape, bool) if exclude is None else ~exclude
     pyr = Pyramid(rgb_before, rgb_after, before, after)
+    levels = pyramid_levels(W)
     reg_exclude, grow = exclude, 0
     if change is not None:  # anything else that changed (a neighbour that rolled) would bias it too
-        moved = (change.grew | change.shrank) & change.valid
-        if exclude is not None:
-            moved |= exclude
-        fa = pyr.level(4)[0][0]  # the static share as the coarsest level sees it, the change grown there
+        moved = (change.grew | change.shrank) & change.valid  # the removed object's change included
+        fa = pyr.level(levels[0])[0][0]  # the static share as the coarsest level sees it, the change grown there
         if _use_at(moved, fa.shape[::-1], REGISTER_MARGIN_PX).mean() >= MIN_STATIC_SHARE:
             reg_exclude, grow = moved, REGISTER_MARGIN_PX  # else a moved camera changed everything: the mask only
-    mo = estimate_motion_pyramid(pyr, reg_exclude, stop_px=UNSEEN_PX, grow_px=grow)
+    mo = estimate_motion_pyramid(pyr, reg_exclude, levels=levels, iterations=(30, 20, 10)[-len(levels):],
+                                 stop_px=UNSEEN_PX, grow_px=grow)
     fit = float(mo.max_displacement_px(W, H))
     warped, verified = after, False
     if fit >= UNSEEN_PX:
@@ -191,7 +192,10 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
             e_id = _mismatch(before, after, thr_fn(before, after), keep)
         warped = warp_to(after, mo, cv2.INTER_NEAREST)
         e_w = _mismatch(before, warped, thr_fn(before, warped), keep)
-        verified = e_w < VERIFY_GAIN * e_id
+        # a motion that warps most of the frame out of view leaves few pixels to disagree on: not a proof
+        overlap = np.count_nonzero(keep & (before > 0) & (warped > 0)) / max(
+            np.count_nonzero(keep & (before > 0) & (after > 0)), 1)
+        verified = e_w < VERIFY_GAIN * e_id and overlap >= MIN_OVERLAP
     mpx = fit if verified else 0.0
     corrected = bool(motion.correct and verified and mpx <= motion.max_correct_px)
     return (warped if corrected else after), dict(

@@ -170,7 +170,8 @@ def _sequence_job(args) -> pd.DataFrame:
     root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px = args
     root = Path(root)
     key = memo.step_key("propagate", root, [rects, seq_pairs, seq_frames],
-                        {1: ("mask_path", "change_path"), 2: ("depth_path",)}, (diff, margin_m, noise_px))
+                        {1: ("mask_path", "change_path"), 2: ("depth_path",)}, (diff, margin_m, noise_px),
+                        content_only=("mask_path", "change_path"))
     hit = memo.load("propagate", key)
     if hit is not None:
         return hit
