@@ -1,6 +1,7 @@
 # autograsp: `make demo` runs the pipeline on the embedded default data; `make test` runs the tests
 # (all of them: the README's and CI's command); `make test-fast` leaves out those marked slow (pybullet,
-# training, DVC runs) for the edit-test loop.
+# training, DVC runs, CLI subprocesses, anything of seconds) for the edit-test loop, on two pytest-xdist
+# workers (a test module stays on one worker: its module fixtures are built once).
 SHELL := /bin/bash
 PY ?= python3.11
 VENV := .venv
@@ -27,7 +28,7 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m 'not slow'
+	$(BIN)/python -m pytest -q -m 'not slow' -n 2 --dist loadfile
 
 # The review page in headless Chromium (tests/test_review.py; its browser test skips without these).
 test-browser: $(STAMP)
