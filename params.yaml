@@ -215,6 +215,8 @@ evaluate:
   rect_angle_deg: 30
   bootstrap: 1000      # resamples of the test images for the 95 % intervals in metrics.json (seeded by seed)
   free_rects_per_log: 5    # true rectangles per free log for rect_*_free (as the simulated manual labels)
+  view: frame          # frame: each whole test frame in tiles at the trained metric scale, as a robot runs it
+                       #   (Detector.predict view=frame) | centre: the augment.crop_px square at its centre only
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
   max_frames: 20       # test frames tried (one trial each of detector, oracle, naive), spread over the test split

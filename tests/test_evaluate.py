@@ -279,7 +279,7 @@ def test_evaluate_counts_a_grasp_on_another_free_log(sim_raw, tmp_path):
             only_taken += 1
         tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
         answers.append(warp_rects(r, tf))
-    args = (test, frames, manual, sim_raw, EvaluateParams(), ValidityParams(), "auto", 0.04, 1.3, 0)
+    args = (test, frames, manual, sim_raw, EvaluateParams(view="centre"), ValidityParams(), "auto", 0.04, 1.3, 0)
     m, chosen, curve = evaluate(_Oracle(answers), *args)
     n = len(test)
     assert m["n_test_images"] == n and m["n_truth_images"] == n and n >= 5
@@ -294,3 +294,65 @@ def test_evaluate_counts_a_grasp_on_another_free_log(sim_raw, tmp_path):
     assert {"threshold", "valid_rate", "rect_precision_free", "n_candidates"} <= set(curve.columns)
     m2, _, _ = evaluate(_Oracle(answers), *args)
     assert m2 == m  # seeded bootstrap: the same metrics.json
+
+
+class _FrameOracle:
+    """A detector stand-in for ``view="frame"``: answers, frame after frame, given rectangles in frame px."""
+
+    class cfg:
+        input = "rgb"
+
+    def __init__(self, answers):
+        self.answers = iter(answers)
+        self.calls = []
+
+    def predict_with_info(self, rgb, depth, camera, score_threshold, top_k, nms_iou, view):
+        self.calls.append((rgb.shape, view, camera.width, camera.height, depth.shape))
+        r = next(self.answers)
+        return [dict(x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=s, angle_class=0)
+                for g, s in zip(r, np.linspace(0.9, 0.5, len(r)))], {}
+
+
+def test_evaluate_frame_view_reads_the_whole_frame_and_counts_logs_outside_the_centre(sim_raw, tmp_path):
+    # evaluate.view frame: the detector sees each whole test frame (not the centre crop of its augmented
+    # image) and answers in frame px; the true rectangles of every free log, also those outside the centre
+    # crop_px square, then score as valid and as matches of rect_*_free
+    from autograsp.augment import augment_jobs, read_shards, write_shards
+    from autograsp.config import AugmentParams, EvaluateParams, ValidityParams
+    from autograsp.evaluate import evaluate, free_log_rects
+    from autograsp.io import schemas
+    from autograsp.io.recording import scan_recordings
+    from autograsp.io.truth import TruthCache
+    from autograsp.keys import parse_key
+
+    scan = scan_recordings(sim_raw, root=sim_raw)
+    frames, manual = scan.frames, scan.manual
+    none = schemas.empty(schemas.GRASPS)
+    jobs = augment_jobs(frames, schemas.empty(schemas.PAIRS), schemas.empty(schemas.QA), none, manual, sim_raw, 1)
+    crop = 80  # a small centre square: the logs of these 5-log piles reach beyond it
+    write_shards([j for j in jobs if j["split"] == "test"], AugmentParams(size=227, crop_px=crop), 0, tmp_path / "aug", 1)
+    test = read_shards(tmp_path / "aug" / "test")
+    truth = TruthCache(sim_raw)
+    fr = frames.set_index(["split", "sequence", "frame"])
+    answers, outside = [], 0
+    for row in test.itertuples(index=False):
+        split, seq, f = parse_key(row.frame_key)
+        fi = fr.loc[(split, seq, f)].copy()
+        fi["frame"] = f
+        obj = truth.objects(fi)
+        r = free_log_rects(obj[obj["removal_frame"] != f + 1], truth.seg(fi), fi["fx"], 0.04, 1.3, 5)
+        if len(r) == 0:
+            r = free_log_rects(obj, truth.seg(fi), fi["fx"], 0.04, 1.3, 5)
+        W, H = int(fi["width"]), int(fi["height"])
+        outside += int(((np.abs(r[:, 0] - (W - 1) / 2) > crop / 2) | (np.abs(r[:, 1] - (H - 1) / 2) > crop / 2)).sum())
+        answers.append(r)
+    assert outside > 0  # some true grasps lie outside the centre square: the centre view could not see them
+    det = _FrameOracle(answers)
+    args = (test, frames, manual, sim_raw, EvaluateParams(), ValidityParams(), "auto", 0.04, 1.3, 0)
+    assert args[4].view == "frame"  # the default
+    m, chosen, _ = evaluate(det, *args)
+    assert len(det.calls) == len(test) and all(v == "frame" for _, v, *_ in det.calls)
+    assert all(shape[:2] == (h, w) == d for shape, _, w, h, d in det.calls)  # whole frames, with their depth
+    assert m["rect_top1_accuracy_free"] == 1.0 and m["valid_rate"] > 0.9
+    off = (np.abs(chosen["x"] - 159.5) > crop / 2) | (np.abs(chosen["y"] - 119.5) > crop / 2)
+    assert off.any() and chosen.loc[off, "valid"].mean() > 0.9  # outside the centre square: scored, and valid

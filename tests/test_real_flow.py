@@ -166,7 +166,7 @@ def test_evaluate_without_truth_or_manual_labels(tmp_path):
         f = int(row.frame_key[-4:])
         r = [rects[f], (rects[f][0], rects[f][1] + 30, 45.0, 8.0, 18.0)] if f in rects else []
         answers.append(warp_rects(np.asarray(r).reshape(-1, 5), tf))
-    args = (test, frames, manual, tmp_path, EvaluateParams(bootstrap=200), ValidityParams(), "auto", 0.04, 1.3, 0)
+    args = (test, frames, manual, tmp_path, EvaluateParams(bootstrap=200, view="centre"), ValidityParams(), "auto", 0.04, 1.3, 0)
     m, chosen, curve = evaluate(_Answers(answers), *args, auto=auto)
     json.dumps(m, allow_nan=False)  # strict JSON: no NaN anywhere
     assert m["n_test_images"] == 4 and m["n_truth_images"] == 0 and m["n_manual_images"] == 0

@@ -18,10 +18,13 @@
   with replacement ``evaluate.bootstrap`` times (a Generator seeded by the top-level ``seed``), each rate
   recomputed as a ratio of summed per-image counts (:func:`image_counts`, :func:`bootstrap_intervals`).
 
-How: each test image of the augmentation shards (``data/augmented/test``, the centre transform) goes
-through the detector; candidates above the lowest threshold of :data:`THRESHOLDS` are kept by rotated NMS
-(:func:`select`), mapped back to the source frame's pixels (:func:`autograsp.augment.unwarp_rects`) and
-scored there (:func:`score_candidates`) with the truth of :mod:`autograsp.io.truth` and the ``validity``
+How: with ``evaluate.view: frame`` (the default) each test frame of the augmentation shards'
+``data/augmented/test`` is read whole from the recording and goes through the detector as a robot runs it
+(:meth:`autograsp.model.predict.Detector.predict_with_info`, ``view="frame"``: tiles whose side in metres
+matches the training crop's, merged by rotated NMS); with ``view: centre`` its augmented image (the centre
+``augment.crop_px`` square) does, and the candidates are mapped back to the source frame's pixels
+(:func:`autograsp.augment.unwarp_rects`). Either way candidates above the lowest threshold of
+:data:`THRESHOLDS` are kept by rotated NMS and scored in the source frame's pixels (:func:`score_candidates`) with the truth of :mod:`autograsp.io.truth` and the ``validity``
 params, the same block the qa stage's label metrics use. A real recording has no truth: its candidates get
 ``fail = "no_truth"`` and count only in the rectangle metric. :func:`summarise` turns a scored table into
 ``reports/metrics.json`` (also ``fail_<rule>``: share of judged candidates breaking each rule of
@@ -380,10 +383,28 @@ def kept_auto_rects(grasps: pd.DataFrame, qa: pd.DataFrame, split: str = "test")
     return {frame_key(*t): R.from_frame(x) for t, x in g.groupby(["split", "sequence", "frame"], sort=True)}
 
 
+def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: float):
+    """The detector on one whole source frame (``view="frame"``): (rects (N, 5) in frame px and degrees,
+    scores, angle classes), every candidate above ``score_threshold`` after rotated NMS, best first."""
+    from autograsp.io.camera import Camera
+    from autograsp.io.images import read_depth, read_rgb
+
+    root = Path(root)
+    rgb = read_rgb(root / frame_row["rgb_path"])
+    depth = read_depth(root / frame_row["depth_path"], float(frame_row["depth_scale_m"]),
+                       float(frame_row["depth_offset_m"]))
+    cam = Camera(int(frame_row["width"]), int(frame_row["height"]), float(frame_row["fx"]), float(frame_row["fy"]),
+                 float(frame_row["cx"]), float(frame_row["cy"]), float(frame_row["depth_scale_m"]))
+    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, nms_iou, view="frame")
+    rects = np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in out], float).reshape(-1, 5)
+    return rects, np.array([g["score"] for g in out], float), np.array([g["angle_class"] for g in out], int)
+
+
 def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: pd.DataFrame, root,
              ev: EvaluateParams, validity: ValidityParams, label_source: str, jaw_width_m: float,
              open_factor: float, seed: int, auto: dict | None = None) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
-    """Run the detector on every test image of the augmentation shards (centre transform) and score it.
+    """Run the detector on every test frame of the augmentation shards (the whole frame or its augmented centre
+    image, ``ev.view``) and score it.
 
     ``jaw_width_m``, ``open_factor``: how the simulator made its manual labels (``sim.jaw_width_m``,
     ``sim.manual_open_factor``), for the free logs' true rectangles; ``seed``: the bootstrap's seed;
@@ -409,13 +430,17 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
                                    auto=auto.get(row.frame_key, np.zeros((0, 5))))
         if truth.has_truth(fi):
             truth_keys.add(row.frame_key)
-        rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
-        dep = decode_png(row.depth_png) if detector.cfg.input == "rgd" else None
-        rects, scores, cls = detector.predict_resized(rgb, dep)
-        tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
-        keep = select(rects, scores, min(THRESHOLDS.min(), ev.score_threshold), ev.nms_iou, 10 ** 6)
-        full = unwarp_rects(rects[keep], tf)
-        for k, (g, s, c) in enumerate(zip(full, scores[keep], cls[keep])):
+        lowest = min(THRESHOLDS.min(), ev.score_threshold)
+        if ev.view == "frame":
+            full, sc, cl = _predict_frame(detector, fi, root, lowest, ev.nms_iou)
+        else:
+            rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
+            dep = decode_png(row.depth_png) if detector.cfg.input == "rgd" else None
+            rects, scores, cls = detector.predict_resized(rgb, dep)
+            tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
+            keep = select(rects, scores, lowest, ev.nms_iou, 10 ** 6)
+            full, sc, cl = unwarp_rects(rects[keep], tf), scores[keep], cls[keep]
+        for k, (g, s, c) in enumerate(zip(full, sc, cl)):
             raw.append(dict(frame_key=row.frame_key, x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=float(s),
                             angle_class=int(c), nms_rank=k))
     allc = pd.DataFrame(raw, columns=["frame_key", "x", "y", "theta", "w", "h", "score", "angle_class", "nms_rank"])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from autograsp.config.core import Block
 
@@ -17,4 +18,5 @@ class EvaluateParams(Block):
     rect_angle_deg: float = 30.0
     bootstrap: int = 1000             # resamples of the test images for the 95 % intervals (seeded by `seed`)
     free_rects_per_log: int = 5       # true rectangles per free log (rect_*_free), as the simulated manual labels
+    view: Literal["frame", "centre"] = "frame"  # frame: the whole test frame in tiles at the trained metric scale
 
