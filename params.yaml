@@ -226,6 +226,7 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   max_picks_per_log: 1.5   # ... or after ceil(this x logs) picks
   score_threshold: 0.0 # detector: its top-1 candidate at or above this score
   nms_iou: 0.3
+  view: frame          # detector: the whole rendered frame in tiles at the trained metric scale | centre: its centre square
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

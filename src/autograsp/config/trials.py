@@ -80,6 +80,7 @@ class TrialsParams(Block):
     max_picks_per_log: float = 1.5    # ... or after ceil(this x logs in the pile) picks
     score_threshold: float = 0.0      # detector: its top-1 candidate at or above this score
     nms_iou: float = 0.3              # detector: rotated NMS before taking the top one
+    view: Literal["frame", "centre"] = "frame"  # detector: the whole frame in tiles at the trained scale | centre
     naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
     naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
     naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke
