@@ -4,7 +4,7 @@ everything they depend on, so that a run after adding one recording labels only 
 The masks, grasps and propagation steps each work one sequence at a time and depend on nothing outside
 it: the bytes of the files the sequence's rows name, the rows themselves (paths, intrinsics, depth
 scale), the params blocks the step reads and the code. The key of a step on a sequence is a SHA-256 of
-all of these, the code as the bytes of every ``.py`` file of the ``autograsp`` package (any edit
+all of these (files and tables by their BLAKE2b), the code as the bytes of every ``.py`` file of the ``autograsp`` package (any edit
 invalidates every entry: a stale result can never be returned). The value is what the step returned for
 the sequence and the bytes of the mask PNGs it wrote, so a hit gives the same bytes as the computation:
 the stages' outputs equal a full run byte for byte (``tests/test_memo.py``).
@@ -66,16 +66,16 @@ def _params_bytes(block) -> bytes:
 
 
 def table_bytes(df: pd.DataFrame) -> bytes:
-    """A deterministic fingerprint of a table's columns and values (row order counts, the index does not)."""
-    h = hashlib.sha256(json.dumps([str(c) for c in df.columns]).encode())
-    h.update(pd.util.hash_pandas_object(df.reset_index(drop=True), index=False).values.tobytes())
-    return h.digest()
+    """A deterministic fingerprint of a table's columns, dtypes and values (row order counts, the index does
+    not): the ``repr`` of its rows as Python values (floats exactly: the shortest round-trip repr)."""
+    head = json.dumps([[str(c), str(t)] for c, t in df.dtypes.items()]).encode()
+    return hashlib.blake2b(head + repr(df.to_numpy(dtype=object).tolist()).encode(), digest_size=32).digest()
 
 
 def file_digest(path: Path) -> bytes:
-    """SHA-256 of a file's bytes; a missing file hashes as such (the step then reports it as bad input)."""
+    """BLAKE2b of a file's bytes; a missing file hashes as such (the step then reports it as bad input)."""
     try:
-        return hashlib.sha256(Path(path).read_bytes()).digest()
+        return hashlib.blake2b(Path(path).read_bytes(), digest_size=32).digest()
     except OSError:
         return b"missing:" + str(path).encode()
 
@@ -117,9 +117,11 @@ def step_key(step: str, root, tables: list[pd.DataFrame], path_columns: dict[int
         h.update(str(e).encode() + b"\0")
     for i, t in enumerate(tables):
         h.update(table_bytes(t.drop(columns=[c for c in content_only if c in t.columns])))
+        seen = set()  # a file named by many rows (a sequence's truth tables) is read once
         for col in path_columns.get(i, ()):
             for rel in t[col].tolist():
-                if isinstance(rel, str) and rel:
+                if isinstance(rel, str) and rel and (col, rel) not in seen:
+                    seen.add((col, rel))
                     h.update((b"" if col in content_only else rel.encode()) + b"\0" + file_digest(root / rel))
     return h.hexdigest()
 
