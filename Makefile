@@ -1,7 +1,9 @@
 # autograsp: `make demo` runs the pipeline on the embedded default data; `make test` runs the tests
 # (all of them: the README's and CI's command); `make test-fast` leaves out those marked slow (pybullet,
-# training, DVC runs, CLI subprocesses, anything of seconds) for the edit-test loop, on two pytest-xdist
-# workers (a test module stays on one worker: its module fixtures are built once).
+# training, DVC runs, CLI subprocesses, anything of seconds) for the edit-test loop, on WORKERS pytest-xdist
+# workers (a test module stays on one worker: its module fixtures are built once). Each worker imports and
+# collects everything itself (~20 s of CPU), so workers help only where cores are free: on a busy machine
+# `make test-fast WORKERS=0` (one process) is faster.
 SHELL := /bin/bash
 PY ?= python3.11
 VENV := .venv
@@ -27,8 +29,9 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+WORKERS ?= 2
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m 'not slow' -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q -m 'not slow' -n $(WORKERS) --dist loadfile
 
 # The review page in headless Chromium (tests/test_review.py; its browser test skips without these).
 test-browser: $(STAMP)
