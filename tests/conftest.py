@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -14,8 +16,10 @@ from hypothesis import settings
 settings.register_profile("deterministic", derandomize=True, deadline=None)
 settings.load_profile("deterministic")
 
-# the labelling memo (label/memo.py) of a test session: its own folder, never the user's ~/.cache
-os.environ.setdefault("AUTOGRASP_CACHE", tempfile.mkdtemp(prefix="autograsp-memo-"))
+# the labelling memo (label/memo.py) of a test session: its own folder, never the user's ~/.cache, removed at exit
+if "AUTOGRASP_CACHE" not in os.environ:
+    os.environ["AUTOGRASP_CACHE"] = tempfile.mkdtemp(prefix="autograsp-memo-")
+    atexit.register(shutil.rmtree, os.environ["AUTOGRASP_CACHE"], True)
 
 from autograsp.sim.pipeline import config_from_params
 from autograsp.sim.record import SimConfig, simulate_sequence

@@ -91,6 +91,7 @@ def _same_outputs(a: Path, b: Path) -> None:
         assert filecmp.cmp(a / "masks" / p, b / "masks" / p, shallow=False), p
 
 
+@pytest.mark.slow  # labels 5 recordings 3-4 times (seconds)
 def test_adding_one_recording_labels_only_it_and_equals_a_full_run(raw, tmp_path, monkeypatch):
     frames = scan_recordings(raw).frames
     new = (frames["split"] == "train") & (frames["sequence"] == "rec03")
@@ -113,6 +114,7 @@ def test_adding_one_recording_labels_only_it_and_equals_a_full_run(raw, tmp_path
     _same_outputs(tmp_path / "full", tmp_path / "again")
 
 
+@pytest.mark.slow  # labels 5 recordings 3-4 times (seconds)
 def test_a_changed_frame_or_param_relabels(raw, tmp_path, monkeypatch):
     frames = scan_recordings(raw).frames
     monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))
@@ -148,6 +150,7 @@ def test_the_masks_folder_may_move(raw, tmp_path, monkeypatch):
     assert (tmp_path / "m2" / "train" / "rec00" / "0000.png").is_file() and len(b.grasps) > 0
 
 
+@pytest.mark.slow  # labels 5 recordings 3-4 times (seconds)
 def test_a_damaged_entry_is_computed_anew(raw, tmp_path, monkeypatch):
     frames = scan_recordings(raw).frames
     monkeypatch.setenv(memo.ENV, str(tmp_path / "memo"))

@@ -461,11 +461,9 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
     metrics = summarise(chosen, keys, truth_keys, label_source, manual_keys, auto_keys)
     metrics.update(bootstrap_intervals(image_counts(chosen, keys, *sets), ev.bootstrap,
                                        rng_for(seed, "evaluate", "bootstrap")))
-    curve = pd.DataFrame([dict(threshold=float(t), **{k: summarise(at(t), keys, truth_keys, label_source,
-                                                                   manual_keys, auto_keys)[k]
-                                                      for k in ("valid_rate", "rect_precision", "rect_precision_free",
-                                                                "n_candidates")})
-                          for t in THRESHOLDS])
+    curve_keys = ("valid_rate", "rect_precision", "rect_precision_free", "n_candidates")
+    sums = [(t, summarise(at(t), keys, truth_keys, label_source, manual_keys, auto_keys)) for t in THRESHOLDS]
+    curve = pd.DataFrame([dict(threshold=float(t), **{k: m[k] for k in curve_keys}) for t, m in sums])
     ci_reason = "evaluate.bootstrap is 0: no resamples" if ev.bootstrap <= 0 else None
     return finite_metrics(metrics, ci_reason), chosen.reset_index(drop=True), curve
 
