@@ -1,9 +1,10 @@
 # autograsp: `make demo` runs the pipeline on the embedded default data; `make test` runs the tests
 # (all of them: the README's and CI's command); `make test-fast` leaves out those marked slow (pybullet,
-# training, DVC runs, CLI subprocesses, anything of seconds) for the edit-test loop, on WORKERS pytest-xdist
-# workers (a test module stays on one worker: its module fixtures are built once). Each worker imports and
-# collects everything itself (~20 s of CPU), so workers help only where cores are free: on a busy machine
-# `make test-fast WORKERS=0` (one process) is faster.
+# training, DVC runs, CLI subprocesses, anything of a second or more) for the edit-test loop, on WORKERS
+# pytest-xdist workers: the tests marked `torch` share one worker (the other never imports torch, about 8 s
+# of CPU: tests/lazy.py), the rest go to whichever worker is free. It keeps Python's bytecode caches even
+# where PYTHONDONTWRITEBYTECODE is set (pytest would rewrite every test module again: 3 s a run).
+# `make test-fast WORKERS=0` runs it in one process.
 SHELL := /bin/bash
 PY ?= python3.11
 VENV := .venv
@@ -31,7 +32,7 @@ test: $(STAMP)
 
 WORKERS ?= 2
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q -m 'not slow' -n $(WORKERS) --dist loadfile
+	env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest -q -m 'not slow' -n $(WORKERS) --dist loadgroup
 
 # The review page in headless Chromium (tests/test_review.py; its browser test skips without these).
 test-browser: $(STAMP)

@@ -240,6 +240,7 @@ stages:
       - src/autograsp/rect.py
       - src/autograsp/seeding.py
       - src/autograsp/augment.py
+      - src/autograsp/grasp3d.py
       - src/autograsp/io
       - src/autograsp/model
       - models/detector.pt
@@ -278,6 +279,7 @@ stages:
       - src/autograsp/rect.py
       - src/autograsp/seeding.py
       - src/autograsp/augment.py
+      - src/autograsp/grasp3d.py
       - src/autograsp/validity.py
       - src/autograsp/evaluate.py
       - src/autograsp/plots.py
@@ -325,6 +327,7 @@ stages:
       - stages/_common.py
       - src/autograsp/__init__.py
       - src/autograsp/augment.py
+      - src/autograsp/grasp3d.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py

@@ -29,8 +29,9 @@ VICTIM = "train/a"
 SEQUENCES = ("train/a", "train/b", "test/c")
 EARLIER = '{"grasps": "an earlier result"}\n'
 MARKER = "payload_ran"  # the code payload would create this folder in the workspace
+# a tiny detector: what these tests refuse is the input, not the network (ResNet-18 builds in 0.3 s, ResNet-50 in 1.1)
 SMALL = dict(size=96, crop_px=96, head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
-             rpn_pre_nms_test=100, rpn_post_nms_test=50)
+             rpn_pre_nms_test=100, rpn_post_nms_test=50, backbone="resnet18")
 
 
 # ---------------------------------------------------------------- clean workspaces

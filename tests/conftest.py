@@ -16,6 +16,11 @@ from hypothesis import settings
 settings.register_profile("deterministic", derandomize=True, deadline=None)
 settings.load_profile("deterministic")
 
+# an xdist worker shares the cores with the other: one thread each for OpenMP (torch, OpenBLAS), set before
+# anything imports them (a test that needs threads sets them itself)
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 # the labelling memo (label/memo.py) of a test session: its own folder, never the user's ~/.cache, removed at exit
 if "AUTOGRASP_CACHE" not in os.environ:
     os.environ["AUTOGRASP_CACHE"] = tempfile.mkdtemp(prefix="autograsp-memo-")
@@ -51,6 +56,11 @@ def pytest_collection_modifyitems(config, items):
         if any(name in getattr(item, "fixturenames", ()) and where in (None, module)
                for name, where in PYBULLET_FIXTURES.items()):
             item.add_marker(pytest.mark.slow)
+        # xdist (make test-fast, --dist loadgroup): every test marked ``torch`` runs on one worker, so the other
+        # never imports torch (about 8 s of CPU per process; tests/lazy.py); the rest go test by test to
+        # whichever worker is free (measured: 2-3 s faster than keeping each module on one worker)
+        if item.get_closest_marker("torch"):
+            item.add_marker(pytest.mark.xdist_group("torch"))
 
 
 @pytest.fixture(scope="session")

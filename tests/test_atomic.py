@@ -116,6 +116,7 @@ def test_check_out_dir(tmp_path):
     assert A.check_out_dir(tmp_path / "absent", force=False) == tmp_path / "absent"
 
 
+@pytest.mark.torch
 def test_a_writer_that_records_its_file_name_gets_the_target_name(tmp_path):
     # torch.save names the zip's root folder after the file's stem: through atomic_path the checkpoint's
     # bytes would hold the random temporary name; atomic_named_path writes what a direct save writes

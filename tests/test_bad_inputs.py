@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import bad_inputs_cases as C  # noqa: E402
@@ -16,10 +15,15 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 
 from autograsp.io.camera import Camera  # noqa: E402
 from autograsp.io.images import BadInput, read_depth_raw, read_rgb, write_png  # noqa: E402
-from autograsp.model.data import image_tensor  # noqa: E402
-from autograsp.model.detector import DetectorConfig, build_detector  # noqa: E402
-from autograsp.model.predict import Detector, depth_units  # noqa: E402
-from autograsp.model.train import save_checkpoint  # noqa: E402
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mdata = lazy("autograsp.model.data")
+mdet = lazy("autograsp.model.detector")
+mpred = lazy("autograsp.model.predict")
+mtrain = lazy("autograsp.model.train")
 
 INGEST = [c for c in C.CASES if c.stage == "ingest"]
 PREDICT = [c for c in C.CASES if c.stage == "predict"]
@@ -86,25 +90,25 @@ def test_payload_is_not_executed_by_detector_load(tmp_path, models):
     for damage in (C._model_torch_payload, C._model_pickle_payload):
         damage(tmp_path)
         with pytest.raises(BadInput, match="model.pt: refused"):
-            Detector.load(tmp_path / "model.pt")
+            mpred.Detector.load(tmp_path / "model.pt")
         assert not (tmp_path / C.MARKER).exists()
 
 
 @pytest.mark.slow  # a training step of a detector, then a resume checkpoint loaded into a second one
 def test_save_checkpoint_loads_with_weights_only(tmp_path):
     torch.manual_seed(0)
-    cfg = DetectorConfig(**C.SMALL, depth_scale_m=0.0001)
-    model = build_detector(cfg, pretrained=False, log=lambda *_: None)
+    cfg = mdet.DetectorConfig(**C.SMALL, depth_scale_m=0.0001)
+    model = mdet.build_detector(cfg, pretrained=False, log=lambda *_: None)
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     model.train()
     x = [torch.rand(3, 96, 96)]
     t = [{"boxes": torch.tensor([[20.0, 30.0, 60.0, 50.0]]), "labels": torch.tensor([3])}]
     sum(model(x, t).values()).backward()
     opt.step()  # optimizer state with tensors, as in the resume checkpoint
-    save_checkpoint(tmp_path / "resume.pt", model, opt, 1, cfg, {"labels": "auto", "seed": 0}, [1.5])
+    mtrain.save_checkpoint(tmp_path / "resume.pt", model, opt, 1, cfg, {"labels": "auto", "seed": 0}, [1.5])
     ck = torch.load(tmp_path / "resume.pt", weights_only=True)
     assert ck["step"] == 1 and ck["optimizer"]["state"]
-    det = Detector.load(tmp_path / "resume.pt")
+    det = mpred.Detector.load(tmp_path / "resume.pt")
     for k, v in model.state_dict().items():
         assert torch.equal(det.model.state_dict()[k], v), k
     assert det.depth_scale_m == 0.0001  # the checkpoint's config carries the training depth scale
@@ -115,17 +119,17 @@ def rgd_net():
     """One untrained rgd network (building one is most of these tests' time); each test wraps it in its own
     :class:`Detector` with the depth scale it needs. Prediction does not change it."""
     torch.manual_seed(0)
-    return build_detector(DetectorConfig(**C.SMALL, input="rgd"), pretrained=False, log=lambda *_: None)
+    return mdet.build_detector(mdet.DetectorConfig(**C.SMALL, input="rgd"), pretrained=False, log=lambda *_: None)
 
 
 @pytest.fixture(scope="module")
 def rgb_net():
     torch.manual_seed(0)
-    return build_detector(DetectorConfig(**C.SMALL), pretrained=False, log=lambda *_: None)
+    return mdet.build_detector(mdet.DetectorConfig(**C.SMALL), pretrained=False, log=lambda *_: None)
 
 
 def _rgd_detector(net, scale):
-    return Detector(net, DetectorConfig(**C.SMALL, input="rgd", depth_scale_m=scale))
+    return mpred.Detector(net, mdet.DetectorConfig(**C.SMALL, input="rgd", depth_scale_m=scale))
 
 
 def test_rgd_predict_converts_metres_with_the_training_scale(monkeypatch, rgd_net):
@@ -135,7 +139,7 @@ def test_rgd_predict_converts_metres_with_the_training_scale(monkeypatch, rgd_ne
 
     def spy(rgb, depth_raw=None):
         seen["depth"] = depth_raw
-        seen["tensor"] = image_tensor(rgb, depth_raw, "rgd")
+        seen["tensor"] = mdata.image_tensor(rgb, depth_raw, "rgd")
         return real(rgb, depth_raw)
 
     monkeypatch.setattr(det, "predict_resized", spy)
@@ -152,7 +156,7 @@ def test_rgd_predict_converts_metres_with_the_training_scale(monkeypatch, rgd_ne
 def test_image_tensor_rgd_is_float32():
     rgb = np.zeros((8, 8, 3), np.uint8)
     d = np.arange(64, dtype=np.uint16).reshape(8, 8) * 10
-    x = image_tensor(rgb, d, "rgd")
+    x = mdata.image_tensor(rgb, d, "rgd")
     assert x.dtype == torch.float32 and x.shape == (3, 8, 8)
     assert float(x[2].max()) == 1.0 and float(x[2, 0, 0]) == 0.0
 
@@ -163,7 +167,7 @@ def test_rgd_without_scale_is_refused(rgd_net):
 
 
 def test_rgb_detector_needs_no_scale(models):
-    det = Detector.load(models / "model.pt")  # C.save_model(path, "rgb"): a checkpoint without depth_scale_m
+    det = mpred.Detector.load(models / "model.pt")  # C.save_model(path, "rgb"): a checkpoint without depth_scale_m
     assert det.depth_scale_m is None
     assert isinstance(det.predict(np.zeros((C.H, C.W, 3), np.uint8), score_threshold=0.0), list)
 
@@ -173,7 +177,7 @@ def test_rgb_detector_needs_no_scale(models):
     ((C.H, C.W), (2 * C.W, 2 * C.H), "camera is 128x96 but the RGB image is 64x48"),
 ])
 def test_library_predict_refuses_other_sizes(depth_shape, cam_size, match, rgb_net):
-    det = Detector(rgb_net, DetectorConfig(**C.SMALL))
+    det = mpred.Detector(rgb_net, mdet.DetectorConfig(**C.SMALL))
     cam = Camera(*cam_size, 60, 60, 31.5, 23.5, 0.001)
     with pytest.raises(BadInput, match=match):
         det.predict(np.zeros((C.H, C.W, 3), np.uint8), np.full(depth_shape, 0.9), cam)
@@ -181,10 +185,10 @@ def test_library_predict_refuses_other_sizes(depth_shape, cam_size, match, rgb_n
 
 def test_depth_units():
     d = np.array([[0.9, 0.0, np.nan, np.inf]])
-    assert depth_units(d, 0.001).tolist() == [[900, 0, 0, 0]]
-    assert depth_units(d, 0.0001).tolist() == [[9000, 0, 0, 0]]
+    assert mpred.depth_units(d, 0.001).tolist() == [[900, 0, 0, 0]]
+    assert mpred.depth_units(d, 0.0001).tolist() == [[9000, 0, 0, 0]]
     with pytest.raises(BadInput, match="negative"):
-        depth_units(np.array([[-0.1]]), 0.001)
+        mpred.depth_units(np.array([[-0.1]]), 0.001)
 
 
 def test_write_png_replaces_atomically(tmp_path):

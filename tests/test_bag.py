@@ -355,6 +355,7 @@ def test_ambiguous_topics_are_a_clear_error(tmp_path, pile):
         B.read_bag_streams(path, rgb_topic="/left/image", depth_topic="/nope")
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_out_folder_refused_unless_force_and_failures_leave_nothing(tmp_path, bags):
     seq = tmp_path / "train" / "seq01"
     seq.mkdir(parents=True)
@@ -372,6 +373,7 @@ def test_out_folder_refused_unless_force_and_failures_leave_nothing(tmp_path, ba
     assert sorted(p.name for p in tmp_path.joinpath("train").iterdir()) == ["seq01"]
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_cli_import_bag(tmp_path, bags, pile):
     from autograsp.cli import app
 

@@ -126,6 +126,7 @@ def test_normalised8_camera_json_says_how_to_decode(profile_recordings):
     assert raw.dtype == np.uint16 and raw.max() <= 255 and raw.min() == 0
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_calibrate_on_real_bin_pairs(realdata):
     """arc-bin-pairs: a RealSense SR300 over a bin, depth in 0.1 mm; every object leaves between the two
     frames, so the static part is the bin and its surroundings only."""

@@ -23,10 +23,14 @@ import cv2
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 
 from autograsp.io.images import encode_png
-from autograsp.model.detector import DetectorConfig
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mdet = lazy("autograsp.model.detector")
 
 CFG = dict(size=64, crop_px=64, norm="group", head_width=32, roi_batch=64, rpn_pre_nms_train=40,
            rpn_post_nms_train=12, rpn_pre_nms_test=40, rpn_post_nms_test=12, input="rgb")
@@ -86,7 +90,7 @@ def _worker(out: Path) -> None:
         return rec
 
     T._step = step
-    s = T.train(_table(), DetectorConfig(**CFG), out_path=out / "d.pt", resume_path=out / "last.pt",
+    s = T.train(_table(), mdet.DetectorConfig(**CFG), out_path=out / "d.pt", resume_path=out / "last.pt",
                 live_dir=out / "live", **RUN)
     rank = int(os.environ["RANK"])
     (out / f"rank{rank}.json").write_text(json.dumps(dict(calls=calls, steps=s["steps"], weights=weights)))
@@ -97,7 +101,7 @@ def test_two_gloo_processes_follow_one_and_resume(tmp_path):
     from autograsp.model.train import train
 
     torch.set_num_threads(2)
-    one = train(_table(), DetectorConfig(**CFG), out_path=tmp_path / "one.pt", **RUN)
+    one = train(_table(), mdet.DetectorConfig(**CFG), out_path=tmp_path / "one.pt", **RUN)
     a = tmp_path / "a"
     a.mkdir()
     r0, r1 = _torchrun(a)

@@ -271,3 +271,18 @@ def test_dvc_itself_reruns_only_the_readers_of_a_new_sim_key(tmp_path, monkeypat
     assert '    BLOCK = "sim"\n' in text
     sim.write_text(text.replace('    BLOCK = "sim"\n', '    BLOCK = "sim"\n    new_key: int = 0\n'))
     assert set(repo.status()) == {"simulate", "evaluate"}
+
+
+@pytest.mark.slow  # imports DVC (a second or two)
+def test_bytecode_caches_are_not_code_deps(tmp_path):
+    # Python writes __pycache__/*.pyc beside the code it runs (unless PYTHONDONTWRITEBYTECODE): DVC must not
+    # hash them into a stage's code deps, or every run of anything makes every stage stale
+    from dvc.ignore import DvcIgnoreFilter
+    from dvc.fs import LocalFileSystem
+
+    fs = LocalFileSystem()
+    ignore = DvcIgnoreFilter(fs, str(REPO))
+    pyc = REPO / "src" / "autograsp" / "io" / "__pycache__" / "camera.cpython-311.pyc"
+    assert ignore.is_ignored_dir(str(pyc.parent))
+    assert ignore.is_ignored_file(str(REPO / "src" / "autograsp" / "stray.pyc"))
+    assert not ignore.is_ignored_file(str(REPO / "src" / "autograsp" / "io" / "camera.py"))

@@ -2,12 +2,16 @@
 
 import numpy as np
 import pytest
-import torch
 
-from autograsp.model.finetune import finetune, pick_frames
 from test_model import SMALL, _tiny_table
-from autograsp.model.detector import DetectorConfig, build_detector
-from autograsp.model.train import train
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mfinetune = lazy("autograsp.model.finetune")
+mdet = lazy("autograsp.model.detector")
+mtrain = lazy("autograsp.model.train")
 
 
 def _table():
@@ -21,23 +25,23 @@ def _table():
 
 def test_pick_frames_nested_and_only_labelled():
     t = _table()
-    assert pick_frames(t, -1, 0) == pick_frames(t, 3, 0)
-    assert set(pick_frames(t, -1, 0)) == {"train/p/0000", "train/p/0001", "train/p/0002"}
-    assert pick_frames(t, 1, 0) == pick_frames(t, 2, 0)[:1]
+    assert mfinetune.pick_frames(t, -1, 0) == mfinetune.pick_frames(t, 3, 0)
+    assert set(mfinetune.pick_frames(t, -1, 0)) == {"train/p/0000", "train/p/0001", "train/p/0002"}
+    assert mfinetune.pick_frames(t, 1, 0) == mfinetune.pick_frames(t, 2, 0)[:1]
     # the draw depends on the seed and the labelled frames only, not on the table's row order
-    assert pick_frames(t.sample(frac=1.0, random_state=3), -1, 0) == pick_frames(t, -1, 0)
-    assert len({tuple(pick_frames(t, -1, s)) for s in range(8)}) > 1
+    assert mfinetune.pick_frames(t.sample(frac=1.0, random_state=3), -1, 0) == mfinetune.pick_frames(t, -1, 0)
+    assert len({tuple(mfinetune.pick_frames(t, -1, s)) for s in range(8)}) > 1
 
 
 @pytest.mark.slow
 def test_finetune_starts_from_the_pretrained_weights(tmp_path):
     torch.set_num_threads(2)
-    cfg = DetectorConfig(**SMALL)
+    cfg = mdet.DetectorConfig(**SMALL)
     kw = dict(schedule="constant", warmup_steps=0, progress=False, log=lambda *_: None)
-    train(_table(), cfg, "auto", iterations=10, batch_size=2, lr=1e-4, seed=0, out_path=tmp_path / "pre.pt", **kw)
+    mtrain.train(_table(), cfg, "auto", iterations=10, batch_size=2, lr=1e-4, seed=0, out_path=tmp_path / "pre.pt", **kw)
     pre = torch.load(tmp_path / "pre.pt", weights_only=True)
     # a vanishing learning rate: the fine-tuned weights are the pre-trained ones (not a random init)
-    s = finetune(_table(), tmp_path / "pre.pt", 1, 1, 2, 1e-12, 0, schedule="constant", warmup_steps=0,
+    s = mfinetune.finetune(_table(), tmp_path / "pre.pt", 1, 1, 2, 1e-12, 0, schedule="constant", warmup_steps=0,
                  device="cpu", out_path=tmp_path / "ft.pt", log=lambda *_: None)
     ft = torch.load(tmp_path / "ft.pt", weights_only=True)
     assert s["frames"] == 1 and s["images"] == 2 and ft["train"]["labels"] == "manual"
@@ -48,10 +52,10 @@ def test_finetune_starts_from_the_pretrained_weights(tmp_path):
     assert diff < 1e-6
     # a real learning rate moves the weights the optimiser updates (trainable parameters only: batch-norm
     # running statistics would move without any optimiser step, and frozen layers must not move at all)
-    finetune(_table(), tmp_path / "pre.pt", 2, 3, 2, 1e-3, 0, schedule="constant", warmup_steps=0,
+    mfinetune.finetune(_table(), tmp_path / "pre.pt", 2, 3, 2, 1e-3, 0, schedule="constant", warmup_steps=0,
              device="cpu", out_path=tmp_path / "ft2.pt", log=lambda *_: None)
     ft2 = torch.load(tmp_path / "ft2.pt", weights_only=True)
-    trainable = {n for n, q in build_detector(cfg, pretrained=False).named_parameters() if q.requires_grad}
+    trainable = {n for n, q in mdet.build_detector(cfg, pretrained=False).named_parameters() if q.requires_grad}
     step = {k: float((ft2["state_dict"][k].float() - v.float()).abs().max()) for k, v in pre["state_dict"].items()
             if v.dtype.is_floating_point and "running_" not in k}
     assert trainable and trainable <= set(step)
@@ -59,5 +63,5 @@ def test_finetune_starts_from_the_pretrained_weights(tmp_path):
     assert len(moved) > 0.8 * len(trainable), f"only {len(moved)} of {len(trainable)} trainable tensors moved"
     assert all(step[k] == 0.0 for k in set(step) - trainable)    # frozen tensors stay as pre-trained
     with pytest.raises(ValueError, match="0"):
-        finetune(_table(), tmp_path / "pre.pt", 0, 1, 2, 1e-4, 0, schedule="constant", warmup_steps=0,
+        mfinetune.finetune(_table(), tmp_path / "pre.pt", 0, 1, 2, 1e-4, 0, schedule="constant", warmup_steps=0,
                  device="cpu", out_path=tmp_path / "x.pt")

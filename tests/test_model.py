@@ -1,13 +1,18 @@
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 
 from autograsp.io.camera import Camera
 from autograsp.io.images import encode_png
-from autograsp.model.detector import DetectorConfig, build_detector
-from autograsp.model.predict import Detector, grasp_3d
-from autograsp.model.train import save_checkpoint, train
+from autograsp.grasp3d import grasp_3d
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mdet = lazy("autograsp.model.detector")
+mpred = lazy("autograsp.model.predict")
+mtrain = lazy("autograsp.model.train")
 
 SMALL = dict(size=96, crop_px=96, head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
              rpn_pre_nms_test=100, rpn_post_nms_test=50)
@@ -34,8 +39,8 @@ def _tiny_table(n=6, size=96, seed=0):
 @pytest.mark.slow
 def test_a_few_training_steps_lower_the_loss(tmp_path):
     torch.set_num_threads(2)
-    cfg = DetectorConfig(**SMALL)
-    s = train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, schedule="constant", warmup_steps=0,
+    cfg = mdet.DetectorConfig(**SMALL)
+    s = mtrain.train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, schedule="constant", warmup_steps=0,
               out_path=tmp_path / "d.pt",
               progress=False, log=lambda *_: None)
     ck = torch.load(tmp_path / "d.pt", weights_only=True)
@@ -45,17 +50,17 @@ def test_a_few_training_steps_lower_the_loss(tmp_path):
     assert s["images"] == 6 and ck["config"] == cfg.to_dict() and "state_dict" in ck
     # images without rectangles of the chosen set are left out: none has manual rectangles
     with pytest.raises(ValueError, match="manual"):
-        train(_tiny_table(), cfg, "manual", 1, 1, 1e-4, 0, schedule="constant", warmup_steps=0, out_path=tmp_path / "m.pt", progress=False,
+        mtrain.train(_tiny_table(), cfg, "manual", 1, 1, 1e-4, 0, schedule="constant", warmup_steps=0, out_path=tmp_path / "m.pt", progress=False,
               log=lambda *_: None)
 
 
 def test_checkpoint_reloads_and_predicts_the_same_boxes(tmp_path):
     torch.manual_seed(0)
-    cfg = DetectorConfig(**SMALL)
-    model = build_detector(cfg, pretrained=False)
-    save_checkpoint(tmp_path / "d.pt", model, None, 0, cfg, {}, [])
-    a = Detector(model, cfg)
-    b = Detector.load(tmp_path / "d.pt")
+    cfg = mdet.DetectorConfig(**SMALL)
+    model = mdet.build_detector(cfg, pretrained=False)
+    mtrain.save_checkpoint(tmp_path / "d.pt", model, None, 0, cfg, {}, [])
+    a = mpred.Detector(model, cfg)
+    b = mpred.Detector.load(tmp_path / "d.pt")
     for d in (a, b):
         d.model.roi_heads.score_thresh = 0.0
     img = (np.random.default_rng(1).random((96, 96, 3)) * 255).astype(np.uint8)
@@ -73,10 +78,10 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
     import autograsp.model.train as T
 
     torch.set_num_threads(2)
-    cfg = DetectorConfig(**SMALL)
+    cfg = mdet.DetectorConfig(**SMALL)
     kw = dict(iterations=6, batch_size=2, lr=3e-4, seed=0, schedule="cosine", warmup_steps=2, progress=False,
               log=lambda *_: None, checkpoint_every=3)
-    full = train(_tiny_table(), cfg, "auto", out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt", **kw)
+    full = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt", **kw)
     real_save = T.save_checkpoint
 
     def save_then_stop(path, model, optimizer, step, *a):
@@ -86,10 +91,10 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
 
     monkeypatch.setattr(T, "save_checkpoint", save_then_stop)
     with pytest.raises(KeyboardInterrupt):
-        train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
+        mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
     monkeypatch.setattr(T, "save_checkpoint", real_save)
     assert not (tmp_path / "d.pt").exists() and torch.load(tmp_path / "last.pt", weights_only=True)["step"] == 3
-    s = train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
+    s = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
     assert (full["steps"], s["steps"]) == (6, 3)
     a, b = (torch.load(tmp_path / n, weights_only=True) for n in ("full.pt", "d.pt"))
     assert len(b["losses"]) == 6 and b["losses"] == a["losses"]
@@ -112,17 +117,18 @@ def test_grasp_3d_on_a_plane_with_known_intrinsics():
 
 def test_no_download_random_init_message():
     msgs = []
-    build_detector(DetectorConfig(**SMALL, backbone_weights="/nonexistent/weights.pth"), log=msgs.append)
+    mdet.build_detector(mdet.DetectorConfig(**SMALL, backbone_weights="/nonexistent/weights.pth"), log=msgs.append)
     assert any("random initialisation" in m and "/nonexistent/weights.pth" in m for m in msgs)
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_local_weights_file_is_loaded(tmp_path):
     import torchvision
 
     sd = torchvision.models.resnet18(weights=None).state_dict()
     torch.save(sd, tmp_path / "r18.pth")
     msgs = []
-    m = build_detector(DetectorConfig(**SMALL, backbone_weights=str(tmp_path / "r18.pth")), log=msgs.append)
+    m = mdet.build_detector(mdet.DetectorConfig(**SMALL, backbone_weights=str(tmp_path / "r18.pth")), log=msgs.append)
     assert any("ImageNet weights from" in x for x in msgs)
     assert torch.equal(m.backbone[0].weight, sd["conv1.weight"])
 
@@ -139,7 +145,7 @@ def test_group_norm_backbone_is_independent_of_the_batch(tmp_path):
     msgs = []
     feats = {}
     for norm in ("batch", "group"):
-        m = build_detector(DetectorConfig(**SMALL, norm=norm, backbone_weights=str(tmp_path / "r18.pth")),
+        m = mdet.build_detector(mdet.DetectorConfig(**SMALL, norm=norm, backbone_weights=str(tmp_path / "r18.pth")),
                            log=msgs.append)
         kinds = {type(x).__name__ for x in m.backbone.modules()}
         assert ("BatchNorm2d" in kinds) == (norm == "batch") and ("GroupNorm" in kinds) == (norm == "group")
@@ -153,6 +159,7 @@ def test_group_norm_backbone_is_independent_of_the_batch(tmp_path):
     assert any("norm=group" in x and "not loaded" in x for x in msgs)
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_predict_cli_writes_grasps_with_3d(tmp_path):
     import json
 
@@ -163,10 +170,10 @@ def test_predict_cli_writes_grasps_with_3d(tmp_path):
     from autograsp.io.images import write_depth, write_rgb
 
     torch.manual_seed(0)
-    cfg = DetectorConfig(**{**SMALL, "crop_px": 480})
-    model = build_detector(cfg, pretrained=False)
+    cfg = mdet.DetectorConfig(**{**SMALL, "crop_px": 480})
+    model = mdet.build_detector(cfg, pretrained=False)
     model.roi_heads.score_thresh = 0.0
-    save_checkpoint(tmp_path / "d.pt", model, None, 0, cfg, {}, [])
+    mtrain.save_checkpoint(tmp_path / "d.pt", model, None, 0, cfg, {}, [])
     rng = np.random.default_rng(0)
     write_rgb(tmp_path / "f.png", (rng.random((480, 640, 3)) * 255).astype(np.uint8))
     write_depth(tmp_path / "d.png", np.full((480, 640), 0.9, np.float32), 0.001)

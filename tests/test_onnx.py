@@ -4,13 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from typer.testing import CliRunner
 
 from autograsp.cli import app
 from autograsp.io.images import BadInput
-from autograsp.model.detector import DetectorConfig, build_detector
-from autograsp.model.predict import Detector
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mdet = lazy("autograsp.model.detector")
+mpred = lazy("autograsp.model.predict")
 
 
 def frame(seed: int, w: int = 640, h: int = 480) -> tuple[np.ndarray, np.ndarray]:
@@ -30,8 +34,8 @@ def write_checkpoint(path, bias_background: float | None = None) -> None:
     """A random-init (seed 0) default detector in checkpoint form; ``bias_background`` pushes every RoI to
     the background class (no detection above torchvision's 0.01)."""
     torch.manual_seed(0)
-    cfg = DetectorConfig()
-    m = build_detector(cfg, pretrained=False, log=lambda *_: None)
+    cfg = mdet.DetectorConfig()
+    m = mdet.build_detector(cfg, pretrained=False, log=lambda *_: None)
     if bias_background is not None:
         with torch.no_grad():
             m.roi_heads.box_predictor.cls_score.bias[0] = bias_background
@@ -46,7 +50,7 @@ def exported(tmp_path_factory):
                                  "--out", str(d / "det.onnx")])
     assert r.exit_code == 0, r.output
     assert "det.onnx" in r.output
-    return Detector.load(d / "det.pt"), Detector.load(d / "det.onnx")
+    return mpred.Detector.load(d / "det.pt"), mpred.Detector.load(d / "det.onnx")
 
 
 def matched(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
@@ -79,7 +83,7 @@ def test_no_detection_at_all_is_an_empty_answer_not_an_onnxruntime_error(tmp_pat
     r = CliRunner().invoke(app, ["export", "model", "--model", str(tmp_path / "bg.pt")])
     assert r.exit_code == 0, r.output
     rgb, d = frame(0)
-    ref, ort = Detector.load(tmp_path / "bg.pt"), Detector.load(tmp_path / "bg.onnx")
+    ref, ort = mpred.Detector.load(tmp_path / "bg.pt"), mpred.Detector.load(tmp_path / "bg.onnx")
     small, small_d = rgb[:227, :227], (d[:227, :227] / 0.001).astype(np.uint16)
     assert len(ref.predict_resized(small, small_d)[0]) == 0
     rects, scores, cls = ort.predict_resized(small, small_d)
@@ -90,9 +94,9 @@ def test_a_file_that_is_not_onnx_is_refused_naming_it(tmp_path):
     bad = tmp_path / "x.onnx"
     bad.write_bytes(b"not a protobuf at all")
     with pytest.raises(BadInput, match=r"x\.onnx: not an ONNX model"):
-        Detector.load(bad)
+        mpred.Detector.load(bad)
     with pytest.raises(BadInput, match="missing model file"):
-        Detector.load(tmp_path / "none.onnx")
+        mpred.Detector.load(tmp_path / "none.onnx")
 
 
 def test_export_refuses_an_unknown_format(tmp_path):

@@ -8,15 +8,19 @@ import logging
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput, encode_png
 from autograsp.model import tiles as T
-from autograsp.model.detector import DetectorConfig
-from autograsp.model.predict import Detector
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mdet = lazy("autograsp.model.detector")
+mpred = lazy("autograsp.model.predict")
 
 SIZE = 64
 
@@ -40,10 +44,10 @@ class Stub:
         return [{"boxes": boxes, "labels": torch.full((self.n_boxes,), 4), "scores": scores}]
 
 
-def stub_detector(score=None, n_boxes=1, **cfg) -> tuple[Detector, Stub]:
+def stub_detector(score=None, n_boxes=1, **cfg) -> tuple[mpred.Detector, Stub]:
     net = Stub(score, n_boxes)
-    c = DetectorConfig(**{"size": SIZE, "crop_px": 100, "input": "rgb", **cfg})
-    return Detector(net, c), net
+    c = mdet.DetectorConfig(**{"size": SIZE, "crop_px": 100, "input": "rgb", **cfg})
+    return mpred.Detector(net, c), net
 
 
 def camera(w, h, fx) -> Camera:
@@ -110,7 +114,7 @@ def test_a_blob_at_any_border_or_between_tiles_is_found_once_where_it_is(x0, y0)
     # crop_px 100 (no camera: the pixel scale) -> 9 x 7 tiles of a 640x480 frame; a 30 x 30 blob at each
     # border and corner, and across the overlap of two tiles (x centres 117 and 184.5 overlap on 134.5..167:
     # blobs at x 140..170 and 160..190 are cut by the first tile's edge and whole in the second)
-    det = Detector(BlobStub(), DetectorConfig(size=SIZE, crop_px=100, input="rgb"))
+    det = mpred.Detector(BlobStub(), mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb"))
     rgb = np.zeros((480, 640, 3), np.uint8)
     rgb[y0:y0 + 30, x0:x0 + 30] = 255
     g = det.predict(rgb, score_threshold=0.5, top_k=100, view="frame")
@@ -121,7 +125,7 @@ def test_a_blob_at_any_border_or_between_tiles_is_found_once_where_it_is(x0, y0)
 
 
 def test_the_centre_view_misses_a_blob_at_the_border_that_the_frame_view_finds():
-    det = Detector(BlobStub(), DetectorConfig(size=SIZE, crop_px=480, input="rgb"))
+    det = mpred.Detector(BlobStub(), mdet.DetectorConfig(size=SIZE, crop_px=480, input="rgb"))
     rgb = np.zeros((480, 640, 3), np.uint8)
     rgb[220:250, 0:30] = 255  # x < 80: outside the centre 480 px square
     assert det.predict(rgb, score_threshold=0.5) == []
@@ -166,7 +170,7 @@ def test_the_default_view_is_the_centre_crop_as_before():
     tf = centre_transform(640, 480, SIZE, 100)
     assert len(net.calls) == 1
     assert torch.equal(net.calls[0], torch.from_numpy(warp_image(rgb, tf, SIZE).transpose(2, 0, 1) / np.float32(255)))
-    rects, scores, _ = Detector(Stub(n_boxes=3), det.cfg).predict_resized(warp_image(rgb, tf, SIZE))
+    rects, scores, _ = mpred.Detector(Stub(n_boxes=3), det.cfg).predict_resized(warp_image(rgb, tf, SIZE))
     keep = R.select_candidates(rects, scores, 0.0, 0.3, 10)
     want = unwarp_rects(rects[keep], tf)
     assert np.array_equal(np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in got]), want)
@@ -189,6 +193,7 @@ def test_no_grasp_says_why_best_score_and_scale(caplog):
     assert "why" not in info and info["frame_m_per_px"] is None
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_predict_cli_prints_why_and_writes_info(tmp_path):
     from typer.testing import CliRunner
 
@@ -198,7 +203,7 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
     from autograsp.model.detector import build_detector
 
     torch.manual_seed(0)
-    cfg = DetectorConfig(size=96, crop_px=480, head_width=64, roi_batch=32, rpn_pre_nms_test=100,
+    cfg = mdet.DetectorConfig(size=96, crop_px=480, head_width=64, roi_batch=32, rpn_pre_nms_test=100,
                          rpn_post_nms_test=50, input_m_per_px=0.008)  # 512 px views at 0.9 m: 2 tiles
     m = build_detector(cfg, pretrained=False, log=lambda *_: None)
     with torch.no_grad():
@@ -242,7 +247,7 @@ def test_training_scale_from_the_shards(tmp_path):
 
 
 def test_a_checkpoint_with_a_bad_training_scale_is_refused(tmp_path):
-    cfg = DetectorConfig(size=SIZE, crop_px=100, input="rgb").to_dict()
+    cfg = mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb").to_dict()
     torch.save({"config": {**cfg, "input_m_per_px": -1.0}, "state_dict": {}}, tmp_path / "d.pt")
     with pytest.raises(BadInput, match=r"d\.pt: config input_m_per_px must be a positive number"):
-        Detector.load(tmp_path / "d.pt")
+        mpred.Detector.load(tmp_path / "d.pt")

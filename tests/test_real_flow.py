@@ -191,6 +191,7 @@ def test_evaluate_without_truth_or_manual_labels(tmp_path):
     assert m2["candidates_per_image"] == m["candidates_per_image"]
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_evaluate_with_no_test_image_says_so(tmp_path):
     from autograsp.config import EvaluateParams, ValidityParams
     from autograsp.evaluate import RATES, evaluate, predictions_figure

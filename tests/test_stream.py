@@ -11,14 +11,18 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-import torch
 
 from autograsp.augment import read_shards
 from autograsp.io.images import encode_png
 from autograsp.io.schemas import SHARD
-from autograsp.model.data import ShardDataset
-from autograsp.model.stream import ShardIndex, ShardStream, rank_pieces, stream_fingerprint
-from autograsp.model.train import data_fingerprint
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
+mdata = lazy("autograsp.model.data")
+mstream = lazy("autograsp.model.stream")
+mtrain = lazy("autograsp.model.train")
 
 SIZE = 24
 
@@ -56,7 +60,7 @@ def shards(tmp_path_factory):
 def _stream(shards, **kw):
     args = dict(batch_size=3, seed=0, bins=19, mode="rgd", shuffle_buffer=5)
     args.update(kw)
-    return ShardStream(ShardIndex.build(shards, "auto"), **args)
+    return mstream.ShardStream(mstream.ShardIndex.build(shards, "auto"), **args)
 
 
 def _as_is(b):
@@ -68,11 +72,11 @@ def _loader(ds, workers):
 
 
 def test_index_numbers_the_rows_with_rectangles_as_the_memory_dataset_does(shards):
-    index = ShardIndex.build(shards, "auto")
+    index = mstream.ShardIndex.build(shards, "auto")
     table = read_shards(shards)
-    assert index.n == 22 - 5 == len(ShardDataset(table, "auto", 19, "rgd"))
+    assert index.n == 22 - 5 == len(mdata.ShardDataset(table, "auto", 19, "rgd"))
     assert len(index.keep) == 3 + 2 + 2  # row groups of 4 rows: 10 -> 3, 7 -> 2, 5 -> 2
-    assert stream_fingerprint(index) == data_fingerprint(ShardDataset(table, "auto", 19).t, "auto_rects")
+    assert mstream.stream_fingerprint(index) == mtrain.data_fingerprint(mdata.ShardDataset(table, "auto", 19).t, "auto_rects")
 
 
 @pytest.mark.parametrize("world,workers", [(1, 0), (2, 2), (3, 1), (4, 2)])
@@ -86,6 +90,7 @@ def test_ranks_and_workers_take_every_row_once_per_epoch(shards, world, workers)
     assert max(counts) - min(counts) <= 1  # each rank's share: floor or ceil(17 / world)
 
 
+@pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_order_is_set_by_seed_and_world_not_by_the_workers(shards):
     def first(workers, seed=0, rank=1):
         it = _loader(_stream(shards, seed=seed, world=2, rank=rank), workers)
@@ -109,7 +114,7 @@ def test_a_resumed_stream_gives_the_batches_of_an_uninterrupted_one(shards):
 
 
 def test_rows_decode_to_the_memory_datasets_tensors(shards):
-    ds = ShardDataset(read_shards(shards), "auto", 19, "rgd")
+    ds = mdata.ShardDataset(read_shards(shards), "auto", 19, "rgd")
     images, tg, ids = next(iter(_stream(shards, batch_size=8)))
     for im, t, i in zip(images, tg, ids):
         ref_im, ref_t = ds[i]
@@ -118,8 +123,8 @@ def test_rows_decode_to_the_memory_datasets_tensors(shards):
 
 
 def test_shuffle_buffer_bounds_how_far_a_row_moves(shards):
-    read_order = [i for p in (rank_pieces(ShardIndex.build(shards, "auto"), 0, 1, 0, e) for e in range(3))
-                  for g, a, b in p for i in (ShardIndex.build(shards, "auto").first[g] + np.arange(a, b)).tolist()]
+    read_order = [i for p in (mstream.rank_pieces(mstream.ShardIndex.build(shards, "auto"), 0, 1, 0, e) for e in range(3))
+                  for g, a, b in p for i in (mstream.ShardIndex.build(shards, "auto").first[g] + np.arange(a, b)).tolist()]
     assert list(itertools.islice(_stream(shards, shuffle_buffer=0).order(), 51)) == read_order
     for size in (3, 8):
         out = list(itertools.islice(_stream(shards, shuffle_buffer=size).order(), 51 - size))
@@ -138,7 +143,7 @@ def test_rgd_on_shards_without_depth_names_augment_with_depth(tmp_path):
 
 def test_no_rows_with_rectangles_is_refused(shards):
     with pytest.raises(ValueError, match="manual"):
-        ShardStream(ShardIndex.build(shards, "manual"), 2, 0, 19)
+        mstream.ShardStream(mstream.ShardIndex.build(shards, "manual"), 2, 0, 19)
 
 
 @pytest.mark.slow  # three short trainings: about 30 s of CPU

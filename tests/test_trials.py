@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
-import torch
 
 from autograsp.config import TrialsParams
 from autograsp.io.camera import Camera
@@ -18,6 +17,11 @@ from autograsp.io.tables import write_table
 from autograsp.trials import (FAILURES, View, clear_pile, height_map, naive_grasp, oracle_grasp,
                               read_depth_m, run_trials, select_frames, summarise, trials_figure)
 from conftest import REPO
+
+from lazy import lazy
+
+torch = lazy("torch")
+pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
 
 # the tests' simulated recordings (conftest.small_config) are made with seed 7
 SIM_SEED = 7

@@ -18,28 +18,9 @@ from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
 from autograsp.model import tiles as T
 from autograsp.model.detector import DetectorConfig, build_detector
+from autograsp.grasp3d import grasp_3d
 
 log = logging.getLogger("autograsp.predict")
-
-
-def grasp_3d(g: np.ndarray, depth_m: np.ndarray, cam: Camera, win: int = 3) -> dict | None:
-    """3-D centre (m, camera frame: x right, y down, z forward), unit closing axis and opening (m) of a grasp
-    (x, y, theta, w, h in source pixels), from the median valid depth around its centre. None without a
-    reading."""
-    x, y, theta, w, h = g
-    H, W = depth_m.shape
-    xi, yi = int(round(x)), int(round(y))
-    patch = depth_m[max(yi - win, 0):yi + win + 1, max(xi - win, 0):xi + win + 1]
-    v = patch[patch > 0]
-    if len(v) == 0:
-        return None
-    z = float(np.median(v))
-    t = np.deg2rad(theta)
-    a = np.array([np.cos(t), np.sin(t)]) * h / 2
-    p0, p1 = cam.backproject(x - a[0], y - a[1], z), cam.backproject(x + a[0], y + a[1], z)
-    axis = p1 - p0
-    opening = float(np.linalg.norm(axis))
-    return {"center_m": cam.backproject(x, y, z).tolist(), "axis": (axis / opening).tolist(), "opening_m": opening}
 
 
 def _weights_only_reason(e: Exception) -> str:
@@ -186,11 +167,17 @@ class Detector:
         ck = read_checkpoint(path)
         cfg = _config(path, ck["config"])
         try:
-            model = build_detector(cfg, pretrained=False, log=lambda *_: None)
+            # built on the meta device: no random initialisation of weights the checkpoint replaces
+            # (ResNet-50: 1.1 s of CPU), then the checkpoint's tensors assigned in place of the empty ones
+            with torch.device("meta"):
+                model = build_detector(cfg, pretrained=False, log=lambda *_: None)
         except (TypeError, ValueError, KeyError) as e:
             raise BadInput(f"{path}: config does not describe a detector ({type(e).__name__}: {e})") from e
         try:
-            model.load_state_dict(ck["state_dict"])
+            model.load_state_dict(ck["state_dict"], assign=True)
+            left = [n for n, t in [*model.named_parameters(), *model.named_buffers()] if t.is_meta]
+            if left:
+                raise RuntimeError(f"no weights for {', '.join(left[:3])}")
         except (RuntimeError, TypeError, ValueError) as e:
             first = str(e).strip().splitlines()[:2]
             raise BadInput(f"{path}: weights do not fit the config it names ({' '.join(first)[:300]})") from e

@@ -181,7 +181,7 @@ def quat_from_matrix(Rm: np.ndarray) -> list:
 
 
 def camera_grasp_to_world(grasp: dict, T_world_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
-    """A grasp from ``model.predict.grasp_3d`` (camera frame) -> world-frame arguments of ``execute_grasp``.
+    """A grasp from ``grasp3d.grasp_3d`` (camera frame) -> world-frame arguments of ``execute_grasp``.
 
     Parameters
     ----------

@@ -10,7 +10,7 @@ is executed by the simulated parallel-jaw gripper (``sim/gripper.py``):
   axis normal to the principal direction of the high region around it, opening a fixed share of the
   stroke.
 
-A rectangle (x, y, theta, w, h in pixels) goes to 3-D with ``model.predict.grasp_3d`` (the frame's depth
+A rectangle (x, y, theta, w, h in pixels) goes to 3-D with ``grasp3d.grasp_3d`` (the frame's depth
 and intrinsics), to the world with camera.json's ``T_world_camera`` (``gripper.camera_grasp_to_world``)
 and to ``gripper.execute_grasp``. One fresh rebuild per trial, so every policy meets the same scene.
 

@@ -17,7 +17,7 @@ from autograsp.io.depthcodec import decode_depth
 from autograsp.io.images import read_depth_raw, read_rgb
 from autograsp.io.schemas import TRIAL_OUTCOMES, empty
 from autograsp.keys import frame_key, keys_of
-from autograsp.model.predict import grasp_3d
+from autograsp.grasp3d import grasp_3d
 from autograsp.sim.gripper import TrialOutcome, camera_grasp_to_world, execute_grasp
 from autograsp.sim.rebuild import (PileDynamics, RebuiltPile, instance_iou, load_frame, pile_textures,
                                    render_ids)
