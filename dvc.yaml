@@ -346,6 +346,7 @@ stages:
       - src/autograsp/model/__init__.py
       - src/autograsp/model/data.py
       - src/autograsp/model/detector.py
+      - src/autograsp/model/grconv.py
       - src/autograsp/model/onnx.py
       - src/autograsp/model/predict.py
       - src/autograsp/model/tiles.py

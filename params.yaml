@@ -146,6 +146,7 @@ augment:
   with_depth: true     # also warp the depth frames (needed for model.input: rgd)
 
 model:
+  family: frcnn        # frcnn (Faster R-CNN, Chu et al.) | grconv (pixel-wise maps, GR-ConvNet style; model/grconv.py)
   backbone: resnet18   # resnet18 | resnet50
   backbone_weights: ''  # local ImageNet weights file; empty: torchvision cache, else random init
   angle_bins: 19
@@ -167,6 +168,8 @@ model:
   roi_batch: 64
   roi_sampling: 1
   head_width: 256
+  grconv_width: 16     # grconv: channels of its first layer (GR-ConvNet: 32; 16 and 3 blocks: 13 ms a view, bench/model.py)
+  grconv_blocks: 3     # grconv: residual blocks at 1/8 of the input
 
 train:
   profile: cpu          # cpu | paper: the keys listed in profiles.<name> override model.* and train.*

@@ -44,8 +44,8 @@ def main() -> None:
     if not dist.main:
         return
     timing = summary.pop("timing")
-    write_json(path(P.TRAIN_SUMMARY), {**summary, "profile": tr.profile, "labels": tr.labels,
-                                       "backbone": cfg.backbone})
+    net = {"backbone": cfg.backbone} if cfg.family == "frcnn" else {"family": cfg.family}  # frcnn: as before
+    write_json(path(P.TRAIN_SUMMARY), {**summary, "profile": tr.profile, "labels": tr.labels, **net})
     write_json(path(P.TRAIN_TIMING), timing)
     log.info("%s; %.0f s, %.1f images/s", summary, timing["seconds"], timing["images_per_s"])
 

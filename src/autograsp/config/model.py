@@ -12,6 +12,7 @@ from autograsp.config.core import Block
 @dataclass(frozen=True)
 class ModelParams(Block):
     BLOCK = "model"
+    family: Literal["frcnn", "grconv"] = "frcnn"  # Faster R-CNN (Chu et al.) | pixel-wise (GR-ConvNet style)
     backbone: Literal["resnet18", "resnet50"] = "resnet18"
     backbone_weights: str = ""
     angle_bins: int = 19
@@ -26,6 +27,12 @@ class ModelParams(Block):
     roi_batch: int = 64
     roi_sampling: int = 1
     head_width: int = 256
+    grconv_width: int = 16            # grconv: channels of its first layer (GR-ConvNet: 32)
+    grconv_blocks: int = 3            # grconv: residual blocks at 1/8 of the input (GR-ConvNet: 5)
+
+    def validate(self) -> None:
+        if self.grconv_width < 1 or self.grconv_blocks < 0:
+            raise ValueError("grconv_width must be >= 1 and grconv_blocks >= 0")
 
 
 @dataclass(frozen=True)

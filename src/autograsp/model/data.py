@@ -1,4 +1,4 @@
-"""Training samples from augmentation shards: image tensors and Faster R-CNN targets."""
+"""Training samples from augmentation shards: image tensors and the targets of each detector family."""
 
 from __future__ import annotations
 
@@ -29,8 +29,15 @@ def image_tensor(rgb: np.ndarray, depth_raw: np.ndarray | None, mode: str) -> to
     return torch.from_numpy(np.ascontiguousarray(x.transpose(2, 0, 1), dtype=np.float32))
 
 
-def targets(rects, bins: int) -> dict:
+def targets(rects, bins: int, family: str = "frcnn", size: int | None = None) -> dict:
+    """A training target of rectangles (x, y, theta, w, h in the image's px, degrees): ``frcnn``: ``boxes`` and
+    ``labels`` (angle class + 1, :func:`autograsp.rect.to_axis_boxes`); ``grconv``: ``maps``, (5, size, size)
+    (:func:`autograsp.model.grconv.target_maps`)."""
     r = R.as_rects(rects)
+    if family == "grconv":
+        from autograsp.model.grconv import target_maps
+
+        return {"maps": torch.from_numpy(target_maps(r, size))}
     boxes, cls = R.to_axis_boxes(r, bins)
     return {"boxes": torch.as_tensor(boxes, dtype=torch.float32).reshape(-1, 4),
             "labels": torch.as_tensor(cls + 1, dtype=torch.int64)}
@@ -40,14 +47,14 @@ class ShardDataset(torch.utils.data.Dataset):
     """Rows of the augmentation shards with the chosen label set (``auto`` or ``manual``); images without a
     rectangle of that set are left out."""
 
-    def __init__(self, table, labels: str, bins: int, mode: str = "rgb"):
+    def __init__(self, table, labels: str, bins: int, mode: str = "rgb", family: str = "frcnn"):
         col = f"{labels}_rects"
         keep = table[col].apply(len) > 0
         self.t = table[keep].reset_index(drop=True)
         if mode == "rgd" and len(self.t) and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any():
             raise ValueError("model.input=rgd needs depth, and augmentation images without it were found: run "
                              "augment with augment.with_depth: true, or train with model.input: rgb")
-        self.col, self.bins, self.mode = col, bins, mode
+        self.col, self.bins, self.mode, self.family = col, bins, mode, family
 
     def __len__(self):
         return len(self.t)
@@ -57,7 +64,7 @@ class ShardDataset(torch.utils.data.Dataset):
         rgb = cv2.cvtColor(decode_png(row["rgb_png"]), cv2.COLOR_BGR2RGB)
         dep = decode_png(row["depth_png"]) if self.mode == "rgd" else None
         rects = np.array([list(r) for r in row[self.col]], dtype=np.float64)
-        return image_tensor(rgb, dep, self.mode), targets(rects, self.bins)
+        return image_tensor(rgb, dep, self.mode), targets(rects, self.bins, self.family, rgb.shape[0])
 
 
 def collate(batch):

@@ -29,6 +29,7 @@ BACKBONES = {
 
 
 _M, _A = ModelParams(), AugmentParams()
+GRCONV_KEYS = ("family", "grconv_width", "grconv_blocks")  # absent from a Faster R-CNN checkpoint's config
 
 
 @dataclass
@@ -43,6 +44,7 @@ class DetectorConfig:
     frame at the trained metric scale; None (older checkpoints, RGB-only data) falls back to ``crop_px``.
     """
 
+    family: str = _M.family  # frcnn | grconv (autograsp.model.grconv)
     backbone: str = _M.backbone
     backbone_weights: str = _M.backbone_weights
     angle_bins: int = _M.angle_bins
@@ -61,9 +63,17 @@ class DetectorConfig:
     head_width: int = _M.head_width
     depth_scale_m: float = 0.001
     input_m_per_px: float | None = None  # metres per input pixel at the training scenes' depth; None: unknown
+    grconv_width: int = _M.grconv_width
+    grconv_blocks: int = _M.grconv_blocks
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The checkpoint's ``config``. A Faster R-CNN config leaves out the keys of the pixel-wise family (and
+        ``family``): its checkpoints are those written before the family existed, byte for byte."""
+        d = asdict(self)
+        if self.family == "frcnn":
+            for k in GRCONV_KEYS:
+                d.pop(k)
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "DetectorConfig":
@@ -135,8 +145,10 @@ class C4Backbone(nn.Sequential):
         self.out_channels = out_channels
 
 
-def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> FasterRCNN:
-    """The grasp detector: torchvision Faster R-CNN on a ResNet C4 backbone, one class per angle bin.
+def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> nn.Module:
+    """The grasp detector: torchvision Faster R-CNN on a ResNet C4 backbone, one class per angle bin; or, with
+    ``cfg.family == "grconv"``, the pixel-wise network of :mod:`autograsp.model.grconv` (what follows is
+    the Faster R-CNN's; the other's inputs, targets and outputs are in its docstring).
 
     Parameters
     ----------
@@ -159,6 +171,14 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> F
         (K,) int64 = angle class + 1 in ``1..angle_bins``; outputs also ``scores`` (K,) float32. Decode
         with :func:`autograsp.rect.from_axis_boxes` (labels - 1).
     """
+    if cfg.family == "grconv":
+        from autograsp.model.grconv import build_grconv
+
+        if pretrained:
+            log("model.family grconv: no ImageNet weights for its layers; random initialisation")
+        return build_grconv(cfg.grconv_width, cfg.grconv_blocks, cfg.input == "rgd")
+    if cfg.family != "frcnn":
+        raise ValueError(f"model.family {cfg.family!r}: unknown (frcnn | grconv)")
     ctor, _, channels = BACKBONES[cfg.backbone]
     resnet = ctor(weights=None, norm_layer=_norm_layer(cfg.norm))
     if pretrained:

@@ -87,6 +87,8 @@ def export_onnx(det, out_path, opset: int = OPSET) -> Path:
     model = det.model
     if not isinstance(model, nn.Module):
         raise BadInput(f"{det.source}: already an ONNX detector; export the torch checkpoint")
+    if det.cfg.family == "grconv":
+        return _export_maps(det, out_path, opset)
     keep = model.roi_heads.score_thresh
     model.roi_heads.score_thresh = 0.0
     with atomic_path(out_path) as tmp:
@@ -105,6 +107,47 @@ def export_onnx(det, out_path, opset: int = OPSET) -> Path:
         m.metadata_props.add(key=META_KEY, value=json.dumps(cfg, sort_keys=True))
         onnx.save(m, str(tmp))
     return out_path
+
+
+def _export_maps(det, out_path: Path, opset: int) -> Path:
+    """:func:`export_onnx` of the pixel-wise family: the eval-mode network, image -> maps."""
+    import onnx
+
+    model = det.model.eval().cpu()
+    with atomic_path(out_path) as tmp:
+        try:
+            x = torch.rand(1, 3, det.cfg.size, det.cfg.size, generator=torch.Generator().manual_seed(0))
+            with warnings.catch_warnings(), torch.no_grad():
+                warnings.simplefilter("ignore")
+                torch.onnx.export(model, (x,), str(tmp), opset_version=opset, dynamo=False, input_names=["image"],
+                                  output_names=["maps"], do_constant_folding=True)
+        finally:
+            model.to(det.device)
+        m = onnx.load(str(tmp))
+        m.metadata_props.add(key=META_KEY, value=json.dumps(det.cfg.to_dict(), sort_keys=True))
+        onnx.save(m, str(tmp))
+    return out_path
+
+
+class OrtMaps:
+    """An ONNX Runtime session that answers like :class:`autograsp.model.grconv.GRConv` in eval mode:
+    ``net([x])`` -> (1, 5, size, size) maps (a torch tensor), one (3, size, size) image."""
+
+    def __init__(self, session, size: int, source: str):
+        self.session, self.size, self.source = session, size, source
+
+    def eval(self):
+        return self
+
+    def to(self, device):
+        return self
+
+    def __call__(self, images):
+        if len(images) != 1 or tuple(images[0].shape[1:]) != (self.size, self.size):
+            raise ValueError(f"{self.source}: the ONNX detector takes one (3, {self.size}, {self.size}) image, "
+                             f"got {[tuple(i.shape) for i in images]}")
+        x = images[0].detach().cpu().numpy()[None].astype(np.float32)
+        return torch.from_numpy(self.session.run(None, {"image": x})[0])
 
 
 class OrtNet:
@@ -131,7 +174,7 @@ class OrtNet:
                  "scores": torch.from_numpy(scores[keep])}]
 
 
-def load_onnx(path, threads: int | None = None) -> tuple[OrtNet, dict]:
+def load_onnx(path, threads: int | None = None) -> tuple[OrtNet | OrtMaps, dict]:
     """Open an ONNX file of :func:`export_onnx`: (the network, its config dict).
 
     ``threads``: ONNX Runtime intra-op threads (default torch's ``get_num_threads()``, as the torch model
@@ -155,5 +198,7 @@ def load_onnx(path, threads: int | None = None) -> tuple[OrtNet, dict]:
         raise BadInput(f"{path}: an ONNX model without autograsp's detector config (metadata {META_KEY}): "
                        "write it with `autograsp export model --format onnx`")
     conf = json.loads(meta[META_KEY])
+    if conf.get("family") == "grconv":
+        return OrtMaps(sess, int(conf["size"]), str(path)), conf
     thresh = float(conf.pop("box_score_thresh", 0.01))
     return OrtNet(sess, int(conf["size"]), thresh, str(path)), conf

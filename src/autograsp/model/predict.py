@@ -187,6 +187,10 @@ class Detector:
     def predict_resized(self, rgb: np.ndarray, depth_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Raw detections on a size x size image: (rects (N, 5) in its pixels, scores, angle classes)."""
         x = image_tensor(rgb, depth_raw, self.cfg.input).to(self.device)
+        if self.cfg.family == "grconv":  # the pixel-wise family: maps -> candidates at the quality maxima
+            from autograsp.model.grconv import decode_maps
+
+            return decode_maps(self.model([x])[0].cpu().numpy(), self.cfg.angle_bins)
         out = self.model([x])[0]
         boxes = out["boxes"].cpu().numpy()
         cls = out["labels"].cpu().numpy() - 1

@@ -159,8 +159,9 @@ class ShardStream(torch.utils.data.IterableDataset):
 
     def __init__(self, index: ShardIndex, batch_size: int, seed: int, bins: int, mode: str = "rgb",
                  shuffle_buffer: int = 1000, world: int = 1, rank: int = 0, epochs: int | None = None,
-                 start_batch: int = 0):
+                 start_batch: int = 0, family: str = "frcnn"):
         super().__init__()
+        self.family = family
         if index.n == 0:
             raise ValueError(f"no training image has {index.label_col.removesuffix('_rects')} rectangles")
         if batch_size < 1 or shuffle_buffer < 0 or not 0 <= rank < world:
@@ -240,7 +241,7 @@ class ShardStream(torch.utils.data.IterableDataset):
             dep = decode_png(dep_png)
         rgb = cv2.cvtColor(decode_png(rgb_png), cv2.COLOR_BGR2RGB)
         rects = np.array([list(r) for r in rest[0]], dtype=np.float64)
-        return image_tensor(rgb, dep, self.mode), targets(rects, self.bins)
+        return image_tensor(rgb, dep, self.mode), targets(rects, self.bins, self.family, rgb.shape[0])
 
     def __iter__(self):
         info = torch.utils.data.get_worker_info()

@@ -116,7 +116,7 @@ def _memory_data(table, labels: str, cfg: DetectorConfig, iterations: int, batch
     permutations (B = ``batch_size``, the global batch), rank ``r`` the ``r``-th ``B / world`` of them."""
     if not isinstance(table, pd.DataFrame):
         table = read_shards(table)
-    ds = ShardDataset(table, labels, cfg.angle_bins, cfg.input)
+    ds = ShardDataset(table, labels, cfg.angle_bins, cfg.input, cfg.family)
     if len(ds) == 0:
         raise ValueError(f"no training image has {labels} rectangles")
     rng = np.random.default_rng([seed, 12345])
@@ -144,7 +144,7 @@ def _stream_data(folder, labels: str, cfg: DetectorConfig, batch_size: int, seed
 
     def loader(start: int):
         ds = ShardStream(index, batch_size // d.world, seed, cfg.angle_bins, cfg.input, shuffle_buffer, d.world,
-                         d.rank, start_batch=start)
+                         d.rank, start_batch=start, family=cfg.family)
         return torch.utils.data.DataLoader(ds, batch_size=None, collate_fn=_as_is, num_workers=workers,
                                            generator=torch.Generator(), pin_memory=pin)
 
@@ -300,7 +300,7 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
         live = Live(str(live_dir), resume=start > 0, report=None, save_dvc_exp=False, dvcyaml=None)
     net.train()
     t0, seen = time.perf_counter(), 0
-    bar = tqdm(range(start, iterations), desc=f"train ({labels}, {cfg.backbone}, {dev.type})", unit="step",
+    bar = tqdm(range(start, iterations), desc=f"train ({labels}, {cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})", unit="step",
                disable=not progress or None, initial=start, total=iterations)
     batches = iter(src.loader(start))
     for step in bar:
