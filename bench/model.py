@@ -1,9 +1,10 @@
-"""Detector speed per backbone and runtime (torch; onnxruntime on the CPU, the file of
+"""Detector speed per network family, backbone and runtime (torch; onnxruntime on the CPU, the file of
 ``autograsp export model``): training images per second, parameters, and inference
 milliseconds per image, for one network view (size x size) and for a whole 640x480 frame.
 
-Rows: each backbone with the params' RoI settings, and ResNet-18 with heavier RoI settings (RoI batch 128,
-RoIAlign sampling 2, 600/300 proposals) to show what those settings cost on a CPU.
+Rows: Faster R-CNN on each backbone with the params' RoI settings, ResNet-18 with heavier RoI settings (RoI
+batch 128, RoIAlign sampling 2, 600/300 proposals) to show what those settings cost on a CPU, and the pixel-wise
+family (``model.family: grconv``) at the params' width and blocks and at GR-ConvNet's own (32 channels, 5 blocks).
 
 Synthetic images with a few rectangles each and a synthetic depth (the numbers do not depend on content),
 the params' model (RG-D input by default), head and proposal settings, torch threads as train.threads.
@@ -79,14 +80,16 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
     frame = (rng.random((FRAME_H, FRAME_W, 3)) * 255).astype(np.uint8)
     frame_d = synthetic_depth(rng, FRAME_H, FRAME_W) * 0.001
     logging.getLogger("autograsp.predict").setLevel(logging.ERROR)  # random-init: no grasp, every call
-    print(f"{'backbone':>9} {'RoI settings':>22} {'params M':>8} {'batch':>5} {'train img/s':>12} {'runtime':>11} "
+    print(f"{'network':>9} {'settings':>22} {'params M':>8} {'batch':>5} {'train img/s':>12} {'runtime':>11} "
           f"{'view ms':>8} {'centre ms':>9} {'frame ms':>9} {'views':>5}  (device {dev}, "
           f"{torch.get_num_threads()} threads, input {p.model.input}, view {size}x{size}, frame {FRAME_W}x{FRAME_H})")
     rows = [(bb, "params.yaml", {}) for bb in backbones] + [(backbones[0], "128/sampling 2/600-300", HEAVY_ROI)]
+    rows += [("grconv", f"width {w}, {b} blocks", dict(family="grconv", grconv_width=w, grconv_blocks=b))
+             for w, b in ((p.model.grconv_width, p.model.grconv_blocks), (32, 5))]
     for bb, label, extra in rows:
         batch = p.train.batch_size
         cfg = DetectorConfig.from_dict({**DetectorConfig.from_params(p.model, p.augment, 0.001).to_dict(),
-                                        "backbone": bb, **extra})
+                                        **({} if bb == "grconv" else {"backbone": bb}), **extra})
         with tempfile.TemporaryDirectory() as tmp:
             s = train(table(batch * steps, size), cfg, "auto", steps + 2, batch, 1e-4, 0, schedule="constant",
                       warmup_steps=0, device=dev,

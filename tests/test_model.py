@@ -113,6 +113,7 @@ def test_grasp_3d_on_a_plane_with_known_intrinsics():
     assert np.allclose(np.abs(g["axis"]), [0, 1, 0], atol=1e-9)
     depth[:] = 0
     assert grasp_3d(np.array([319.5, 239.5, 0.0, 10.0, 30.0]), depth, cam) is None
+    assert grasp_3d(np.array([419.5, 239.5, 0.0, 10.0, 0.0]), np.full((480, 640), 0.8), cam) is None  # h = 0
 
 
 def test_no_download_random_init_message():

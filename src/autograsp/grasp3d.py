@@ -11,7 +11,7 @@ from autograsp.io.camera import Camera
 def grasp_3d(g: np.ndarray, depth_m: np.ndarray, cam: Camera, win: int = 3) -> dict | None:
     """3-D centre (m, camera frame: x right, y down, z forward), unit closing axis and opening (m) of a grasp
     (x, y, theta, w, h in source pixels), from the median valid depth around its centre. None without a
-    reading."""
+    reading or with a zero opening (h = 0)."""
     x, y, theta, w, h = g
     H, W = depth_m.shape
     xi, yi = int(round(x)), int(round(y))
@@ -25,4 +25,6 @@ def grasp_3d(g: np.ndarray, depth_m: np.ndarray, cam: Camera, win: int = 3) -> d
     p0, p1 = cam.backproject(x - a[0], y - a[1], z), cam.backproject(x + a[0], y + a[1], z)
     axis = p1 - p0
     opening = float(np.linalg.norm(axis))
+    if not opening > 0:  # a zero opening has no closing axis (a pixel-wise detector may predict h = 0)
+        return None
     return {"center_m": cam.backproject(x, y, z).tolist(), "axis": (axis / opening).tolist(), "opening_m": opening}
