@@ -54,7 +54,8 @@ def read(name: str, refs: dict, rel: str = "reports/metrics.json"):
 
 def row(name: str, refs: dict) -> dict:
     m, p = read(name, refs), read(name, refs, "params.yaml")
-    lo, hi = m.get("valid_rate_ci", [np.nan, np.nan])
+    m = {k: np.nan if v is None else v for k, v in m.items()}  # null: no candidate above the threshold
+    lo, hi = m["valid_rate_ci"] if isinstance(m.get("valid_rate_ci"), list) else (np.nan, np.nan)
     return dict(name=name, labels=m.get("label_source", p["train"]["labels"]), seed=p["train"].get("seed", 0),
                 ablate=p["grasps"].get("ablate", "none"), pile=p["sim"].get("pile", "scatter"),
                 input=p["model"].get("input", "rgb"),
