@@ -129,9 +129,8 @@ def _export_maps(det, out_path: Path, opset: int) -> Path:
     return out_path
 
 
-class OrtMaps:
-    """An ONNX Runtime session that answers like :class:`autograsp.model.grconv.GRConv` in eval mode:
-    ``net([x])`` -> (1, 5, size, size) maps (a torch tensor), one (3, size, size) image."""
+class _OrtSession:
+    """An ONNX Runtime session in the place of a torch network: one (3, size, size) image per call."""
 
     def __init__(self, session, size: int, source: str):
         self.session, self.size, self.source = session, size, source
@@ -142,33 +141,32 @@ class OrtMaps:
     def to(self, device):
         return self
 
-    def __call__(self, images):
+    def _run(self, images) -> list[np.ndarray]:
         if len(images) != 1 or tuple(images[0].shape[1:]) != (self.size, self.size):
             raise ValueError(f"{self.source}: the ONNX detector takes one (3, {self.size}, {self.size}) image, "
                              f"got {[tuple(i.shape) for i in images]}")
         x = images[0].detach().cpu().numpy()[None].astype(np.float32)
-        return torch.from_numpy(self.session.run(None, {"image": x})[0])
+        return self.session.run(None, {"image": x})
 
 
-class OrtNet:
-    """An ONNX Runtime session that answers like the torchvision detector in eval mode:
-    ``net([x])`` -> ``[{"boxes", "labels", "scores"}]`` (torch tensors), one (3, size, size) image."""
+class OrtMaps(_OrtSession):
+    """Answers like :class:`autograsp.model.grconv.GRConv` in eval mode: ``net([x])`` -> (1, 5, size, size) maps
+    (a torch tensor)."""
+
+    def __call__(self, images):
+        return torch.from_numpy(self._run(images)[0])
+
+
+class OrtNet(_OrtSession):
+    """Answers like the torchvision detector in eval mode: ``net([x])`` -> ``[{"boxes", "labels", "scores"}]``
+    (torch tensors)."""
 
     def __init__(self, session, size: int, score_thresh: float, source: str):
-        self.session, self.size, self.score_thresh, self.source = session, size, score_thresh, source
-
-    def eval(self):
-        return self
-
-    def to(self, device):
-        return self
+        super().__init__(session, size, source)
+        self.score_thresh = score_thresh
 
     def __call__(self, images):
-        if len(images) != 1 or tuple(images[0].shape[1:]) != (self.size, self.size):
-            raise ValueError(f"{self.source}: the ONNX detector takes one (3, {self.size}, {self.size}) image, "
-                             f"got {[tuple(i.shape) for i in images]}")
-        x = images[0].detach().cpu().numpy()[None].astype(np.float32)
-        boxes, labels, scores = self.session.run(None, {"image": x})
+        boxes, labels, scores = self._run(images)
         keep = scores > self.score_thresh  # torchvision's RoI score threshold (kept out of the graph)
         return [{"boxes": torch.from_numpy(boxes[keep]), "labels": torch.from_numpy(labels[keep]),
                  "scores": torch.from_numpy(scores[keep])}]
