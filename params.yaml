@@ -168,8 +168,8 @@ model:
   roi_batch: 64
   roi_sampling: 1
   head_width: 256
-  grconv_width: 16     # grconv: channels of its first layer (GR-ConvNet: 32; 16 and 3 blocks: 13 ms a view, bench/model.py)
-  grconv_blocks: 3     # grconv: residual blocks at 1/8 of the input
+  grconv_width: 16     # grconv: channels of its first layer (GR-ConvNet: 32; bench/model.py)
+  grconv_blocks: 5     # grconv: residual blocks at 1/8 of the input (3: 77.2 %, 5: 83.8 % valid at seed 0, docs/results.md)
 
 train:
   profile: cpu          # cpu | paper: the keys listed in profiles.<name> override model.* and train.*

@@ -28,7 +28,7 @@ class ModelParams(Block):
     roi_sampling: int = 1
     head_width: int = 256
     grconv_width: int = 16            # grconv: channels of its first layer (GR-ConvNet: 32)
-    grconv_blocks: int = 3            # grconv: residual blocks at 1/8 of the input (GR-ConvNet: 5)
+    grconv_blocks: int = 5            # grconv: residual blocks at 1/8 of the input (GR-ConvNet: 5)
 
     def validate(self) -> None:
         if self.grconv_width < 1 or self.grconv_blocks < 0:

@@ -9,8 +9,9 @@ local maxima of the smoothed quality map.
 
 Changed here, by measurement (``bench/model.py``, 2 threads): GR-ConvNet's 9x9 full-resolution stem and last
 layer and its 32 channels (1.9 M parameters) take 310 ms per 227 px view on this CPU; a 5x5 stride-2 stem, a 3x3
-last layer at half resolution with the maps upsampled bilinearly, ``model.grconv_width`` 16 and
-``model.grconv_blocks`` 3 (0.31 M parameters) take 13 ms through ONNX Runtime. A fifth map for the jaw extent
+last layer at half resolution with the maps upsampled bilinearly and ``model.grconv_width`` 16 take 13 ms
+through ONNX Runtime with 3 residual blocks (0.31 M parameters) and 15.5 ms with GR-ConvNet's 5 (0.46 M, the
+default: 83.8 % valid against 77.2 % with 3 at seed 0, docs/results.md). A fifth map for the jaw extent
 ``w`` (our labels carry it, converted from metres at each grasp's depth) beside the opening ``h``. The quality
 map is learnt as a probability (binary cross-entropy) and the other maps only where a grasp is drawn
 (GR-ConvNet regresses zeros everywhere else with smooth L1). The input is the shards' 227 px RG-D (or RGB).
@@ -67,7 +68,7 @@ class GRConv(nn.Module):
     the maps upsampled bilinearly to the input. The input is padded to a multiple of 8 and the maps cropped back.
     """
 
-    def __init__(self, in_ch: int = 3, width: int = 16, blocks: int = 3, mean=(0.485, 0.456, 0.5),
+    def __init__(self, in_ch: int = 3, width: int = 16, blocks: int = 5, mean=(0.485, 0.456, 0.5),
                  std=(0.229, 0.224, 0.25)):
         super().__init__()
         w = width
