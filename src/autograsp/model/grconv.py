@@ -151,14 +151,19 @@ def decode_maps(maps: np.ndarray, bins: int, max_candidates: int = 100,
     half the angle of (cos 2θ, sin 2θ) there, h and w the opening and jaw maps times :data:`SCALE_PX`. The angle
     class (:func:`autograsp.rect.angle_class`) is reported as the Faster R-CNN family's.
     """
-    from skimage.feature import peak_local_max
-
     q = cv2.GaussianBlur(maps[0].astype(np.float32), (0, 0), QUALITY_SIGMA)
-    peaks = peak_local_max(q, min_distance=PEAK_DISTANCE, threshold_abs=min_quality, num_peaks=max_candidates,
-                           exclude_border=False)
-    if len(peaks) == 0:
+    # a local maximum: the largest value of its (2 d + 1)^2 window (a max filter by dilation). A ramp far below
+    # float32's resolution, earlier pixels higher, breaks exact ties, so a plateau gives one maximum and two
+    # maxima are always more than d px apart (what skimage's peak_local_max does, at a tenth of its cost here)
+    H, W = q.shape
+    ramp = q.astype(np.float64) - np.arange(H * W, dtype=np.float64).reshape(H, W) * (1e-9 / (H * W))
+    k = 2 * PEAK_DISTANCE + 1
+    top = cv2.dilate(ramp, np.ones((k, k), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=-1.0)
+    yy, xx = np.nonzero((ramp >= top) & (q >= min_quality))
+    order = np.lexsort((xx, yy, -q[yy, xx]))[:max_candidates]  # best first; ties in raster order
+    if len(order) == 0:
         return np.zeros((0, 5)), np.zeros(0, np.float32), np.zeros(0, np.int64)
-    yy, xx = peaks[:, 0], peaks[:, 1]
+    yy, xx = yy[order], xx[order]
     theta = R.wrap_angle(np.rad2deg(0.5 * np.arctan2(maps[2, yy, xx], maps[1, yy, xx])))
     h = np.clip(maps[3, yy, xx], 0, None) * SCALE_PX
     w = np.clip(maps[4, yy, xx], 0, None) * SCALE_PX
