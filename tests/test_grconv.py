@@ -57,7 +57,7 @@ def test_decoding_the_targets_gives_the_rectangles_back(theta):
 @pytest.mark.parametrize("size", [96, 227])
 def test_network_maps_have_the_input_size_and_losses_are_finite(size):
     torch.manual_seed(0)
-    net = G.build_grconv(8, 1, rgd=True)
+    net = G.build_grconv(8, 1, *mdet.input_norm("rgd"))
     net.eval()
     with torch.no_grad():
         out = net([torch.rand(3, size, size)])

@@ -145,6 +145,14 @@ class C4Backbone(nn.Sequential):
         self.out_channels = out_channels
 
 
+def input_norm(mode: str) -> tuple[list, list]:
+    """The per-channel mean and std both families normalise their input with: ImageNet's for ``rgb``; for
+    ``rgd`` the third channel (depth min-max normalised to [0, 1]) centred on 0.5 with std 0.25."""
+    if mode == "rgd":
+        return [0.485, 0.456, 0.5], [0.229, 0.224, 0.25]
+    return [0.485, 0.456, 0.406], [0.229, 0.224, 0.225]
+
+
 def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> nn.Module:
     """The grasp detector: torchvision Faster R-CNN on a ResNet C4 backbone, one class per angle bin; or, with
     ``cfg.family == "grconv"``, the pixel-wise network of :mod:`autograsp.model.grconv` (what follows is
@@ -176,7 +184,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
 
         if pretrained:
             log("model.family grconv: no ImageNet weights for its layers; random initialisation")
-        return build_grconv(cfg.grconv_width, cfg.grconv_blocks, cfg.input == "rgd")
+        return build_grconv(cfg.grconv_width, cfg.grconv_blocks, *input_norm(cfg.input))
     if cfg.family != "frcnn":
         raise ValueError(f"model.family {cfg.family!r}: unknown (frcnn | grconv)")
     ctor, _, channels = BACKBONES[cfg.backbone]
@@ -193,10 +201,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
     roi = MultiScaleRoIAlign(featmap_names=["0"], output_size=7, sampling_ratio=cfg.roi_sampling)
     head = TwoMLPHead(channels * 7 * 7, cfg.head_width)
     predictor = FastRCNNPredictor(cfg.head_width, cfg.angle_bins + 1)
-    if cfg.input == "rgd":
-        mean, std = [0.485, 0.456, 0.5], [0.229, 0.224, 0.25]
-    else:
-        mean, std = [0.485, 0.456, 0.406], [0.229, 0.224, 0.225]
+    mean, std = input_norm(cfg.input)
     return FasterRCNN(
         backbone, num_classes=None, min_size=cfg.size, max_size=cfg.size, image_mean=mean, image_std=std,
         rpn_anchor_generator=anchors, rpn_pre_nms_top_n_train=cfg.rpn_pre_nms_train,

@@ -106,9 +106,9 @@ class GRConv(nn.Module):
         return losses
 
 
-def build_grconv(width: int, blocks: int, rgd: bool) -> GRConv:
-    """The network for ``model.input`` (rgd: the blue channel replaced by depth, with its mean and std)."""
-    mean, std = ((0.485, 0.456, 0.5), (0.229, 0.224, 0.25)) if rgd else ((0.485, 0.456, 0.406), (0.229, 0.224, 0.225))
+def build_grconv(width: int, blocks: int, mean, std) -> GRConv:
+    """The network on a 3-channel input normalised with ``mean`` and ``std``
+    (:func:`autograsp.model.detector.input_norm` of ``model.input``)."""
     return GRConv(3, width, blocks, mean=mean, std=std)
 
 
