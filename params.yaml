@@ -95,7 +95,10 @@ refine:
   open_px: 5           # elliptical kernel sizes (px) of the binary opening and closing: per-pixel speckle
   close_px: 7
   sigma: 1.0           # Gaussian after the morphology, px (the seed: 1)
-  large_component_cm2: 36.0  # another component of at least this area (cm^2 at its depth) is a second object
+  large_component_cm2: 36.0  # another component of at least this area (cm^2 at its depth) is a second object ...
+  settle_depth_ratio: 0.4    # ... unless its median depth change is below this x the kept one's and its median
+  settle_rgb_ratio: 0.5      #   colour change below this x the kept one's: a neighbour that settled (still there,
+                             #   a little lower), not a second removal (label/pair.py settled_components); 0: off
 
 motion:                # camera motion between the frames of a pair, by registration of what did not change
   correct: false       # warp the second frame onto the first and label the pair anyway (masks stage) ...
@@ -113,6 +116,8 @@ grasps:
   propagate_margin_m: 0.013   # guard band around its mask that must stay unchanged too, m at its depth (8 px here)
   propagate_noise_px: 4    # opening (px) dropping sensor noise from each pair's depth change (diff threshold)
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
+  border: fill         # a chord that runs off the frame measures only the visible part of the object:
+                       #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)
   ablate: none         # none | axis | opening | centres | qa: swap that part of the auto labels for the truth (simulation only)
 
 qa:                   # each threshold: its name, its unit, why
@@ -152,7 +157,9 @@ model:
   angle_bins: 19
   input: rgd           # rgd (the seed's: blue replaced by depth) | rgb
   norm: batch          # batch | group: the backbone's normalisation (GroupNorm: batch-size independent, random init only)
-  anchor_sizes:
+  anchors: fitted      # fitted: sizes and ratios = percentiles 10/50/90 of the training boxes' sqrt(w h) and w / h
+                       #   (model/anchors.py; logged by train, kept in the checkpoint) | fixed: the two lists below
+  anchor_sizes:        # fixed: Chu et al.'s
   - 8
   - 16
   - 24

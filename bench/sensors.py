@@ -6,9 +6,15 @@ fault rates change) with the pipeline's labelling chain (label/chain.py: masks, 
 and print one table row: pairs, mask IoU median / 10th percentile, QA fault recall,
 false rejects of clean pairs, label valid rate; then, per QA rule, what it catches that no other rule does
 (on faulty pairs) and which clean pairs it alone rejects. Last line:
-``worst recall=<r> worst false_rejects=<f> worst iou_median=<m>``.
+``worst recall=<r> worst false_rejects=<f> worst iou_median=<m> worst label_valid=<v>``.
 
-Usage: python bench/sensors.py [piles per profile, default 6] [fault rate, default 0.10]
+The test split (``test`` as the third argument) is seen from ``sim.test_eye`` (oblique, farther: more logs
+cut by the image border), with no faults, as the default data's test split; its fault recall is n/a.
+Arguments ``block.key=value`` override params.yaml as ``dvc exp run -S`` does (values read as YAML), e.g.
+``sim.pile=heap`` or ``grasps.border=keep``.
+
+Usage: python bench/sensors.py [piles per profile, default 6] [fault rate, default 0.10] [split: train | test]
+                               [block.key=value ...]
 """
 
 from __future__ import annotations
@@ -20,7 +26,9 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-from autograsp.config import FaultParams, load_params
+import yaml
+
+from autograsp.config import FaultParams, Params, ParamsError
 from autograsp.io.recording import scan_recordings
 from autograsp.label.chain import label_recording
 from autograsp.label_quality import labels_metrics
@@ -33,15 +41,16 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _sim(args):
-    raw, cfg, name = args
-    simulate_sequence(Path(raw) / "train" / name, cfg, "train", name, faults=True)
+    raw, cfg, name, split = args
+    simulate_sequence(Path(raw) / split / name, cfg, split, name, faults=split == "train")
 
 
-def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path) -> tuple[dict, Counter, Counter]:
+def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path, split: str = "train"
+                ) -> tuple[dict, Counter, Counter]:
     sim = p.sim.replace(sensor=sensor, faults=FaultParams(rate, rate, rate))
-    cfg = config_from_params(sim, p.seed + 1000, "train")
+    cfg = config_from_params(sim, p.seed + 1000, split)
     raw = tmp / sensor
-    jobs = [(str(raw), cfg, f"s{i:02d}") for i in range(piles)]
+    jobs = [(str(raw), cfg, f"s{i:02d}", split) for i in range(piles)]
     with ProcessPoolExecutor(p.workers) as ex:
         list(ex.map(_sim, jobs))
     res = scan_recordings(raw, root=raw)
@@ -62,36 +71,62 @@ def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path) -> tuple[dic
     return m, unique_catch, unique_false
 
 
-def main(piles: int = 6, rate: float = 0.10) -> None:
-    p = load_params(ROOT / "params.yaml")
-    print(f"{piles} piles per profile, faults at {rate:.2f} per kind, diff.method={p.diff.method} k={p.diff.k}, "
-          f"qa.objects={p.qa.objects}")
+def _f(v, fmt: str) -> str:
+    return "n/a" if v is None else format(v, fmt)
+
+
+def load_with(overrides) -> Params:
+    """params.yaml with ``block.key=value`` overrides (YAML values), checked like params.yaml itself."""
+    d = yaml.safe_load((ROOT / "params.yaml").read_text())
+    for item in overrides:
+        key, sep, val = item.partition("=")
+        *path, last = key.split(".")
+        node = d
+        for k in path:
+            node = node.get(k) if isinstance(node, dict) else None
+        if not sep or not isinstance(node, dict) or last not in node:
+            raise ParamsError(f"{item!r}: not an existing params key written key.path=value")
+        node[last] = yaml.safe_load(val)
+    return Params.from_dict(d)
+
+
+def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=()) -> None:
+    p = load_with(overrides)
+    print(f"{piles} {split} piles per profile, faults at {rate if split == 'train' else 0:.2f} per kind, "
+          f"diff.method={p.diff.method} k={p.diff.k}, qa.objects={p.qa.objects}, sim.pile={p.sim.pile}, "
+          f"grasps.border={p.grasps.border}; overrides: {' '.join(overrides) or 'none'}")
     head = (f"| {'sensor':<11} | pairs | faults | mask IoU median / p10 | QA fault recall | false rejects "
             f"| label valid rate | s |")
     print(head)
     print("|---|---|---|---|---|---|---|---|")
-    worst = dict(recall=1.0, false=0.0, iou=1.0)
+    worst = dict(recall=1.0, false=0.0, iou=1.0, valid=1.0)
     catches, falses = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         for sensor in PROFILES:
             t = time.perf_counter()
-            m, uc, uf = run_profile(p, sensor, piles, rate, Path(tmp))
+            m, uc, uf = run_profile(p, sensor, piles, rate, Path(tmp), split)
             catches[sensor], falses[sensor] = uc, uf
+            fs = m["label_fail_share"]
             print(f"| {sensor:<11} | {m['pairs']} | {m['qa_faults']} | {m['mask_iou_median']:.3f} / "
-                  f"{m['mask_iou_p10']:.3f} | {m['qa_fault_recall']:.2f} | {m['qa_false_reject_rate']:.3f} "
+                  f"{m['mask_iou_p10']:.3f} | {_f(m['qa_fault_recall'], '.2f')} | {m['qa_false_reject_rate']:.3f} "
                   f"({round(m['qa_false_reject_rate'] * m['qa_clean_pairs'])} of {m['qa_clean_pairs']}) | "
-                  f"{m['label_valid_rate']:.3f} | {time.perf_counter() - t:.0f} |", flush=True)
-            worst["recall"] = min(worst["recall"], m["qa_fault_recall"])
+                  f"{m['label_valid_rate']:.3f} (too small {fs.get('too_small', 0):.3f}) | "
+                  f"{time.perf_counter() - t:.0f} |", flush=True)
+            if m["qa_fault_recall"] is not None:
+                worst["recall"] = min(worst["recall"], m["qa_fault_recall"])
             worst["false"] = max(worst["false"], m["qa_false_reject_rate"])
             worst["iou"] = min(worst["iou"], m["mask_iou_median"])
+            worst["valid"] = min(worst["valid"], m["label_valid_rate"])
     print()
     print("QA rule: faulty pairs only it rejects / clean pairs only it rejects, per sensor")
     for rule in REASONS:
         cells = " ".join(f"{s}={catches[s][rule]}/{falses[s][rule]}" for s in PROFILES)
         print(f"  {rule:<17} {cells}")
     print(f"worst recall={worst['recall']:.3f} worst false_rejects={worst['false']:.3f} "
-          f"worst iou_median={worst['iou']:.3f}")
+          f"worst iou_median={worst['iou']:.3f} worst label_valid={worst['valid']:.3f}")
 
 
 if __name__ == "__main__":
-    main(*(int(a) if i == 0 else float(a) for i, a in enumerate(sys.argv[1:])))
+    pos = [a for a in sys.argv[1:] if "=" not in a]
+    main(*([int(pos[0])] if pos else []), *([float(pos[1])] if len(pos) > 1 else []), *pos[2:3],
+         overrides=[a for a in sys.argv[1:] if "=" in a])

@@ -14,6 +14,7 @@ from _common import logger, params, path
 from autograsp import paths as P
 from autograsp.io import schemas
 from autograsp.io.tables import read_table, write_json
+from autograsp.model.anchors import with_fitted_anchors
 from autograsp.model.detector import DetectorConfig
 from autograsp.model.distributed import from_env
 from autograsp.model.tiles import training_input_m_per_px_of_shards
@@ -36,6 +37,7 @@ def main() -> None:
         sys.exit(f"train: model.input rgd needs one depth scale, the train recordings have {scales}")
     cfg = DetectorConfig.from_params(model_p, p.augment, scales[0] if scales else 0.001,  # + metres per pixel:
                                      training_input_m_per_px_of_shards(path(P.AUGMENTED) / "train", frames))
+    cfg = with_fitted_anchors(cfg, path(P.AUGMENTED) / "train", tr.labels, log=log.info)
     summary = train(path(P.AUGMENTED) / "train", cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed + tr.seed, schedule=tr.schedule,
                     warmup_steps=tr.warmup_steps, device=tr.device,
                     out_path=path(P.MODEL), resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE),

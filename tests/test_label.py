@@ -341,3 +341,50 @@ def test_labels_metrics_without_truth_are_null_with_reasons():
     assert "label valid rate n/a" in summary_line(m)
     with_truth = null_with_reasons({"qa_fault_recall": float("nan")}, has_truth=True)
     assert with_truth["qa_fault_recall_reason"] == "no pair with an injected fault"
+
+
+def _log_off_the_bottom(width_px: float = 14.0):
+    """A straight log 14 px across from (20, 12) running off the bottom of a 90 x 140 image at about 35
+    degrees: the chords near its lower end reach the border, those near its upper end do not."""
+    mask = np.zeros((90, 140), np.uint8)
+    p0, p1 = np.array([20.0, 12.0]), np.array([150.0, 103.0])
+    d = (p1 - p0) / np.linalg.norm(p1 - p0)
+    n = np.array([-d[1], d[0]]) * width_px / 2
+    cv2.fillPoly(mask, [np.round(np.array([p0 + n, p1 + n, p1 - n, p0 - n])).astype(np.int32)], 1)
+    return mask
+
+
+def test_border_fill_gives_chords_off_the_frame_the_width_of_the_whole_ones():
+    """grasps.border: a chord that runs off the image measures the visible part only. keep (the seed's) gives
+    those centres a too small opening; fill gives them the median of the spine's whole chords (the log's
+    14 px drawn, 14.5-16 px as rasterised and sampled); drop leaves them out. Centres with whole chords are the same in all three."""
+    mask = _log_off_the_bottom()
+    sp = fit_spine(mask)
+    kw = dict(n=20, spread=0.3, end_margin=0.05, open_margin=0.0, jaw_px=8)
+    keep = grasp_rects(mask, sp, border="keep", **kw)
+    fill, n_fill = grasp_rects(mask, sp, border="fill", return_dropped=True, **kw)
+    drop, n_drop = grasp_rects(mask, sp, border="drop", return_dropped=True, **kw)
+    true_h = 14.0                                      # chords are along the normal: the width itself
+    assert keep[:, 4].min() < 0.7 * true_h             # clipped by the bottom edge
+    assert len(fill) == len(keep) and n_fill == 0
+    assert np.all(np.abs(fill[:, 4] - true_h) <= 2.0), fill[:, 4]
+    assert 0 < n_drop < len(keep) and len(drop) == len(keep) - n_drop
+    whole = np.isin(keep[:, 0], drop[:, 0])
+    np.testing.assert_array_equal(keep[whole], drop)  # the whole chords are untouched
+    np.testing.assert_array_equal(fill[whole], drop)
+    with pytest.raises(ValueError, match="border"):
+        grasp_rects(mask, sp, border="clip", **kw)
+
+
+def test_border_fill_drops_a_log_lying_along_the_border():
+    """A log lying along the bottom edge, half outside: every chord reaches the border, no whole chord says
+    how wide it is, so fill drops every centre (the pair keeps no label: QA does not count it no_grasps)."""
+    mask = np.zeros((60, 120), np.uint8)
+    mask[52:60, 10:110] = 1
+    sp = fit_spine(mask)
+    kw = dict(n=10, spread=0.2, end_margin=0.1, open_margin=0.3, jaw_px=8)
+    assert len(grasp_rects(mask, sp, border="keep", **kw)) == 10
+    rects, dropped = grasp_rects(mask, sp, border="fill", return_dropped=True, **kw)
+    assert len(rects) == 0 and dropped == 10
+    rects, st = grasp_pair(mask, None, None, None, Params().grasps)
+    assert len(rects) == 0 and st["border_dropped"] == 10 and st["n_rects"] == 0

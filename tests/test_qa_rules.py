@@ -53,3 +53,16 @@ def test_camera_moved_by_an_unverified_fit_above_max_motion_fit_px_unless_correc
     spines = pd.DataFrame([_spine(f"train/s/000{i}") for i in range(4)])
     qa = qa_reasons(pairs, spines, c).set_index("pair_id")
     assert qa["reasons"].tolist() == ["camera_moved", "", "", ""]
+
+
+def test_no_grasps_spares_a_pair_whose_only_centres_ran_off_the_frame():
+    """A log cut by the image border (grasps.border dropped every centre: its width cannot be measured)
+    is a right pair with no label, not a failed one; a mask with no rectangle for another reason is
+    still ``no_grasps``, and a spines table without the column (from before grasps.border) counts 0."""
+    pairs = pd.DataFrame([_pair("train/s/0000"), _pair("train/s/0001")])
+    spines = pd.DataFrame([_spine("train/s/0000", n_rects=0, border_dropped=7),
+                           _spine("train/s/0001", n_rects=0, border_dropped=0)])
+    qa = qa_reasons(pairs, spines, QAParams()).set_index("pair_id")
+    assert qa["reasons"].tolist() == ["", "no_grasps"]
+    old = qa_reasons(pairs, spines.drop(columns="border_dropped"), QAParams())
+    assert old["reasons"].tolist() == ["no_grasps", "no_grasps"]

@@ -128,6 +128,14 @@ def test_summary_rates_failure_shares_and_clearance():
     assert s["naive_clearance_rate"] == 0.0 and s["naive_picks_per_log"] is None
     assert s["n_piles"] == 1 and s["n_clearing_picks"] == 7
     assert s["naive_picks_per_log_reason"] == "no log removed" and "clearance_rate_reason" not in s
+    # a 95 % Wilson interval beside every rate: around it, inside [0, 1], wide at 2 trials, not empty at 0 / 2
+    rates = [k for k in s if k.endswith(("_rate", *(f"_fail_{f}" for f in FAILURES)))]
+    assert rates and all(f"{k}_ci" in s for k in rates), [k for k in rates if f"{k}_ci" not in s]
+    for k in rates:
+        lo, hi = s[f"{k}_ci"]
+        assert 0.0 <= lo <= s[k] <= hi <= 1.0 and hi - lo > 0.3, (k, s[k], lo, hi)
+    assert s["naive_success_rate_ci"][1] > 0.5           # 0 of 2 rules out little
+    assert s["clearance_rate_ci"] == pytest.approx([0.4385, 1.0], abs=1e-3)  # 3 of 3 logs
     # no detector trials at all: None, not NaN or 0, and the reason beside it
     s2 = summarise(t[t["policy"] != "detector"], ("detector",), ())
     assert s2["grasp_success_rate"] is None and s2["grasp_success_rate_reason"] == "no frame trials of this policy"
@@ -143,10 +151,12 @@ def test_without_truth_the_trials_are_null_with_the_reason(tmp_path):
     manual = pd.DataFrame([dict(split="test", sequence="b", frame=0, x=0.0, y=0.0, theta=0.0, w=1.0, h=1.0)])
     table, summary, figure = run_trials(frames, manual, tmp_path, TrialsParams(), 0, policies=("oracle", "naive"))
     assert len(table) == 0 and figure == [] and summary["n_trials"] == 0 and summary["n_piles"] == 0
-    nulls = [k for k, v in summary.items() if v is None]
+    nulls = [k for k, v in summary.items() if v is None and not k.endswith("_ci")]
     assert "oracle_success_rate" in nulls and "naive_clearance_rate" in nulls
     for k in nulls:
         assert summary[f"{k}_reason"].startswith("no simulation truth (truth/ absent)"), k
+    # an interval is null exactly where its rate is, and the rate's reason says why
+    assert all(summary[k[:-3]] is None for k, v in summary.items() if k.endswith("_ci") and v is None)
     write_summary_json(tmp_path / "t.json", summary)
     import json
 

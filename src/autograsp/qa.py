@@ -10,7 +10,9 @@ table, :data:`RULES` (name, the ``qa.*`` params it reads, its check); :data:`REA
   (nothing removed / not one object)
 - ``multiple_objects``: more than ``max_large_components`` components of at least
   ``refine.large_component_cm2``, or the largest holds less than ``min_largest_share`` of the change (two
-  objects taken)
+  objects taken); a large component that is a neighbour that settled (its depth grew by less than
+  ``refine.settle_depth_ratio`` and its colour changed by less than ``refine.settle_rgb_ratio`` of the kept
+  one's: ``label.pair.settled_components``) is not counted
 - ``camera_moved``: the registration of what did not change finds a motion above ``max_motion_px`` (px),
   verified on the depth (unless ``motion.correct`` warped it away, up to ``motion.max_correct_px``), or one
   above ``max_motion_fit_px`` that the depth did not verify (a bump that mostly translates shows parallax a
@@ -24,7 +26,8 @@ table, :data:`RULES` (name, the ``qa.*`` params it reads, its check); :data:`REA
   (a shape prior of logs; ``objects: any``, the default, keeps boxes and bowls)
 - ``opening_outlier``: the pair's median opening h more than ``max_opening_dev`` (relative) from its
   sequence's median
-- ``no_grasps``: no rectangle could be placed
+- ``no_grasps``: no rectangle could be placed (not counted where the only centres ran off the frame:
+  the pair is right, the object is just cut by the image border, ``grasps.border``)
 - ``manual: <text>``: listed in qa/rejects.csv by a person (:mod:`autograsp.io.rejects`, ``autograsp review``)
 """
 
@@ -44,7 +47,7 @@ class Rule:
     """One named QA reason: ``check(row, cfg)`` is True when it applies to a pair.
 
     ``row`` is one pair's PAIRS row merged with its SPINES row, a pair without a spine reading 0 for
-    ``n_rects``, ``spine_length_cm`` and ``elongation``, plus ``seq_h_median_px`` (the median opening of its
+    ``n_rects``, ``spine_length_cm``, ``elongation`` and ``border_dropped``, plus ``seq_h_median_px`` (the median opening of its
     sequence); ``cfg`` the :class:`~autograsp.config.QAParams`. ``params`` names the ``qa.*`` keys it reads;
     ``alone`` rules, when they apply, are the only reason (no other rule is looked at).
     """
@@ -87,7 +90,7 @@ RULES = (
          lambda r, c: _big(r, c) and r.spine_length_cm >= c.min_spine_cm and c.objects == "logs"
          and r.elongation < c.min_elongation),
     Rule("opening_outlier", ("max_opening_dev",), lambda r, c: _big(r, c) and r.n_rects > 0 and _outlier(r, c)),
-    Rule("no_grasps", (), lambda r, c: _big(r, c) and r.n_rects == 0),
+    Rule("no_grasps", (), lambda r, c: _big(r, c) and r.n_rects == 0 and not r.border_dropped),
 )
 REASONS = tuple(rule.name for rule in RULES)
 
@@ -136,6 +139,8 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects
     df["h_median_px"] = df["h_median_px"].astype(float)
     df["seq_h_median_px"] = df.groupby(["split", "sequence"])["h_median_px"].transform("median")
     df["n_rects"] = df["n_rects"].fillna(0).astype(int)
+    # a spines table from before grasps.border (or a hand-made one) has no border_dropped: nothing was dropped
+    df["border_dropped"] = df["border_dropped"].fillna(0).astype(int) if "border_dropped" in df else 0
     for col in ("spine_length_cm", "elongation"):
         df[col] = df[col].astype(float).fillna(0.0)
     rows = []

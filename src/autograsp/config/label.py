@@ -39,6 +39,14 @@ class RefineParams(Block):
     close_px: int = 7
     sigma: float = 1.0
     large_component_cm2: float = 36.0
+    settle_depth_ratio: float = 0.4   # another large component whose depth grew by less than this x the kept one's ...
+    settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
+                                      #   that settled (it is still there, lower), not a second object; 0: off
+
+    def validate(self) -> None:
+        if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:
+            raise ValueError(f"settle_depth_ratio {self.settle_depth_ratio} and settle_rgb_ratio "
+                             f"{self.settle_rgb_ratio} must be >= 0")
 
 
 @dataclass(frozen=True)
@@ -55,6 +63,7 @@ class GraspParams(Block):
     propagate_margin_m: float = 0.013  # guard band around the mask that must not change either, m at its depth
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
+    border: Literal["keep", "fill", "drop"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
     ablate: Literal["none", "axis", "opening", "centres", "qa"] = "none"  # swap one part for the truth (label/ablate.py)
 
     def validate(self) -> None:

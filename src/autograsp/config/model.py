@@ -18,7 +18,8 @@ class ModelParams(Block):
     angle_bins: int = 19
     input: Literal["rgb", "rgd"] = "rgd"
     norm: Literal["batch", "group"] = "batch"   # the backbone's normalisation layers
-    anchor_sizes: tuple[int, ...] = (8, 16, 24, 28)
+    anchors: Literal["fixed", "fitted"] = "fitted"  # fitted: sizes, ratios from the training boxes (model/anchors.py)
+    anchor_sizes: tuple[float, ...] = (8, 16, 24, 28)   # fixed: these (Chu et al.'s)
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)
     rpn_pre_nms_train: int = 300
     rpn_post_nms_train: int = 150

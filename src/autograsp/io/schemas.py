@@ -60,6 +60,7 @@ PAIRS: Schema = {
     "n_components": ("int", "components after refinement"),
     "n_large_components": ("int", "components of at least refine.large_component_cm2 (in px at the pair's depth)"),
     "largest_share": ("float", "share of the refined change in the kept component"),
+    "n_settled": ("int", "large components taken for a neighbour that settled, not counted above (refine.settle_*)"),
     "mean_depth_change_m": ("float", "mean depth growth inside the mask, m"),
     "changed_share": ("float", "raw grown pixels / valid pixels"),
     "shrunk_share": ("float", "pixels that came closer (after an erosion) / valid pixels"),
@@ -98,6 +99,7 @@ SPINES: Schema = {
     "n_rects": ("int", ""), "h_median_px": ("float", "median opening"),
     "elongation": ("float", "spine length / median opening"),
     "compact": ("bool", "compact mask: spine = long axis of its minimum-area rectangle"),
+    "border_dropped": ("int", "centres without a rectangle: their chord ran off the frame (grasps.border)"),
 }
 
 #: data/qa.parquet (qa): one row per pair.

@@ -208,7 +208,7 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
             for _, g in frames.groupby(["split", "sequence"], sort=True)]
     rows = [r for rs in _map(masks_for_sequence, jobs, workers) for r in rs]
     df = pd.DataFrame(rows).reindex(columns=list(schemas.PAIRS))
-    ints = ["area_px", "bbox_x0", "bbox_y0", "bbox_x1", "bbox_y1", "n_components", "n_large_components",
+    ints = ["area_px", "bbox_x0", "bbox_y0", "bbox_x1", "bbox_y1", "n_components", "n_large_components", "n_settled",
             "truth_removed"]
     df[ints] = df[ints].fillna(-1).astype("int64")
     for c in ("mask_path", "change_path", "error", "truth_fault"):

@@ -41,8 +41,86 @@ def _median_valid(d: np.ndarray) -> float:
     return float(np.median(v)) if len(v) else 0.0
 
 
+def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, large_px: int,
+                       depth_ratio: float, rgb_ratio: float = 0.0, rgb_before: np.ndarray | None = None,
+                       rgb_after: np.ndarray | None = None) -> tuple[int, float, int]:
+    """The large components of a refined change that are a neighbour that settled, not a second object.
+
+    When a log is taken, a neighbour it held may slide or drop a little: its old place changes too, as a
+    second large component, and QA read it as two removals (``multiple_objects``). The two differ in what
+    the change is. A removed object's depth grows by its own thickness (the surface falls back to what lay
+    below) and its colour changes (something else shows); a neighbour that settled is still there: its
+    depth grows by the centimetre or two it moved and its colour barely changes.
+
+    Parameters
+    ----------
+    rm : RefinedMask
+        :func:`autograsp.label.refine.refine_mask` of the pair (``refined``: every component).
+    delta_m : (H, W) float ndarray
+        after - before depth, m (:attr:`autograsp.label.change.Change.delta_m`).
+    valid : (H, W) bool ndarray
+        Both frames have a reading.
+    large_px : int
+        Area (px) from which a component is large (``refine.large_component_cm2`` at the pair's depth).
+    depth_ratio : float
+        A large component whose median depth change is below this x the kept component's has settled
+        (``refine.settle_depth_ratio``); 0 turns the test off.
+    rgb_ratio : float
+        ... and, with both colour frames given, whose median colour change (sum of the absolute RGB
+        differences, 0-765) is below this x the kept component's (``refine.settle_rgb_ratio``).
+    rgb_before, rgb_after : (H, W, 3) uint8 ndarray, optional
+        The colour frames; without them only the depth is judged.
+
+    Returns
+    -------
+    n_large : int
+        Large components that are objects taken (the kept one included): ``rm.n_large_components`` less
+        the settled ones.
+    largest_share : float
+        The kept component's share of the refined change without the settled components.
+    n_settled : int
+        Large components taken for a settled neighbour.
+
+    Examples
+    --------
+    A removed log (depth +6 cm) and a neighbour 2 cm lower, both large: one object taken, one settled.
+
+    >>> from autograsp.label.refine import refine_mask
+    >>> delta = np.zeros((40, 60), np.float32); delta[5:15, 5:50] = 0.06; delta[25:35, 5:50] = 0.02
+    >>> rm = refine_mask(delta > 0.01, 1, 1, 0.0, 100)
+    >>> rm.n_large_components, settled_components(rm, delta, np.ones((40, 60), bool), 100, 0.4)
+    (2, (1, 1.0, 1))
+    """
+    if depth_ratio <= 0 or rm.n_large_components <= 1 or rm.area_px == 0:
+        return rm.n_large_components, rm.largest_share, 0
+    n, lab, st, _ = cv2.connectedComponentsWithStats(rm.refined, connectivity=8)
+    kept = int(np.bincount(lab[rm.mask > 0]).argmax())
+    colour = None
+    if rgb_ratio > 0 and rgb_before is not None and rgb_after is not None:
+        colour = np.abs(rgb_after.astype(np.int16) - rgb_before.astype(np.int16)).sum(axis=2)
+
+    def change_of(i):
+        m = lab == i
+        v = m & valid
+        dz = float(np.median(delta_m[v])) if v.any() else 0.0
+        return dz, (float(np.median(colour[m])) if colour is not None else 0.0)
+
+    dz0, c0 = change_of(kept)
+    areas = st[1:, cv2.CC_STAT_AREA].astype(np.int64)
+    settled = []
+    for i in range(1, n):
+        if i == kept or areas[i - 1] < large_px:
+            continue
+        dz, c = change_of(i)
+        if dz < depth_ratio * dz0 and (colour is None or c < rgb_ratio * c0):
+            settled.append(i)
+    total = int(areas.sum() - sum(areas[i - 1] for i in settled))
+    return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
+
+
 def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: RefineParams, fx: float,
-              fy: float | None = None, change=None) -> tuple[RefinedMask, dict]:
+              fy: float | None = None, change=None, rgb_before: np.ndarray | None = None,
+              rgb_after: np.ndarray | None = None) -> tuple[RefinedMask, dict]:
     """The removed object's mask of one pair and the pair's statistics.
 
     Parameters
@@ -57,6 +135,8 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
         Focal lengths, px: turn pixel areas into cm^2 at the depth they lie at (fy None: square pixels).
     change : tuple, optional
         ``label.diff.pair_change(before, after, diff)`` when the caller has computed it already.
+    rgb_before, rgb_after : (H, W, 3) uint8 ndarray, optional
+        The colour frames, for :func:`settled_components` (without them it judges the depth alone).
 
     Returns
     -------
@@ -73,6 +153,9 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     z_ref = _median_valid(before)
     large_px = max(int(round(refine.large_component_cm2 / px_area_cm2(z_ref, fx, fy))), 1)
     rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px)
+    n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
+                                                           refine.settle_depth_ratio, refine.settle_rgb_ratio,
+                                                           rgb_before, rgb_after)
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -96,8 +179,8 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     stats = dict(
         area_px=rm.area_px, area_cm2=area_cm2, z_median_m=z_mask,
         bbox_x0=x0, bbox_y0=y0, bbox_x1=x1, bbox_y1=y1,
-        n_components=rm.n_components, n_large_components=rm.n_large_components,
-        largest_share=rm.largest_share, mean_depth_change_m=dmean,
+        n_components=rm.n_components, n_large_components=n_large,
+        largest_share=largest_share, n_settled=n_settled, mean_depth_change_m=dmean,
         changed_share=float(np.count_nonzero(ch.grew & ch.valid) / n_valid), shrunk_share=float(np.count_nonzero(shrunk) / n_valid),
         shrunk_cm2=shrunk_cm2,
         outside_change_share=float((n_any - n_in) / max(n_valid - n_valid_in, 1)),
@@ -250,13 +333,15 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
         The motion PAIRS columns (:func:`register_pair`).
     """
     change = pair_change(before, after, diff) if change is None else change
-    rm, stats = mask_pair(before, after, diff, refine, fx, fy, change=change)
+    rm, stats = mask_pair(before, after, diff, refine, fx, fy, change=change, rgb_before=rgb_before,
+                          rgb_after=rgb_after)
     mx, my = margin_px(stats["z_median_m"], fx, fy)
     exclude = grown_region(rm.refined > 0, mx, my)
     after_used, mstats = register_pair(rgb_before, rgb_after, before, after, change[2], motion, exclude, change[0])
     if mstats["motion_corrected"]:
         change = pair_change(before, after_used, diff)
-        rm, stats = mask_pair(before, after_used, diff, refine, fx, fy, change=change)
+        rm, stats = mask_pair(before, after_used, diff, refine, fx, fy, change=change, rgb_before=rgb_before,
+                              rgb_after=rgb_after)
     return rm, stats, mstats
 
 
@@ -287,7 +372,7 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     sp = fit_spine(mask, bbox, scale=grasps.skeleton_scale)
     empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
                  spine_length_cm=0.0, skeleton_px=0, n_rects=0, h_median_px=np.nan, elongation=0.0,
-                 compact=False)
+                 compact=False, border_dropped=0)
     if sp is None:
         return np.zeros((0, 5)), empty
     sp, compact = compact_spine(mask, sp)
@@ -295,8 +380,8 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         jaw = jaw_px_from_depth(depth_before, mask, grasps.jaw_width_m, fx)
     else:
         jaw = float(grasps.jaw_width_px)
-    rects = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin, grasps.open_margin, jaw,
-                        opening=grasps.opening)
+    rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin, grasps.open_margin,
+                                 jaw, opening=grasps.opening, border=grasps.border, return_dropped=True)
     rects = rects[np.isfinite(rects).all(axis=1)]
     hmed = float(np.median(rects[:, 4])) if len(rects) else np.nan
     z = _median_valid(depth_before[mask > 0]) if depth_before is not None else 0.0
@@ -304,7 +389,8 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     return rects, dict(spine_x0=sp.p0[0], spine_y0=sp.p0[1], spine_x1=sp.p1[0], spine_y1=sp.p1[1],
                        spine_length_px=sp.length, spine_length_cm=length_cm, skeleton_px=sp.skeleton_px,
                        n_rects=len(rects), h_median_px=hmed,
-                       elongation=sp.length / hmed if hmed and hmed > 0 else 0.0, compact=compact)
+                       elongation=sp.length / hmed if hmed and hmed > 0 else 0.0, compact=compact,
+                       border_dropped=dropped)
 
 
 COMPACT_ASPECT = 1.5  # a mask whose minimum-area rectangle is less elongated than this is compact

@@ -1,7 +1,8 @@
 """Dense grasp rectangles along a spine (the seed's third step).
 
 Centres lie on the spine, denser near the mask's centre of mass; the closing axis is the spine's
-normal; the opening h is the chord across the mask along that normal, plus a margin.
+normal; the opening h is the chord across the mask along that normal, plus a margin. A chord that runs
+off the image measures only the visible part of the object (``grasps.border``).
 """
 
 from __future__ import annotations
@@ -92,12 +93,53 @@ def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float
     return out[0], out[1]
 
 
-#: stations along the spine's interior whose chords give the robust opening's floor
+#: stations along the spine's interior whose chords give the robust opening's floor and the border fill
 ROBUST_STATIONS = 21
+
+#: a chord end within this of the image's outermost pixel centres (px) ran off the frame
+BORDER_PX = 1.5
+
+#: border fill: fewest stations with a whole chord (neither end off the frame) to take the width from
+MIN_WHOLE_STATIONS = 3
+
+
+def reaches_border(centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, minus: np.ndarray, shape,
+                   tol: float = BORDER_PX) -> np.ndarray:
+    """Which chords end at the image border: the mask goes on beyond the frame, so the chord is the width
+    of the visible part only, not of the object.
+
+    Parameters
+    ----------
+    centres : (N, 2) float ndarray
+        (x, y) px.
+    normal : (2,) float ndarray
+        Unit direction of the chords.
+    plus, minus : (N,) float ndarray
+        Distances (px) to the mask boundary along +normal and -normal (:func:`chord`).
+    shape : tuple
+        (H, W) of the image.
+    tol : float
+        An end within this (px) of the outermost pixel centres (0 and W - 1, 0 and H - 1) is at the border.
+
+    Returns
+    -------
+    (N,) bool ndarray
+
+    >>> mask = np.zeros((40, 80), np.uint8); mask[30:40, 10:70] = 1  # a bar cut by the bottom edge
+    >>> c = np.array([[40.0, 35.0]]); n = np.array([0.0, 1.0])
+    >>> reaches_border(c, n, *chord(mask, c, n), mask.shape)
+    array([ True])
+    """
+    H, W = shape[:2]
+    out = np.zeros(len(centres), bool)
+    for sign, dist in ((1.0, plus), (-1.0, minus)):
+        end = centres + sign * np.asarray(dist, float)[:, None] * normal[None, :]
+        out |= (end[:, 0] < tol) | (end[:, 0] > W - 1 - tol) | (end[:, 1] < tol) | (end[:, 1] > H - 1 - tol)
+    return out
 
 
 def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margin: float, open_margin: float,
-                jaw_px, opening: str = "chord") -> np.ndarray:
+                jaw_px, opening: str = "chord", border: str = "keep", return_dropped: bool = False):
     """Dense grasp rectangles along the spine of a mask.
 
     Parameters
@@ -122,13 +164,23 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
         median chord of ``ROBUST_STATIONS`` stations along the spine between the end margins, so a notch
         (where another log covered part of this one, or a hole in the depth) does not shrink the opening
         below the log's width (``grasps.opening``).
+    border : str
+        What a chord that runs off the image (:func:`reaches_border`: the object goes on beyond the frame)
+        gives (``grasps.border``). ``keep`` (the seed's): its visible width. ``fill``: at least the median
+        width of the spine's stations whose chords lie wholly in the frame, when there are at least
+        ``MIN_WHOLE_STATIONS``, else the centre is dropped. ``drop``: the centre is dropped. With ``robust``
+        and a border other than ``keep``, the robust floor is the median of the whole chords only.
+    return_dropped : bool
+        Also return how many centres were dropped at the border.
 
     Returns
     -------
-    (N, 5) float64 ndarray
-        ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.rect`), N <= n: centres outside the mask are
-        dropped. theta is the spine's normal wrapped to [-90, 90); w may be NaN where ``jaw_px`` gives no
-        value (the caller drops those rows).
+    rects : (N, 5) float64 ndarray
+        ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.rect`), N <= n: centres outside the mask (and
+        those ``border`` drops) are dropped. theta is the spine's normal wrapped to [-90, 90); w may be NaN
+        where ``jaw_px`` gives no value (the caller drops those rows).
+    dropped : int
+        Only with ``return_dropped``: centres dropped at the border.
 
     Examples
     --------
@@ -142,36 +194,60 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
            [-90.,  12.,  13.],
            [-90.,  12.,  13.]])
     """
+    if opening not in ("chord", "robust"):
+        raise ValueError(f"grasps.opening {opening!r}: unknown (chord | robust)")
+    if border not in ("keep", "fill", "drop"):
+        raise ValueError(f"grasps.border {border!r}: unknown (keep | fill | drop)")
+    rects, dropped = _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening, border)
+    return (rects, dropped) if return_dropped else rects
+
+
+def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening, border):
     d = spine.direction
     nrm = np.array([-d[1], d[0]])
     bx, by, bw, bh = cv2.boundingRect(mask)
     mom = cv2.moments(mask[by:by + bh, bx:bx + bw], binaryImage=True)
+    empty = np.zeros((0, 5))
     if mom["m00"] == 0:
-        return np.zeros((0, 5))
+        return empty, 0
     com = np.array([bx + mom["m10"] / mom["m00"], by + mom["m01"] / mom["m00"]])
     t_com = float((com - spine.p0) @ d)
     t = centre_positions(n, t_com, spine.length, spread, end_margin)
     if len(t) == 0:
-        return np.zeros((0, 5))
+        return empty, 0
     c = spine.p0[None] + t[:, None] * d[None]
     c = c[on_mask(mask, c)]
     if len(c) == 0:
-        return np.zeros((0, 5))
+        return empty, 0
     reach = float(np.hypot(bw, bh)) + 2
     dp, dm = chord(mask, c, nrm, max_px=reach)
     width = dp + dm
-    if opening == "robust":
+    clipped = reaches_border(c, nrm, dp, dm, mask.shape) if border != "keep" else np.zeros(len(c), bool)
+    whole = np.zeros(0)  # the stations' widths (only their whole chords where the border is not kept)
+    if opening == "robust" or clipped.any():
         ts = np.linspace(end_margin, 1 - end_margin, ROBUST_STATIONS) * spine.length
         st = spine.p0[None] + ts[:, None] * d[None]
-        sp_, sm_ = chord(mask, st[on_mask(mask, st)], nrm, max_px=reach)
-        if len(sp_):
-            width = np.maximum(width, float(np.median(sp_ + sm_)))
-    elif opening != "chord":
-        raise ValueError(f"grasps.opening {opening!r}: unknown (chord | robust)")
+        st = st[on_mask(mask, st)]
+        sp_, sm_ = chord(mask, st, nrm, max_px=reach)
+        whole = sp_ + sm_
+        if border != "keep":
+            whole = whole[~reaches_border(st, nrm, sp_, sm_, mask.shape)]
+    if opening == "robust" and len(whole):
+        width = np.maximum(width, float(np.median(whole)))
+    keep = np.ones(len(c), bool)
+    if clipped.any():
+        if border == "fill" and len(whole) >= MIN_WHOLE_STATIONS:
+            width = np.where(clipped, np.maximum(width, float(np.median(whole))), width)
+        else:
+            keep = ~clipped
+    c, width = c[keep], width[keep]
+    dropped = int(np.count_nonzero(~keep))
+    if len(c) == 0:
+        return empty, dropped
     h = width * (1 + open_margin)
     w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
     theta = np.full(len(c), float(R.wrap_angle(np.degrees(np.arctan2(nrm[1], nrm[0])))))
-    return np.stack([c[:, 0], c[:, 1], theta, w, h], axis=1)
+    return np.stack([c[:, 0], c[:, 1], theta, w, h], axis=1), dropped
 
 
 def on_mask(mask: np.ndarray, pts: np.ndarray) -> np.ndarray:

@@ -52,6 +52,7 @@ class DetectorConfig:
     norm: str = _M.norm  # batch | group: the backbone's normalisation layers
     size: int = _A.size
     crop_px: int = _A.crop_px
+    anchors: str = "fixed"  # fixed | fitted (anchor_sizes, aspect_ratios fitted to the training boxes); older checkpoints: fixed
     anchor_sizes: list = field(default_factory=lambda: list(_M.anchor_sizes))
     aspect_ratios: list = field(default_factory=lambda: list(_M.aspect_ratios))
     rpn_pre_nms_train: int = _M.rpn_pre_nms_train

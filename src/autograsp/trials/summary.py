@@ -7,6 +7,7 @@ import json
 import math
 
 import pandas as pd
+from scipy.stats import binomtest
 
 from autograsp.io.atomic import atomic_path
 
@@ -17,6 +18,29 @@ FAILURES = ("no_grasp", "no_depth", "collision", "missed", "slipped", "timeout")
 
 def _rate(s: pd.Series):
     return float(s.astype(float).mean()) if len(s) else None
+
+
+def wilson_ci(k: int, n: int, level: float = 0.95) -> list[float] | None:
+    """Wilson score interval of a proportion k / n: ``[low, high]`` in [0, 1], None when n = 0.
+
+    Unlike the normal approximation it stays inside [0, 1] and is not empty at 0 or n successes, which is
+    where the trials' rates often sit (19 / 20, 0 / 20).
+
+    >>> [round(v, 3) for v in wilson_ci(19, 20)]
+    [0.764, 0.991]
+    >>> [round(v, 3) for v in wilson_ci(0, 20)]
+    [0.0, 0.161]
+    """
+    if n <= 0:
+        return None
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=level, method="wilson")
+    return [float(ci.low), float(ci.high)]
+
+
+def _with_ci(out: dict, key: str, hits, n: int) -> None:
+    """``out[key]`` = hits / n (None when n = 0) and ``out[key + '_ci']`` its 95 % Wilson interval."""
+    out[key] = float(hits) / n if n else None
+    out[f"{key}_ci"] = wilson_ci(int(hits), n)
 
 
 def summarise(table: pd.DataFrame, policies, clearing_policies, why_no_frames: str = "no frame trials",
@@ -30,16 +54,20 @@ def summarise(table: pd.DataFrame, policies, clearing_policies, why_no_frames: s
     grasp centre), ``<policy>_fail_<kind>`` for each kind of ``FAILURES`` (share of that policy's frame
     trials), ``<policy>_disturbed_per_trial``; clearing: ``clearance_rate`` and ``picks_per_log`` (the
     detector), ``<policy>_clearance_rate``, ``<policy>_picks_per_log``, ``n_piles``, ``n_clearing_picks``.
+    Beside every rate (a share of trials, or of the piles' logs for clearance) ``<key>_ci``: its 95 % Wilson
+    interval ``[low, high]`` (:func:`wilson_ci`; the logs of one pile are not independent trials, so the
+    clearance interval is optimistic), None where the rate is.
     """
     ft = table[table["mode"] == "frame"]
     out = {"n_trials": int(len(ft)), "n_frames": int(ft["frame_key"].nunique())}
     for p in policies:
         t = ft[ft["policy"] == p]
-        out["grasp_success_rate" if p == "detector" else f"{p}_success_rate"] = _rate(t["success"])
-        out[f"{p}_intended_rate"] = _rate(t["intended"])
+        n = len(t)
+        _with_ci(out, "grasp_success_rate" if p == "detector" else f"{p}_success_rate", t["success"].sum(), n)
+        _with_ci(out, f"{p}_intended_rate", t["intended"].sum(), n)
         out[f"{p}_disturbed_per_trial"] = _rate(t["n_disturbed"])
         for k in FAILURES:
-            out[f"{p}_fail_{k}"] = _rate(t["failure"] == k)
+            _with_ci(out, f"{p}_fail_{k}", (t["failure"] == k).sum(), n)
     ct = table[table["mode"] == "clearing"]
     out["n_piles"] = int(ct["frame_key"].nunique())
     out["n_clearing_picks"] = int(len(ct))
@@ -47,9 +75,8 @@ def summarise(table: pd.DataFrame, policies, clearing_policies, why_no_frames: s
         c = ct[ct["policy"] == p]
         logs = int(c.groupby("frame_key")["n_logs"].first().sum()) if len(c) else 0
         removed = int(c["success"].sum())
-        clear = removed / logs if logs else None
         ppl = len(c) / removed if removed else None
-        out["clearance_rate" if p == "detector" else f"{p}_clearance_rate"] = clear
+        _with_ci(out, "clearance_rate" if p == "detector" else f"{p}_clearance_rate", removed, logs)
         out["picks_per_log" if p == "detector" else f"{p}_picks_per_log"] = ppl
     return _with_reasons(out, ft, ct, why_no_frames, why_no_piles)
 
@@ -58,7 +85,7 @@ def _with_reasons(out: dict, ft: pd.DataFrame, ct: pd.DataFrame, why_no_frames: 
     """``<key>_reason`` beside each None of the summary (see :func:`summarise`)."""
     clearing = {k for k in out if k.endswith(("clearance_rate", "picks_per_log"))}
     for k, v in list(out.items()):
-        if v is not None:
+        if v is not None or k.endswith("_ci"):
             continue
         if k in clearing:
             p = "detector" if k in ("clearance_rate", "picks_per_log") else k.split("_")[0]
