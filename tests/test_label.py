@@ -218,6 +218,30 @@ def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     assert (rects["frame"] == rects["removal_index"] - 1).all()
 
 
+def test_masks_in_runs_of_pairs_equal_one_job_per_sequence(sim_raw, tmp_path, monkeypatch):
+    """The masks step cuts each sequence into runs of MASK_CHUNK_PAIRS pairs (so one new recording keeps every
+    worker busy): every pair is in exactly one run, and the PAIRS table and the mask PNGs are byte for byte
+    those of one job per sequence."""
+    from autograsp.label import batch
+
+    frames = scan_recordings(sim_raw).frames
+    seq = frames[frames["sequence"] == frames["sequence"].iloc[0]]
+    runs = batch.pair_runs(seq, 2)
+    assert [len(r) for r in runs][:1] == [3] and sum(len(r) - 1 for r in runs) == len(seq) - 1
+    assert all(a["frame"].iloc[-1] == b["frame"].iloc[0] for a, b in zip(runs, runs[1:]))
+    assert len(batch.pair_runs(seq, 10_000)) == 1 and len(batch.pair_runs(seq.iloc[:1], 2)) == 1
+    monkeypatch.setenv("AUTOGRASP_CACHE", "off")
+    monkeypatch.setattr(batch, "MASK_CHUNK_PAIRS", 10_000)
+    one = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "one", workers=1)
+    monkeypatch.setattr(batch, "MASK_CHUNK_PAIRS", 2)
+    runs2 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "runs", workers=2)
+    write_table(tmp_path / "a.parquet", one.drop(columns=["mask_path", "change_path"]))
+    write_table(tmp_path / "b.parquet", runs2.drop(columns=["mask_path", "change_path"]))
+    assert filecmp.cmp(tmp_path / "a.parquet", tmp_path / "b.parquet", shallow=False)
+    for a, b in zip(one["mask_path"], runs2["mask_path"]):
+        assert Path(a).name == Path(b).name and filecmp.cmp(a, b, shallow=False)
+
+
 def _rows(df: pd.DataFrame) -> pd.DataFrame:
     """A table with its file paths cut to their names (the CLI's are absolute, the stages' relative)."""
     out = df.reset_index(drop=True).copy()

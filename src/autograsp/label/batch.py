@@ -2,7 +2,9 @@
 
 Work is split by sequence (each depth frame is decoded once and shared by its two pairs), sequences go
 to worker processes, and results are merged in sequence order, so outputs do not depend on the number
-of workers. The labelling chain's steps (``label/steps.py``: the masks and grasps stages,
+of workers. The masks step, the costly one, splits a sequence further into runs of ``MASK_CHUNK_PAIRS``
+consecutive pairs (the frame between two runs is decoded by both), so one new recording is labelled by
+every worker, not by one; each run is cached on its own (``label/memo.py``). The labelling chain's steps (``label/steps.py``: the masks and grasps stages,
 ``autograsp label`` and the benches) run these.
 
 Tables: ``data/pairs.parquet`` (:data:`autograsp.io.schemas.PAIRS`), ``data/grasps.parquet``
@@ -31,6 +33,10 @@ from autograsp.label.pair import grasp_pair, label_pair
 
 FRAME_FILES = ("rgb_path", "depth_path", "seg_path", "objects_path", "steps_path")  # what the masks step reads
 CHANGE_SUFFIX = ".change.png"  # beside each mask: the pair's depth change (PAIRS change_path)
+
+#: pairs per masks job: a sequence of 11 frames (10 pairs) is two jobs, so adding one recording keeps two
+#: workers busy; a run boundary costs one more decoding of one frame
+MASK_CHUNK_PAIRS = 5
 
 
 def _depth(root: Path, row) -> np.ndarray:
@@ -171,6 +177,17 @@ def _rel(p: Path, root: Path) -> str:
         return str(p)
 
 
+def pair_runs(seq_frames: pd.DataFrame, size: int = MASK_CHUNK_PAIRS) -> list[pd.DataFrame]:
+    """The frames of one sequence in runs of ``size`` consecutive pairs: frames 0..size, size..2 size, ...
+    (consecutive runs share their boundary frame, so every pair lies in exactly one run). A sequence of one
+    frame is one run (it has no pair, but its frame is still read and reported)."""
+    f = seq_frames.sort_values("frame")
+    n_pairs = max(len(f) - 1, 0)
+    if n_pairs <= size:
+        return [f]
+    return [f.iloc[i:i + size + 1] for i in range(0, n_pairs, size)]
+
+
 def _map(fn, jobs, workers: int):
     if workers > 1 and len(jobs) > 1:
         with ProcessPoolExecutor(workers) as ex:
@@ -204,8 +221,8 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
         The PAIRS table, columns in schema order, sequences sorted, pairs in frame order; int columns
         -1 and str columns '' where a pair was not processed.
     """
-    jobs = [(str(root), g, diff, refine, motion, str(mask_dir))
-            for _, g in frames.groupby(["split", "sequence"], sort=True)]
+    jobs = [(str(root), run, diff, refine, motion, str(mask_dir))
+            for _, g in frames.groupby(["split", "sequence"], sort=True) for run in pair_runs(g, MASK_CHUNK_PAIRS)]
     rows = [r for rs in _map(masks_for_sequence, jobs, workers) for r in rs]
     df = pd.DataFrame(rows).reindex(columns=list(schemas.PAIRS))
     ints = ["area_px", "bbox_x0", "bbox_y0", "bbox_x1", "bbox_y1", "n_components", "n_large_components", "n_settled",
