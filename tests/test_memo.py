@@ -161,3 +161,54 @@ def test_a_damaged_entry_is_computed_anew(raw, tmp_path, monkeypatch):
     _run(frames, raw, tmp_path / "b")
     assert calls.count("mask") == 15
     _same_outputs(tmp_path / "a", tmp_path / "b")
+
+
+_HITS = {1: "hit-1", 3: "hit-3", 4: "hit-4"}
+
+
+def _job(j, cached_only=False):
+    """A memo-aware job: jobs in _HITS are memo hits, the others are computed (and say in which process)."""
+    import os
+
+    if j in _HITS:
+        return (_HITS[j], os.getpid())
+    return None if cached_only else (f"computed-{j}", os.getpid())
+
+
+def test_map_cached_takes_hits_here_and_starts_a_pool_only_for_two_misses(monkeypatch, tmp_path):
+    """After one recording is added every other one is a hit: they are read in this process, and the one miss
+    is computed here too, not in a pool whose start costs more than the hits (bench/scale.py, add one)."""
+    import os
+
+    from autograsp.label import memo
+
+    monkeypatch.setenv(memo.ENV, str(tmp_path))
+    me = os.getpid()
+    one_miss = memo.map_cached(_job, [1, 2, 3], workers=2)
+    assert [r for r, _ in one_miss] == ["hit-1", "computed-2", "hit-3"]
+    assert all(pid == me for _, pid in one_miss)                 # no pool for one miss
+    two = memo.map_cached(_job, [0, 1, 2, 3, 4, 5], workers=2)
+    assert [r for r, _ in two] == ["computed-0", "hit-1", "computed-2", "hit-3", "hit-4", "computed-5"]
+    assert {pid for (r, pid) in two if r.startswith("hit")} == {me}
+    assert all(pid != me for (r, pid) in two if r.startswith("computed"))  # the misses went to the pool
+    # without a memo every job is computed, in the pool as before
+    monkeypatch.setenv(memo.ENV, "off")
+    off = memo.map_cached(_job, [0, 2], workers=2)
+    assert [r for r, _ in off] == ["computed-0", "computed-2"] and all(pid != me for _, pid in off)
+    assert [r for r, _ in memo.map_cached(_job, [0, 2], workers=1)] == ["computed-0", "computed-2"]
+
+
+def test_file_digest_follows_a_rewritten_file(tmp_path):
+    """The per-process digest cache is keyed by size and modification time: a rewritten file is hashed anew."""
+    import os
+
+    from autograsp.label import memo
+
+    f = tmp_path / "d.png"
+    f.write_bytes(b"one")
+    a = memo.file_digest(f)
+    assert memo.file_digest(f) == a
+    f.write_bytes(b"two")                      # same size, another content
+    os.utime(f, ns=(os.stat(f).st_atime_ns, os.stat(f).st_mtime_ns + 1_000_000))
+    assert memo.file_digest(f) != a
+    assert memo.file_digest(tmp_path / "none.png").startswith(b"missing:")

@@ -13,7 +13,6 @@ Tables: ``data/pairs.parquet`` (:data:`autograsp.io.schemas.PAIRS`), ``data/gras
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -74,7 +73,7 @@ def _pair_base(b, f, diff: DiffParams) -> dict:
                 depth_before_path=b.depth_path, depth_after_path=f.depth_path, method=diff.method)
 
 
-def masks_for_sequence(args) -> list[dict]:
+def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
     """Masks of every consecutive pair in one sequence; writes ``mask_dir/<pair_id>.png`` and the pair's depth
     change ``mask_dir/<pair_id>.change.png`` (propagation reads it instead of measuring the change again).
 
@@ -84,6 +83,8 @@ def masks_for_sequence(args) -> list[dict]:
         ``(root, seq_frames, diff, refine, motion, mask_dir)``: the repository root (paths in the table are
         relative to it), the FRAMES rows of one sequence, the ``diff``, ``refine`` and ``motion`` params, and
         the folder of the mask PNGs (0/255 uint8). One tuple so a process pool can map it.
+    cached_only : bool
+        Return the memo's hit (its PNGs written) or None, computing nothing (:func:`memo.map_cached`).
 
     Returns
     -------
@@ -101,6 +102,8 @@ def masks_for_sequence(args) -> list[dict]:
         return [{**r, "mask_path": _rel(mask_dir / f"{r['pair_id']}.png", root),
                  "change_path": _rel(mask_dir / f"{r['pair_id']}{CHANGE_SUFFIX}", root)} if r["mask_path"] else r
                 for r in hit["rows"]]
+    if cached_only:
+        return None
     truth = TruthCache(root)
     rows, pngs = [], {}
     for b, f, before, after, err, rgbs in _depth_pairs(root, seq_frames, with_rgb=True):
@@ -124,7 +127,7 @@ def masks_for_sequence(args) -> list[dict]:
     return rows
 
 
-def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
+def grasps_for_sequence(args, cached_only: bool = False) -> tuple[list[dict], list[dict]] | None:
     """Rectangles and spine stats for every pair (with a mask) of one sequence.
 
     Parameters
@@ -133,6 +136,8 @@ def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
         ``(root, seq_pairs, (fx, depth_scale_m, depth_offset_m), grasps)``: the repository root, the PAIRS rows of one
         sequence, its focal length (px; 0: no intrinsics, ``grasps.jaw_width_px`` is used) and
         depth scale (m per unit), and the ``grasps`` params.
+    cached_only : bool
+        Return the memo's hit or None, computing nothing (:func:`memo.map_cached`).
 
     Returns
     -------
@@ -149,7 +154,7 @@ def grasps_for_sequence(args) -> tuple[list[dict], list[dict]]:
     key = memo.step_key("grasps", root, [seq_pairs], {0: ("mask_path", "depth_before_path")}, (grasps,),
                         tuple(fx_by_seq), content_only=("mask_path", "change_path"))
     hit = memo.load("grasps", key)
-    if hit is not None:
+    if hit is not None or cached_only:
         return hit
     rect_rows, spine_rows = [], []
     for p in seq_pairs.sort_values("frame_before").itertuples(index=False):
@@ -189,10 +194,7 @@ def pair_runs(seq_frames: pd.DataFrame, size: int = MASK_CHUNK_PAIRS) -> list[pd
 
 
 def _map(fn, jobs, workers: int):
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(workers) as ex:
-            return list(ex.map(fn, jobs))
-    return [fn(j) for j in jobs]
+    return memo.map_cached(fn, jobs, workers)
 
 
 def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, motion: MotionParams, mask_dir,

@@ -27,6 +27,7 @@ import hashlib
 import json
 import os
 import pickle
+from concurrent.futures import ProcessPoolExecutor
 from functools import lru_cache
 from pathlib import Path
 
@@ -72,10 +73,20 @@ def table_bytes(df: pd.DataFrame) -> bytes:
     return hashlib.blake2b(head + repr(df.to_numpy(dtype=object).tolist()).encode(), digest_size=32).digest()
 
 
+_DIGESTS: dict = {}  # (path, size, mtime_ns) -> digest, this process only: the steps hash the same frames
+
+
 def file_digest(path: Path) -> bytes:
-    """BLAKE2b of a file's bytes; a missing file hashes as such (the step then reports it as bad input)."""
+    """BLAKE2b of a file's bytes; a missing file hashes as such (the step then reports it as bad input).
+
+    Kept per process under the file's path, size and modification time (ns): the masks, grasps and
+    propagation steps all read a sequence's depth frames, and a file that changes gets a new time."""
     try:
-        return hashlib.blake2b(Path(path).read_bytes(), digest_size=32).digest()
+        st = os.stat(path)
+        k = (str(path), st.st_size, st.st_mtime_ns)
+        if k not in _DIGESTS:
+            _DIGESTS[k] = hashlib.blake2b(Path(path).read_bytes(), digest_size=32).digest()
+        return _DIGESTS[k]
     except OSError:
         return b"missing:" + str(path).encode()
 
@@ -150,3 +161,25 @@ def store(step: str, key: str, value) -> None:
         write_bytes_atomic(d / step / key[:2] / f"{key}.pkl", pickle.dumps(value, protocol=4))
     except OSError:  # a full or read-only disk only costs the next run its speed
         pass
+
+
+def map_cached(fn, jobs: list, workers: int) -> list:
+    """``[fn(job) for job in jobs]``, with the memo's hits taken in this process and only the misses sent to
+    ``workers`` processes.
+
+    ``fn(job, cached_only=True)`` must return the job's memo hit (doing what a hit does, such as writing its
+    mask PNGs) or None on a miss. After a new recording is added every other recording is a hit: a pool
+    would cost more to start (each worker imports the labeller) than the hits themselves, so the pool is
+    started only for two misses or more, with no more processes than misses. The result, in job order, does
+    not depend on ``workers``.
+    """
+    out = [fn(j, cached_only=True) for j in jobs] if cache_dir() is not None else [None] * len(jobs)
+    todo = [i for i, r in enumerate(out) if r is None]
+    if workers > 1 and len(todo) > 1:
+        with ProcessPoolExecutor(min(workers, len(todo))) as ex:
+            for i, r in zip(todo, ex.map(fn, [jobs[i] for i in todo])):
+                out[i] = r
+    else:
+        for i in todo:
+            out[i] = fn(jobs[i])
+    return out

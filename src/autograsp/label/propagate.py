@@ -21,7 +21,6 @@ sequence) of the frame it labels; the rows of the source pair have ``removal_ran
 
 from __future__ import annotations
 
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -166,14 +165,16 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
     return pd.concat(out, ignore_index=True)[cols].sort_values(["pair_id", "frame"], kind="stable")
 
 
-def _sequence_job(args) -> pd.DataFrame:
+def _sequence_job(args, cached_only: bool = False) -> pd.DataFrame | None:
+    """The propagated rows of one sequence (``args``: what :func:`propagate_labels` packs), through the memo;
+    with ``cached_only`` the memo's hit or None (:func:`autograsp.label.memo.map_cached`)."""
     root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px = args
     root = Path(root)
     key = memo.step_key("propagate", root, [rects, seq_pairs, seq_frames],
                         {1: ("mask_path", "change_path"), 2: ("depth_path",)}, (diff, margin_m, noise_px),
                         content_only=("mask_path", "change_path"))
     hit = memo.load("propagate", key)
-    if hit is not None:
+    if hit is not None or cached_only:
         return hit
     out = _sequence_rows(root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px)
     memo.store("propagate", key, out)
@@ -262,12 +263,7 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
         sp = pairs[(pairs["split"] == split) & (pairs["sequence"] == seq)]
         sf = frames[(frames["split"] == split) & (frames["sequence"] == seq)]
         jobs.append((str(root), r, sp, sf, diff, margin_m, noise_px))
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(workers) as ex:
-            extra = list(ex.map(_sequence_job, jobs))
-    else:
-        extra = [_sequence_job(j) for j in jobs]
-    extra = [e for e in extra if len(e)]
+    extra = [e for e in memo.map_cached(_sequence_job, jobs, workers) if len(e)]
     out = pd.concat([g, *extra], ignore_index=True) if extra else g.reset_index(drop=True)
     out["removal_rank"] = out["removal_rank"].astype(np.int64)
     out["frame"] = out["frame"].astype(np.int64)
