@@ -196,7 +196,7 @@ train:
   processes: 1          # > 1: the stage restarts itself under torchrun with that many processes (one per GPU; batch_size is the global batch)
 
 profiles:
-  cpu: {}     # model.* and train.* as written above: about 10 minutes of training on 2 CPU cores
+  cpu: {}     # model.* and train.* as written above: about 26 minutes of training on 2 quiet CPU cores
   paper:      # the seed's: ResNet-50, 50000 iterations, for a GPU
     backbone: resnet50
     iterations: 50000
