@@ -15,12 +15,14 @@ stages:
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/heap.py
+      - src/autograsp/config/mixed.py
       - src/autograsp/config/params.py
       - src/autograsp/config/sensor.py
       - src/autograsp/config/sim.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
       - src/autograsp/seeding.py
+      - src/autograsp/shapes.py
       - src/autograsp/viz.py
       - src/autograsp/io
       - src/autograsp/sim/__init__.py
@@ -130,6 +132,7 @@ stages:
       - src/autograsp/paths.py
       - src/autograsp/rect.py
       - src/autograsp/qa.py
+      - src/autograsp/shapes.py
       - src/autograsp/validity.py
       - src/autograsp/label_quality.py
       - src/autograsp/label_figures.py
@@ -269,6 +272,7 @@ stages:
       - src/autograsp/config/evaluate.py
       - src/autograsp/config/finetune.py
       - src/autograsp/config/heap.py
+      - src/autograsp/config/mixed.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
       - src/autograsp/config/sensor.py
@@ -280,6 +284,7 @@ stages:
       - src/autograsp/seeding.py
       - src/autograsp/augment.py
       - src/autograsp/grasp3d.py
+      - src/autograsp/shapes.py
       - src/autograsp/validity.py
       - src/autograsp/evaluate.py
       - src/autograsp/plots.py
@@ -327,6 +332,7 @@ stages:
       - stages/_common.py
       - src/autograsp/__init__.py
       - src/autograsp/augment.py
+      - src/autograsp/config/mixed.py
       - src/autograsp/grasp3d.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
@@ -340,6 +346,7 @@ stages:
       - src/autograsp/paths.py
       - src/autograsp/rect.py
       - src/autograsp/seeding.py
+      - src/autograsp/shapes.py
       - src/autograsp/trials
       - src/autograsp/viz.py
       - src/autograsp/io

@@ -7,6 +7,7 @@ sim:
   train_sequences: 8
   test_sequences: 9     # another camera position, no faults: 9 piles give about 88 labelled test frames
   pile: scatter        # scatter: logs_min..logs_max logs over spread_m | heap: 16-24 logs, most on another (sim.heap)
+  objects: logs        # logs | mixed: boxes, cylinders standing and lying, bowls and cups, and logs (sim.mixed)
   logs_min: 9          # logs per pile (uniform integer range)
   logs_max: 12
   radius_m:
@@ -59,6 +60,41 @@ sim:
   rgb_drift:           # per-frame colour drift of every sensor but ideal
     exposure_sigma: 0.015
     white_balance_sigma: 0.008
+  mixed:               # sim.objects mixed (a scatter pile): kinds drawn by share, sizes a 85 mm gripper can take
+    objects_min: 8
+    objects_max: 11
+    share_box: 0.35
+    share_cylinder: 0.25
+    share_bowl: 0.15
+    share_log: 0.25
+    box_narrow_m:           # the side a gripper closes across
+    - 0.03
+    - 0.06
+    box_long_m:
+    - 0.07
+    - 0.16
+    box_height_m:           # flat parts at the low end, parcels at the top
+    - 0.015
+    - 0.07
+    cylinder_radius_m:
+    - 0.015
+    - 0.03
+    cylinder_length_m:
+    - 0.06
+    - 0.16
+    upright_share: 0.4      # cylinders standing on an end
+    bowl_rim_radius_m:
+    - 0.035
+    - 0.065
+    bowl_height_m:          # a cup when taller than its rim is wide
+    - 0.03
+    - 0.09
+    bowl_flare:             # bottom radius / rim radius
+    - 0.65
+    - 0.95
+    wall_m:
+    - 0.004
+    - 0.007
   faults:              # per-step probabilities, train split only (the test split has none)
     two_removed: 0.05
     nothing_removed: 0.05

@@ -53,7 +53,7 @@ from autograsp.io.images import decode_png
 from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.keys import frame_key, keys_of, parse_key
 from autograsp.seeding import rng_for
-from autograsp.validity import RULES, validity_of
+from autograsp.validity import RULES, rules_of, validity_of
 
 THRESHOLDS = np.round(np.arange(0.05, 1.0, 0.05), 2)
 #: the rates of metrics.json that get a bootstrap interval ``<rate>_ci``
@@ -150,7 +150,7 @@ def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: EvaluatePa
         g["match_auto"] = R.rect_matches(r, info.get("auto", np.zeros((0, 5))), ev.rect_iou, ev.rect_angle_deg)
         if truth.has_truth(info["row"]):
             seg, objs = truth.seg(info["row"]), truth.objects(info["row"])
-            v = validity_of(r, seg, objs, info["fx"], validity)
+            v = validity_of(r, seg, objs, info["fx"], validity, truth.camera_if_shapes(info["row"], objs))
             free = free_log_rects(objs, seg, info["fx"], jaw_width_m, open_factor, ev.free_rects_per_log)
             g["match_free"] = pd.Series(R.rect_matches(r, free, ev.rect_iou, ev.rect_angle_deg), dtype=object)
         else:  # a real recording: no truth, only the rectangle metric against the manual labels
@@ -298,7 +298,7 @@ def summarise(scored: pd.DataFrame, image_keys, truth_keys, label_source: str, m
         m["rect_precision"] = 0.0
     if sums["n_on_auto"] == 0 and sums["auto_image"] > 0:
         m["auto_agreement_precision"] = 0.0
-    for rule in RULES:
+    for rule in rules_of(judged["fail"]):
         m[f"fail_{rule}"] = float((judged["fail"] == rule).mean()) if len(judged) else float("nan")
     m.update(score_stats(s, len(keys)))
     return m

@@ -11,7 +11,7 @@ from autograsp import rect as R
 from autograsp.config import ValidityParams
 from autograsp.io.truth import TruthCache
 from autograsp.qa import fault_scores
-from autograsp.validity import RULES, validity_of
+from autograsp.validity import rules_of, validity_of
 
 
 def label_validity(grasps: pd.DataFrame, frames: pd.DataFrame, root, validity: ValidityParams) -> pd.DataFrame:
@@ -26,7 +26,8 @@ def label_validity(grasps: pd.DataFrame, frames: pd.DataFrame, root, validity: V
         f["frame"] = frame
         if not truth.has_truth(f):
             continue
-        v = validity_of(R.from_frame(g), truth.seg(f), truth.objects(f), f["fx"], validity)
+        objs = truth.objects(f)
+        v = validity_of(R.from_frame(g), truth.seg(f), objs, f["fx"], validity, truth.camera_if_shapes(f, objs))
         out.append(pd.concat([g.reset_index(drop=True), v], axis=1))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
@@ -45,7 +46,7 @@ def labels_metrics(pairs, qa, grasps, manual, frames, root, validity: ValidityPa
         "mask_iou_p10": float(iou.quantile(0.10)) if len(iou) else float("nan"),
         "auto_rects": int(len(auto)),
         "label_valid_rate": float(va["valid"].mean()) if len(va) else float("nan"),
-        "label_fail_share": {k: float((va["fail"] == k).mean()) for k in RULES} if len(va) else {},
+        "label_fail_share": {k: float((va["fail"] == k).mean()) for k in rules_of(va["fail"])} if len(va) else {},
     }
     if len(manual):
         man = manual[manual["split"] == "train"]

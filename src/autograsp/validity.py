@@ -5,6 +5,14 @@ within ``max_angle_deg`` of the log's normal in the image, and its opening h is 
 and ``max_open`` times the log's apparent diameter at that point. The same function scores the auto
 labels (qa) and the detector's candidates (evaluate), with the one ``validity`` params block.
 
+Objects of any other shape (``kind`` in the truth table: boxes, cylinders, bowls; ``sim.objects: mixed``)
+are judged by the same three bounds through their truth geometry (:func:`autograsp.shapes.grasp_geometry`):
+the width between the jaws' two contacts (any shape) in place of the diameter, the angle between the
+closing axis and each contact's normal (antipodal) in place of the angle to the log's normal, and one rule
+more, ``blocked``: another part of the same object inside the open jaws (a bowl taken in its hollow).
+For a log the geometry gives the log rule's numbers (``tests/test_shapes.py`` compares them), and logs keep
+the log rule, so verdicts on log piles are those of before.
+
 The truth it reads (a frame's instance ids and its rows of ``truth/objects.parquet``) is loaded by
 :mod:`autograsp.io.truth`; this module only computes.
 """
@@ -15,8 +23,17 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
+from autograsp.shapes import grasp_geometry, pose_in_camera, shape_of
 
 RULES = ("off_log", "log_covered", "angle", "too_small", "too_big")
+#: the rule only a non-log object can break (reported only where the truth has such objects)
+SHAPE_RULES = RULES + ("blocked",)
+
+
+def rules_of(fail) -> tuple[str, ...]:
+    """The failure names to report for a column of ``fail`` values: :data:`RULES`, and ``blocked`` too
+    where some candidate broke it (a mixed pile), so that a log pile's reports keep their keys."""
+    return SHAPE_RULES if "blocked" in set(fail) else RULES
 
 
 def apparent_diameter_px(log: pd.Series, x: float, y: float, fx: float) -> float:
@@ -48,7 +65,7 @@ def apparent_diameter_px(log: pd.Series, x: float, y: float, fx: float) -> float
 
 
 def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max_angle_deg: float,
-                   min_open: float, max_open: float) -> pd.DataFrame:
+                   min_open: float, max_open: float, camera=None) -> pd.DataFrame:
     """Objective validity of each rectangle against simulation truth.
 
     Parameters
@@ -66,6 +83,9 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
         Largest angle (degrees) between the closing axis and the log's normal (``validity.max_angle_deg``).
     min_open, max_open : float
         Bounds of h / apparent diameter (``validity.min_open``, ``validity.max_open``), inclusive.
+    camera : ((fx, fy, cx, cy), T_world_camera), optional
+        The frame's intrinsics (px) and 4x4 pose (m); needed only when a candidate lies on an object
+        whose ``kind`` is not ``log`` (judged by :func:`autograsp.shapes.grasp_geometry`).
 
     Returns
     -------
@@ -104,10 +124,21 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
             out["fail"] = "off_log"
         else:
             log = by_id.loc[lid]
-            out["angle_err_deg"] = float(R.angle_diff(theta, R.normal_angle(log["axis_angle_deg"])))
-            out["open_ratio"] = float(h / apparent_diameter_px(log, x, y, fx))
+            blocked = False
+            if str(log.get("kind", "log")) == "log":
+                out["angle_err_deg"] = float(R.angle_diff(theta, R.normal_angle(log["axis_angle_deg"])))
+                out["open_ratio"] = float(h / apparent_diameter_px(log, x, y, fx))
+            else:
+                if camera is None:
+                    raise ValueError(f"object {lid} is a {log['kind']}: its validity needs the frame's camera")
+                g = grasp_geometry(shape_of(log), *pose_in_camera(log, camera[1]), camera[0], x, y, theta, h)
+                out["angle_err_deg"] = g.angle_err_deg
+                out["open_ratio"] = float(h / g.width_px) if g.width_px > 0 else np.nan
+                blocked = g.blocked or not np.isfinite(out["open_ratio"])
             if not bool(log["free"]):
                 out["fail"] = "log_covered"
+            elif blocked:
+                out["fail"] = "blocked"
             elif out["angle_err_deg"] > max_angle_deg:
                 out["fail"] = "angle"
             elif out["open_ratio"] < min_open:
@@ -119,12 +150,12 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
     return pd.DataFrame(rows, columns=["log_id", "angle_err_deg", "open_ratio", "fail", "valid"])
 
 
-def validity_of(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, p) -> pd.DataFrame:
+def validity_of(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, p, camera=None) -> pd.DataFrame:
     """:func:`grasp_validity` with the ``validity`` params ``p`` (:class:`autograsp.config.ValidityParams`).
 
     Parameters
     ----------
-    rects, seg, objects, fx
+    rects, seg, objects, fx, camera
         As in :func:`grasp_validity`.
     p : autograsp.config.ValidityParams
         ``max_angle_deg``, ``min_open``, ``max_open``.
@@ -134,4 +165,4 @@ def validity_of(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, p) -> 
     pandas.DataFrame
         As :func:`grasp_validity`.
     """
-    return grasp_validity(rects, seg, objects, fx, p.max_angle_deg, p.min_open, p.max_open)
+    return grasp_validity(rects, seg, objects, fx, p.max_angle_deg, p.min_open, p.max_open, camera)

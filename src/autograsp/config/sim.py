@@ -9,6 +9,7 @@ from typing import Literal
 
 from autograsp.config.core import Block
 from autograsp.config.heap import HeapParams
+from autograsp.config.mixed import MixedParams
 from autograsp.config.sensor import SENSORS, RGBDriftParams, SensorBlocks
 
 
@@ -30,6 +31,7 @@ class SimParams(SensorBlocks, Block):
     train_sequences: int = 8
     test_sequences: int = 9
     pile: Literal["scatter", "heap"] = "scatter"  # scatter: logs_min..logs_max over spread_m; heap: sim.heap
+    objects: Literal["logs", "mixed"] = "logs"  # logs | mixed: boxes, cylinders, bowls and cups, logs (sim.mixed)
     logs_min: int = 9
     logs_max: int = 12
     radius_m: tuple[float, float] = (0.025, 0.042)
@@ -49,8 +51,11 @@ class SimParams(SensorBlocks, Block):
     rgb_drift: RGBDriftParams = field(default_factory=RGBDriftParams)
     faults: FaultParams = field(default_factory=FaultParams)
     heap: HeapParams = field(default_factory=HeapParams)
+    mixed: MixedParams = field(default_factory=MixedParams)
 
     def validate(self) -> None:
         if self.logs_min > self.logs_max:
             raise ValueError(f"logs_min {self.logs_min} > logs_max {self.logs_max}")
+        if self.objects == "mixed" and self.pile == "heap":
+            raise ValueError("objects mixed: only the scatter pile is built (sim.pile heap lays logs)")
 

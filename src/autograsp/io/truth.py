@@ -12,6 +12,7 @@ Files (written by :mod:`autograsp.sim.record`):
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import cv2
@@ -25,6 +26,7 @@ class TruthCache:
     def __init__(self, root):
         self.root = Path(root)
         self._tables: dict[str, pd.DataFrame] = {}
+        self._poses: dict[Path, np.ndarray] = {}
 
     def _table(self, rel: str) -> pd.DataFrame | None:
         if not rel:
@@ -55,8 +57,53 @@ class TruthCache:
             raise FileNotFoundError(f"{self.root / rel}: unreadable truth segmentation")
         return seg
 
+    def camera(self, frame_row):
+        """``((fx, fy, cx, cy), T_world_camera)`` of the frame, as :func:`autograsp.validity.grasp_validity`
+        takes it for objects of any shape: the intrinsics of the FRAMES row, the pose from the sequence's
+        camera.json, or ``truth/camera_poses.json`` where the camera was bumped. None without truth."""
+        rel = _get(frame_row, "objects_path")
+        if not rel:
+            return None
+        from autograsp.io.camera import read_camera
+
+        seq = (self.root / rel).parent.parent
+        if seq not in self._poses:
+            self._poses[seq] = np.asarray(read_camera(seq / "camera.json").T_world_camera, float)
+        T = read_camera_pose(seq, int(_get(frame_row, "frame")), self._poses[seq])
+        intr = tuple(float(_get(frame_row, k)) for k in ("fx", "fy", "cx", "cy"))
+        return intr, T
+
+    def camera_if_shapes(self, frame_row, objects: pd.DataFrame | None):
+        """:meth:`camera` where ``objects`` holds a non-log object (a mixed pile), else None (a log pile's
+        validity needs only fx)."""
+        if objects is None or "kind" not in objects or (objects["kind"] == "log").all():
+            return None
+        return self.camera(frame_row)
+
     def has_truth(self, frame_row) -> bool:
         return bool(_get(frame_row, "seg_path")) and bool(_get(frame_row, "objects_path"))
+
+
+CAMERA_POSES = "truth/camera_poses.json"
+
+
+def read_camera_pose(seq_dir, frame: int, default: np.ndarray) -> np.ndarray:
+    """The 4x4 T_world_camera of ``frame`` of a simulated sequence: from ``truth/camera_poses.json`` when the
+    sequence has one (its camera was bumped), else ``default`` (camera.json's). BadInput names the file when
+    it is unreadable or lacks the frame."""
+    from autograsp.io.images import BadInput
+
+    path = Path(seq_dir) / CAMERA_POSES
+    if not path.is_file():
+        return default
+    try:
+        poses = {int(f["frame"]): f["T_world_camera"] for f in json.loads(path.read_text(encoding="utf-8"))["frames"]}
+        T = np.asarray(poses[int(frame)], float)
+    except (ValueError, KeyError, TypeError) as e:
+        raise BadInput(f"{path}: no usable pose of frame {frame} ({e!r})") from e
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise BadInput(f"{path}: the pose of frame {frame} must be a finite 4x4 matrix")
+    return T
 
 
 def _get(row, name: str):

@@ -2,7 +2,7 @@
 
 ``truth/objects.parquet`` (written by ``sim.record``) holds one row per frame and log present: the log's
 pose (``x_m, y_m, z_m`` metres; quaternion ``qx, qy, qz, qw``, local z = the log's axis) and its shape
-(``radius0_m, radius1_m, length_m``). ``rebuild_scene`` puts the same frustum meshes (``scene.frustum_mesh``)
+(``radius0_m, radius1_m, length_m``; a mixed pile's other kinds also ``kind`` and their shape columns). ``rebuild_scene`` puts the same bodies (``scene.create_body``)
 at those poses on the same ground in a fresh DIRECT client and lets them settle briefly;
 ``render_ids`` draws the instance mask with the recording's camera, and ``instance_iou`` compares it with
 the recorded ``truth/seg/NNNN.png``. ``RebuiltPile`` is a rebuilt frame that renders like the recording
@@ -26,8 +26,19 @@ from autograsp.io.images import BadInput
 from autograsp.io.tables import read_table
 from autograsp.seeding import rng_for
 from autograsp.sim.camera import SimCamera
-from autograsp.sim.scene import LogPile, LogSpec, frustum_mesh
-from autograsp.sim.texture import BarkTexture, GroundTexture
+from autograsp.sim.scene import LogPile, LogSpec, create_body
+from autograsp.sim.texture import BarkTexture, GroundTexture, PlainTexture
+
+
+def spec_of(r) -> LogSpec:
+    """The :class:`~autograsp.sim.scene.LogSpec` of one truth row (a namedtuple of ``itertuples``): a log
+    from ``radius0_m, radius1_m, length_m``, any other kind from its ``kind`` and shape columns."""
+    kind = str(getattr(r, "kind", "log") or "log")
+    if kind == "log":
+        return LogSpec(int(r.log_id), float(r.radius0_m), float(r.radius1_m), float(r.length_m))
+    return LogSpec(int(r.log_id), float(r.shape_radius0_m), float(r.shape_radius1_m), float(r.shape_length_m),
+                   kind=kind, size_m=(float(r.size_x_m), float(r.size_y_m), float(r.size_z_m)),
+                   wall_m=float(r.wall_m), upright=bool(r.upright))
 
 POSE_COLUMNS = ("frame", "log_id", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "radius0_m", "radius1_m",
                 "length_m")
@@ -119,14 +130,9 @@ def rebuild_scene(rows: pd.DataFrame, dyn: PileDynamics) -> tuple[int, dict[int,
     pb.changeDynamics(ground, -1, lateralFriction=dyn.ground_friction, physicsClientId=c)
     bodies: dict[int, int] = {}
     for r in rows.itertuples(index=False):
-        verts, idx, normals = frustum_mesh(r.radius0_m, r.radius1_m, r.length_m)
-        col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=c)
-        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx, normals=normals.tolist(),
-                                   rgbaColor=[1, 1, 1, 1], physicsClientId=c)
-        radius = (r.radius0_m + r.radius1_m) / 2
-        mass = float(np.pi * radius ** 2 * r.length_m * dyn.density_kg_m3)
-        b = pb.createMultiBody(mass, col, vis, basePosition=[r.x_m, r.y_m, r.z_m],
-                               baseOrientation=[r.qx, r.qy, r.qz, r.qw], physicsClientId=c)
+        spec = spec_of(r)
+        b = create_body(c, spec, [r.x_m, r.y_m, r.z_m], [r.qx, r.qy, r.qz, r.qw],
+                        density=dyn.density_kg_m3 if spec.kind == "log" else None)
         pb.changeDynamics(b, -1, lateralFriction=dyn.log_friction, rollingFriction=dyn.rolling_friction,
                           spinningFriction=dyn.spinning_friction, linearDamping=dyn.linear_damping,
                           angularDamping=dyn.angular_damping, physicsClientId=c)
@@ -230,7 +236,8 @@ def rebuild_iou(seq_dir, frame: int, dyn: PileDynamics) -> dict[int, float]:
         pb.disconnect(client)
 
 
-def pile_textures(seed: int, split: str, sequence: str, n_logs: int) -> tuple[GroundTexture, dict[int, BarkTexture]]:
+def pile_textures(seed: int, split: str, sequence: str, n_logs: int, kinds: dict[int, str] | None = None
+                  ) -> tuple[GroundTexture, dict[int, BarkTexture]]:
     """The textures ``sim.record.simulate_sequence`` drew for a pile: the ground, then logs 1..n_logs.
 
     ``LogPile`` draws them from ``rng_for(seed, split, sequence, "texture")`` in that order, so with the
@@ -245,10 +252,15 @@ def pile_textures(seed: int, split: str, sequence: str, n_logs: int) -> tuple[Gr
         The recording's split and sequence folder name.
     n_logs : int
         Logs in the pile (its frame 0): ids 1..n_logs.
+    kinds : dict, optional
+        ``{id: kind}`` of a mixed pile (its truth's ``kind`` column): the objects that are not logs get the
+        plain textures ``LogPile`` drew for them.
     """
     trng = rng_for(seed, split, sequence, "texture")
     ground = GroundTexture(trng)
-    return ground, {i: BarkTexture(trng) for i in range(1, n_logs + 1)}
+    kinds = kinds or {}
+    return ground, {i: BarkTexture(trng) if kinds.get(i, "log") == "log" else PlainTexture(trng, kinds[i])
+                    for i in range(1, n_logs + 1)}
 
 
 class RebuiltPile(LogPile):
@@ -276,8 +288,7 @@ class RebuiltPile(LogPile):
         self.client, bodies = rebuild_scene(rows, dyn)
         self.ground = None  # LogPile keeps its ground's id; nothing here needs it
         self.ground_texture = ground_texture
-        self.specs = {int(r.log_id): LogSpec(int(r.log_id), float(r.radius0_m), float(r.radius1_m), float(r.length_m))
-                      for r in rows.itertuples(index=False)}
+        self.specs = {int(r.log_id): spec_of(r) for r in rows.itertuples(index=False)}
         self.textures = {i: textures[i] for i in self.specs}
         self.body_of = dict(bodies)
         self.log_of = {b: i for i, b in bodies.items()}

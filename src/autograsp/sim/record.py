@@ -28,11 +28,11 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
-from autograsp.config import HeapParams, RGBDriftParams
+from autograsp.config import HeapParams, MixedParams, RGBDriftParams
 from autograsp.config.sensor import SensorBlocks
 from autograsp.io.atomic import write_text_atomic
 from autograsp.io.camera import Camera
-from autograsp.io.truth import visible_axis_positions
+from autograsp.io.truth import CAMERA_POSES, read_camera_pose, visible_axis_positions  # noqa: F401 (sim.rebuild)
 from autograsp.io.depthcodec import encode_depth
 from autograsp.io.images import write_png, write_rgb
 from autograsp.io.labelformats import write_cornell
@@ -80,6 +80,8 @@ class SimConfig(SensorBlocks):
     # d435, tof, normalised8 ...: the per-profile blocks, from SensorBlocks (config/sensor.py)
     rgb_drift: RGBDriftParams
     heap: HeapParams
+    objects: str  # logs | mixed (sim.objects)
+    mixed: MixedParams  # sim.mixed
     width: int = 640
     height: int = 480
     fx: float = 615.0
@@ -141,7 +143,6 @@ def draw_fault(u: float, cfg: SimConfig, n_candidates: int) -> str:
     return "camera_bumped" if u < p2 + p0 + pb else "none"
 
 
-CAMERA_POSES = "truth/camera_poses.json"
 
 
 def write_camera_poses(seq_dir, poses: list) -> None:
@@ -152,25 +153,6 @@ def write_camera_poses(seq_dir, poses: list) -> None:
         return
     frames = [{"frame": k, "T_world_camera": np.asarray(T).round(6).tolist()} for k, T in enumerate(poses)]
     _write_json(Path(seq_dir) / CAMERA_POSES, {"frames": frames})
-
-
-def read_camera_pose(seq_dir, frame: int, default: np.ndarray) -> np.ndarray:
-    """The 4x4 T_world_camera of ``frame`` of a simulated sequence: from ``truth/camera_poses.json`` when the
-    sequence has one (its camera was bumped), else ``default`` (camera.json's). BadInput names the file when
-    it is unreadable or lacks the frame."""
-    from autograsp.io.images import BadInput
-
-    path = Path(seq_dir) / CAMERA_POSES
-    if not path.is_file():
-        return default
-    try:
-        poses = {int(f["frame"]): f["T_world_camera"] for f in json.loads(path.read_text(encoding="utf-8"))["frames"]}
-        T = np.asarray(poses[int(frame)], float)
-    except (ValueError, KeyError, TypeError) as e:
-        raise BadInput(f"{path}: no usable pose of frame {frame} ({e!r})") from e
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise BadInput(f"{path}: the pose of frame {frame} must be a finite 4x4 matrix")
-    return T
 
 
 def _bumped(cam: SimCamera, rng: np.random.Generator, cfg: SimConfig) -> SimCamera:
@@ -187,30 +169,63 @@ def _bumped(cam: SimCamera, rng: np.random.Generator, cfg: SimConfig) -> SimCame
     return SimCamera(cam.intr, T, cam.near, cam.far)
 
 
-def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: set) -> list[dict]:
+def grasp_axis(pile: LogPile, lid: int) -> tuple[np.ndarray, float, float, float]:
+    """(unit axis in the world, radius0, radius1, length) of object ``lid`` as the truth table states it:
+    the axis along which its grasps line up, the half opening across it at each end, and its length along it.
+
+    A log or cylinder: its own axis and radii. A box: of its two axes nearest horizontal (the third is the
+    approach from above), the longer is the axis and half the shorter the radius. A bowl or cup: its axis
+    (upright) and its outer radii at the bottom and the rim, length its height.
+    """
+    s = pile.specs[lid]
+    Rm = pile.rotation(lid)
+    if s.kind != "box":
+        return Rm[:, 2], s.radius0, s.radius1, s.length
+    up = int(np.argmax(np.abs(Rm[2, :])))
+    flat = [k for k in range(3) if k != up]
+    a, b = sorted(flat, key=lambda k: -s.size_m[k])
+    return Rm[:, a], s.size_m[b] / 2, s.size_m[b] / 2, s.size_m[a]
+
+
+def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: set, kinds: bool = False) -> list[dict]:
+    """The truth rows of one frame, one per object present; ``kinds`` (a mixed pile) adds each object's
+    ``kind``, ``size_x_m, size_y_m, size_z_m`` (a box's extents), ``wall_m`` and ``upright`` (a log pile's
+    table keeps its columns, so its bytes stay those of before ``sim.objects``)."""
     rows = []
     counts = np.bincount(ids.ravel(), minlength=max(pile.specs) + 1)
     for lid in pile.present:
         pos, q = pile.pose(lid)
-        axis = pile.rotation(lid)[:, 2]
         s = pile.specs[lid]
-        ends = np.stack([pos - axis * s.length / 2, pos + axis * s.length / 2])
+        axis, r0, r1, length = grasp_axis(pile, lid) if kinds else (pile.rotation(lid)[:, 2], s.radius0, s.radius1,
+                                                                   s.length)
+        ends = np.stack([pos - axis * length / 2, pos + axis * length / 2])
         uv, z = cam.project(np.vstack([pos[None], ends]))
         d = uv[2] - uv[1]
-        rows.append(dict(
+        row = dict(
             frame=frame, log_id=lid, x_m=pos[0], y_m=pos[1], z_m=pos[2], qx=q[0], qy=q[1], qz=q[2], qw=q[3],
-            axis_x=axis[0], axis_y=axis[1], axis_z=axis[2], radius_m=s.radius, radius0_m=s.radius0,
-            radius1_m=s.radius1, length_m=s.length, u_px=uv[0, 0], v_px=uv[0, 1], z_cam_m=z[0],
+            axis_x=axis[0], axis_y=axis[1], axis_z=axis[2], radius_m=(r0 + r1) / 2, radius0_m=r0,
+            radius1_m=r1, length_m=length, u_px=uv[0, 0], v_px=uv[0, 1], z_cam_m=z[0],
             u0_px=uv[1, 0], v0_px=uv[1, 1], u1_px=uv[2, 0], v1_px=uv[2, 1], z0_cam_m=z[1], z1_cam_m=z[2],
             axis_angle_deg=float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0])))),
-            diameter_px=2 * s.radius * cam.intr.fx / z[0], visible_px=int(counts[lid]), free=lid in free,
-        ))
+            diameter_px=2 * (r0 + r1) / 2 * cam.intr.fx / z[0], visible_px=int(counts[lid]), free=lid in free,
+        )
+        if kinds:
+            row.update(kind=s.kind, size_x_m=float(s.size_m[0]), size_y_m=float(s.size_m[1]),
+                       size_z_m=float(s.size_m[2]), wall_m=float(s.wall_m), upright=bool(s.upright),
+                       shape_radius0_m=float(s.radius0), shape_radius1_m=float(s.radius1),
+                       shape_length_m=float(s.length))
+        rows.append(row)
     return rows
 
 
 def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> np.ndarray:
-    """Reference rectangles of one log from the truth: centres on the projected axis where the log is
-    visible, closing axis normal to it, opening = true apparent diameter x ``manual_open_factor``."""
+    """Reference rectangles of one object from the truth: for a log, a lying cylinder or a box, centres on
+    the projected grasp axis (``grasp_axis``) where the object is visible, closing axis normal to it,
+    opening = true apparent width x ``manual_open_factor``; a standing cylinder and a bowl or cup are taken
+    from above by their top (``top_rects``)."""
+    kind = str(row.get("kind", "log"))
+    if kind == "bowl" or (kind == "cylinder" and abs(float(row["axis_z"])) > 0.7):
+        return top_rects(row, ids, cam, cfg.manual_per_object, cfg.jaw_width_m, cfg.manual_open_factor)
     p0 = np.array([row["u0_px"], row["v0_px"]])
     p1 = np.array([row["u1_px"], row["v1_px"]])
     pick = visible_axis_positions(row, ids, cfg.manual_per_object)
@@ -228,6 +243,76 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
     return np.stack([centres[:, 0], centres[:, 1], theta, w, diam * cfg.manual_open_factor], 1)
 
 
+def top_rects(row, ids: np.ndarray, cam: SimCamera, n: int, jaw_width_m: float, open_factor: float) -> np.ndarray:
+    """Reference rectangles of an upright round object from the truth row: a standing cylinder across its
+    top's centre at ``n`` closing angles (opening = its diameter), a bowl or cup by its rim at ``n`` points
+    around it (closing axis radial, opening = the wall), each x ``open_factor``; only where ``ids`` shows the
+    object at the centre.
+    """
+    axis = np.array([row["axis_x"], row["axis_y"], row["axis_z"]], float)
+    if axis[2] < 0:
+        axis = -axis
+    length = float(row.get("shape_length_m", row["length_m"]))
+    r_top = float(max(row["radius0_m"], row["radius1_m"])) if row.get("kind") == "bowl" else float(row["radius1_m"])
+    centre = np.array([row["x_m"], row["y_m"], row["z_m"]], float) + axis * length / 2
+    e1 = np.cross(axis, [0.0, 1.0, 0.0] if abs(axis[0]) > 0.9 else [1.0, 0.0, 0.0])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(axis, e1)
+    lid = int(row["log_id"])
+    H, W = ids.shape
+    out = []
+    for k in range(n):
+        a = 2 * np.pi * (k + 0.5) / n
+        radial = np.cos(a) * e1 + np.sin(a) * e2
+        if row.get("kind") == "bowl":
+            wall = float(row["wall_m"])
+            pts = np.stack([centre + radial * (r_top - wall / 2), centre + radial * (r_top - wall),
+                            centre + radial * r_top])
+            (uv, z) = cam.project(pts)
+            d = uv[2] - uv[1]
+            theta = float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0]))))
+            width_px = wall * cam.intr.fx / z[0]
+        else:
+            (uv, z) = cam.project(centre[None])
+            theta = float(R.wrap_angle(180.0 * k / n))
+            width_px = 2 * r_top * cam.intr.fx / z[0]
+        u, v = uv[0]
+        ui, vi = int(round(u)), int(round(v))
+        if not (0 <= ui < W and 0 <= vi < H) or ids[vi, ui] != lid:
+            continue
+        out.append([u, v, theta, jaw_width_m * cam.intr.fx / z[0], width_px * open_factor])
+    return np.asarray(out, float).reshape(-1, 5)
+
+
+def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, rng: np.random.Generator) -> list[LogSpec]:
+    """The objects of one mixed pile drawn from ``rng``: their count, then per object its kind (by the
+    ``share_*`` of ``sim.mixed``) and its sizes (``sim.mixed`` ranges; a log as the log piles draw one
+    from ``radius_m``, ``length_m``, ``taper``)."""
+    kinds = ("box", "cylinder", "bowl", "log")
+    p = np.array([m.share_box, m.share_cylinder, m.share_bowl, m.share_log], float)
+    n = int(rng.integers(m.objects_min, m.objects_max + 1))
+    specs = []
+    for i in range(n):
+        kind = kinds[int(rng.choice(4, p=p / p.sum()))]
+        if kind == "box":
+            size = (rng.uniform(*m.box_long_m), rng.uniform(*m.box_narrow_m), rng.uniform(*m.box_height_m))
+            specs.append(LogSpec(i + 1, 0.0, 0.0, 0.0, kind="box", size_m=tuple(float(v) for v in size)))
+        elif kind == "cylinder":
+            r = float(rng.uniform(*m.cylinder_radius_m))
+            specs.append(LogSpec(i + 1, r, r, float(rng.uniform(*m.cylinder_length_m)), kind="cylinder",
+                                 upright=bool(rng.random() < m.upright_share)))
+        elif kind == "bowl":
+            r1 = float(rng.uniform(*m.bowl_rim_radius_m))
+            specs.append(LogSpec(i + 1, r1 * float(rng.uniform(*m.bowl_flare)), r1, float(rng.uniform(*m.bowl_height_m)),
+                                 kind="bowl", wall_m=float(rng.uniform(*m.wall_m))))
+        else:
+            r = rng.uniform(*radius_m)
+            t = 1 - rng.uniform(0, taper)
+            r0, r1 = (r, r * t) if rng.random() < 0.5 else (r * t, r)
+            specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*length_m)))
+    return specs
+
+
 def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
     """The settled pile of one sequence (``cfg.pile``: ``scatter`` or ``heap``), as ``simulate_sequence``
     builds it before frame 0. The caller closes it.
@@ -240,6 +325,9 @@ def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
     the heap with the largest share is kept.
     """
     rng = rng_for(cfg.seed, split, seq, "pile")
+    if cfg.objects == "mixed":
+        specs = mixed_specs(cfg.mixed, cfg.radius_m, cfg.length_m, cfg.taper, rng)
+        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"))
     heap = cfg.pile == "heap"
     lo, hi = (cfg.heap.logs_min, cfg.heap.logs_max) if heap else (cfg.logs_min, cfg.logs_max)
     n = int(rng.integers(lo, hi + 1))
@@ -291,7 +379,7 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
             write_rgb(out / "rgb" / name, rgb_out)
             write_png(out / "depth" / name, depth_raw)
             write_png(out / "truth" / "seg" / name, ids)
-            rows = _log_rows(pile, cam, ids, frame, free)
+            rows = _log_rows(pile, cam, ids, frame, free, kinds=cfg.objects == "mixed")
             objects += rows
             steps.append(dict(frame=frame, fault=fault, removed=",".join(map(str, removed)), n_logs=len(rows)))
             # the expert's choice: visible free logs, the highest first

@@ -1,7 +1,10 @@
-"""pybullet log pile: build, settle, find free logs, remove, render (headless, ER_TINY_RENDERER).
+"""pybullet pile: build, settle, find free objects, remove, render (headless, ER_TINY_RENDERER).
 
-Lengths in metres, angles in radians inside this module. One ``LogPile`` owns one DIRECT client, so
-piles never share state and runs are deterministic.
+A pile holds logs (the default) or, with ``sim.objects: mixed``, any of the kinds of
+:mod:`autograsp.shapes` (boxes, cylinders standing or lying, bowls and cups), each made by
+:func:`create_body`. The names keep the logs' history: ``LogSpec`` is any object's spec, ``log_id`` any
+object's instance id. Lengths in metres, angles in radians inside this module. One ``LogPile`` owns one
+DIRECT client, so piles never share state and runs are deterministic.
 """
 
 from __future__ import annotations
@@ -12,20 +15,87 @@ import numpy as np
 import pybullet as pb
 
 from autograsp.config import HeapParams
+from autograsp.shapes import Shape, bowl_parts
 from autograsp.sim.camera import SimCamera
-from autograsp.sim.texture import BarkTexture, GroundTexture
+from autograsp.sim.texture import BarkTexture, GroundTexture, PlainTexture
 
 
 @dataclass
 class LogSpec:
+    """One object of a pile (a log unless ``kind`` says otherwise; fields as :class:`autograsp.shapes.Shape`)."""
+
     log_id: int  # 1-based, the value in the instance mask
-    radius0: float  # radius at local z = -length/2 (metres)
+    radius0: float  # radius at local z = -length/2 (metres); a box: 0
     radius1: float  # radius at local z = +length/2 (slight taper)
     length: float
+    kind: str = "log"  # autograsp.shapes.KINDS
+    size_m: tuple = (0.0, 0.0, 0.0)  # a box's full extents along local x, y, z
+    wall_m: float = 0.0  # a bowl's wall
+    upright: bool = False  # a cylinder standing on its end (bowls and boxes are always dropped upright)
 
     @property
     def radius(self) -> float:
         return (self.radius0 + self.radius1) / 2
+
+    @property
+    def shape(self) -> Shape:
+        return Shape(self.kind, self.radius0, self.radius1, self.length, tuple(self.size_m), self.wall_m)
+
+    @property
+    def half_height(self) -> float:
+        """Half the largest extent (m): how far above the pile's top it is dropped."""
+        return max(self.shape.extents_m) / 2
+
+
+#: kg/m^3 of the material of each kind (logs: wood, as the log rule has always used)
+DENSITY = {"log": 600.0, "cylinder": 700.0, "box": 350.0, "bowl": 1000.0}
+
+
+def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = None) -> int:
+    """A pybullet body for ``spec`` at ``pos`` (m, world) and quaternion ``orn``; white, textured later.
+
+    Logs and cylinders are the frustum mesh (:func:`frustum_mesh`), boxes a box, bowls the compound of
+    :func:`autograsp.shapes.bowl_parts`. Mass = density (``DENSITY`` by kind, or ``density``) x volume; a
+    log's volume is pi r^2 length with r its mean radius, as it always was.
+    """
+    rho = DENSITY[spec.kind] if density is None else density
+    c = client
+    if spec.kind in ("log", "cylinder"):
+        verts, idx, normals = frustum_mesh(spec.radius0, spec.radius1, spec.length)
+        col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=c)
+        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx,
+                                   normals=normals.tolist(), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+        mass = float(np.pi * spec.radius ** 2 * spec.length * rho)
+    elif spec.kind == "box":
+        half = [v / 2 for v in spec.size_m]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+        mass = float(spec.shape.volume_m3() * rho)
+    else:
+        parts = bowl_parts(spec.shape)
+        types = [pb.GEOM_BOX if p["type"] == "box" else pb.GEOM_CYLINDER for p in parts]
+        kw = dict(halfExtents=[list(p.get("half", (0, 0, 0))) for p in parts],
+                  radii=[p.get("radius", 0.0) for p in parts], lengths=[p.get("length", 0.0) for p in parts])
+        col = pb.createCollisionShapeArray(types, **kw, collisionFramePositions=[list(p["pos"]) for p in parts],
+                                           collisionFrameOrientations=[list(p["quat"]) for p in parts],
+                                           physicsClientId=c)
+        # (createVisualShapeArray takes no colours: passing rgbaColors crashes pybullet 3.2.x)
+        vis = pb.createVisualShapeArray(types, **kw, visualFramePositions=[list(p["pos"]) for p in parts],
+                                        visualFrameOrientations=[list(p["quat"]) for p in parts], physicsClientId=c)
+        mass = float(spec.shape.volume_m3() * rho)
+        b = pb.createMultiBody(mass, col, vis, basePosition=list(pos), baseOrientation=list(orn), physicsClientId=c)
+        pb.changeVisualShape(b, -1, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+        return b
+    return pb.createMultiBody(mass, col, vis, basePosition=list(pos), baseOrientation=list(orn), physicsClientId=c)
+
+
+def drop_orientation(spec: LogSpec, yaw: float, tilt: float) -> list:
+    """Quaternion an object is dropped with: logs and lying cylinders with their axis horizontal (roll by
+    90 degrees plus ``tilt``, then ``yaw``), boxes flat on their largest face, standing cylinders, bowls
+    and cups upright (``tilt`` only)."""
+    if spec.kind == "log" or (spec.kind == "cylinder" and not spec.upright):
+        return pb.getQuaternionFromEuler([np.pi / 2 + tilt, 0, yaw])
+    return pb.getQuaternionFromEuler([tilt, 0, yaw])
 
 
 def frustum_mesh(r0: float, r1: float, length: float, segments: int = 20):
@@ -129,14 +199,11 @@ class LogPile:
         trng = texture_rng or rng
         self.ground_texture = GroundTexture(trng)
         self.specs = {s.log_id: s for s in specs}
-        self.textures = {s.log_id: BarkTexture(trng) for s in specs}
+        self.textures = {s.log_id: BarkTexture(trng) if s.kind == "log" else PlainTexture(trng, s.kind)
+                         for s in specs}
         self.body_of: dict[int, int] = {}
         self.log_of: dict[int, int] = {}
         for s in specs:
-            verts, idx, normals = frustum_mesh(s.radius0, s.radius1, s.length)
-            col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=c)
-            vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx,
-                                       normals=normals.tolist(), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
             if heap:  # placed by _heap_place once it exists
                 pos, yaw, tilt = [0.0, 0.0, 5.0], 0.0, 0.0
             else:
@@ -144,12 +211,13 @@ class LogPile:
                 tilt = rng.normal(0, 0.05)
                 # just above the current pile top, so logs land rather than fall and stand up
                 top = max([self.pose(i)[0][2] for i in self.body_of] + [0.0])
-                pos = [rng.uniform(-spread_m, spread_m), rng.uniform(-spread_m, spread_m), top + 2 * s.radius + 0.03]
-            # local z (the log's axis) lies horizontal: roll it by 90 degrees, then yaw
-            orn = pb.getQuaternionFromEuler([np.pi / 2 + tilt, 0, yaw])
-            mass = float(np.pi * s.radius ** 2 * s.length * 600)  # wood, 600 kg/m^3
-            b = pb.createMultiBody(mass, col, vis, basePosition=pos, baseOrientation=orn, physicsClientId=c)
-            pb.changeDynamics(b, -1, lateralFriction=0.8, rollingFriction=0.002, spinningFriction=0.002,
+                lift = 2 * s.radius if s.kind == "log" else 2 * s.half_height
+                pos = [rng.uniform(-spread_m, spread_m), rng.uniform(-spread_m, spread_m), top + lift + 0.03]
+            # a log's local z (its axis) lies horizontal: roll it by 90 degrees, then yaw
+            orn = drop_orientation(s, yaw, tilt)
+            b = create_body(c, s, pos, orn)
+            friction = 0.8 if s.kind == "log" else 0.7
+            pb.changeDynamics(b, -1, lateralFriction=friction, rollingFriction=0.002, spinningFriction=0.002,
                               linearDamping=0.1, angularDamping=0.3, physicsClientId=c)
             self.body_of[s.log_id] = b
             self.log_of[b] = s.log_id
@@ -161,7 +229,8 @@ class LogPile:
         # a log that landed on its end is laid down again where it stands (people do not pile logs upright);
         # in a heap, where a new log would go
         for _ in range(3):
-            standing = [i for i in self.present if abs(self.rotation(i)[2, 2]) > 0.5]
+            standing = [i for i in self.present
+                        if self.specs[i].kind == "log" and abs(self.rotation(i)[2, 2]) > 0.5]
             if not standing:
                 break
             for i in standing:
@@ -346,11 +415,14 @@ class LogPile:
             R = self.rotation(int(log_id))
             local = (P[sel] - pos) @ R
             spec = self.specs[int(log_id)]
+            tex = self.textures[int(log_id)]
+            if spec.kind != "log":
+                out[sel] = tex.sample(local)
+                continue
             radial = np.hypot(local[:, 0], local[:, 1])
             axial = local[:, 2]
             r_here = spec.radius0 + (spec.radius1 - spec.radius0) * (axial / spec.length + 0.5)
             on_end = (np.abs(axial) > spec.length / 2 - 0.0015) & (radial < r_here - 0.002)
-            tex = self.textures[int(log_id)]
             col = tex.side(np.arctan2(local[:, 1], local[:, 0]) * r_here, axial)
             col[on_end] = tex.cut_end(radial[on_end])
             out[sel] = col

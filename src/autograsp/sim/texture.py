@@ -1,4 +1,5 @@
-"""Procedural albedo: bark on log sides, lighter cut ends with rings, a soil-like ground.
+"""Procedural albedo: bark on log sides, lighter cut ends with rings, a soil-like ground, and plain
+cardboard, plastic or glazed colours for the other objects of a mixed pile.
 
 The renderer gives shading only (white materials); these albedos are looked up per pixel from the
 surface point in the object's own frame, so the texture moves with the log.
@@ -59,3 +60,27 @@ class BarkTexture:
     def cut_end(self, radial_m: np.ndarray) -> np.ndarray:
         rings = 0.88 + 0.12 * np.sin(2 * np.pi * radial_m / self.ring_m + self.phase[2])
         return np.clip(self.end[None] * rings[:, None], 0, 1)
+
+
+#: base colours (RGB albedo 0..1) a mixed pile's objects draw from, by kind
+PALETTES = {
+    "box": ((0.62, 0.47, 0.30), (0.70, 0.56, 0.38), (0.85, 0.84, 0.80), (0.35, 0.45, 0.62)),
+    "cylinder": ((0.80, 0.18, 0.15), (0.15, 0.45, 0.75), (0.20, 0.62, 0.30), (0.88, 0.78, 0.20), (0.9, 0.9, 0.9)),
+    "bowl": ((0.92, 0.90, 0.85), (0.30, 0.50, 0.70), (0.75, 0.35, 0.25), (0.25, 0.25, 0.28)),
+}
+
+
+class PlainTexture:
+    """A plain albedo with a faint blotchy print for a box, cylinder or bowl, sampled by the surface point
+    in the object's own frame (metres), so it moves with the object."""
+
+    def __init__(self, rng: np.random.Generator, kind: str):
+        pal = PALETTES.get(kind, PALETTES["box"])
+        self.base = np.array(pal[int(rng.integers(len(pal)))], np.float32) * rng.uniform(0.85, 1.1)
+        self.patch = value_noise((64, 64), rng, 3)
+
+    def sample(self, local_m: np.ndarray) -> np.ndarray:
+        i = (np.abs(local_m[:, 0] + local_m[:, 2]) * 300).astype(np.int64) % 64
+        j = (np.abs(local_m[:, 1] - local_m[:, 2]) * 300).astype(np.int64) % 64
+        shade = 0.85 + 0.3 * self.patch[i, j]
+        return np.clip(self.base[None] * shade[:, None], 0, 1)

@@ -121,8 +121,9 @@ class _Textures:
 
     def __call__(self, split: str, seq: str, seq_dir: Path):
         if (split, seq) not in self._cache:
-            obj = pd.read_parquet(seq_dir / "truth" / "objects.parquet", columns=["log_id"])
-            self._cache[(split, seq)] = pile_textures(self.seed, split, seq, int(obj["log_id"].max()))
+            obj = pd.read_parquet(seq_dir / "truth" / "objects.parquet")
+            kinds = dict(zip(obj["log_id"].astype(int), obj["kind"])) if "kind" in obj else None
+            self._cache[(split, seq)] = pile_textures(self.seed, split, seq, int(obj["log_id"].max()), kinds)
         return self._cache[(split, seq)]
 
 
