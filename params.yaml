@@ -154,6 +154,7 @@ grasps:
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
                        #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)
+  hollow: rim          # a mask with an enclosed hole (a bowl or cup taken from above): rim grasps | off (spine ones)
   ablate: none         # none | axis | opening | centres | qa: swap that part of the auto labels for the truth (simulation only)
 
 qa:                   # each threshold: its name, its unit, why
@@ -265,8 +266,8 @@ evaluate:
                        #   (Detector.predict view=frame) | centre: the augment.crop_px square at its centre only
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
-  max_frames: 20       # test frames tried (one trial each of detector, oracle, naive), spread over the test split
-  clearing_piles: 2    # test piles cleared from frame 0: pick -> re-render -> predict -> pick
+  max_frames: 1000     # test frames tried (one trial each of detector, oracle, naive), at most: every labelled one
+  clearing_piles: 100  # test piles cleared from frame 0 (at most: every one): pick -> re-render -> predict -> pick
   clear_naive: true    # the naive baseline clears them too (the oracle has no labels after a pick)
   max_failures: 3      # a clearing run stops after this many failed picks in a row
   max_picks_per_log: 1.5   # ... or after ceil(this x logs) picks
@@ -277,7 +278,8 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m
   figure_trials: 4     # detector trials shown in reports/figures/trials.png
-  threads: 2           # torch CPU threads
+  threads: 2           # torch CPU threads (of each clearing worker too)
+  workers: 2           # processes for the trials' physics and the clearing runs (the outcomes do not depend on it)
   gripper:             # a Robotiq 2F-85-sized parallel-jaw hand on an arm (sim/gripper.py)
     finger_length_m: 0.06
     finger_width_m: 0.022      # pad extent: the jaw extent w

@@ -23,7 +23,8 @@ def main() -> None:
     det = Detector.load(path(P.FINAL_MODEL))
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     manual = read_table(path(P.MANUAL), schemas.MANUAL)
-    table, summary, figure = run_trials(frames, manual, ROOT, p.trials, p.seed, det, log=log.info)
+    table, summary, figure = run_trials(frames, manual, ROOT, p.trials, p.seed, det, log=log.info,
+                                        detector_path=path(P.FINAL_MODEL), workers=p.trials.workers)
     write_table(path(P.TRIALS), table, schemas.TRIAL_OUTCOMES)
     write_summary_json(path(P.TRIALS_REPORT), summary)
     trials_figure(path(P.TRIALS_FIGURE), figure)

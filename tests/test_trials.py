@@ -282,8 +282,8 @@ def test_trials_on_a_simulated_pile(sim_raw, tables, tiny_detector, tmp_path):
     # the figure: PNG of the first detector trials
     trials_figure(tmp_path / "f.png", figure)
     assert len(figure) == 2 and (tmp_path / "f.png").read_bytes()[:4] == b"\x89PNG"
-    # the same inputs and params: the same bytes
-    table2, summary2, _ = run_trials(frames, manual, sim_raw, tp, SIM_SEED, tiny_detector)
+    # the same inputs and params: the same bytes, whether the trials' physics runs here or in 2 processes
+    table2, summary2, _ = run_trials(frames, manual, sim_raw, tp, SIM_SEED, tiny_detector, workers=2)
     write_table(tmp_path / "a.parquet", table, TRIAL_OUTCOMES)
     write_table(tmp_path / "b.parquet", table2, TRIAL_OUTCOMES)
     assert (tmp_path / "a.parquet").read_bytes() == (tmp_path / "b.parquet").read_bytes()

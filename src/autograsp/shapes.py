@@ -30,6 +30,7 @@ from scipy.spatial.transform import Rotation
 
 KINDS = ("log", "cylinder", "box", "bowl")
 FRUSTUM_SEGMENTS = 20  # sides of a log's or a cylinder's mesh (sim.scene.frustum_mesh)
+OPEN_TO_CAMERA_COS = 0.7  # a bowl opens toward the camera when its axis is within 45 degrees of the view ray
 ROUND_SEGMENTS = 180   # sides of the polygon standing for a round surface in the geometry (normals within 1 degree)
 BOWL_SEGMENTS = 15     # wall boxes of a bowl (with its bottom, the 16 shapes a pybullet compound holds at most)
 
@@ -128,7 +129,7 @@ def bowl_parts(shape: Shape) -> list[dict]:
     parts = []
     for i in range(BOWL_SEGMENTS):
         a = 2 * np.pi * i / BOWL_SEGMENTS
-        R = Rotation.from_euler("zy", [a, lean]).as_matrix()  # lean about the tangent, then turn about z
+        R = Rotation.from_euler("ZY", [a, lean]).as_matrix()  # turn about z, then lean about its own tangent
         parts.append(dict(type="box", half=half, pos=(r_mid * np.cos(a), r_mid * np.sin(a), 0.0),
                           quat=tuple(Rotation.from_matrix(R).as_quat())))
     parts.append(dict(type="cylinder", radius=max(r0 - t / 2, t), length=t, pos=(0.0, 0.0, -L / 2 + t / 2),
@@ -236,7 +237,10 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
                    theta_deg: float, h_px: float, samples: int = 25) -> GraspGeometry:
     """Truth geometry of an image grasp ``(x, y, theta, h)`` on one object, for any shape.
 
-    The approach follows the camera ray through (x, y); the closing axis c is the camera-frame direction
+    A bowl or cup that opens toward the camera (its axis within 45 degrees of the ray) is judged as a shell
+    (``_bowl_geometry``: by its wall or around its rim); on its side or upside down, as the solid frustum
+    of its outer surface (the jaws close around it). Otherwise the approach follows the camera ray through
+    (x, y); the closing axis c is the camera-frame direction
     (cos theta, sin theta, 0) (x right, y down, as the image). Over ``samples`` depths through the first
     stretch of the ray inside the object, the line through the ray point along c crosses the object in
     intervals; the one holding the ray point is the material the jaws close on, and the depth where it is
@@ -287,7 +291,11 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
     if not along:
         return nan
     if shape.kind == "bowl":
-        return _bowl_geometry(shape, R, t, o_l + max(along[0][0], 1e-6) * ray_l, c_cam, fx, h_px)
+        if float(R[:, 2] @ _unit(ray)) < -OPEN_TO_CAMERA_COS:
+            return _bowl_geometry(shape, R, t, o_l + max(along[0][0], 1e-6) * ray_l, c_cam, fx, h_px)
+        # a bowl or cup on its side or upside down is taken around its outside, as the frustum it fills
+        return grasp_geometry(Shape("log", shape.radius0_m, shape.radius1_m, shape.length_m), R, t, intr, x, y,
+                              theta_deg, h_px, samples)
     z_in, z_out = max(along[0][0], 1e-6), along[0][1]
     found = []
     for z in z_in + (np.arange(samples) + 0.5) / samples * (z_out - z_in):

@@ -64,6 +64,7 @@ class GraspParams(Block):
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
     border: Literal["keep", "fill", "drop"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
+    hollow: Literal["rim", "off"] = "rim"  # a mask with an enclosed hole (a bowl, a cup): rim grasps | spine ones
     ablate: Literal["none", "axis", "opening", "centres", "qa"] = "none"  # swap one part for the truth (label/ablate.py)
 
     def validate(self) -> None:

@@ -73,8 +73,8 @@ class TrialsParams(Block):
     baseline with ``clear_naive``, also clear ``clearing_piles`` piles."""
 
     BLOCK = "trials"
-    max_frames: int = 20              # test frames tried, evenly spread over the test split's labelled frames
-    clearing_piles: int = 2           # test piles cleared from their frame 0 (pick, re-render, predict, pick)
+    max_frames: int = 1000            # test frames tried (at most; evenly spread): every labelled test frame
+    clearing_piles: int = 100         # test piles cleared from their frame 0 (at most): every test pile
     clear_naive: bool = True          # the naive baseline clears them too (the oracle has no labels after a pick)
     max_failures: int = 3             # clearing stops after this many failed picks in a row
     max_picks_per_log: float = 1.5    # ... or after ceil(this x logs in the pile) picks
@@ -85,14 +85,16 @@ class TrialsParams(Block):
     naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
     naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke
     figure_trials: int = 4            # detector trials shown before/after in reports/figures/trials.png
-    threads: int = 2                  # torch CPU threads of the detector
+    threads: int = 2                  # torch CPU threads of the detector (in each clearing worker too)
+    workers: int = 2                  # processes for the trials' physics and the clearing runs (same outcomes)
     gripper: GripperParams = field(default_factory=GripperParams)
 
     def validate(self) -> None:
         if min(self.max_frames, self.clearing_piles, self.figure_trials) < 0 or self.max_failures < 1 \
-                or self.max_picks_per_log <= 0 or self.naive_window_px < 1 or self.threads < 1:
+                or self.max_picks_per_log <= 0 or self.naive_window_px < 1 or self.threads < 1 \
+                or self.workers < 1:
             raise ValueError("max_frames, clearing_piles, figure_trials must be >= 0; max_failures, "
-                             "naive_window_px, threads >= 1; max_picks_per_log > 0")
+                             "naive_window_px, threads, workers >= 1; max_picks_per_log > 0")
         if not 0 < self.naive_open_frac <= 1 or self.naive_band_m <= 0:
             raise ValueError("naive_open_frac must lie in (0, 1] and naive_band_m be positive")
 

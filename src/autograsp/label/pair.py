@@ -13,7 +13,7 @@ import numpy as np
 from autograsp.config import DiffParams, GraspParams, MotionParams, RefineParams
 from autograsp.io.images import BadInput
 from autograsp.label.diff import pair_change
-from autograsp.label.proposals import grasp_rects, jaw_px_from_depth
+from autograsp.label.proposals import grasp_rects, jaw_px_from_depth, mask_hole, rim_rects
 from autograsp.label.refine import RefinedMask, refine_mask
 from autograsp.label.spine import Spine, fit_spine
 
@@ -380,8 +380,13 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         jaw = jaw_px_from_depth(depth_before, mask, grasps.jaw_width_m, fx)
     else:
         jaw = float(grasps.jaw_width_px)
-    rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin, grasps.open_margin,
-                                 jaw, opening=grasps.opening, border=grasps.border, return_dropped=True)
+    hole = mask_hole(mask) if grasps.hollow == "rim" else None
+    if hole is not None:  # a bowl or cup: by its rim, not across its hollow
+        rects, dropped = rim_rects(mask, hole, grasps.per_object, grasps.open_margin, jaw), 0
+    else:
+        rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin,
+                                     grasps.open_margin, jaw, opening=grasps.opening, border=grasps.border,
+                                     return_dropped=True)
     rects = rects[np.isfinite(rects).all(axis=1)]
     hmed = float(np.median(rects[:, 4])) if len(rects) else np.nan
     z = _median_valid(depth_before[mask > 0]) if depth_before is not None else 0.0

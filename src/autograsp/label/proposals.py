@@ -299,3 +299,85 @@ def jaw_px_from_depth(depth_m: np.ndarray, mask: np.ndarray, jaw_width_m: float,
         return np.array(out)
 
     return f
+
+
+HOLE_SHARE = 0.15  # an enclosed hole of at least this share of the filled mask makes the mask hollow (a bowl)
+RIM_RAYS = 72      # rays from the hole's centroid across the ring (every 5 degrees)
+RIM_NARROW = 1.5   # rim centres only where the ring is at most this x its 5th-percentile width
+
+
+def mask_hole(mask: np.ndarray) -> np.ndarray | None:
+    """The largest hole the mask encloses, when it holds at least ``HOLE_SHARE`` of the filled mask, else
+    None. A bowl or cup taken away from above leaves a ring: its inner bottom lies a wall's thickness above
+    what is under it, so the depth there barely changes.
+
+    >>> ring = np.zeros((60, 60), np.uint8); ring[10:50, 10:50] = 1; ring[18:42, 18:42] = 0
+    >>> int(mask_hole(ring).sum()), mask_hole(np.pad(np.ones((20, 40), np.uint8), 5)) is None
+    (576, True)
+    """
+    m = (mask > 0).astype(np.uint8)
+    contours, hier = cv2.findContours(m, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
+    if hier is None:
+        return None
+    filled = np.zeros_like(m)
+    cv2.drawContours(filled, [c for c, h in zip(contours, hier[0]) if h[3] < 0], -1, 1, -1)
+    n, lab, stats, _ = cv2.connectedComponentsWithStats(filled & (1 - m), connectivity=8)
+    if n < 2:
+        return None
+    k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    if stats[k, cv2.CC_STAT_AREA] < HOLE_SHARE * int(filled.sum()):
+        return None
+    return lab == k
+
+
+def rim_rects(mask: np.ndarray, hole: np.ndarray, n: int, open_margin: float, jaw_px) -> np.ndarray:
+    """Grasps on the rim of a hollow mask (:func:`mask_hole`), closing radially (one jaw inside, one
+    outside).
+
+    ``RIM_RAYS`` rays from the hole's centroid cross the ring; where the ring is seen edge-on it is the wall
+    itself, elsewhere it also shows a face of the wall (the outer one on the near side, the inner one on the
+    far side of an oblique view), and a centre midway across it would sit on that face, not on the rim. So
+    the centres are the midpoints of the rays whose ring is narrowest: at most ``n``, each no wider than
+    ``RIM_NARROW`` x the 5th percentile of all the rays' widths. h = that 5th percentile: the narrowest
+    ring already holds the wall plus a pixel or two of its faces, so ``open_margin`` is not added (it
+    would open the jaws past twice the wall; measured on simulated bowls, docs/results.md).
+
+    Returns (N, 5) ``x, y, theta, w, h`` (px, degrees), N <= n.
+
+    A ring 8 px wide (radii 12 and 20): n grasps with h about 8.
+
+    >>> ring = cv2.circle(np.zeros((60, 60), np.uint8), (30, 30), 20, 1, -1)
+    >>> ring = cv2.circle(ring, (30, 30), 11, 0, -1)
+    >>> r = rim_rects(ring, mask_hole(ring), 8, 0.3, 6.0)
+    >>> len(r), bool(7 < np.median(r[:, 4]) < 10)
+    (8, True)
+    """
+    ys, xs = np.nonzero(hole)
+    c0 = np.array([xs.mean(), ys.mean()])
+    H, W = mask.shape
+    steps = np.arange(0.0, float(np.hypot(H, W)), 0.5)
+    found = []
+    for k in range(RIM_RAYS):
+        a = 2 * np.pi * (k + 0.5) / RIM_RAYS
+        d = np.array([np.cos(a), np.sin(a)])
+        pts = np.round(c0[None] + steps[:, None] * d[None]).astype(int)
+        ok = (pts[:, 0] >= 0) & (pts[:, 0] < W) & (pts[:, 1] >= 0) & (pts[:, 1] < H)
+        on = np.zeros(len(steps), bool)
+        on[ok] = mask[pts[ok, 1], pts[ok, 0]] > 0
+        idx = np.flatnonzero(on)
+        if len(idx) == 0:
+            continue
+        i_in = idx[0]
+        gaps = np.flatnonzero(~on[i_in:])
+        i_out = i_in + (gaps[0] if len(gaps) else len(on) - i_in)
+        r_in, r_out = steps[i_in], steps[i_out - 1] + 0.5
+        found.append((r_out - r_in, k, a, c0 + (r_in + r_out) / 2 * d))
+    if not found:
+        return np.zeros((0, 5))
+    wall = float(np.percentile([f[0] for f in found], 5))
+    narrow = sorted((f for f in found if f[0] <= RIM_NARROW * wall), key=lambda f: (f[0], f[1]))[:n]
+    narrow.sort(key=lambda f: f[1])  # around the ring, for a stable order
+    c = np.array([f[3] for f in narrow])
+    w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
+    theta = np.array([float(R.wrap_angle(np.degrees(f[2]))) for f in narrow])
+    return np.stack([c[:, 0], c[:, 1], theta, w, np.full(len(c), wall)], axis=1)

@@ -128,9 +128,14 @@ class _Textures:
 
 
 def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: dict[str, Policy],
-                 tp: TrialsParams, seed: int, dyn: PileDynamics, log=lambda *_: None
+                 tp: TrialsParams, seed: int, dyn: PileDynamics, log=lambda *_: None, workers: int = 1
                  ) -> tuple[pd.DataFrame, list[dict]]:
     """One trial per policy and selected frame, each on a fresh rebuild of the frame.
+
+    The policies choose their grasps in this process, frame by frame (the detector's predictions do not
+    depend on ``workers``); the physics of the trials (rebuild, descent, close, lift, hold: about 3 s a
+    trial here) runs in ``workers`` processes, each trial on its own rebuild, so the table is the same
+    for any number of workers (``tests/test_trials.py``).
 
     Parameters
     ----------
@@ -146,6 +151,8 @@ def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: d
     seed : int
         The simulation seed (textures of the re-rendered figure frames).
     dyn : PileDynamics
+    workers : int
+        Processes for the physics (``trials.workers``); 1 runs them here.
 
     Returns
     -------
@@ -157,8 +164,8 @@ def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: d
     """
     root = Path(root)
     man = dict(list(manual.groupby(np.array(keys_of(manual), dtype=object)))) if len(manual) else {}
-    textures = _Textures(seed)
-    rows, figure = [], []
+    jobs, meta = [], []
+    n_figure = 0
     for fr in selected.itertuples(index=False):
         key = frame_key(fr.split, fr.sequence, fr.frame)
         seq_dir = (root / fr.rgb_path).parent.parent
@@ -166,27 +173,64 @@ def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: d
         free = dict(zip(objs["log_id"].astype(int), objs["free"].astype(bool))) if "free" in objs else {}
         view = View(read_rgb(root / fr.rgb_path), read_depth_m(root / fr.depth_path, seq_dir / "camera.json"),
                     cam.intr, np.asarray(cam.T_world_camera, float), R.from_frame(man.get(key, manual.iloc[:0])))
-        ground, tex = textures(fr.split, fr.sequence, seq_dir)
-        iou = float("nan")
-        for name, policy in policies.items():
+        for i, (name, policy) in enumerate(policies.items()):
             rect, score = policy(view)
             target = target_of(rect, seg)
-            pile = RebuiltPile(objs, dyn, ground, tex)
-            try:
-                if math.isnan(iou):
-                    vis = instance_iou(render_ids(pile.client, cam, pile.body_of), seg)
-                    iou = min(vis.values()) if vis else float("nan")
-                row, o = attempt(pile, rect, score, view, tp.gripper, target)
-                if name == "detector" and len(figure) < tp.figure_trials:
-                    figure.append(dict(key=key, before=view.rgb, after=pile.render(cam)[0], rect=rect,
-                                       success=row["success"]))
-            finally:
-                pile.close()
-            rows.append(dict(mode="frame", policy=name, frame_key=key, pick=-1, n_logs=len(objs), **row,
-                             target_free=bool(free.get(target, False)), rebuild_iou=iou))
-        log(f"{key}: " + ", ".join(f"{r['policy']} {'ok' if r['success'] else r['failure']}"
-                                   for r in rows[-len(policies):]))
+            figure = name == "detector" and n_figure < tp.figure_trials
+            n_figure += figure
+            jobs.append(dict(seq_dir=str(seq_dir), split=fr.split, sequence=fr.sequence, frame=int(fr.frame),
+                             rect=rect, score=score, depth_m=view.depth_m, camera=view.camera,
+                             T=view.T_world_camera, gripper=tp.gripper, target=target, seed=seed, dyn=dyn,
+                             iou=i == 0, figure=figure))
+            meta.append(dict(key=key, name=name, n=len(objs), target=target, free=bool(free.get(target, False)),
+                             rgb=view.rgb if figure else None, rect=rect))
+    if workers > 1 and len(jobs) > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(min(workers, len(jobs))) as ex:
+            results = list(ex.map(_trial_job, jobs, chunksize=1))
+    else:
+        results = [_trial_job(j) for j in jobs]
+    rows, figure = [], []
+    iou = float("nan")
+    for m, (row, iou_k, after) in zip(meta, results):
+        if not math.isnan(iou_k):
+            iou = iou_k  # the frame's first trial measures the rebuild
+        if after is not None:
+            figure.append(dict(key=m["key"], before=m["rgb"], after=after, rect=m["rect"], success=row["success"]))
+        rows.append(dict(mode="frame", policy=m["name"], frame_key=m["key"], pick=-1, n_logs=m["n"], **row,
+                         target_free=m["free"], rebuild_iou=iou))
+        if m["name"] == list(policies)[-1]:
+            log(f"{m['key']}: " + ", ".join(f"{r['policy']} {'ok' if r['success'] else r['failure']}"
+                                            for r in rows[-len(policies):]))
     return _table(rows), figure
+
+
+_TEXTURES: dict = {}  # per process: a sequence's textures, drawn once
+
+
+def _trial_job(job: dict) -> tuple[dict, float, np.ndarray | None]:
+    """One frame trial on a fresh rebuild (a worker's unit): the outcome row, the rebuild's IoU with the
+    recorded instance mask when ``job["iou"]`` (else NaN), the rendered scene after the hold when
+    ``job["figure"]`` (else None)."""
+    seq_dir = Path(job["seq_dir"])
+    objs, cam, seg = load_frame(seq_dir, job["frame"])
+    tk = (job["seed"], job["split"], job["sequence"])
+    if tk not in _TEXTURES:
+        _TEXTURES[tk] = _Textures(job["seed"])(job["split"], job["sequence"], seq_dir)
+    ground, tex = _TEXTURES[tk]
+    view = View(None, job["depth_m"], job["camera"], job["T"], np.zeros((0, 5)))
+    pile = RebuiltPile(objs, job["dyn"], ground, tex)
+    try:
+        iou = float("nan")
+        if job["iou"]:
+            vis = instance_iou(render_ids(pile.client, cam, pile.body_of), seg)
+            iou = min(vis.values()) if vis else float("nan")
+        row, _ = attempt(pile, job["rect"], job["score"], view, job["gripper"], job["target"])
+        after = pile.render(cam)[0] if job["figure"] else None
+    finally:
+        pile.close()
+    return row, iou, after
 
 
 def clear_pile(seq_dir, split: str, seq: str, policy_name: str, policy: Policy, tp: TrialsParams, seed: int,
@@ -238,8 +282,22 @@ def clearing_policies(tp: TrialsParams) -> tuple[str, ...]:
     return ("detector", "naive") if tp.clear_naive else ("detector",)
 
 
+def _clear_job(job: dict) -> pd.DataFrame:
+    """One clearing run in a worker process: the detector loaded from its file, on ``threads`` threads."""
+    import torch
+
+    from autograsp.model.predict import Detector
+
+    torch.set_num_threads(job["threads"])
+    det = Detector.load(job["detector_path"]) if job["name"] == "detector" else None
+    policy = make_policies([job["name"]], job["tp"], det)[job["name"]]
+    return clear_pile(job["seq_dir"], job["split"], job["sequence"], job["name"], policy, job["tp"], job["seed"],
+                      PileDynamics())
+
+
 def run_trials(frames: pd.DataFrame, manual: pd.DataFrame, root, tp: TrialsParams, seed: int, detector=None,
-               log=lambda *_: None, policies=POLICIES) -> tuple[pd.DataFrame, dict, list[dict]]:
+               log=lambda *_: None, policies=POLICIES, detector_path=None, workers: int = 1
+               ) -> tuple[pd.DataFrame, dict, list[dict]]:
     """Frame trials of ``policies`` (each test frame tried) and clearing runs (``clearing_policies``).
 
     Parameters
@@ -254,6 +312,12 @@ def run_trials(frames: pd.DataFrame, manual: pd.DataFrame, root, tp: TrialsParam
         Needed when a policy is ``"detector"``.
     policies : tuple of str
         Of ``POLICIES``; the stage runs all three (tests may leave the detector out).
+    detector_path : path, optional
+        The detector's file: with ``workers`` > 1 the clearing runs (which predict after every pick) go to
+        worker processes that load it, each on ``tp.threads`` threads; without it they run here.
+    workers : int
+        Processes for the trials' physics and the clearing runs (``trials.workers``). The outcomes do not
+        depend on it: the frame trials' grasps are chosen here, and each clearing run is one process's.
 
     Returns
     -------
@@ -264,21 +328,32 @@ def run_trials(frames: pd.DataFrame, manual: pd.DataFrame, root, tp: TrialsParam
     dyn = PileDynamics()
     pols = make_policies(policies, tp, detector)
     selected = select_frames(frames, manual, tp.max_frames)
-    ft, figure = frame_trials(selected, manual, root, pols, tp, seed, dyn, log)
+    ft, figure = frame_trials(selected, manual, root, pols, tp, seed, dyn, log, workers=workers)
     parts = [ft]
-    cpols = make_policies([c for c in clearing_policies(tp) if c in policies], tp, detector)
+    names = [c for c in clearing_policies(tp) if c in policies]
     test0 = frames[(frames["split"] == "test") & (frames["frame"] == 0) & (frames["objects_path"] != "")]
     test0 = test0.sort_values("sequence").head(tp.clearing_piles)
-    for fr in test0.itertuples(index=False):
-        seq_dir = (Path(root) / fr.rgb_path).parent.parent
-        for name, policy in cpols.items():
-            c = clear_pile(seq_dir, fr.split, fr.sequence, name, policy, tp, seed, dyn)
-            log(f"clearing {fr.split}/{fr.sequence} with {name}: {int(c['success'].sum())} of "
-                f"{int(c['n_logs'].iloc[0]) if len(c) else 0} logs in {len(c)} picks")
-            parts.append(c)
+    jobs = [dict(seq_dir=str((Path(root) / fr.rgb_path).parent.parent), split=fr.split, sequence=fr.sequence,
+                 name=name, tp=tp, seed=seed, threads=tp.threads, detector_path=str(detector_path))
+            for fr in test0.itertuples(index=False) for name in names]
+    if workers > 1 and detector_path is not None and len(jobs) > 1:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawned, not forked: a fork of a process whose torch already ran its thread pool can hang
+        with ProcessPoolExecutor(min(workers, len(jobs)), mp_context=mp.get_context("spawn")) as ex:
+            cleared = list(ex.map(_clear_job, jobs, chunksize=1))
+    else:
+        cpols = make_policies(names, tp, detector)
+        cleared = [clear_pile(j["seq_dir"], j["split"], j["sequence"], j["name"], cpols[j["name"]], tp, seed, dyn)
+                   for j in jobs]
+    for j, c in zip(jobs, cleared):
+        log(f"clearing {j['split']}/{j['sequence']} with {j['name']}: {int(c['success'].sum())} of "
+            f"{int(c['n_logs'].iloc[0]) if len(c) else 0} logs in {len(c)} picks")
+        parts.append(c)
     table = pd.concat([p for p in parts if len(p)], ignore_index=True) if any(len(p) for p in parts) else ft
     frame_why, pile_why = why_no_trials(frames, manual, tp)
-    return table, summarise(table, policies, tuple(cpols), frame_why or "no frame trials",
+    return table, summarise(table, policies, tuple(names), frame_why or "no frame trials",
                             pile_why or "no clearing runs"), figure
 
 
