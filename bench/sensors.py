@@ -94,7 +94,7 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=())
     p = load_with(overrides)
     print(f"{piles} {split} piles per profile, faults at {rate if split == 'train' else 0:.2f} per kind, "
           f"diff.method={p.diff.method} k={p.diff.k}, qa.objects={p.qa.objects}, sim.pile={p.sim.pile}, "
-          f"grasps.border={p.grasps.border}; overrides: {' '.join(overrides) or 'none'}")
+          f"grasps.border={p.grasps.border}, sim.objects={p.sim.objects}; overrides: {' '.join(overrides) or 'none'}")
     head = (f"| {'sensor':<11} | pairs | faults | mask IoU median / p10 | QA fault recall | false rejects "
             f"| label valid rate | s |")
     print(head)
@@ -112,6 +112,9 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=())
                   f"({round(m['qa_false_reject_rate'] * m['qa_clean_pairs'])} of {m['qa_clean_pairs']}) | "
                   f"{m['label_valid_rate']:.3f} (too small {fs.get('too_small', 0):.3f}) | "
                   f"{time.perf_counter() - t:.0f} |", flush=True)
+            if "label_valid_by_kind" in m:
+                print("|   by kind | " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(m["label_valid_by_kind"].items()))
+                      + " | | | | | | |", flush=True)
             if m["qa_fault_recall"] is not None:
                 worst["recall"] = min(worst["recall"], m["qa_fault_recall"])
             worst["false"] = max(worst["false"], m["qa_false_reject_rate"])

@@ -16,8 +16,9 @@ from autograsp.validity import rules_of, validity_of
 
 def label_validity(grasps: pd.DataFrame, frames: pd.DataFrame, root, validity: ValidityParams) -> pd.DataFrame:
     """Validity (:func:`autograsp.validity.grasp_validity`) of every rectangle of ``grasps`` (columns split,
-    sequence, frame, x..h) whose frame has truth; the rectangles with the validity columns added. Frames
-    without truth (real recordings) are left out."""
+    sequence, frame, x..h) whose frame has truth; the rectangles with the validity columns added, and
+    ``kind`` (the object under the centre, '' off any) on a mixed pile. Frames without truth (real
+    recordings) are left out."""
     truth = TruthCache(root)
     fr = frames.set_index(["split", "sequence", "frame"])
     out = []
@@ -28,6 +29,8 @@ def label_validity(grasps: pd.DataFrame, frames: pd.DataFrame, root, validity: V
             continue
         objs = truth.objects(f)
         v = validity_of(R.from_frame(g), truth.seg(f), objs, f["fx"], validity, truth.camera_if_shapes(f, objs))
+        if objs is not None and "kind" in objs:  # a mixed pile: which kind each rectangle sits on
+            v["kind"] = v["log_id"].map(dict(zip(objs["log_id"], objs["kind"]))).fillna("").astype(str)
         out.append(pd.concat([g.reset_index(drop=True), v], axis=1))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
 
@@ -47,6 +50,8 @@ def labels_metrics(pairs, qa, grasps, manual, frames, root, validity: ValidityPa
         "auto_rects": int(len(auto)),
         "label_valid_rate": float(va["valid"].mean()) if len(va) else float("nan"),
         "label_fail_share": {k: float((va["fail"] == k).mean()) for k in rules_of(va["fail"])} if len(va) else {},
+        **({"label_valid_by_kind": {k: float(g["valid"].mean()) for k, g in va.groupby("kind") if k}}
+           if "kind" in va else {}),
     }
     if len(manual):
         man = manual[manual["split"] == "train"]

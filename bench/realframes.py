@@ -1,0 +1,105 @@
+"""Zero-shot on real frames: a detector trained only on simulation, run on real RGB-D frames it never saw.
+
+For each frame of ``../shared/realdata/arc-bin-pairs`` with objects (``input-N``: a picking bin filled with
+household objects, 640x480, depth in 0.1 mm): the detector's grasps over the whole frame at its trained
+metric scale (``view: frame``), and, judged without labels:
+
+- ``grasps``: how many it returns (score >= the threshold, at most ``top_k``);
+- ``on_object``: the share of its top-10 centres on an object, an object pixel being at least 1 cm nearer
+  the camera than the same camera's empty-bin frame (``background-N``): the recording's own support, bin
+  walls included, rather than a fitted plane that the bin's walls would break;
+- ``stroke_ok``: the share of those grasps whose opening (``grasp3d``, metres) is within the gripper's
+  stroke (``trials.gripper.max_opening_m``).
+
+Usage: python bench/realframes.py [model .pt or .onnx, default models/detector.pt] [score threshold, default
+0.3] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
+worst stroke_ok=<r>``. Without ../shared/realdata it says so and exits 0.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from autograsp.config import load_params  # noqa: E402
+from autograsp.grasp3d import grasp_3d  # noqa: E402
+from autograsp.io.camera import Camera  # noqa: E402
+from autograsp.model.predict import Detector  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "realdata" / "arc-bin-pairs"
+DEPTH_SCALE_M = 1e-4  # the set's README: value / 10000 = metres
+OBJECT_ABOVE_M = 0.01
+
+
+def read_frame(n: int):
+    """(rgb, depth_m, background depth_m, Camera) of camera ``n``."""
+    rgb = cv2.cvtColor(cv2.imread(str(DATA / f"input-{n}.color.png")), cv2.COLOR_BGR2RGB)
+    depth = cv2.imread(str(DATA / f"input-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * DEPTH_SCALE_M
+    bg = cv2.imread(str(DATA / f"background-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * DEPTH_SCALE_M
+    K = np.loadtxt(DATA / f"camera-{n}.intrinsics.txt")
+    H, W = depth.shape
+    return rgb, depth, bg, Camera(W, H, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), DEPTH_SCALE_M)
+
+
+def object_mask(depth: np.ndarray, bg: np.ndarray) -> np.ndarray:
+    """Pixels at least ``OBJECT_ABOVE_M`` nearer than the empty bin (both read), slightly opened."""
+    m = ((depth > 0) & (bg > 0) & (bg - depth >= OBJECT_ABOVE_M)).astype(np.uint8)
+    return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+
+
+def main(argv: list[str]) -> int:
+    fig = None
+    if "--figure" in argv:
+        i = argv.index("--figure")
+        fig = argv[i + 1]
+        argv = argv[:i] + argv[i + 2:]
+    model = Path(argv[0]) if argv else ROOT / "models" / "detector.pt"
+    thr = float(argv[1]) if len(argv) > 1 else 0.3
+    if not DATA.is_dir():
+        print(f"skipped: {DATA} is absent (the real recordings stay in ../shared)")
+        return 0
+    p = load_params(ROOT / "params.yaml")
+    stroke = p.trials.gripper.max_opening_m
+    det = Detector.load(model)
+    print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
+          f"the empty bin; stroke {stroke * 1000:.0f} mm")
+    print("| frame | object px | grasps | top-10 on an object | opening within the stroke | best score | why empty |")
+    print("|---|---|---|---|---|---|---|")
+    worst = [np.inf, np.inf, np.inf]
+    panels = []
+    for n in (0, 1):
+        rgb, depth, bg, cam = read_frame(n)
+        obj = object_mask(depth, bg)
+        grasps, info = det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame")
+        on = [bool(obj[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
+        g3 = [grasp_3d(np.array([g["x"], g["y"], g["theta"], g["w"], g["h"]]), depth, cam) for g in grasps]
+        ok = [bool(g is not None and g["opening_m"] <= stroke) for g in g3]
+        r_on = float(np.mean(on)) if on else 0.0
+        r_ok = float(np.mean(ok)) if ok else 0.0
+        worst = [min(worst[0], len(grasps)), min(worst[1], r_on), min(worst[2], r_ok)]
+        best = info.get("best_score")
+        print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_ok:.2f} | "
+              f"{best if best is None else round(best, 3)} | {info.get('why', '')} |")
+        if fig:
+            from autograsp import rect as R
+
+            im = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+            im[obj] = (0.6 * im[obj] + 0.4 * np.array([0, 160, 0])).astype(np.uint8)
+            for g in grasps:
+                pts = R.to_corners(np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]]]))[0]
+                cv2.polylines(im, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], True, (0, 0, 255), 2)
+            panels.append(im)
+    if fig and panels:
+        cv2.imwrite(fig, np.hstack(panels))
+    print(f"worst grasps={worst[0]} worst on_object={worst[1]:.2f} worst stroke_ok={worst[2]:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
