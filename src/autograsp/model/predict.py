@@ -256,11 +256,12 @@ class Detector:
             small = warp_image(rgb, tf, self.cfg.size)
             d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
             rects, scores, cls = self.predict_resized(small, d_small)
-            n += len(scores)
-            best = max(best or 0.0, float(scores.max())) if len(scores) else best
             if cells is not None:  # a tile's detections whose centre another tile owns are that one's
                 own = T.in_cell(unwarp_rects(rects, tf)[:, :2], cells[i])
                 rects, scores, cls = rects[own], scores[own], cls[own]
+            # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
+            n += len(scores)
+            best = max(best or 0.0, float(scores.max())) if len(scores) else best
             keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
             found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
         full, scores, cls = (np.concatenate(a) for a in zip(*found))
