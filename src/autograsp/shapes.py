@@ -118,7 +118,7 @@ def bowl_parts(shape: Shape) -> list[dict]:
     """The rigid parts of a bowl in its local frame: ``BOWL_SEGMENTS`` wall boxes and a bottom cylinder.
 
     Each part: ``type`` ("box" with ``half`` extents, or "cylinder" with ``radius`` and ``length``, along
-    its z), ``pos`` (m) and ``quat`` (x, y, z, w). The walls lean out by atan((r1 - r0) / length); each box
+    its z; the other type's fields are 0), ``pos`` (m) and ``quat`` (x, y, z, w). The walls lean out by atan((r1 - r0) / length); each box
     is as wide as the rim's segment, so neighbours overlap a little lower down.
     """
     r0, r1, L, t = shape.radius0_m, shape.radius1_m, shape.length_m, shape.wall_m
@@ -130,10 +130,10 @@ def bowl_parts(shape: Shape) -> list[dict]:
     for i in range(BOWL_SEGMENTS):
         a = 2 * np.pi * i / BOWL_SEGMENTS
         R = Rotation.from_euler("ZY", [a, lean]).as_matrix()  # turn about z, then lean about its own tangent
-        parts.append(dict(type="box", half=half, pos=(r_mid * np.cos(a), r_mid * np.sin(a), 0.0),
-                          quat=tuple(Rotation.from_matrix(R).as_quat())))
-    parts.append(dict(type="cylinder", radius=max(r0 - t / 2, t), length=t, pos=(0.0, 0.0, -L / 2 + t / 2),
-                      quat=(0.0, 0.0, 0.0, 1.0)))
+        parts.append(dict(type="box", half=half, radius=0.0, length=0.0,
+                          pos=(r_mid * np.cos(a), r_mid * np.sin(a), 0.0), quat=tuple(Rotation.from_matrix(R).as_quat())))
+    parts.append(dict(type="cylinder", half=(0.0, 0.0, 0.0), radius=max(r0 - t / 2, t), length=t,
+                      pos=(0.0, 0.0, -L / 2 + t / 2), quat=(0.0, 0.0, 0.0, 1.0)))
     return parts
 
 

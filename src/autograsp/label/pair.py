@@ -380,7 +380,7 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         jaw = jaw_px_from_depth(depth_before, mask, grasps.jaw_width_m, fx)
     else:
         jaw = float(grasps.jaw_width_px)
-    hole = mask_hole(mask) if grasps.hollow == "rim" else None
+    hole = mask_hole(mask, bbox) if grasps.hollow == "rim" else None
     if hole is not None:  # a bowl or cup: by its rim, not across its hollow
         rects, dropped = rim_rects(mask, hole, grasps.per_object, grasps.open_margin, jaw), 0
     else:

@@ -306,15 +306,28 @@ RIM_RAYS = 72      # rays from the hole's centroid across the ring (every 5 degr
 RIM_NARROW = 1.5   # rim centres only where the ring is at most this x its 5th-percentile width
 
 
-def mask_hole(mask: np.ndarray) -> np.ndarray | None:
+def mask_hole(mask: np.ndarray, bbox=None) -> np.ndarray | None:
     """The largest hole the mask encloses, when it holds at least ``HOLE_SHARE`` of the filled mask, else
     None. A bowl or cup taken away from above leaves a ring: its inner bottom lies a wall's thickness above
-    what is under it, so the depth there barely changes.
+    what is under it, so the depth there barely changes. ``bbox`` (x0, y0, x1, y1 inclusive px of the
+    mask, :attr:`RefinedMask.bbox`) limits the work to the mask's box (4.2 ms -> 0.5 ms for a log on a
+    640x480 frame); the hole is returned in full-frame coordinates either way.
 
     >>> ring = np.zeros((60, 60), np.uint8); ring[10:50, 10:50] = 1; ring[18:42, 18:42] = 0
     >>> int(mask_hole(ring).sum()), mask_hole(np.pad(np.ones((20, 40), np.uint8), 5)) is None
     (576, True)
+    >>> bool((mask_hole(ring, (10, 10, 49, 49)) == mask_hole(ring)).all())
+    True
     """
+    if bbox is not None and bbox[0] >= 0:
+        x0, y0, x1, y1 = (int(v) for v in bbox)
+        x0, y0 = max(x0 - 1, 0), max(y0 - 1, 0)
+        hole = mask_hole(mask[y0:y1 + 2, x0:x1 + 2])
+        if hole is None:
+            return None
+        full = np.zeros(mask.shape, bool)
+        full[y0:y0 + hole.shape[0], x0:x0 + hole.shape[1]] = hole
+        return full
     m = (mask > 0).astype(np.uint8)
     contours, hier = cv2.findContours(m, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)
     if hier is None:

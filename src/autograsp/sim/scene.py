@@ -74,8 +74,8 @@ def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = No
     else:
         parts = bowl_parts(spec.shape)
         types = [pb.GEOM_BOX if p["type"] == "box" else pb.GEOM_CYLINDER for p in parts]
-        kw = dict(halfExtents=[list(p.get("half", (0, 0, 0))) for p in parts],
-                  radii=[p.get("radius", 0.0) for p in parts], lengths=[p.get("length", 0.0) for p in parts])
+        kw = dict(halfExtents=[list(p["half"]) for p in parts], radii=[p["radius"] for p in parts],
+                  lengths=[p["length"] for p in parts])
         col = pb.createCollisionShapeArray(types, **kw, collisionFramePositions=[list(p["pos"]) for p in parts],
                                            collisionFrameOrientations=[list(p["quat"]) for p in parts],
                                            physicsClientId=c)
