@@ -9,7 +9,8 @@ qa``), with the simulation truth:
 - it is *labelled* when the rectangles of one source pair kept by QA, on that frame, have their centres on
   it (the truth segmentation's id at most of the centres);
 - an unlabelled one is put down to the first reason that applies: its own removal pair was rejected by QA
-  (with QA's reasons), it was never removed, or propagation back from its removal stopped. For the last, the
+  (with QA's reasons), it was never removed, its pair has no rectangle (a log along the image border,
+  ``grasps.border``), or propagation back from its removal stopped. For the last, the
   pair that stopped it (the latest change on the log's guarded region) is named by the truth's fault of
   that step (``camera_bumped``) and by where the change was: on the log's own mask, or only in the guard
   band around it (``grasps.propagate_margin_m``: a neighbour taken away).
@@ -17,7 +18,11 @@ qa``), with the simulation truth:
 With ``margin_m`` given, the labels are propagated again with that guard band (the grasps stage's step,
 label/steps.py ``propagate``) before counting, and each labelled log is also checked to lie on a free log.
 
+Arguments ``block.key=value`` override params.yaml as ``dvc exp run -S`` does; a ``grasps.propagate*``
+override propagates the labels again with it, as ``margin_m`` does (e.g. ``grasps.propagate_bumps=true``).
+
 Usage: python bench/label_recall.py [split: train (default) | test] [margin_m: as params.yaml] [min_px: 200]
+[block.key=value ...]
 """
 
 from __future__ import annotations
@@ -37,38 +42,28 @@ from autograsp.io import schemas
 from autograsp.io.images import BadInput, read_depth
 from autograsp.io.tables import read_table
 from autograsp.io.truth import TruthCache
+from autograsp.label_quality import labelled_objects
 from autograsp.label.propagate import change_mask, guarded_region, margin_px_at
 from autograsp.label.steps import propagate
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _labelled_logs(g: pd.DataFrame, seg: np.ndarray) -> dict:
-    """{log id: source pair} of the rectangles on one frame (the id most of a pair's centres fall on)."""
-    out = {}
-    H, W = seg.shape
-    for pid, gp in g.groupby("pair_id"):
-        xi = np.clip(np.round(gp["x"].to_numpy()).astype(int), 0, W - 1)
-        yi = np.clip(np.round(gp["y"].to_numpy()).astype(int), 0, H - 1)
-        ids, counts = np.unique(seg[yi, xi], return_counts=True)
-        out[int(ids[np.argmax(counts)])] = pid
-    return out
-
-
-def main(split: str = "train", margin: str = "", min_px: str = "200") -> None:
-    p = load_params(ROOT / "params.yaml")
+def main(split: str = "train", margin: str = "", min_px: str = "200", overrides=()) -> None:
+    p = load_params(ROOT / "params.yaml", overrides)
     margin_m = float(margin) if margin else p.grasps.propagate_margin_m
     frames = read_table(ROOT / P.FRAMES, schemas.FRAMES)
     pairs = read_table(ROOT / P.PAIRS, schemas.PAIRS)
     grasps = read_table(ROOT / P.GRASPS, schemas.GRASPS)
     qa = read_table(ROOT / P.QA, schemas.QA)
-    if margin:
+    if margin or any(o.startswith("grasps.propagate") for o in overrides):
         g0 = grasps[grasps["removal_rank"] == 0].drop(columns="removal_rank")
         grasps = propagate(g0, pairs, frames, ROOT, p.diff, dataclasses.replace(p.grasps, propagate_margin_m=margin_m),
                            workers=p.workers)
     keep = dict(zip(qa["pair_id"], qa["keep"]))
     why = dict(zip(qa["pair_id"], qa["reasons"]))
     grasps = grasps[(grasps["split"] == split) & grasps["pair_id"].map(keep).fillna(False).astype(bool)]
+    with_rects = set(grasps["pair_id"])
     truth = TruthCache(ROOT)
     reasons, n_free, n_lab, n_logs, n_wrong = Counter(), 0, 0, 0, 0
     for seq, sf in frames[frames["split"] == split].groupby("sequence", sort=True):
@@ -90,7 +85,7 @@ def main(split: str = "train", margin: str = "", min_px: str = "200") -> None:
         for j, fr in sf.iterrows():
             seg = truth.seg(fr)
             o = objs[objs["frame"] == fr["frame"]]
-            labelled = _labelled_logs(gseq[gseq["frame"] == fr["frame"]], seg)
+            labelled = labelled_objects(gseq[gseq["frame"] == fr["frame"]], seg)
             free = set(o.loc[o["free"], "log_id"].astype(int))
             n_logs += len(labelled)
             n_wrong += sum(lid not in free for lid in labelled)
@@ -105,6 +100,8 @@ def main(split: str = "train", margin: str = "", min_px: str = "200") -> None:
                     reasons["never removed (no pair)"] += 1
                 elif not keep[pid]:
                     reasons[f"its pair rejected by QA: {why[pid]}"] += 1
+                elif pid not in with_rects:
+                    reasons["its pair has no rectangle (a log along the image border: grasps.border)"] += 1
                 else:
                     k = int(np.flatnonzero(sf["frame"].to_numpy() == rf - 1)[0])
                     pr = pairs[pairs["pair_id"] == pid].iloc[0]
@@ -119,7 +116,8 @@ def main(split: str = "train", margin: str = "", min_px: str = "200") -> None:
                     where = ("unreadable depth" if changes[hit] is None else
                              "on its mask" if (changes[hit] & m).sum() > 20 else "in the guard band only")
                     reasons[f"propagation stopped: step fault {fault or 'none'}, change {where}"] += 1
-    print(f"free-log label recall, {split} split, guard band {margin_m} m, free logs with >= {min_px} px visible")
+    print(f"free-log label recall, {split} split, guard band {margin_m} m, free logs with >= {min_px} px visible; "
+          f"overrides: {' '.join(overrides) or 'none'}")
     print("| | logs | share |")
     print("|---|---|---|")
     print(f"| free visible logs in the frames | {n_free} | 1.000 |")
@@ -131,4 +129,4 @@ def main(split: str = "train", margin: str = "", min_px: str = "200") -> None:
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:])
+    main(*[a for a in sys.argv[1:] if "=" not in a], overrides=[a for a in sys.argv[1:] if "=" in a])

@@ -4,7 +4,7 @@ For each profile (d435, tof, normalised8, ideal) simulate fresh train piles (ano
 data) with every fault rate at ``rate``, label them with params.yaml as it is (only ``sim.sensor`` and the
 fault rates change) with the pipeline's labelling chain (label/chain.py: masks, grasps, propagation, QA),
 and print one table row: pairs, mask IoU median / 10th percentile, QA fault recall,
-false rejects of clean pairs, label valid rate; then, per QA rule, what it catches that no other rule does
+false rejects of clean pairs, label valid rate, free-log label recall (label_quality.free_log_recall); then, per QA rule, what it catches that no other rule does
 (on faulty pairs) and which clean pairs it alone rejects. Last line:
 ``worst recall=<r> worst false_rejects=<f> worst iou_median=<m> worst label_valid=<v>``.
 
@@ -26,9 +26,7 @@ from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-import yaml
-
-from autograsp.config import FaultParams, Params, ParamsError
+from autograsp.config import FaultParams, load_params
 from autograsp.io.recording import scan_recordings
 from autograsp.label.chain import label_recording
 from autograsp.label_quality import labels_metrics
@@ -75,30 +73,15 @@ def _f(v, fmt: str) -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
-def load_with(overrides) -> Params:
-    """params.yaml with ``block.key=value`` overrides (YAML values), checked like params.yaml itself."""
-    d = yaml.safe_load((ROOT / "params.yaml").read_text())
-    for item in overrides:
-        key, sep, val = item.partition("=")
-        *path, last = key.split(".")
-        node = d
-        for k in path:
-            node = node.get(k) if isinstance(node, dict) else None
-        if not sep or not isinstance(node, dict) or last not in node:
-            raise ParamsError(f"{item!r}: not an existing params key written key.path=value")
-        node[last] = yaml.safe_load(val)
-    return Params.from_dict(d)
-
-
 def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=()) -> None:
-    p = load_with(overrides)
+    p = load_params(ROOT / "params.yaml", overrides)
     print(f"{piles} {split} piles per profile, faults at {rate if split == 'train' else 0:.2f} per kind, "
           f"diff.method={p.diff.method} k={p.diff.k}, qa.objects={p.qa.objects}, sim.pile={p.sim.pile}, "
           f"grasps.border={p.grasps.border}, sim.objects={p.sim.objects}; overrides: {' '.join(overrides) or 'none'}")
     head = (f"| {'sensor':<11} | pairs | faults | mask IoU median / p10 | QA fault recall | false rejects "
-            f"| label valid rate | s |")
+            f"| label valid rate | free-log recall | s |")
     print(head)
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     worst = dict(recall=1.0, false=0.0, iou=1.0, valid=1.0)
     catches, falses = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -110,11 +93,12 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=())
             print(f"| {sensor:<11} | {m['pairs']} | {m['qa_faults']} | {m['mask_iou_median']:.3f} / "
                   f"{m['mask_iou_p10']:.3f} | {_f(m['qa_fault_recall'], '.2f')} | {m['qa_false_reject_rate']:.3f} "
                   f"({round(m['qa_false_reject_rate'] * m['qa_clean_pairs'])} of {m['qa_clean_pairs']}) | "
-                  f"{m['label_valid_rate']:.3f} (too small {fs.get('too_small', 0):.3f}) | "
+                  f"{m['label_valid_rate']:.3f} (too small {fs.get('too_small', 0):.3f}, on covered "
+                  f"{fs.get('log_covered', 0):.3f}) | {_f(m['free_log_recall'], '.3f')} | "
                   f"{time.perf_counter() - t:.0f} |", flush=True)
             if "label_valid_by_kind" in m:
                 print("|   by kind | " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(m["label_valid_by_kind"].items()))
-                      + " | | | | | | |", flush=True)
+                      + " | | | | | | | |", flush=True)
             if m["qa_fault_recall"] is not None:
                 worst["recall"] = min(worst["recall"], m["qa_fault_recall"])
             worst["false"] = max(worst["false"], m["qa_false_reject_rate"])

@@ -6,8 +6,9 @@ import pytest
 
 from autograsp import rect as R
 from autograsp.config import DiffParams, Params
+from autograsp.label.motion import Motion
 from autograsp.label.propagate import (change_mask, earliest_free_frame, guarded_region, labels_per_frame,
-                                       propagate_labels, propagate_sequence)
+                                       pair_motions, propagate_labels, propagate_sequence)
 from conftest import capsule_mask
 
 # the labeller's default threshold and the fixed metric one: propagation must work with either
@@ -17,12 +18,13 @@ GROUND = 1.0  # m
 FX = 600.0  # px
 
 
-def _pile(noise_m: float = 0.003, seed: int = 0):
+def _pile(noise_m: float = 0.003, seed: int = 0, d_height: float = 0.06):
     """Five frames of a scene seen from above (depth in m, Gaussian noise of ``noise_m`` per frame) and the
     masks of the four removals.
 
     Log A (on the ground, y 30) is taken at pair 3. Log B rests across A and is taken at pair 1, so A is
     free from frame 2 on. Log C (far away, y 95) is taken at pair 0, log D (3 px beside A's end) at pair 2.
+    D's top lies ``d_height`` above the ground (A's: 0.06 m).
     """
     a = capsule_mask(SHAPE, (20, 30), (120, 30), 8)
     b = capsule_mask(SHAPE, (60, 10), (70, 60), 6)
@@ -33,7 +35,7 @@ def _pile(noise_m: float = 0.003, seed: int = 0):
     depths = []
     for i in range(5):
         z = np.full(SHAPE, GROUND, np.float32)
-        for m, h in [(a, 0.06), (c, 0.06), (d, 0.06), (b, 0.12)]:  # drawn lowest first; B lies on top of A
+        for m, h in [(a, 0.06), (c, 0.06), (d, d_height), (b, 0.12)]:  # drawn lowest first; B lies on top of A
             if any(m is lm for lm in order[i:]):
                 z[m > 0] = GROUND - h
         depths.append(z + rng.normal(0, noise_m, SHAPE).astype(np.float32))
@@ -114,6 +116,60 @@ def test_a_moved_camera_stops_propagation(method):
     assert sorted(set(zip(out["frame"], out["removal_rank"]))) == [(1, 2), (2, 1)]  # not frame 0
     depths[2] = None  # an unreadable frame: nothing before it is proven
     assert len(propagate_sequence(_rects(3), mask, depths, _frames(), diff, margin_m=0.0, noise_px=4)) == 0
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_neighbour_taken_away_beside_the_log_does_not_stop_it(method):
+    """With ``above_m`` the guard band tells a neighbour taken away beside the log (level with it) from one
+    that lay higher than the log's edge, as one resting on it does; a change on the mask still stops it."""
+    diff = DiffParams(method=method)
+    rects = pd.concat([_rects(k) for k in range(4)], ignore_index=True)
+    guard = dict(margin_m=8 * (GROUND - 0.06) / FX, noise_px=4)
+    for d_height, a_frames in [(0.06, {2}), (0.04, {2}), (0.09, set())]:
+        depths, masks = _pile(d_height=d_height)
+        out = propagate_sequence(rects, masks, depths, _frames(), diff, above_m=0.005, **guard)
+        assert set(out.loc[out["pair_id"] == "train/s/0003", "frame"]) == a_frames, d_height
+        # B rested across A (a change on A's mask at pair 1): A never goes back to frames 0 or 1
+        anyway = propagate_sequence(rects, masks, depths, _frames(), diff, **guard)
+        assert "train/s/0003" not in set(anyway["pair_id"])  # without above_m any change on the band stops it
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_a_bump_is_crossed_with_its_registered_motion(method):
+    """With the pair's motion, the change is measured on the registered depth and the label carried into
+    the earlier frame's pixels; a wrong motion leaves the change and still stops propagation."""
+    diff = DiffParams(method=method)
+    a = capsule_mask(SHAPE, (20, 30), (120, 30), 8)
+    base = np.full(SHAPE, GROUND, np.float32)
+    base[a > 0] = GROUND - 0.06
+    moved = np.roll(base, (4, 6), axis=(0, 1))  # bumped after frame 0: the view moved 6 px in x, 4 in y
+    rng = np.random.default_rng(0)
+    depths = [z + rng.normal(0, 0.003, SHAPE).astype(np.float32)
+              for z in (base, moved, moved, moved, np.full(SHAPE, GROUND, np.float32))]
+    mask = {"train/s/0003": np.roll(a, (4, 6), axis=(0, 1))}
+    rects = _rects(3).assign(y=34.0)  # on the log in frame 3
+    still = [None] * 4
+    out = propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4,
+                             motions=[Motion(6.0, 4.0, 0.0, 1.0)] + still[1:])
+    assert sorted(set(zip(out["frame"], out["removal_rank"]))) == [(0, 3), (1, 2), (2, 1)]
+    f0 = out[out["frame"] == 0]
+    assert np.allclose(f0["x"], rects["x"] - 6) and np.allclose(f0["y"], rects["y"] - 4)
+    assert np.allclose(f0["theta"], (rects["theta"].to_numpy() + 90) % 180 - 90)  # no rotation: the same axis
+    assert a[f0["y"].round().astype(int), f0["x"].round().astype(int)].all()  # on the log where frame 0 shows it
+    assert np.array_equal(R.from_frame(out[out["frame"] > 0]).round(6), np.tile(R.from_frame(rects), (2, 1)).round(6))
+    wrong = propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4,
+                               motions=[Motion(-6.0, 4.0, 0.0, 1.0)] + still[1:])
+    assert sorted(set(wrong["frame"])) == [1, 2]
+    assert out[out["frame"] > 0].reset_index(drop=True).equals(
+        propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4).reset_index(drop=True))
+
+
+def test_pair_motions_take_the_verified_motion_only():
+    pairs = pd.DataFrame(dict(frame_before=[0, 1, 2], motion_px=[0.0, 7.5, 0.0], motion_dx_px=[0.4, 5.0, 0.0],
+                              motion_dy_px=[0.1, -3.0, 0.0], motion_rot_deg=[0.0, 0.5, 0.0]))
+    m = pair_motions(pairs, [0, 1, 2, 3])
+    assert m[0] is None and m[2] is None and (m[1].dx_px, m[1].dy_px, m[1].rot_deg) == (5.0, -3.0, 0.5)
+    assert pair_motions(pairs.drop(columns="motion_px"), [0, 1, 2, 3]) == [None] * 3
 
 
 def _sim_tables(sim_raw, tmp_path):

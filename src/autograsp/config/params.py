@@ -68,13 +68,23 @@ class Params(Block):
         return m, t
 
 
-def load_params(path="params.yaml") -> Params:
-    """Read and check a params.yaml (ParamsError names the file and the key)."""
+def load_params(path="params.yaml", overrides=()) -> Params:
+    """Read and check a params.yaml (ParamsError names the file and the key), with ``block.key=value``
+    ``overrides`` laid over it as ``dvc exp run -S`` does (values read as YAML; the key must exist)."""
     path = Path(path)
     try:
         d = yaml.safe_load(path.read_text()) or {}
     except yaml.YAMLError as e:
         raise ParamsError(f"{path}: not valid YAML ({e})") from e
+    for item in overrides:
+        key, sep, val = item.partition("=")
+        *keys, last = key.split(".")
+        node = d
+        for k in keys:
+            node = node.get(k) if isinstance(node, dict) else None
+        if not sep or not isinstance(node, dict) or last not in node:
+            raise ParamsError(f"{path}: override {item!r}: not an existing params key written key.path=value")
+        node[last] = yaml.safe_load(val)
     try:
         return Params.from_dict(d)
     except ParamsError as e:
