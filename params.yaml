@@ -45,6 +45,7 @@ sim:
     lowtex_dropout: 0.01    # per-frame holes where the 5x5 grey std is below lowtex_std
     lowtex_std: 2.0
     random_dropout: 0.002
+    min_range_m: 0.28       # nearer: no reading (D435 datasheet Min-Z at 1280x720)
   tof:                 # sim/sensor.py apply_tof: sigma = (sigma0 + sigma2 z^2) / sqrt(albedo / 0.5)
     sigma0_m: 0.0013
     sigma2_per_m: 0.0003
@@ -54,6 +55,7 @@ sim:
     dark_albedo: 0.12       # mean RGB / 255 below which readings drop out ...
     dark_dropout: 0.6       # ... up to this probability at black
     random_dropout: 0.001
+    min_range_m: 0.5        # nearer: no reading (Kinect v2)
   normalised8:         # camera.json depth_encoding linear8: value v -> depth_min_m + v (max - min) / 255, 0 = none
     depth_min_m: 0.5
     depth_max_m: 1.8        # 5.1 mm per step
@@ -135,6 +137,8 @@ refine:
   settle_depth_ratio: 0.4    # ... unless its median depth change is below this x the kept one's and its median
   settle_rgb_ratio: 0.5      #   colour change below this x the kept one's: a neighbour that settled (still there,
                              #   a little lower), not a second removal (label/pair.py settled_components); 0: off
+  join_unread: false         # true: pieces of the change joined only through pixels without a reading before the
+                             #   removal and with one after it (a top nearer than the sensor's minimum range) are one
 
 motion:                # camera motion between the frames of a pair, by registration of what did not change
   correct: false       # warp the second frame onto the first and label the pair anyway (masks stage) ...

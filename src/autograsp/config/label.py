@@ -42,6 +42,7 @@ class RefineParams(Block):
     settle_depth_ratio: float = 0.4   # another large component whose depth grew by less than this x the kept one's ...
     settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
                                       #   that settled (it is still there, lower), not a second object; 0: off
+    join_unread: bool = False         # pieces joined only through pixels unread before, read after, are one object
 
     def validate(self) -> None:
         if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:

@@ -31,6 +31,7 @@ class D435Params(Block):
     lowtex_dropout: float = 0.01      # per-frame dropout on textureless pixels (local grey std < lowtex_std)
     lowtex_std: float = 2.0           # 8-bit grey levels, 5x5 std
     random_dropout: float = 0.002     # per-frame dropout anywhere
+    min_range_m: float = 0.28         # nearer than this: no reading (D435 datasheet Min-Z at 1280x720)
 
 
 @dataclass(frozen=True)
@@ -49,6 +50,7 @@ class ToFParams(Block):
     dark_albedo: float = 0.12         # mean RGB / 255 below which readings start to drop out
     dark_dropout: float = 0.6         # dropout probability at albedo 0 (linear up to dark_albedo)
     random_dropout: float = 0.001     # per-frame dropout anywhere
+    min_range_m: float = 0.5          # nearer than this: no reading (Kinect v2's operating range starts at 0.5 m)
 
 
 @dataclass(frozen=True)

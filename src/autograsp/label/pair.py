@@ -152,7 +152,8 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     ch, noise, _ = change if change is not None else pair_change(before, after, diff)
     z_ref = _median_valid(before)
     large_px = max(int(round(refine.large_component_cm2 / px_area_cm2(z_ref, fx, fy))), 1)
-    rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px)
+    rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px,
+                     unread=((before <= 0) & (after > 0)) if refine.join_unread else None)
     n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
                                                            refine.settle_depth_ratio, refine.settle_rgb_ratio,
                                                            rgb_before, rgb_after)

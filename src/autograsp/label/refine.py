@@ -25,8 +25,61 @@ def _ellipse(k: int):
     return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)) if k > 1 else None
 
 
+def join_through_unread(pieces: np.ndarray, unread: np.ndarray) -> np.ndarray:
+    """Components of ``pieces`` that touch one another only through pixels without a reading, made one.
+
+    A surface nearer than the sensor's minimum range, a dark or shiny one, or the occlusion band beside it
+    gives no reading: the change of an object taken away is then cut into pieces along those pixels, and the
+    pieces would count as several objects. Each group of pieces joined (8-connected) through ``unread``
+    pixels gets the unread pixels of its joining region that lie inside the group's convex hull (a box top
+    too near to read, between its read sides), so that it is one component. The caller chooses which
+    pixels count: :func:`autograsp.label.pair.mask_pair` takes those without a reading before the removal
+    and with one after it (what the object hid or blocked); pixels unread in both frames, such as a
+    neighbour's occlusion band, would join a neighbour that settled to the removed object.
+
+    Parameters
+    ----------
+    pieces : (H, W) uint8 or bool
+        The refined change (non-zero = changed).
+    unread : (H, W) bool
+        The pixels to join through (e.g. no reading before the removal, a reading after it).
+
+    Returns
+    -------
+    (H, W) uint8: ``pieces`` (as 0/1) with the joining pixels added; unchanged where no two pieces are
+    joined through unread pixels.
+
+    Examples
+    --------
+    Two pieces 4 px apart with unread pixels between them are one; the third, apart, stays apart.
+
+    >>> p = np.zeros((12, 30), np.uint8); p[2:10, 2:8] = 1; p[2:10, 12:18] = 1; p[2:10, 24:28] = 1
+    >>> u = np.zeros((12, 30), bool); u[3:9, 8:12] = True
+    >>> n, _ = cv2.connectedComponents(join_through_unread(p, u), connectivity=8); n - 1
+    2
+    """
+    m = (np.asarray(pieces) > 0).astype(np.uint8)
+    n_p, lab_p = cv2.connectedComponents(m, connectivity=8)
+    if n_p <= 2 or not unread.any():
+        return m
+    n_u, lab_u = cv2.connectedComponents((m | unread).astype(np.uint8), connectivity=8)
+    group = np.zeros(n_p, np.int64)  # piece -> its joined region
+    group[lab_p[m > 0]] = lab_u[m > 0]
+    out = m.copy()
+    for g in np.unique(group[1:]):
+        members = np.flatnonzero(group == g)
+        members = members[members > 0]
+        if len(members) < 2:
+            continue
+        pts = cv2.findNonZero(np.isin(lab_p, members).astype(np.uint8))
+        hull = np.zeros_like(m)
+        cv2.fillConvexPoly(hull, cv2.convexHull(pts), 1)
+        out[(hull > 0) & (lab_u == g) & unread] = 1
+    return out
+
+
 def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
-                large_component_px: int) -> RefinedMask:
+                large_component_px: int, unread: np.ndarray | None = None) -> RefinedMask:
     """Binary opening then closing (elliptical kernels, pixels), a Gaussian of ``sigma`` px and a
     re-threshold at 0.5; keep the largest 8-connected component and count the other large ones.
 
@@ -42,6 +95,9 @@ def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
     large_component_px : int
         A component of at least this area (px) counts as large: a second object
         (``refine.large_component_cm2`` in px at the pair's depth, ``label.pair.mask_pair``).
+    unread : (H, W) bool ndarray, optional
+        Pixels without a reading to join through: components joined through them are one
+        (:func:`join_through_unread`, after the Gaussian; ``refine.join_unread``). None: not joined.
 
     Returns
     -------
@@ -84,6 +140,8 @@ def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
     if sigma > 0:
         g = cv2.GaussianBlur(c.astype(np.float32), (0, 0), sigma)
         c = (g > 0.5).astype(np.uint8)
+    if unread is not None:
+        c = join_through_unread(c, unread[y0:y1, x0:x1])
     refined[y0:y1, x0:x1] = c
     n, labels, stats, _ = cv2.connectedComponentsWithStats(c, connectivity=8)
     if n <= 1:

@@ -174,7 +174,7 @@ def apply_d435(depth_m: np.ndarray, rgb: np.ndarray, fx: float, p: D435Params,
     std = np.sqrt(np.maximum(cv2.blur(g * g, (5, 5)) - mean * mean, 0))
     drop |= (std < p.lowtex_std) & (rng.random(z.shape) < p.lowtex_dropout)
     drop |= rng.random(z.shape) < p.random_dropout
-    out[drop | ~hit] = 0.0
+    out[drop | ~hit | (z < p.min_range_m)] = 0.0  # nearer than Min-Z: the matcher finds no disparity
     return out.astype(np.float32)
 
 
@@ -228,7 +228,7 @@ def apply_tof(depth_m: np.ndarray, rgb: np.ndarray, p: ToFParams, rng: np.random
     p_dark = p.dark_dropout * np.clip(1.0 - albedo / p.dark_albedo, 0.0, 1.0)
     drop = rng.random(z.shape) < p_dark
     drop |= rng.random(z.shape) < p.random_dropout
-    out[drop | ~hit] = 0.0
+    out[drop | ~hit | (z < p.min_range_m)] = 0.0  # nearer than its range: the sensor reports none
     return out.astype(np.float32)
 
 
