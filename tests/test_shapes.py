@@ -154,5 +154,20 @@ def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
             v = grasp_validity(rects, seg, objs[objs["frame"] == int(f.stem)], camera["fx"], 20.0, 0.9, 1.8, (intr, T))
             verdicts += v["valid"].tolist()
     assert len(verdicts) >= 5 and np.mean(verdicts) >= 0.8, verdicts
+    # evaluate's true rectangles of the object taken next are the simulated person's, for every kind
+    # (a standing cylinder and a bowl from above, through reference.top_rects and the frame's camera)
+    from autograsp.evaluate import free_log_rects
+
+    n_upright = 0
+    for f in sorted((seq / "labels_manual").glob("*.txt")):
+        seg = cv2.imread(str(seq / "truth" / "seg" / f"{f.stem}.png"), cv2.IMREAD_UNCHANGED)
+        taken = objs[(objs["frame"] == int(f.stem)) & (objs["removal_frame"] == int(f.stem) + 1)]
+        r = free_log_rects(taken, seg, camera["fx"], cfg.jaw_width_m, cfg.manual_open_factor, cfg.manual_per_object,
+                           (intr, T))
+        m = read_cornell(f)
+        assert r.shape == m.shape, f.name
+        assert np.allclose(r[:, [0, 1, 3, 4]], m[:, [0, 1, 3, 4]], atol=0.01) and np.all(R.angle_diff(r[:, 2], m[:, 2]) < 0.05)  # Cornell corners keep 3 decimals: 0.01 deg on a 2.4 px rim grasp
+        n_upright += int(taken["kind"].isin(["bowl"]).any() or ((taken["kind"] == "cylinder") & (taken["axis_z"].abs() > 0.7)).any())
+    assert n_upright >= 1  # the pile has a bowl or a standing cylinder taken
     iou = rebuild_iou(seq, 0, PileDynamics())
     assert np.median(list(iou.values())) > 0.8, iou

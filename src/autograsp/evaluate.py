@@ -47,6 +47,7 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
+from autograsp import reference
 from autograsp.augment import Transform, unwarp_rects
 from autograsp.config import EvaluateParams, ValidityParams
 from autograsp.io.images import decode_png
@@ -87,9 +88,10 @@ def select(rects, scores, score_threshold: float, nms_iou: float, top_k: int) ->
 
 
 def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_m: float, open_factor: float,
-                   per_log: int) -> np.ndarray:
-    """The true rectangles of every free log of a frame, made as the simulator makes its manual labels
-    (``sim/record.py:manual_rects``), from truth/objects.parquet and the segmentation alone.
+                   per_log: int, camera=None) -> np.ndarray:
+    """The true rectangles of every free log (or object) of a frame, made as the simulator makes its manual
+    labels (``sim/record.py:manual_rects``), from truth/objects.parquet and the segmentation alone; with
+    ``camera``, a standing cylinder or a bowl from above by its top (:func:`autograsp.reference.top_rects`).
 
     Centres at ``per_log`` quantiles (15 % .. 85 %) of the visible stretch of the projected axis (61 samples
     from 5 % to 95 % of it, visible where ``seg`` shows the log; fewer than 3 visible: no rectangle);
@@ -112,13 +114,20 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
         Opening / apparent diameter (``sim.manual_open_factor``).
     per_log : int
         Rectangles per log (``evaluate.free_rects_per_log``).
+    camera : tuple, optional
+        ``((fx, fy, cx, cy), T_world_camera)`` of the frame (``TruthCache.camera``): needed for upright
+        round objects (:func:`autograsp.reference.upright_round`); None: every object as a lying one.
 
     Returns
     -------
     (N, 5) float64 ``x, y, theta, w, h`` (px, degrees), logs in log_id order.
     """
     out = []
+    project = reference.projector(*camera) if camera is not None else None
     for _, log in objects[objects["free"].astype(bool)].sort_values("log_id").iterrows():
+        if project is not None and reference.upright_round(log):
+            out.append(reference.top_rects(log, seg, project, fx, per_log, jaw_width_m, open_factor))
+            continue
         p0 = np.array([log["u0_px"], log["v0_px"]], float)
         p1 = np.array([log["u1_px"], log["v1_px"]], float)
         pick = visible_axis_positions(log, seg, per_log)
@@ -150,8 +159,9 @@ def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: EvaluatePa
         g["match_auto"] = R.rect_matches(r, info.get("auto", np.zeros((0, 5))), ev.rect_iou, ev.rect_angle_deg)
         if truth.has_truth(info["row"]):
             seg, objs = truth.seg(info["row"]), truth.objects(info["row"])
-            v = validity_of(r, seg, objs, info["fx"], validity, truth.camera_if_shapes(info["row"], objs))
-            free = free_log_rects(objs, seg, info["fx"], jaw_width_m, open_factor, ev.free_rects_per_log)
+            cam = truth.camera_if_shapes(info["row"], objs)
+            v = validity_of(r, seg, objs, info["fx"], validity, cam)
+            free = free_log_rects(objs, seg, info["fx"], jaw_width_m, open_factor, ev.free_rects_per_log, cam)
             g["match_free"] = pd.Series(R.rect_matches(r, free, ev.rect_iou, ev.rect_angle_deg), dtype=object)
         else:  # a real recording: no truth, only the rectangle metric against the manual labels
             v = pd.DataFrame(dict(log_id=-1, angle_err_deg=np.nan, open_ratio=np.nan, fail="no_truth", valid=np.nan),

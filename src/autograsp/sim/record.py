@@ -28,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
+from autograsp import reference
 from autograsp.config import HeapParams, MixedParams, RGBDriftParams
 from autograsp.config.sensor import SensorBlocks
 from autograsp.io.atomic import write_text_atomic
@@ -223,8 +224,7 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
     the projected grasp axis (``grasp_axis``) where the object is visible, closing axis normal to it,
     opening = true apparent width x ``manual_open_factor``; a standing cylinder and a bowl or cup are taken
     from above by their top (``top_rects``)."""
-    kind = str(row.get("kind", "log"))
-    if kind == "bowl" or (kind == "cylinder" and abs(float(row["axis_z"])) > 0.7):
+    if reference.upright_round(row):
         return top_rects(row, ids, cam, cfg.manual_per_object, cfg.jaw_width_m, cfg.manual_open_factor)
     p0 = np.array([row["u0_px"], row["v0_px"]])
     p1 = np.array([row["u1_px"], row["v1_px"]])
@@ -244,44 +244,8 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
 
 
 def top_rects(row, ids: np.ndarray, cam: SimCamera, n: int, jaw_width_m: float, open_factor: float) -> np.ndarray:
-    """Reference rectangles of an upright round object from the truth row: a standing cylinder across its
-    top's centre at ``n`` closing angles (opening = its diameter), a bowl or cup by its rim at ``n`` points
-    around it (closing axis radial, opening = the wall), each x ``open_factor``; only where ``ids`` shows the
-    object at the centre.
-    """
-    axis = np.array([row["axis_x"], row["axis_y"], row["axis_z"]], float)
-    if axis[2] < 0:
-        axis = -axis
-    length = float(row.get("shape_length_m", row["length_m"]))
-    r_top = float(max(row["radius0_m"], row["radius1_m"])) if row.get("kind") == "bowl" else float(row["radius1_m"])
-    centre = np.array([row["x_m"], row["y_m"], row["z_m"]], float) + axis * length / 2
-    e1 = np.cross(axis, [0.0, 1.0, 0.0] if abs(axis[0]) > 0.9 else [1.0, 0.0, 0.0])
-    e1 /= np.linalg.norm(e1)
-    e2 = np.cross(axis, e1)
-    lid = int(row["log_id"])
-    H, W = ids.shape
-    out = []
-    for k in range(n):
-        a = 2 * np.pi * (k + 0.5) / n
-        radial = np.cos(a) * e1 + np.sin(a) * e2
-        if row.get("kind") == "bowl":
-            wall = float(row["wall_m"])
-            pts = np.stack([centre + radial * (r_top - wall / 2), centre + radial * (r_top - wall),
-                            centre + radial * r_top])
-            (uv, z) = cam.project(pts)
-            d = uv[2] - uv[1]
-            theta = float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0]))))
-            width_px = wall * cam.intr.fx / z[0]
-        else:
-            (uv, z) = cam.project(centre[None])
-            theta = float(R.wrap_angle(180.0 * k / n))
-            width_px = 2 * r_top * cam.intr.fx / z[0]
-        u, v = uv[0]
-        ui, vi = int(round(u)), int(round(v))
-        if not (0 <= ui < W and 0 <= vi < H) or ids[vi, ui] != lid:
-            continue
-        out.append([u, v, theta, jaw_width_m * cam.intr.fx / z[0], width_px * open_factor])
-    return np.asarray(out, float).reshape(-1, 5)
+    """:func:`autograsp.reference.top_rects` seen by ``cam``."""
+    return reference.top_rects(row, ids, cam.project, cam.intr.fx, n, jaw_width_m, open_factor)
 
 
 def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, rng: np.random.Generator) -> list[LogSpec]:
