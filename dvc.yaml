@@ -12,6 +12,7 @@ stages:
       - stages/simulate.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/reference.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/heap.py
@@ -232,6 +233,7 @@ stages:
       - stages/finetune.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/covered.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -266,6 +268,8 @@ stages:
       - stages/evaluate.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/covered.py
+      - src/autograsp/reference.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -331,6 +335,8 @@ stages:
       - stages/trials.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/covered.py
+      - src/autograsp/reference.py
       - src/autograsp/augment.py
       - src/autograsp/config/mixed.py
       - src/autograsp/grasp3d.py

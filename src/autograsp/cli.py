@@ -250,6 +250,8 @@ def predict(
     top_k: int = 10,
     view: str = typer.Option("centre", help="centre: the trained crop_px square | frame: the whole frame in tiles "
                                             "at the trained metric scale (with --depth and --camera; else crop_px)"),
+    covered_rise_m: float = typer.Option(0.0, help="with --depth: drop a grasp whose object has something on it "
+                                                   "this much nearer (m; 0: off), as evaluate.covered_rise_m"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -277,7 +279,7 @@ def predict(
         if view not in ("centre", "frame"):
             raise BadInput(f"--view {view}: expected centre or frame")
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
-                                             top_k=top_k, view=view)
+                                             top_k=top_k, view=view, covered_rise_m=covered_rise_m)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np

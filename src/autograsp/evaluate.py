@@ -393,9 +393,11 @@ def kept_auto_rects(grasps: pd.DataFrame, qa: pd.DataFrame, split: str = "test")
     return {frame_key(*t): R.from_frame(x) for t, x in g.groupby(["split", "sequence", "frame"], sort=True)}
 
 
-def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: float):
+def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: float, covered_rise_m: float = 0.0,
+                   covered_scan_m: float = 0.5):
     """The detector on one whole source frame (``view="frame"``): (rects (N, 5) in frame px and degrees,
-    scores, angle classes), every candidate above ``score_threshold`` after rotated NMS, best first."""
+    scores, angle classes), every candidate above ``score_threshold`` after rotated NMS, best first; with
+    ``covered_rise_m`` > 0 none whose object has something on it (``Detector.predict``)."""
     from autograsp.io.camera import Camera
     from autograsp.io.images import read_depth, read_rgb
 
@@ -405,7 +407,8 @@ def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: f
                        float(frame_row["depth_offset_m"]))
     cam = Camera(int(frame_row["width"]), int(frame_row["height"]), float(frame_row["fx"]), float(frame_row["fy"]),
                  float(frame_row["cx"]), float(frame_row["cy"]), float(frame_row["depth_scale_m"]))
-    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, nms_iou, view="frame")
+    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, nms_iou, view="frame",
+                                        covered_rise_m=covered_rise_m, covered_scan_m=covered_scan_m)
     rects = np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in out], float).reshape(-1, 5)
     return rects, np.array([g["score"] for g in out], float), np.array([g["angle_class"] for g in out], int)
 
@@ -442,7 +445,7 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
             truth_keys.add(row.frame_key)
         lowest = min(THRESHOLDS.min(), ev.score_threshold)
         if ev.view == "frame":
-            full, sc, cl = _predict_frame(detector, fi, root, lowest, ev.nms_iou)
+            full, sc, cl = _predict_frame(detector, fi, root, lowest, ev.nms_iou, ev.covered_rise_m, ev.covered_scan_m)
         else:
             rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
             dep = decode_png(row.depth_png) if detector.cfg.input == "rgd" else None

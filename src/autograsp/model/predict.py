@@ -13,6 +13,7 @@ import torch
 
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
+from autograsp.covered import covered
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
@@ -240,7 +241,8 @@ class Detector:
 
     def predict_with_info(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                           score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                          view: str = "centre") -> tuple[list[dict], dict]:
+                          view: str = "centre", covered_rise_m: float = 0.0,
+                          covered_scan_m: float = 0.5) -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` plus ``candidates`` (raw detections
         over all views), ``best_score`` (their highest, None without any), ``score_threshold`` and, when no
         grasp is returned, ``why`` (:func:`why_empty`)."""
@@ -251,7 +253,12 @@ class Detector:
         tfs, info = self.views(W, H, depth, camera, view)
         d_units = self._network_depth(depth)
         cells = T.frame_cells(W, H, info["side_px"]) if len(tfs) > 1 else None
-        found, best, n = [], None, 0
+        found, best, n, n_covered = [], None, 0, 0
+        check = covered_rise_m > 0 and depth is not None
+        if check:
+            z = np.nan_to_num(np.asarray(depth, float), nan=0.0)
+            zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
+            scan_px = covered_scan_m * camera.fx / zmed if camera is not None and zmed > 0 else max(H, W) / 2
         for i, tf in enumerate(tfs):
             small = warp_image(rgb, tf, self.cfg.size)
             d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
@@ -262,6 +269,13 @@ class Detector:
             # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
             n += len(scores)
             best = max(best or 0.0, float(scores.max())) if len(scores) else best
+            if check:  # something lies on the object: out before NMS, so that the next one can take its place
+                cand = np.flatnonzero(scores >= score_threshold)
+                hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, covered_rise_m)]
+                n_covered += len(hit)
+                keep_mask = np.ones(len(scores), bool)
+                keep_mask[hit] = False
+                rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
             keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
             found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
         full, scores, cls = (np.concatenate(a) for a in zip(*found))
@@ -276,6 +290,8 @@ class Detector:
                 d.update(grasp_3d(g, depth, camera) or {})
             out.append(d)
         info.update(candidates=n, best_score=best, score_threshold=float(score_threshold))
+        if check:
+            info["covered_dropped"] = n_covered
         if not out:
             info["why"] = why_empty(info)
             log.warning("%s: no grasp: %s", self.source, info["why"])
@@ -283,7 +299,7 @@ class Detector:
 
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                view: str = "centre") -> list[dict]:
+                view: str = "centre", covered_rise_m: float = 0.0, covered_scan_m: float = 0.5) -> list[dict]:
         """Grasps on a full frame.
 
         Parameters
@@ -301,6 +317,11 @@ class Detector:
         view : str
             ``centre`` (default: the centre ``crop_px`` square, as evaluate) | ``frame`` (the whole frame in
             tiles at the trained metric scale, :meth:`views`).
+        covered_rise_m, covered_scan_m : float
+            With ``depth`` and ``covered_rise_m`` > 0, a candidate above the threshold whose object has
+            something on it this much nearer (m), within ``covered_scan_m`` of the grasp centre along the object
+            (at the frame's median depth; without a camera half the frame's longer side), is dropped before the
+            NMS (:func:`autograsp.covered.covered`); ``info["covered_dropped"]`` counts them. 0: off.
 
         Returns
         -------
@@ -315,7 +336,8 @@ class Detector:
             Sizes that differ (depth vs RGB, camera vs RGB), a camera without depth, an rgd model without
             depth or without a known depth scale.
         """
-        return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view)[0]
+        return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
+                                      covered_scan_m)[0]
 
 
 def why_empty(info: dict) -> str:

@@ -1,0 +1,105 @@
+"""Whether something lies on the object a grasp candidate is on, from the depth alone: the ridge scan.
+
+A log (or any object) that another one rests on cannot be lifted first, but a detector that judges a few
+centimetres around the grasp sees a covered log as free wherever the other log does not cross it. The depth
+frame says more: follow the object's own surface from the grasp centre along the object's axis (normal to
+the closing axis, both ways) until it ends, where the depth falls back to what lies below. An object resting
+on it shows on the way as a surface suddenly nearer to the camera. So a candidate is *covered* when, before
+its object ends, the depth comes nearer than the surface just behind by more than ``rise_m`` for ``persist``
+samples in a row (one flying pixel does not count).
+
+Conventions: depth in metres, 0 or NaN = no reading (skipped); rectangles ``x, y, theta, w, h`` in px and
+degrees (theta: the closing axis, from +x toward +y), so the object's axis is theta + 90 degrees. Samples
+every pixel, nearest neighbour. The reference surface at a sample is the median of the readings of the
+``window`` samples before it (the ridge may slope: a tilted or tapered log, an oblique camera).
+
+Measured on the default data's 571 test candidates of the default detector (``evaluate`` on every test
+frame, the d435 profile): 32 of its 44 candidates on a covered log are covered by this test, 1 of its 525
+valid ones (docs/results.md).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+
+def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: float = 0.03, persist: int = 3,
+               window: int = 9) -> np.ndarray:
+    """How much nearer than the object's surface the first thing on it lies, per candidate (0: nothing).
+
+    Parameters
+    ----------
+    depth : (H, W) float
+        Depth, m (0 or NaN = no reading).
+    rects : (N, 5) float
+        Candidates ``x, y, theta, w, h`` (px, degrees).
+    max_len_px : float
+        How far to scan from the centre each way, px (the longest object's length at the scene's depth).
+    fall_m : float
+        The object ends where the depth falls farther than the reference by more than this, m.
+    persist : int
+        A rise counts when this many samples in a row are nearer than the reference by the same amount.
+    window : int
+        Samples (px) behind each one whose median readings make its reference.
+
+    Returns
+    -------
+    (N,) float64: per candidate, the largest rise (m) held over ``persist`` samples in a row before its
+    object ends or the scan leaves the frame, either way; 0 where the surface never came nearer.
+
+    Examples
+    --------
+    A log at 0.90 m along x, another lying across it 6 cm nearer at x 70..80; a candidate at x 30 closing
+    along y (theta 90) scans along x: it meets the other log; one on a free log beside it does not.
+
+    >>> z = np.full((60, 120), 1.0); z[10:20, 5:110] = 0.90; z[5:25, 70:80] = 0.84; z[40:50, 5:110] = 0.9
+    >>> ridge_rise(z, np.array([[30, 15, 90, 5, 14], [30, 45, 90, 5, 14]], float), 100).round(3).tolist()
+    [0.06, 0.0]
+    """
+    rects = np.asarray(rects, float).reshape(-1, 5)
+    if not len(rects):
+        return np.zeros(0)
+    z = np.asarray(depth, float)
+    H, W = z.shape
+    t = np.arange(int(np.ceil(max_len_px)) + 1, dtype=float)
+    ang = np.deg2rad(rects[:, 2] + 90.0)
+    u = np.stack([np.cos(ang), np.sin(ang)], 1)                      # (N, 2) along the object
+    out = np.zeros(len(rects))
+    for sign in (1.0, -1.0):
+        xi = np.round(rects[:, 0:1] + sign * u[:, 0:1] * t[None]).astype(int)   # (N, S)
+        yi = np.round(rects[:, 1:2] + sign * u[:, 1:2] * t[None]).astype(int)
+        inside = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
+        for i in range(len(rects)):
+            n_in = int(np.argmin(inside[i])) if not inside[i].all() else len(t)  # until the frame's edge
+            v = z[yi[i, :n_in], xi[i, :n_in]]
+            v = v[v > 0]                                               # the readings along the way
+            out[i] = max(out[i], _rise_along(v, fall_m, persist, window))
+    return out
+
+
+def _rise_along(v: np.ndarray, fall_m: float, persist: int, window: int) -> float:
+    """:func:`ridge_rise` on the readings ``v`` (m) of one scan, centre first."""
+    if len(v) < 2:
+        return 0.0
+    # the median of the ``window`` readings before each (the centre's reading stands in before the start)
+    pad = np.concatenate([np.full(window, v[0]), v])
+    ref = np.partition(sliding_window_view(pad, window)[:len(v)], window // 2, axis=1)[:, window // 2]
+    ends = np.flatnonzero((v - ref) > fall_m)
+    stop = int(ends[0]) if len(ends) else len(v)
+    rise = np.full(len(v), np.inf)
+    for k in range(persist):                                          # held over the run j .. j + persist - 1
+        vk = np.concatenate([v[k:], np.full(k, np.nan)])
+        rise = np.minimum(rise, np.nan_to_num(ref - vk, nan=-np.inf))
+    rise[0] = -np.inf                                                 # the centre has no reference
+    r = rise[:stop]
+    return float(max(r.max(), 0.0)) if len(r) else 0.0
+
+
+def covered(depth: np.ndarray, rects: np.ndarray, max_len_px: float, rise_m: float, **kw) -> np.ndarray:
+    """(N,) bool: candidates whose object has something on it nearer by more than ``rise_m`` (m)
+    (:func:`ridge_rise`); all False where ``rise_m`` <= 0 (the check is off)."""
+    rects = np.asarray(rects, float).reshape(-1, 5)
+    if rise_m <= 0 or not len(rects):
+        return np.zeros(len(rects), bool)
+    return ridge_rise(depth, rects, max_len_px, **kw) > rise_m
