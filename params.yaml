@@ -271,8 +271,9 @@ evaluate:
   free_rects_per_log: 5    # true rectangles per free log for rect_*_free (as the simulated manual labels)
   view: frame          # frame: each whole test frame in tiles at the trained metric scale, as a robot runs it
                        #   (Detector.predict view=frame) | centre: the augment.crop_px square at its centre only
-  covered_rise_m: 0.0  # > 0: drop a candidate when, along its object from the grasp centre, the depth comes this much
-                       #   nearer before the object ends: something lies on it (src/autograsp/covered.py; view frame)
+  covered_rise_m: 0.015  # drop a candidate when, along its object from the grasp centre, the depth comes this much
+                       #   nearer before the object ends: something lies on it (src/autograsp/covered.py; view frame;
+                       #   bench/covered.py on every profile: 1 cm drops 23 % of free-log grasps on 8-bit depth); 0: off
   covered_scan_m: 0.5  # how far along the object the scan looks, m (the longest object)
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
@@ -284,7 +285,7 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   score_threshold: 0.0 # detector: its top-1 candidate at or above this score
   nms_iou: 0.3
   view: frame          # detector: the whole rendered frame in tiles at the trained metric scale | centre: its centre square
-  covered_rise_m: 0.0  # detector: as evaluate.covered_rise_m (its top-1 is the best candidate nothing lies on)
+  covered_rise_m: 0.015  # detector: as evaluate.covered_rise_m (its top-1 is the best candidate nothing lies on)
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

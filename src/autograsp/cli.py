@@ -250,8 +250,8 @@ def predict(
     top_k: int = 10,
     view: str = typer.Option("centre", help="centre: the trained crop_px square | frame: the whole frame in tiles "
                                             "at the trained metric scale (with --depth and --camera; else crop_px)"),
-    covered_rise_m: float = typer.Option(0.0, help="with --depth: drop a grasp whose object has something on it "
-                                                   "this much nearer (m; 0: off), as evaluate.covered_rise_m"),
+    covered_rise_m: float = typer.Option(0.015, help="with --depth: drop a grasp whose object has something on "
+                                                     "it this much nearer (m; 0: off), as evaluate.covered_rise_m"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and

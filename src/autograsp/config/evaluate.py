@@ -19,6 +19,6 @@ class EvaluateParams(Block):
     bootstrap: int = 1000             # resamples of the test images for the 95 % intervals (seeded by `seed`)
     free_rects_per_log: int = 5       # true rectangles per free log (rect_*_free), as the simulated manual labels
     view: Literal["frame", "centre"] = "frame"  # frame: the whole test frame in tiles at the trained metric scale
-    covered_rise_m: float = 0.0       # drop a candidate whose object has something on it this much nearer (covered.py); 0: off
+    covered_rise_m: float = 0.015     # drop a candidate whose object has something on it this much nearer (covered.py); 0: off
     covered_scan_m: float = 0.5       # ... looked for this far along the object from the grasp centre, m
 

@@ -241,7 +241,7 @@ class Detector:
 
     def predict_with_info(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                           score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                          view: str = "centre", covered_rise_m: float = 0.0,
+                          view: str = "centre", covered_rise_m: float = 0.015,
                           covered_scan_m: float = 0.5) -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` plus ``candidates`` (raw detections
         over all views), ``best_score`` (their highest, None without any), ``score_threshold`` and, when no
@@ -299,7 +299,7 @@ class Detector:
 
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                view: str = "centre", covered_rise_m: float = 0.0, covered_scan_m: float = 0.5) -> list[dict]:
+                view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5) -> list[dict]:
         """Grasps on a full frame.
 
         Parameters
