@@ -341,10 +341,19 @@ class Detector:
 
 
 def why_empty(info: dict) -> str:
-    """One line on why a frame gave no grasp: the best raw score against the threshold, and the frame's
-    metres per network pixel against the training's (from the info of ``Detector.predict_with_info``)."""
+    """One line on why a frame gave no grasp: the best raw score against the threshold (or every candidate
+    above it dropped by the ridge scan), and the frame's metres per network pixel against the training's
+    (from the info of ``Detector.predict_with_info``).
+
+    >>> why_empty(dict(best_score=0.8, score_threshold=0.3, candidates=5, covered_dropped=2, side_px=480,
+    ...                view="centre", frame_m_per_px=None, trained_m_per_px=None)).split(";")[0]
+    'every candidate above the threshold 0.300 (2) has something lying on its object (the ridge scan, covered_rise_m)'
+    """
     if info.get("best_score") is None:
         parts = ["the network returned no candidate at all"]
+    elif info.get("covered_dropped") and info["best_score"] >= info["score_threshold"]:
+        parts = [f"every candidate above the threshold {info['score_threshold']:.3f} ({info['covered_dropped']}) has "
+                 "something lying on its object (the ridge scan, covered_rise_m)"]
     else:
         parts = [f"best score {info['best_score']:.3f} < threshold {info['score_threshold']:.3f} "
                  f"({info['candidates']} candidates)"]
