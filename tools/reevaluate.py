@@ -31,8 +31,11 @@ def model_path(name: str) -> Path:
     from exp_table import exp_refs
 
     ref = exp_refs().get(name, name)
-    lock = yaml.safe_load(subprocess.run(["git", "show", f"{ref}:dvc.lock"], cwd=ROOT, capture_output=True,
-                                         text=True, check=True).stdout)
+    got = subprocess.run(["git", "show", f"{ref}:dvc.lock"], cwd=ROOT, capture_output=True, text=True)
+    if got.returncode != 0:
+        raise SystemExit(f"{name}: not a checkpoint file, a DVC experiment or a git revision with a dvc.lock "
+                         f"({got.stderr.strip()})")
+    lock = yaml.safe_load(got.stdout)
     for stage in lock["stages"].values():
         for out in stage.get("outs", []):
             if out["path"] == "models/final.pt":
