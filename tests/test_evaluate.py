@@ -306,8 +306,9 @@ class _FrameOracle:
         self.answers = iter(answers)
         self.calls = []
 
-    def predict_with_info(self, rgb, depth, camera, score_threshold, top_k, nms_iou, view):
+    def predict_with_info(self, rgb, depth, camera, score_threshold, top_k, nms_iou, view, **covered):
         self.calls.append((rgb.shape, view, camera.width, camera.height, depth.shape))
+        self.covered = covered  # evaluate passes the ridge scan's params on (evaluate.covered_rise_m)
         r = next(self.answers)
         return [dict(x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=s, angle_class=0)
                 for g, s in zip(r, np.linspace(0.9, 0.5, len(r)))], {}
@@ -353,6 +354,7 @@ def test_evaluate_frame_view_reads_the_whole_frame_and_counts_logs_outside_the_c
     m, chosen, _ = evaluate(det, *args)
     assert len(det.calls) == len(test) and all(v == "frame" for _, v, *_ in det.calls)
     assert all(shape[:2] == (h, w) == d for shape, _, w, h, d in det.calls)  # whole frames, with their depth
+    assert det.covered["covered_rise_m"] == EvaluateParams().covered_rise_m > 0  # the ridge scan's params passed on
     assert m["rect_top1_accuracy_free"] == 1.0 and m["valid_rate"] > 0.9
     off = (np.abs(chosen["x"] - 159.5) > crop / 2) | (np.abs(chosen["y"] - 119.5) > crop / 2)
     assert off.any() and chosen.loc[off, "valid"].mean() > 0.9  # outside the centre square: scored, and valid
