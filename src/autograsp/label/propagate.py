@@ -113,13 +113,8 @@ def earliest_free_frame(region: np.ndarray, changes: list, k: int) -> int:
     >>> earliest_free_frame(r, [hit, np.zeros((4, 4), bool), np.zeros((4, 4), bool)], 3)
     1
     """
-    j = k
-    while j > 0:
-        c = changes[j - 1]
-        if c is None or np.any(c[region]):
-            break
-        j -= 1
-    return j
+    found = free_frames(region, changes, k)
+    return found[-1][0] if found else k
 
 
 def margin_px_at(margin_m: float, fx: float, depth_m, mask: np.ndarray) -> int:
@@ -312,11 +307,6 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
         mpx = margin_px_at(margin_m, float(frame_rows[k]["fx"]), depths[k], m)
         region = guarded_region(m, mpx)
         if changes[k - 1] is not None and region.shape != changes[k - 1].shape:
-            continue
-        if motions is None and above_m is None:
-            for j in range(earliest_free_frame(region, changes, k), k):
-                fr = frame_rows[j]
-                out.append(g.assign(frame=int(fr["frame"]), rgb_path=fr["rgb_path"], removal_rank=k - j))
             continue
         H, W = region.shape
         found = free_frames(region, changes, k, motions, mask=m > 0, depths=depths, margin_px=mpx, above_m=above_m)
