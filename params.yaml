@@ -215,7 +215,7 @@ model:
   rpn_pre_nms_train: 300   # proposal counts, RoI batch and sampling dominate a CPU step (bench/model.py)
   rpn_post_nms_train: 150
   rpn_pre_nms_test: 300
-  rpn_post_nms_test: 150
+  rpn_post_nms_test: 50    # 150 -> 50: 96.5 % against 96.4 % valid at seed 0, ONNX view 77 -> 53 ms (docs/results.md)
   roi_batch: 64
   roi_sampling: 1
   head_width: 256

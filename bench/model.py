@@ -11,7 +11,14 @@ the params' model (RG-D input by default), head and proposal settings, torch thr
 ``view ms``: ``Detector.predict_resized`` on one size x size view; ``centre ms``: ``Detector.predict`` on a
 640x480 RGB + depth (m) frame, its default centre view (warps, depth conversion and candidate selection
 included); ``frame ms``: the same with ``view="frame"``, tiles covering the whole frame (``views`` of them:
-no camera here, so at the pixel scale ``augment.crop_px``, two 480 px tiles). Prints a table.
+no camera here, so at the pixel scale ``augment.crop_px``, two 480 px tiles). Runtimes: torch, onnxruntime
+(``autograsp export model``) and onnxruntime int8 (``--int8``: 8-bit convolutions, calibrated here on the
+synthetic training images). Prints a table.
+
+A random-init network on synthetic images passes other candidates to the ridge scan and the NMS than a trained
+one on a pile, so a second table times the pipeline's own detector (``models/detector.pt``, after ``dvc repro``)
+on real test frames with their camera (the scan's length in metres, the 3-D fields), the median over 20 frames,
+each runtime: the numbers a robot cell sees.
 """
 
 import logging
@@ -27,7 +34,7 @@ import torch
 from autograsp.config import load_params
 from autograsp.io.images import encode_png
 from autograsp.model.detector import DetectorConfig
-from autograsp.model.onnx import export_onnx
+from autograsp.model.onnx import calibration_images, export_onnx
 from autograsp.model.predict import Detector
 from autograsp.model.train import train
 
@@ -97,6 +104,11 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
             dets = {"torch": Detector.load(Path(tmp) / "d.pt", device=dev)}
             export_onnx(dets["torch"], Path(tmp) / "d.onnx")
             dets["onnxruntime"] = Detector.load(Path(tmp) / "d.onnx")  # CPU, train.threads intra-op threads
+            (Path(tmp) / "shards").mkdir()
+            table(16, size).to_parquet(Path(tmp) / "shards" / "shard-00000.parquet")
+            cal = calibration_images(Path(tmp) / "shards", 16, cfg.input)
+            export_onnx(dets["torch"], Path(tmp) / "q.onnx", calibration=cal)
+            dets["ort int8"] = Detector.load(Path(tmp) / "q.onnx")
         n_par = sum(q.numel() for q in dets["torch"].model.parameters()) / 1e6
         d_view = view_d if cfg.input == "rgd" else None
         d_frame = frame_d if cfg.input == "rgd" else None
@@ -110,5 +122,57 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
                   f"{c_ms:>9.1f} {f_ms:>9.1f} {n_views:>5}")
 
 
+def trained(n_frames: int = 20) -> None:
+    """The second table (module docstring): models/detector.pt on the test frames, each runtime."""
+    from autograsp.augment import centre_transform, warp_image
+    from autograsp.io.camera import Camera
+    from autograsp.io.images import read_depth, read_rgb
+    from autograsp.model.predict import depth_units
+
+    ckpt, fpath = ROOT / "models/detector.pt", ROOT / "data/frames.parquet"
+    if not (ckpt.is_file() and fpath.is_file() and (ROOT / "data/augmented/train").is_dir()):
+        print("\n(no trained detector: run `dvc repro` for the table of models/detector.pt on test frames)")
+        return
+    frames = pd.read_parquet(fpath)
+    frames = frames[frames["split"] == "test"]
+    frames = frames[frames["frame"] < frames.groupby("sequence")["frame"].transform("max")]  # not the bare floor
+    logging.getLogger("autograsp.predict").setLevel(logging.ERROR)
+    frames = frames.iloc[:: max(1, len(frames) // n_frames)][:n_frames]
+    ims = [(read_rgb(ROOT / r.rgb_path), read_depth(ROOT / r.depth_path, r.depth_scale_m, r.depth_offset_m),
+            Camera(fx=r.fx, fy=r.fy, cx=r.cx, cy=r.cy, width=int(r.width), height=int(r.height)))
+           for r in frames.itertuples()]
+    torch_det = Detector.load(ckpt)
+    cfg = torch_det.cfg
+    print(f"\nmodels/detector.pt ({cfg.family}, {cfg.backbone}, {cfg.rpn_post_nms_test} proposals) on {len(ims)} "
+          f"test frames {ims[0][0].shape[1]}x{ims[0][0].shape[0]}, median ms per call:")
+    print(f"{'runtime':>11} {'view ms':>8} {'centre ms':>9} {'frame ms':>9} {'views':>5}")
+    with tempfile.TemporaryDirectory() as tmp:
+        export_onnx(torch_det, Path(tmp) / "d.onnx")
+        cal = calibration_images(ROOT / "data/augmented/train", 32, cfg.input)
+        export_onnx(torch_det, Path(tmp) / "q.onnx", calibration=cal)
+        dets = {"torch": torch_det, "onnxruntime": Detector.load(Path(tmp) / "d.onnx"),
+                "ort int8": Detector.load(Path(tmp) / "q.onnx")}
+    for rt, det in dets.items():
+        tf = det.views(*ims[0][0].shape[1::-1], ims[0][1], ims[0][2], view="frame")[0]
+        row = [rt]
+        for view in ("view", "centre", "frame"):
+            ts = []
+            for rgb, d, cam in ims:
+                if view == "view":
+                    c = centre_transform(cam.width, cam.height, cfg.size, cfg.crop_px)
+                    args = (warp_image(rgb, c, cfg.size), warp_image(depth_units(d, cfg.depth_scale_m), c, cfg.size,
+                                                                     nearest=True))
+                    call = lambda: det.predict_resized(*args)  # noqa: E731
+                else:
+                    call = lambda: det.predict(rgb, d, cam, view=view)  # noqa: E731
+                call()
+                t = time.perf_counter()
+                call()
+                ts.append(time.perf_counter() - t)
+            row.append(f"{1e3 * np.median(ts):.1f}")
+        print(f"{row[0]:>11} {row[1]:>8} {row[2]:>9} {row[3]:>9} {len(tf):>5}")
+
+
 if __name__ == "__main__":
     main(tuple(sys.argv[1:]) or ("resnet18", "resnet50"))
+    trained()

@@ -102,3 +102,39 @@ def test_a_file_that_is_not_onnx_is_refused_naming_it(tmp_path):
 def test_export_refuses_an_unknown_format(tmp_path):
     r = CliRunner().invoke(app, ["export", "model", "--format", "tflite", "--model", str(tmp_path / "d.pt")])
     assert r.exit_code == 2 and "--format tflite: unknown" in r.output
+
+
+@pytest.mark.slow  # exports and calibrates a ResNet-18 Faster R-CNN: about 40 s on 2 cores
+def test_int8_export_keeps_the_float_detections(exported, tmp_path):
+    import onnx
+
+    from autograsp.model.data import image_tensor
+    from autograsp.model.onnx import INT8_KEY, export_onnx, head_convs
+
+    ref, fp32 = exported
+    cal = []
+    for seed in range(8):
+        rgb, d = frame(10 + seed, 227, 227)
+        cal.append(image_tensor(rgb, (d / 0.001).astype(np.uint16), "rgd").numpy())
+    export_onnx(ref, tmp_path / "q.onnx", calibration=cal)
+    m = onnx.load(str(tmp_path / "q.onnx"))
+    ops = {n.op_type for n in m.graph.node}
+    assert {"QuantizeLinear", "DequantizeLinear"} <= ops  # the convolutions run in 8 bits
+    assert {p.key: p.value for p in m.metadata_props}[INT8_KEY] == "8"
+    # the RPN's two 1x1 heads stay float, every other convolution reads 8-bit weights and activations
+    dq = {o for n in m.graph.node if n.op_type == "DequantizeLinear" for o in n.output}
+    convs = {n.name: bool(set(n.input) & dq) for n in m.graph.node if n.op_type == "Conv"}
+    assert sorted(k for k, q8 in convs.items() if not q8) == sorted(head_convs(m))
+    assert len(head_convs(m)) == 2 and sum(convs.values()) == len(convs) - 2
+    q = mpred.Detector.load(tmp_path / "q.onnx")
+    hits = total = 0
+    for seed in range(3):
+        rgb, d = frame(seed)
+        a = fp32.predict(rgb, d, score_threshold=0.0, top_k=10, covered_rise_m=0)
+        b = q.predict(rgb, d, score_threshold=0.0, top_k=30, covered_rise_m=0)
+        rb = np.array([[g["x"], g["y"], g["w"], g["h"], g["angle_class"]] for g in b])
+        for g in a:  # each float grasp among the 8-bit ones: same class, within 3 px
+            near = np.abs(rb[:, :4] - [g["x"], g["y"], g["w"], g["h"]]).max(axis=1) <= 3.0
+            hits += bool(np.any(near & (rb[:, 4] == g["angle_class"])))
+            total += 1
+    assert total == 30 and hits >= 0.8 * total, (hits, total)

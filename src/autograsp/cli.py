@@ -129,18 +129,25 @@ def export_model_cmd(
     fmt: str = typer.Option("onnx", "--format", help="onnx (the only one so far)"),
     model: Path = typer.Option(Path("models/detector.pt"), help="trained detector checkpoint"),
     out: Optional[Path] = typer.Option(None, "--out", help="output file (default: MODEL with suffix .onnx)"),
+    int8: bool = typer.Option(False, "--int8", help="8-bit convolutions, calibrated on training images"),
+    calibration: Path = typer.Option(Path("data/augmented/train"), help="--int8: the shards to calibrate on"),
+    calibration_images: int = typer.Option(32, help="--int8: how many of their images"),
 ):
     """The trained detector -> an ONNX file for ONNX Runtime (fixed size x size input; `autograsp predict
-    --model x.onnx` and `Detector.load("x.onnx")` run it with the same pre- and post-processing)."""
+    --model x.onnx` and `Detector.load("x.onnx")` run it with the same pre- and post-processing). With
+    --int8 the convolutions run in 8 bits (ONNX Runtime's static quantisation)."""
     from autograsp.io.images import BadInput
-    from autograsp.model.onnx import export_onnx
+    from autograsp.model.onnx import calibration_images as draw, export_onnx
     from autograsp.model.predict import Detector
 
     with exit_2_on(BadInput):
         if fmt != "onnx":
             raise BadInput(f"--format {fmt}: unknown (onnx)")
-        path = export_onnx(Detector.load(model), out or model.with_suffix(".onnx"))
-    typer.echo(f"wrote {path}")
+        det = Detector.load(model)
+        cal = draw(calibration, calibration_images, det.cfg.input) if int8 else None
+        path = export_onnx(det, out or model.with_suffix(".onnx"), calibration=cal)
+    typer.echo(f"wrote {path}" + (f" (8-bit convolutions, calibrated on {len(cal)} images of {calibration})"
+                                  if int8 else ""))
 
 
 @app.command()

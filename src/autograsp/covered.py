@@ -70,30 +70,34 @@ def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: 
         xi = np.round(rects[:, 0:1] + sign * u[:, 0:1] * t[None]).astype(int)   # (N, S)
         yi = np.round(rects[:, 1:2] + sign * u[:, 1:2] * t[None]).astype(int)
         inside = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
-        for i in range(len(rects)):
-            n_in = int(np.argmin(inside[i])) if not inside[i].all() else len(t)  # until the frame's edge
-            v = z[yi[i, :n_in], xi[i, :n_in]]
-            v = v[v > 0]                                               # the readings along the way
-            out[i] = max(out[i], _rise_along(v, fall_m, persist, window))
+        n_in = np.where(inside.all(axis=1), len(t), np.argmin(inside, axis=1))  # until the frame's edge
+        vals = z[np.clip(yi, 0, H - 1), np.clip(xi, 0, W - 1)]
+        ok = (np.arange(len(t))[None] < n_in[:, None]) & (vals > 0)  # the readings along the way
+        order = np.argsort(~ok, axis=1, kind="stable")               # each row's readings first, in order
+        out = np.maximum(out, _rise_rows(np.take_along_axis(vals, order, 1), ok.sum(axis=1), fall_m, persist,
+                                         window))
     return out
 
 
-def _rise_along(v: np.ndarray, fall_m: float, persist: int, window: int) -> float:
-    """:func:`ridge_rise` on the readings ``v`` (m) of one scan, centre first."""
-    if len(v) < 2:
-        return 0.0
+def _rise_rows(v: np.ndarray, n: np.ndarray, fall_m: float, persist: int, window: int) -> np.ndarray:
+    """:func:`ridge_rise` on scans of readings (m), one per row of ``v`` (N, S), centre first; row i holds
+    ``n[i]`` readings (the rest is ignored). Returns (N,) float64."""
+    N, S = v.shape
+    j = np.arange(S)[None]
     # the median of the ``window`` readings before each (the centre's reading stands in before the start)
-    pad = np.concatenate([np.full(window, v[0]), v])
-    ref = np.partition(sliding_window_view(pad, window)[:len(v)], window // 2, axis=1)[:, window // 2]
-    ends = np.flatnonzero((v - ref) > fall_m)
-    stop = int(ends[0]) if len(ends) else len(v)
-    rise = np.full(len(v), np.inf)
-    for k in range(persist):                                          # held over the run j .. j + persist - 1
-        vk = np.concatenate([v[k:], np.full(k, np.nan)])
-        rise = np.minimum(rise, np.nan_to_num(ref - vk, nan=-np.inf))
-    rise[0] = -np.inf                                                 # the centre has no reference
-    r = rise[:stop]
-    return float(max(r.max(), 0.0)) if len(r) else 0.0
+    pad = np.concatenate([np.repeat(v[:, :1], window, axis=1), v], axis=1)
+    ref = np.partition(sliding_window_view(pad, window, axis=1)[:, :S], window // 2, axis=2)[..., window // 2]
+    ends = ((v - ref) > fall_m) & (j < n[:, None])
+    stop = np.where(ends.any(axis=1), np.argmax(ends, axis=1), n)   # where the object ends
+    # held over the run j .. j + persist - 1: the reference less the farthest of those readings (a run
+    # that would pass the scan's end holds nothing)
+    rise = np.full((N, S), -np.inf)
+    if S >= persist:
+        rise[:, :S - persist + 1] = ref[:, :S - persist + 1] - sliding_window_view(v, persist, axis=1).max(axis=2)
+    rise[j >= (n - persist + 1)[:, None]] = -np.inf
+    rise[:, 0] = -np.inf                                              # the centre has no reference
+    best = np.where(j < stop[:, None], rise, -np.inf).max(axis=1)
+    return np.where(n >= 2, np.maximum(best, 0.0), 0.0)
 
 
 def covered(depth: np.ndarray, rects: np.ndarray, max_len_px: float, rise_m: float, **kw) -> np.ndarray:

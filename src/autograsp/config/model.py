@@ -24,7 +24,7 @@ class ModelParams(Block):
     rpn_pre_nms_train: int = 300
     rpn_post_nms_train: int = 150
     rpn_pre_nms_test: int = 300
-    rpn_post_nms_test: int = 150
+    rpn_post_nms_test: int = 50
     roi_batch: int = 64
     roi_sampling: int = 1
     head_width: int = 256

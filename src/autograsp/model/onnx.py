@@ -21,6 +21,11 @@ Known export problems, and what is done about them:
 
 The checkpoint's config (``DetectorConfig`` as JSON) is stored in the file's metadata
 (:data:`META_KEY`), so ``Detector.load("x.onnx")`` needs nothing else.
+
+8-bit convolutions (``autograsp export model --int8``, :func:`quantize_int8`): ONNX Runtime's static
+quantisation, QDQ format, the convolutions only (per-channel int8 weights, uint8 activations whose ranges are
+the min and max seen on a few training images); RoIAlign, the box head, NMS and the grasp maps' heads stay
+float. The file says so in :data:`INT8_KEY` (the calibration images' count).
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from autograsp.io.images import BadInput
 
 OPSET = 17
 META_KEY = "autograsp.detector_config"
+INT8_KEY = "autograsp.int8_calibration_images"
 
 
 class _Core(nn.Module):
@@ -63,7 +69,7 @@ class _Core(nn.Module):
         return det[0]["boxes"], det[0]["labels"], det[0]["scores"]
 
 
-def export_onnx(det, out_path, opset: int = OPSET) -> Path:
+def export_onnx(det, out_path, opset: int = OPSET, calibration=None) -> Path:
     """Write ``det`` (a torch :class:`autograsp.model.predict.Detector`) as an ONNX file.
 
     Parameters
@@ -74,16 +80,29 @@ def export_onnx(det, out_path, opset: int = OPSET) -> Path:
         The ``.onnx`` file; written next to it and renamed (:func:`autograsp.io.atomic.atomic_path`).
     opset : int
         ONNX opset, at least 16 (aligned RoIAlign).
+    calibration : sequence of (3, size, size) float32 ndarray, optional
+        Network inputs (:func:`autograsp.model.data.image_tensor`, e.g. :func:`calibration_images`): with
+        them the convolutions are quantised to 8 bits (:func:`quantize_int8`).
 
     Returns
     -------
-    Path of the written file. Tracing is deterministic: the same checkpoint gives the same graph.
+    Path of the written file. Tracing and the calibration are deterministic: the same checkpoint (and
+    images) give the same graph.
     """
+    out_path = Path(out_path)
+    if calibration is not None:
+        with atomic_path(out_path) as tmp:
+            fp32 = Path(str(tmp) + ".fp32.onnx")
+            try:
+                export_onnx(det, fp32, opset)
+                quantize_int8(fp32, tmp, calibration)
+            finally:
+                fp32.unlink(missing_ok=True)
+        return out_path
     if opset < 16:
         raise ValueError(f"opset {opset}: the detector's RoIAlign (aligned=True) needs opset >= 16")
     import onnx
 
-    out_path = Path(out_path)
     model = det.model
     if not isinstance(model, nn.Module):
         raise BadInput(f"{det.source}: already an ONNX detector; export the torch checkpoint")
@@ -127,6 +146,104 @@ def _export_maps(det, out_path: Path, opset: int) -> Path:
         m.metadata_props.add(key=META_KEY, value=json.dumps(det.cfg.to_dict(), sort_keys=True))
         onnx.save(m, str(tmp))
     return out_path
+
+
+def quantize_int8(fp32_path, out_path, images) -> Path:
+    """An ONNX file of :func:`export_onnx` with its convolutions in 8 bits (module docstring).
+
+    Parameters
+    ----------
+    fp32_path, out_path : str or Path
+        The float file, and the file to write (may not be the same).
+    images : sequence of (3, size, size) float32 ndarray
+        Calibration inputs: each activation's range is the min and max over them (at least one).
+
+    Returns
+    -------
+    ``out_path``; its metadata keep the float file's config and add :data:`INT8_KEY`.
+    """
+    import onnx
+    from onnxruntime.quantization import CalibrationDataReader, QuantFormat, QuantType, quantize_static
+    from onnxruntime.quantization.shape_inference import quant_pre_process
+
+    images = [np.asarray(x, np.float32)[None] for x in images]
+    if not images:
+        raise ValueError("quantize_int8: no calibration image")
+
+    class _Reader(CalibrationDataReader):
+        def __init__(self):
+            self.it = iter(images)
+
+        def get_next(self):
+            x = next(self.it, None)
+            return None if x is None else {"image": x}
+
+    out_path = Path(out_path)
+    pre = out_path.with_name(out_path.name + ".pre.onnx")
+    try:
+        # constant folding and shape inference first, as onnxruntime advises; the detection graph's
+        # data-dependent shapes (NMS) leave the symbolic pass nothing to do
+        quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            quantize_static(str(pre), str(out_path), _Reader(), quant_format=QuantFormat.QDQ,
+                            op_types_to_quantize=["Conv"], per_channel=True, activation_type=QuantType.QUInt8,
+                            weight_type=QuantType.QInt8, nodes_to_exclude=head_convs(onnx.load(str(pre))))
+    finally:
+        pre.unlink(missing_ok=True)
+    meta = {p.key: p.value for p in onnx.load(str(fp32_path)).metadata_props}
+    m = onnx.load(str(out_path))
+    del m.metadata_props[:]
+    for k, v in sorted({**meta, INT8_KEY: str(len(images))}.items()):
+        m.metadata_props.add(key=k, value=v)
+    onnx.save(m, str(out_path))
+    return out_path
+
+
+def head_convs(model) -> list[str]:
+    """Names of the convolutions of an ONNX model whose output reaches no other convolution: the heads (the
+    pixel-wise maps' 1x1 layer; the RPN's objectness and box layers). :func:`quantize_int8` keeps them float:
+    in 8 bits the grasp-quality map's maxima tie and move (grconv seed 0: 87.9 % valid against 89.4 %)."""
+    consumers: dict[str, list] = {}
+    for n in model.graph.node:
+        for i in n.input:
+            consumers.setdefault(i, []).append(n)
+    heads = []
+    for n in model.graph.node:
+        if n.op_type != "Conv":
+            continue
+        todo, seen, reaches = list(n.output), set(), False
+        while todo and not reaches:
+            t = todo.pop()
+            for c in consumers.get(t, []):
+                if c.op_type in ("Conv", "ConvTranspose"):
+                    reaches = True
+                    break
+                if c.name not in seen:
+                    seen.add(c.name)
+                    todo += list(c.output)
+        if not reaches:
+            heads.append(n.name)
+    return heads
+
+
+def calibration_images(folder, n: int, mode: str, seed: int = 0) -> list[np.ndarray]:
+    """``n`` network inputs for :func:`quantize_int8`: a seeded draw from the first shard of ``folder``
+    (``data/augmented/train``), decoded as training decodes them (``mode``: ``model.input``)."""
+    import cv2
+    import pyarrow.parquet as pq
+
+    from autograsp.io.images import decode_png
+    from autograsp.model.data import image_tensor
+
+    files = sorted(Path(folder).glob("shard-*.parquet"))
+    if not files:
+        raise BadInput(f"{folder}: no shard-*.parquet to calibrate the 8-bit model on (run `dvc repro augment`)")
+    cols = ["rgb_png", "depth_png"] if mode == "rgd" else ["rgb_png"]
+    t = pq.read_table(files[0], columns=cols).to_pandas()
+    rows = np.sort(np.random.default_rng(seed).choice(len(t), min(n, len(t)), replace=False))
+    return [image_tensor(cv2.cvtColor(decode_png(t["rgb_png"][i]), cv2.COLOR_BGR2RGB),
+                         decode_png(t["depth_png"][i]) if mode == "rgd" else None, mode).numpy() for i in rows]
 
 
 class _OrtSession:

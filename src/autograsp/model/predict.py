@@ -24,6 +24,13 @@ from autograsp.grasp3d import grasp_3d
 log = logging.getLogger("autograsp.predict")
 
 
+INFERENCE_PAD = 16
+"""px: a loaded Faster R-CNN pads its view to a multiple of this, the C4 backbone's stride, where torchvision
+pads to 32 for feature pyramids (training keeps 32): a 227 px view becomes 240 px, not 256, 12 % fewer pixels
+for the backbone. The padding lies outside the view, so only the features at its right and bottom edges see
+another border: 96.6 % valid against 96.4 % at seed 0 (``tools/reevaluate.py``, docs/results.md)."""
+
+
 def _weights_only_reason(e: Exception) -> str:
     """The line of torch's weights-only refusal that says what was refused."""
     lines = [ln.strip() for ln in str(e).splitlines() if ln.strip()]
@@ -182,6 +189,8 @@ class Detector:
         except (RuntimeError, TypeError, ValueError) as e:
             first = str(e).strip().splitlines()[:2]
             raise BadInput(f"{path}: weights do not fit the config it names ({' '.join(first)[:300]})") from e
+        if cfg.family == "frcnn":  # see INFERENCE_PAD: the C4 features need a multiple of 16, not FPN's 32
+            model.transform.size_divisible = INFERENCE_PAD
         return cls(model.to(device), cfg, device, source=str(path))
 
     @torch.no_grad()
@@ -257,8 +266,13 @@ class Detector:
         check = covered_rise_m > 0 and depth is not None
         if check:
             z = np.nan_to_num(np.asarray(depth, float), nan=0.0)
-            zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
-            scan_px = covered_scan_m * camera.fx / zmed if camera is not None and zmed > 0 else max(H, W) / 2
+            scan_px = max(H, W) / 2
+            if camera is not None:  # the median of the readings > 0: the views' scene depth unless some are inf
+                zmed = info["scene_depth_m"]
+                if zmed is None or np.isinf(depth).any():
+                    zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
+                if zmed > 0:
+                    scan_px = covered_scan_m * camera.fx / zmed
         for i, tf in enumerate(tfs):
             small = warp_image(rgb, tf, self.cfg.size)
             d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
