@@ -78,7 +78,15 @@ def main(n_seq: int = 5) -> None:
         print(f"| {step} | {1e3 * s / n:.1f} |")
     total = 1e3 * sum(cost.values()) / n
     print(f"| total (each frame decoded once per pair here; the chain shares it between two pairs) | {total:.1f} |")
-    print(f"cpu_ms_per_pair={total:.1f}")
+    # what the PNG files alone cost a pair in the chain: one frame's depth and RGB decoded (a frame is the
+    # later one of a pair and the earlier one of the next), the two PNGs written, the re-reads of the later steps
+    io = 1e3 * (cost["decode depth, both frames"] / 2 + cost["decode RGB, both frames"] / 2
+                + cost["encode mask + change PNG"]
+                + cost["decoded again: depth + mask (grasps), mask + change (propagation)"]) / n
+    workers = os.cpu_count() or 1
+    print(f"PNG reading and writing alone: {io:.1f} CPU ms a pair in the chain, so at most "
+          f"{1e3 * workers / io:.0f} pairs/s on {workers} workers with every computation free")
+    print(f"cpu_ms_per_pair={total:.1f} png_io_ms_per_pair={io:.1f}")
 
 
 if __name__ == "__main__":
