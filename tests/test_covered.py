@@ -45,3 +45,46 @@ def test_a_sloping_ridge_is_not_a_rise():
     x = np.arange(10, 190)
     z[20:30, 10:190] = 0.80 + 0.0009 * (x - 10)[None]  # a log tilted towards the camera: 0.9 mm per px
     assert ridge_rise(z, np.array([_rect(150, 25)]), 200) < 0.005
+
+
+def _rise_one(v, fall_m=0.03, persist=3, window=9):
+    """The rule of one scan written out reading by reading: the reference is the median of the ``window``
+    readings before (the centre's own reading before the start); the scan ends where a reading lies more than
+    ``fall_m`` beyond its reference; a rise is the least of ``persist`` consecutive readings' rises."""
+    best = 0.0
+    for j in range(1, len(v)):
+        ref = float(np.median(([v[0]] * window + list(v))[j:j + window]))
+        if v[j] - ref > fall_m:
+            break
+        if j + persist <= len(v):
+            best = max(best, min(ref - v[j + k] for k in range(persist)))
+    return best
+
+
+def test_the_scan_of_every_candidate_follows_the_rule_reading_by_reading():
+    rng = np.random.default_rng(3)
+    z = _scene(noise_m=0.003, seed=3)
+    z[rng.random(z.shape) < 0.05] = 0.0     # holes: skipped
+    z[rng.random(z.shape) < 0.02] = np.nan  # no reading either
+    rects = np.column_stack([rng.uniform(-5, 145, 40), rng.uniform(-5, 95, 40), rng.uniform(-90, 90, 40),
+                             np.full(40, 6.0), np.full(40, 14.0)])
+    got = ridge_rise(z, rects, 60)
+    t = np.arange(61)
+    for i, (x, y, th, _, _) in enumerate(rects):
+        u = np.array([np.cos(np.deg2rad(th + 90)), np.sin(np.deg2rad(th + 90))])
+        want = 0.0
+        for sign in (1, -1):
+            xi, yi = np.round(x + sign * u[0] * t).astype(int), np.round(y + sign * u[1] * t).astype(int)
+            inside = (xi >= 0) & (xi < z.shape[1]) & (yi >= 0) & (yi < z.shape[0])
+            n = len(t) if inside.all() else int(np.argmin(inside))
+            v = z[yi[:n], xi[:n]]
+            v = v[v > 0]
+            want = max(want, _rise_one(v) if len(v) >= 2 else 0.0)
+        assert abs(got[i] - want) < 1e-12, (i, got[i], want)
+    assert (got > 0.03).sum() >= 3  # some of them meet log B or the box: the comparison compared rises
+
+
+def test_a_scan_shorter_than_the_persistence_holds_no_rise():
+    z = np.full((5, 5), 0.9)
+    z[:, 3:] = 0.0  # two readings each way at most
+    assert ridge_rise(z, np.array([[1.0, 2.0, 90.0, 2.0, 2.0]]), 10, persist=5).tolist() == [0.0]
