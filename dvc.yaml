@@ -74,6 +74,7 @@ stages:
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
       - src/autograsp/config/params.py
+      - src/autograsp/exact.py
       - src/autograsp/keys.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
@@ -100,6 +101,7 @@ stages:
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
       - src/autograsp/config/params.py
+      - src/autograsp/exact.py
       - src/autograsp/keys.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
@@ -129,6 +131,7 @@ stages:
       - src/autograsp/config/params.py
       - src/autograsp/config/qa.py
       - src/autograsp/config/validity.py
+      - src/autograsp/exact.py
       - src/autograsp/keys.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
@@ -172,6 +175,7 @@ stages:
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
       - src/autograsp/config/params.py
+      - src/autograsp/exact.py
       - src/autograsp/keys.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
@@ -202,6 +206,7 @@ stages:
       - src/autograsp/config/core.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
+      - src/autograsp/exact.py
       - src/autograsp/keys.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
@@ -240,6 +245,7 @@ stages:
       - src/autograsp/config/finetune.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
+      - src/autograsp/exact.py
       - src/autograsp/keys.py
       - src/autograsp/paths.py
       - src/autograsp/rect.py
@@ -269,6 +275,7 @@ stages:
       - stages/_common.py
       - src/autograsp/__init__.py
       - src/autograsp/covered.py
+      - src/autograsp/exact.py
       - src/autograsp/reference.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
@@ -336,6 +343,7 @@ stages:
       - stages/_common.py
       - src/autograsp/__init__.py
       - src/autograsp/covered.py
+      - src/autograsp/exact.py
       - src/autograsp/reference.py
       - src/autograsp/augment.py
       - src/autograsp/config/mixed.py

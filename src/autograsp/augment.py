@@ -27,6 +27,7 @@ from autograsp.io.images import encode_png, read_depth_raw, read_rgb
 from autograsp.io.schemas import SHARD
 from autograsp.keys import frame_key, keys_of
 from autograsp.seeding import rng_for
+from autograsp.exact import affine_points, mat2_vec
 
 
 @dataclass(frozen=True)
@@ -46,7 +47,7 @@ def make_transform(width: int, height: int, size: int, crop_px: int, angle_deg: 
     Rm = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
     c = np.array([(width - 1) / 2, (height - 1) / 2]) + np.asarray(shift_px, float)
     A = s * Rm
-    b = (size - 1) / 2 - A @ c
+    b = (size - 1) / 2 - mat2_vec(A, c)
     return Transform(np.hstack([A, b[:, None]]), float(angle_deg), float(s))
 
 
@@ -72,7 +73,7 @@ def warp_rects(rects, tf: Transform, size: int | None = None) -> np.ndarray:
     r = R.as_rects(rects).copy()
     if len(r) == 0:
         return r
-    c = r[:, :2] @ tf.M[:, :2].T + tf.M[:, 2]
+    c = affine_points(r[:, :2], tf.M)
     out = np.stack([c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] + tf.angle_deg), r[:, 3] * tf.scale,
                     r[:, 4] * tf.scale], axis=1)
     if size is not None:
@@ -87,7 +88,7 @@ def unwarp_rects(rects, tf: Transform) -> np.ndarray:
     if len(r) == 0:
         return r
     Mi = tf.inverse()
-    c = r[:, :2] @ Mi[:, :2].T + Mi[:, 2]
+    c = affine_points(r[:, :2], Mi)
     return np.stack([c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] - tf.angle_deg), r[:, 3] / tf.scale,
                      r[:, 4] / tf.scale], axis=1)
 

@@ -43,11 +43,17 @@ class RefineParams(Block):
     settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
                                       #   that settled (it is still there, lower), not a second object; 0: off
     join_unread: bool = False         # pieces joined only through pixels unread before, read after, are one object
+    moved_max_m: float = 0.0          # another large component whose before-surface is found again in the after
+    moved_match: float = 0.5          #   frame, moved by at most this (m; 0: off), on this share of its pixels:
+                                      #   a neighbour that rolled or slid, not a second object
 
     def validate(self) -> None:
         if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:
             raise ValueError(f"settle_depth_ratio {self.settle_depth_ratio} and settle_rgb_ratio "
                              f"{self.settle_rgb_ratio} must be >= 0")
+        if self.moved_max_m < 0 or not 0 < self.moved_match <= 1:
+            raise ValueError(f"moved_max_m {self.moved_max_m} must be >= 0 and moved_match {self.moved_match} "
+                             "in (0, 1]")
 
 
 @dataclass(frozen=True)

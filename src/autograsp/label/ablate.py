@@ -29,6 +29,7 @@ import pandas as pd
 from autograsp import rect as R
 from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.label.proposals import chord, on_mask
+from autograsp.exact import dot2
 
 ABLATIONS = ("none", "axis", "opening", "centres", "qa")
 
@@ -95,14 +96,14 @@ def ablate_rects(rects: np.ndarray, what: str, mask: np.ndarray, log: dict, seg:
         return rects
     p0, d, L, theta, nrm = _axis(log)
     if what == "axis":
-        t = (rects[:, :2] - p0) @ d
+        t = dot2(rects[:, :2] - p0, d)
         c = p0[None] + t[:, None] * d[None]
         ok = on_mask(mask, c)
         c, w = c[ok], rects[ok, 3]
         h = _chord_h(mask, c, nrm, open_margin) if len(c) else np.zeros(0)
         return np.column_stack([c, np.full(len(c), theta), w, h]).reshape(-1, 5)
     if what == "opening":
-        t = np.clip(((rects[:, :2] - p0) @ d) / max(L, 1e-9), 0.0, 1.0)
+        t = np.clip(dot2(rects[:, :2] - p0, d) / max(L, 1e-9), 0.0, 1.0)
         z = log["z0_cam_m"] + t * (log["z1_cam_m"] - log["z0_cam_m"])
         r = log["radius0_m"] + t * (log["radius1_m"] - log["radius0_m"])
         out = rects.copy()

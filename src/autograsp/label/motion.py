@@ -21,6 +21,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from autograsp.exact import affine_points, linear_points, mat2_vec
+
 
 @dataclass(frozen=True)
 class Motion:
@@ -51,14 +53,14 @@ class Motion:
         """Largest displacement of any pixel of a width x height frame (shift plus rotation at the corners)."""
         c = np.array([(width - 1) / 2, (height - 1) / 2])
         corners = np.array([[0, 0], [width - 1, 0], [0, height - 1], [width - 1, height - 1]], float)
-        moved = (corners - c) @ _rot(self.rot_deg).T + c + [self.dx_px, self.dy_px]
+        moved = linear_points(corners - c, _rot(self.rot_deg)) + c + [self.dx_px, self.dy_px]
         return float(np.linalg.norm(moved - corners, axis=1).max())
 
     def matrix(self, width: int, height: int) -> np.ndarray:
         """2x3 float64 affine A with x' = A [x, y, 1]^T (frame a pixel -> frame b pixel)."""
         c = np.array([(width - 1) / 2, (height - 1) / 2])
         R = _rot(self.rot_deg)
-        return np.hstack([R, (c + [self.dx_px, self.dy_px] - R @ c)[:, None]])
+        return np.hstack([R, (c + [self.dx_px, self.dy_px] - mat2_vec(R, c))[:, None]])
 
 
 def _rot(deg: float) -> np.ndarray:
@@ -179,7 +181,7 @@ def estimate_motion(rgb_a: np.ndarray, rgb_b: np.ndarray, depth_a: np.ndarray, d
     warp, score = best if best is not None else fallback
     R = warp[:, :2]
     rot = float(np.rad2deg(np.arctan2(R[1, 0], R[0, 0])))
-    t = warp[:, 2] - c + R @ c
+    t = warp[:, 2] - c + mat2_vec(R, c)
     return Motion(float(t[0]), float(t[1]), rot, float(np.clip(score, 0.0, 1.0)))
 
 
@@ -195,7 +197,7 @@ def _warp_to_motion(warp: np.ndarray, width: int, height: int, scale: float = 1.
     c = np.array([(width - 1) / 2, (height - 1) / 2])
     R = warp[:, :2]
     rot = float(np.rad2deg(np.arctan2(R[1, 0], R[0, 0])))
-    t = warp[:, 2] - c + R @ c
+    t = warp[:, 2] - c + mat2_vec(R, c)
     return Motion(float(t[0]) * scale, float(t[1]) * scale, rot, float(np.clip(score, 0.0, 1.0)))
 
 
@@ -302,8 +304,8 @@ MAX_ECC_STEP = 0.05  # ECC that moves the frame's corners by more than this shar
 def _plausible(warp: np.ndarray, start: np.ndarray, w: int, h: int) -> bool:
     """Whether an ECC result stays near its start: no corner of the w x h level moved by more than
     ``MAX_ECC_STEP`` of the width (the start comes from the phase correlation or the coarser level)."""
-    corners = np.array([[0, 0, 1], [w - 1, 0, 1], [0, h - 1, 1], [w - 1, h - 1, 1]], float)
-    step = corners @ (warp - start).T
+    corners = np.array([[0, 0], [w - 1, 0], [0, h - 1], [w - 1, h - 1]], float)
+    step = affine_points(corners, warp - start)
     return bool(np.isfinite(step).all() and np.abs(step).max() <= MAX_ECC_STEP * w)
 
 

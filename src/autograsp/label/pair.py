@@ -41,10 +41,115 @@ def _median_valid(d: np.ndarray) -> float:
     return float(np.median(v)) if len(v) else 0.0
 
 
+MOVED_TOL_M = 0.01  # a moved surface is 'found again' where its depth agrees to this, m (after a common offset)
+MOVED_NEW_SHARE = 0.2  # ... and on at least this share of the component's pixels where the after frame changed
+MOVED_SAMPLES = 4000  # at most this many of a component's pixels are compared at each shift
+
+
+def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: int, match: float = 0.5,
+               tol_m: float = MOVED_TOL_M, max_off_m: float = 0.04) -> tuple[float, float, int, int]:
+    """Whether the after frame shows a component's before-surface again, moved by at most ``max_px``.
+
+    A neighbour that rolls or slides when a log is taken leaves a second component of change: the strip it
+    uncovered. The surface that lay there before (the neighbour's edge) is still there in the after frame, a
+    little further on and perhaps a little lower, *where the after frame changed*; a second object taken is
+    gone, and what lies below or beside it was there before too. Each shift (dx, dy) with
+    0 < |(dx, dy)| <= ``max_px`` is tried, on a 2 px grid and then +-1 px around the best, with two shares of
+    the component's pixels:
+
+    - ``found``: its before-depth, moved by the shift, agrees with the after-depth to ``tol_m`` after their
+      median offset, which must be at most ``max_off_m`` (the neighbour may lie a little lower; a surface far
+      below is not the same one);
+    - ``new``: of those, the ones that land where the after frame differs from the before frame by more than
+      ``tol_m`` (the surface moved *there*; a log that lay there all along does not count).
+
+    The best shift is the one with the most ``new`` among those with ``found >= match`` (else the most
+    ``found``). Pixels without a reading, or moved off the frame, count against both.
+
+    Parameters
+    ----------
+    before, after : (H, W) float32 ndarray
+        Depth in metres, 0 = no reading.
+    comp : (H, W) bool ndarray
+        The component's pixels.
+    max_px : int
+        The largest move tried, px (``refine.moved_max_m`` at the pair's depth).
+    match : float
+        ``found`` a shift needs to be preferred by ``new`` (``refine.moved_match``).
+    tol_m : float
+        Agreement of the depths, m.
+    max_off_m : float
+        The largest depth offset of the moved surface, m (``refine.moved_max_m``).
+
+    Returns
+    -------
+    found, new : float
+        The best shift's two shares, in [0, 1].
+    dx, dy : int
+        That shift, px (after = before moved by it).
+
+    Examples
+    --------
+    A log (a half-cylinder of radius 10 px, 1 mm a px) rolled 6 px right and 5 mm lower: the strip it
+    uncovered is found again, where the frame changed, at (6, 0). Taken away instead, what lies below is 1 cm
+    farther than the log's top, beyond an offset of 5 mm: not found.
+
+    >>> x = np.arange(60.0); bump = np.sqrt(np.clip(100 - (x - 25) ** 2, 0, None)) * 1e-3
+    >>> z = np.tile(1 - bump, (40, 1)).astype(np.float32)
+    >>> za = np.tile(1.005 - np.roll(bump, 6), (40, 1)).astype(np.float32); za[:, :14] = 1; za[:, 38:] = 1
+    >>> comp = (za - z) > 0.004
+    >>> found, new, dx, dy = moved_away(z, za, comp, 10, tol_m=0.001, max_off_m=0.005)
+    >>> found > 0.9, new > 0.5, (dx, dy)
+    (True, True, (6, 0))
+    >>> gone = np.ones_like(z)
+    >>> moved_away(z, gone, (gone - z) > 0.004, 10, tol_m=0.001, max_off_m=0.005)[:2]
+    (0.0, 0.0)
+    """
+    H, W = before.shape
+    ys, xs = np.nonzero(comp)
+    if max_px < 1 or len(ys) == 0:
+        return 0.0, 0.0, 0, 0
+    if len(ys) > MOVED_SAMPLES:  # an even subsample, the same for a given component
+        keep = np.linspace(0, len(ys) - 1, MOVED_SAMPLES).round().astype(np.int64)
+        ys, xs = ys[keep], xs[keep]
+    zb = before[ys, xs].astype(np.float32)
+
+    def shares(shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        y2, x2 = ys[None, :] + shifts[:, 1:2], xs[None, :] + shifts[:, 0:1]
+        inside = (y2 >= 0) & (y2 < H) & (x2 >= 0) & (x2 < W)
+        y2, x2 = np.clip(y2, 0, H - 1), np.clip(x2, 0, W - 1)
+        za, zb2 = after[y2, x2], before[y2, x2]
+        ok = inside & (za > 0) & (zb[None, :] > 0)
+        r = np.where(ok, za - zb[None, :], np.nan)
+        with np.errstate(all="ignore"):
+            off = np.nanmedian(r, axis=1, keepdims=True)
+            found = ok & (np.abs(r - off) < tol_m) & (np.abs(off) <= max_off_m)
+        new = found & (zb2 > 0) & (np.abs(za - zb2) > tol_m)
+        return found.sum(axis=1) / len(ys), new.sum(axis=1) / len(ys)
+
+    def best_of(shifts):
+        f, n = shares(shifts)
+        i = int(np.argmax(np.where(f >= match, 1.0 + n, f)))  # any shift with found >= match beats the rest
+        return f[i], n[i], shifts[i]
+
+    g = np.arange(-max_px, max_px + 1)
+    grid = np.stack(np.meshgrid(g, g, indexing="xy"), -1).reshape(-1, 2)
+    r2 = (grid ** 2).sum(1)
+    grid = grid[(r2 > 0) & (r2 <= max_px * max_px)]
+    coarse = grid[(grid[:, 0] % 2 == 0) & (grid[:, 1] % 2 == 0)]
+    _, _, b = best_of(coarse if len(coarse) else grid)
+    near = b[None, :] + np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], indexing="xy"), -1).reshape(-1, 2)
+    rn2 = (near ** 2).sum(1)
+    f, n, s = best_of(near[(rn2 > 0) & (rn2 <= max_px * max_px)])
+    return float(f), float(n), int(s[0]), int(s[1])
+
+
 def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, large_px: int,
                        depth_ratio: float, rgb_ratio: float = 0.0, rgb_before: np.ndarray | None = None,
-                       rgb_after: np.ndarray | None = None) -> tuple[int, float, int]:
-    """The large components of a refined change that are a neighbour that settled, not a second object.
+                       rgb_after: np.ndarray | None = None, before: np.ndarray | None = None,
+                       after: np.ndarray | None = None, moved_px: int = 0,
+                       moved_match: float = 0.5, moved_off_m: float = 0.04) -> tuple[int, float, int]:
+    """The large components of a refined change that are a neighbour that settled or moved, not a second object.
 
     When a log is taken, a neighbour it held may slide or drop a little: its old place changes too, as a
     second large component, and QA read it as two removals (``multiple_objects``). The two differ in what
@@ -70,6 +175,17 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
         differences, 0-765) is below this x the kept component's (``refine.settle_rgb_ratio``).
     rgb_before, rgb_after : (H, W, 3) uint8 ndarray, optional
         The colour frames; without them only the depth is judged.
+    before, after : (H, W) float32 ndarray, optional
+        The depth frames (m), for the moved test: a large component that did not settle but whose
+        before-surface the after frame shows again, moved by at most ``moved_px``, on at least
+        ``moved_match`` of its pixels and on ``MOVED_NEW_SHARE`` of them where the after frame changed
+        (:func:`moved_away`), is a neighbour that rolled or slid.
+    moved_px : int
+        ``refine.moved_max_m`` in px at the pair's depth; 0 turns the moved test off.
+    moved_match : float
+        ``refine.moved_match``.
+    moved_off_m : float
+        The largest depth offset of a moved neighbour, m (``refine.moved_max_m``).
 
     Returns
     -------
@@ -79,7 +195,7 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
     largest_share : float
         The kept component's share of the refined change without the settled components.
     n_settled : int
-        Large components taken for a settled neighbour.
+        Large components taken for a neighbour that settled or moved.
 
     Examples
     --------
@@ -91,7 +207,8 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
     >>> rm.n_large_components, settled_components(rm, delta, np.ones((40, 60), bool), 100, 0.4)
     (2, (1, 1.0, 1))
     """
-    if depth_ratio <= 0 or rm.n_large_components <= 1 or rm.area_px == 0:
+    moved = moved_px > 0 and before is not None and after is not None
+    if (depth_ratio <= 0 and not moved) or rm.n_large_components <= 1 or rm.area_px == 0:
         return rm.n_large_components, rm.largest_share, 0
     n, lab, st, _ = cv2.connectedComponentsWithStats(rm.refined, connectivity=8)
     kept = int(np.bincount(lab[rm.mask > 0]).argmax())
@@ -112,8 +229,12 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
         if i == kept or areas[i - 1] < large_px:
             continue
         dz, c = change_of(i)
-        if dz < depth_ratio * dz0 and (colour is None or c < rgb_ratio * c0):
+        if depth_ratio > 0 and dz < depth_ratio * dz0 and (colour is None or c < rgb_ratio * c0):
             settled.append(i)
+        elif moved:
+            found, new, _, _ = moved_away(before, after, lab == i, moved_px, moved_match, max_off_m=moved_off_m)
+            if found >= moved_match and new >= MOVED_NEW_SHARE:
+                settled.append(i)
     total = int(areas.sum() - sum(areas[i - 1] for i in settled))
     return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
 
@@ -154,9 +275,11 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     large_px = max(int(round(refine.large_component_cm2 / px_area_cm2(z_ref, fx, fy))), 1)
     rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px,
                      unread=((before <= 0) & (after > 0)) if refine.join_unread else None)
+    moved_px = int(round(refine.moved_max_m * fx / max(z_ref, 1e-6)))
     n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
                                                            refine.settle_depth_ratio, refine.settle_rgb_ratio,
-                                                           rgb_before, rgb_after)
+                                                           rgb_before, rgb_after, before, after, moved_px,
+                                                           refine.moved_match, refine.moved_max_m)
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0

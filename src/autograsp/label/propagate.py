@@ -47,6 +47,7 @@ from autograsp.io.images import BadInput, read_depth
 from autograsp.label import memo
 from autograsp.label.diff import depth_change
 from autograsp.label.motion import Motion, warp_to
+from autograsp.exact import affine_points, compose_affine
 
 
 def _disk(size_px: int):
@@ -127,7 +128,7 @@ def margin_px_at(margin_m: float, fx: float, depth_m, mask: np.ndarray) -> int:
 
 def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """The 2x3 affine of ``a`` after ``b`` (x -> a(b(x)))."""
-    return (np.vstack([a, [0, 0, 1]]) @ np.vstack([b, [0, 0, 1]]))[:2]
+    return compose_affine(a, b)
 
 
 def moved_rects(g: pd.DataFrame, T: np.ndarray, width: int, height: int) -> pd.DataFrame:
@@ -142,7 +143,7 @@ def moved_rects(g: pd.DataFrame, T: np.ndarray, width: int, height: int) -> pd.D
     >>> r = moved_rects(g, T, 100, 50); [round(v, 2) for v in (r.x.iloc[0], r.y.iloc[0], r.theta.iloc[0])], len(r)
     ([12.29, 21.33, -87.0], 1)
     """
-    xy = np.c_[g["x"].to_numpy(float), g["y"].to_numpy(float), np.ones(len(g))] @ T.T
+    xy = affine_points(np.c_[g["x"].to_numpy(float), g["y"].to_numpy(float)], T)
     rot = float(np.degrees(np.arctan2(T[1, 0], T[0, 0])))
     theta = (g["theta"].to_numpy(float) + rot + 90.0) % 180.0 - 90.0
     out = g.assign(x=xy[:, 0], y=xy[:, 1], theta=theta)

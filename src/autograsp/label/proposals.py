@@ -14,6 +14,7 @@ import numpy as np
 
 from autograsp import rect as R
 from autograsp.label.spine import Spine
+from autograsp.exact import dot2
 
 
 def centre_positions(n: int, t_com: float, length: float, spread: float, end_margin: float) -> np.ndarray:
@@ -211,7 +212,7 @@ def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, openin
     if mom["m00"] == 0:
         return empty, 0
     com = np.array([bx + mom["m10"] / mom["m00"], by + mom["m01"] / mom["m00"]])
-    t_com = float((com - spine.p0) @ d)
+    t_com = float(dot2(com - spine.p0, d))
     t = centre_positions(n, t_com, spine.length, spread, end_margin)
     if len(t) == 0:
         return empty, 0

@@ -8,6 +8,8 @@ import cv2
 import numpy as np
 from skimage.morphology import skeletonize
 
+from autograsp.exact import dot2, norm2
+
 
 @dataclass
 class Spine:
@@ -20,12 +22,12 @@ class Spine:
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(self.p1 - self.p0))
+        return norm2(self.p1 - self.p0)
 
     @property
     def direction(self) -> np.ndarray:
         d = self.p1 - self.p0
-        n = np.linalg.norm(d)
+        n = norm2(d)
         return d / n if n > 0 else np.array([1.0, 0.0])
 
     @property
@@ -104,5 +106,5 @@ def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2, scale: float = 1.0) -> 
     vx, vy, cx, cy = cv2.fitLine(pts, cv2.DIST_HUBER, 0, 0.01, 0.01).ravel()
     d = np.array([vx, vy], np.float64)
     c = np.array([cx, cy], np.float64)
-    t = (pts - c) @ d
+    t = dot2(pts - c, d)
     return Spine(c + t.min() * d, c + t.max() * d, int(len(xs)), pts)
