@@ -139,9 +139,11 @@ refine:
                              #   a little lower), not a second removal (label/pair.py settled_components); 0: off
   join_unread: false         # true: pieces of the change joined only through pixels without a reading before the
                              #   removal and with one after it (a top nearer than the sensor's minimum range) are one
-  moved_max_m: 0.0           # > 0: another large component whose before-surface the after frame shows again, moved
-  moved_match: 0.5           #   by at most moved_max_m (m), on moved_match of its pixels (to 1 cm), is a neighbour
-                             #   that rolled or slid, not a second removal (label/pair.py moved_away); 0: off
+  moved_max_m: 0.04          # another large component whose before-surface the after frame shows again, moved by
+  moved_match: 0.5           #   at most moved_max_m (m, in the image and in depth), on moved_match of its pixels (to
+                             #   1 cm) and partly where the frame changed, is a neighbour that rolled or slid, not a
+                             #   second removal (label/pair.py moved_away); 0: off. Keep it below the thinnest
+                             #   object's thickness: a thinner one taken could be 'found' on what lay under it
 
 motion:                # camera motion between the frames of a pair, by registration of what did not change
   correct: false       # warp the second frame onto the first and label the pair anyway (masks stage) ...

@@ -96,7 +96,22 @@ def test_a_log_taken_off_another_log_stays_a_second_object(b_row, lift_m, c_row)
     assert (st["n_large_components"], st["n_settled"]) == (2, 0)
 
 
-def test_moved_off_by_default_and_validated():
-    assert RefineParams().moved_max_m == 0.0
+def test_moved_on_by_default_below_the_thinnest_log_and_validated():
+    from autograsp.config import SimParams
+
+    thinnest = 2 * SimParams().radius_m[0] * (1 - SimParams().taper)  # a log's smallest diameter, m
+    assert 0 < RefineParams().moved_max_m < thinnest
     with pytest.raises(ValueError, match="moved_match"):
         RefineParams(moved_match=0.0).validate()
+
+
+def test_a_flat_top_is_never_found_again():
+    """A box's flat top, taken, would match any flat surface within the offset bound (the table 4 cm below,
+    where its own old place changed): a surface flatter than the tolerance says nothing and is not found."""
+    rng = np.random.default_rng(1)
+    before = (0.8 + rng.normal(0, 0.0015, (200, 300))).astype(np.float32)
+    after = (0.8 + rng.normal(0, 0.0015, (200, 300))).astype(np.float32)
+    before[140:170, 120:220] -= 0.035  # a 3.5 cm box, taken: its top is 3.5 cm above the table
+    comp = np.zeros(before.shape, bool)
+    comp[140:170, 120:220] = True
+    assert moved_away(before, after, comp, 15) == (0.0, 0.0, 0, 0)

@@ -43,9 +43,10 @@ class RefineParams(Block):
     settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
                                       #   that settled (it is still there, lower), not a second object; 0: off
     join_unread: bool = False         # pieces joined only through pixels unread before, read after, are one object
-    moved_max_m: float = 0.0          # another large component whose before-surface is found again in the after
+    moved_max_m: float = 0.04         # another large component whose before-surface is found again in the after
     moved_match: float = 0.5          #   frame, moved by at most this (m; 0: off), on this share of its pixels:
-                                      #   a neighbour that rolled or slid, not a second object
+                                      #   a neighbour that rolled or slid, not a second object; keep it below
+                                      #   the thinnest object's thickness (the sim's logs: 4.25 cm)
 
     def validate(self) -> None:
         if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:

@@ -64,7 +64,9 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
       ``tol_m`` (the surface moved *there*; a log that lay there all along does not count).
 
     The best shift is the one with the most ``new`` among those with ``found >= match`` (else the most
-    ``found``). Pixels without a reading, or moved off the frame, count against both.
+    ``found``). Pixels without a reading, or moved off the frame, count against both. A surface whose
+    relief (10th to 90th percentile of its depth) is below ``tol_m`` is flat: it would be found on anything
+    flat (a box taken from a table), so it is never found (0, 0).
 
     Parameters
     ----------
@@ -113,6 +115,9 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
         keep = np.linspace(0, len(ys) - 1, MOVED_SAMPLES).round().astype(np.int64)
         ys, xs = ys[keep], xs[keep]
     zb = before[ys, xs].astype(np.float32)
+    read = zb[zb > 0]
+    if len(read) == 0 or float(np.percentile(read, 90) - np.percentile(read, 10)) < tol_m:
+        return 0.0, 0.0, 0, 0  # flatter than the tolerance: found 'again' on anything flat, so it says nothing
 
     def shares(shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y2, x2 = ys[None, :] + shifts[:, 1:2], xs[None, :] + shifts[:, 0:1]
