@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from autograsp.config import DiffParams, RefineParams
-from autograsp.label.pair import mask_pair, moved_away, moved_shrink
+from autograsp.label.pair import mask_pair, moved_away
 
 PX_M = 0.8 / 300  # metres a pixel at 0.8 m
 
@@ -71,11 +71,11 @@ def test_moved_away_finds_the_shift_and_not_on_a_gone_surface():
     before, after = _scene(86)
     comp = np.zeros(before.shape, bool)
     comp[99:105, 60:220] = True  # the lower edge of B's old place (rows 86-104), uncovered by the roll of 9 px
-    found, new, dx, dy, off = moved_away(before, after, comp, 15)
+    found, new, dx, dy = moved_away(before, after, comp, 15)
     assert found >= 0.5 and new >= 0.5 and dx == 0 and abs(dy + 9) <= 3  # to 1 cm a curved edge matches +-3 px
     gone = np.full_like(after, 0.8)
     assert moved_away(before, gone, comp, 15)[1] == 0.0  # the plane 3-5 cm below is beyond the offset bound
-    assert moved_away(before, after, comp, 0) == (0.0, 0.0, 0, 0, 0.0)  # no move allowed: nothing found
+    assert moved_away(before, after, comp, 0) == (0.0, 0.0, 0, 0)  # no move allowed: nothing found
 
 
 @pytest.mark.parametrize("b_row, lift_m, c_row", [(140, 0.02, 160), (135, 0.01, 158), (140, 0.03, 158)])
@@ -114,28 +114,4 @@ def test_a_flat_top_is_never_found_again():
     before[140:170, 120:220] -= 0.035  # a 3.5 cm box, taken: its top is 3.5 cm above the table
     comp = np.zeros(before.shape, bool)
     comp[140:170, 120:220] = True
-    assert moved_away(before, after, comp, 15) == (0.0, 0.0, 0, 0, 0.0)
-
-
-def test_the_ground_a_rolled_neighbour_now_covers_is_not_something_added():
-    """B rolls 9 px over open ground: its trailing strip grew (a moved neighbour), its leading edge came closer
-    (``shrunk_cm2``, which QA's ``depth_shrank`` reads as something added). The leading edge shows B's surface
-    moved by the same shift, so it is discounted; with the test off it counts."""
-    rng = np.random.default_rng(0)
-    before, after = np.full((200, 300), 0.8), np.full((200, 300), 0.8)
-    _log(before, 70, 0.03, 40, 200)
-    _log(before, 150, 0.025, 60, 220)
-    _log(after, 141, 0.025, 60, 220)
-    before += rng.normal(0, 0.0015, before.shape)
-    after += rng.normal(0, 0.0015, after.shape)
-    q = lambda z: (np.round(z / 1e-3) * 1e-3).astype(np.float32)  # noqa: E731
-    scene = (q(before), q(after))
-    _, off = _stats(scene, 0.0)
-    _, on = _stats(scene, 0.04)
-    assert off["n_large_components"] == 2 and on["n_large_components"] == 1
-    assert off["shrunk_cm2"] > 5.0  # the leading edge: about 9 x 160 px, 7 mm a px squared
-    assert on["shrunk_cm2"] < 0.25 * off["shrunk_cm2"]
-    # nothing is explained without a move, or by a move that does not fit
-    shr = np.ones((200, 300), bool)
-    assert not moved_shrink(*scene, shr, []).any()
-    assert moved_shrink(*scene, shr, [(0, -9, 0.0)]).sum() > moved_shrink(*scene, shr, [(0, 40, 0.0)]).sum()
+    assert moved_away(before, after, comp, 15) == (0.0, 0.0, 0, 0)

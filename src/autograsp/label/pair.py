@@ -47,7 +47,7 @@ MOVED_SAMPLES = 4000  # at most this many of a component's pixels are compared a
 
 
 def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: int, match: float = 0.5,
-               tol_m: float = MOVED_TOL_M, max_off_m: float = 0.04) -> tuple[float, float, int, int, float]:
+               tol_m: float = MOVED_TOL_M, max_off_m: float = 0.04) -> tuple[float, float, int, int]:
     """Whether the after frame shows a component's before-surface again, moved by at most ``max_px``.
 
     A neighbour that rolls or slides when a log is taken leaves a second component of change: the strip it
@@ -89,8 +89,6 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
         The best shift's two shares, in [0, 1].
     dx, dy : int
         That shift, px (after = before moved by it).
-    off_m : float
-        Its median depth offset, m (after - before; positive: the neighbour lies farther now).
 
     Examples
     --------
@@ -102,9 +100,9 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
     >>> z = np.tile(1 - bump, (40, 1)).astype(np.float32)
     >>> za = np.tile(1.005 - np.roll(bump, 6), (40, 1)).astype(np.float32); za[:, :14] = 1; za[:, 38:] = 1
     >>> comp = (za - z) > 0.004
-    >>> found, new, dx, dy, off = moved_away(z, za, comp, 10, tol_m=0.001, max_off_m=0.005)
-    >>> found > 0.9, new > 0.5, (dx, dy), round(off, 3)
-    (True, True, (6, 0), 0.005)
+    >>> found, new, dx, dy = moved_away(z, za, comp, 10, tol_m=0.001, max_off_m=0.005)
+    >>> found > 0.9, new > 0.5, (dx, dy)
+    (True, True, (6, 0))
     >>> gone = np.ones_like(z)
     >>> moved_away(z, gone, (gone - z) > 0.004, 10, tol_m=0.001, max_off_m=0.005)[:2]
     (0.0, 0.0)
@@ -112,14 +110,14 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
     H, W = before.shape
     ys, xs = np.nonzero(comp)
     if max_px < 1 or len(ys) == 0:
-        return 0.0, 0.0, 0, 0, 0.0
+        return 0.0, 0.0, 0, 0
     if len(ys) > MOVED_SAMPLES:  # an even subsample, the same for a given component
         keep = np.linspace(0, len(ys) - 1, MOVED_SAMPLES).round().astype(np.int64)
         ys, xs = ys[keep], xs[keep]
     zb = before[ys, xs].astype(np.float32)
     read = zb[zb > 0]
     if len(read) == 0 or float(np.percentile(read, 90) - np.percentile(read, 10)) < tol_m:
-        return 0.0, 0.0, 0, 0, 0.0  # flatter than the tolerance: found 'again' on anything flat, so it says nothing
+        return 0.0, 0.0, 0, 0  # flatter than the tolerance: found 'again' on anything flat, so it says nothing
 
     def shares(shifts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         y2, x2 = ys[None, :] + shifts[:, 1:2], xs[None, :] + shifts[:, 0:1]
@@ -132,69 +130,30 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
             off = np.nanmedian(r, axis=1, keepdims=True)
             found = ok & (np.abs(r - off) < tol_m) & (np.abs(off) <= max_off_m)
         new = found & (zb2 > 0) & (np.abs(za - zb2) > tol_m)
-        return found.sum(axis=1) / len(ys), new.sum(axis=1) / len(ys), np.nan_to_num(off[:, 0])
+        return found.sum(axis=1) / len(ys), new.sum(axis=1) / len(ys)
 
     def best_of(shifts):
-        f, n, o = shares(shifts)
+        f, n = shares(shifts)
         i = int(np.argmax(np.where(f >= match, 1.0 + n, f)))  # any shift with found >= match beats the rest
-        return f[i], n[i], shifts[i], o[i]
+        return f[i], n[i], shifts[i]
 
     g = np.arange(-max_px, max_px + 1)
     grid = np.stack(np.meshgrid(g, g, indexing="xy"), -1).reshape(-1, 2)
     r2 = (grid ** 2).sum(1)
     grid = grid[(r2 > 0) & (r2 <= max_px * max_px)]
     coarse = grid[(grid[:, 0] % 2 == 0) & (grid[:, 1] % 2 == 0)]
-    _, _, b, _ = best_of(coarse if len(coarse) else grid)
+    _, _, b = best_of(coarse if len(coarse) else grid)
     near = b[None, :] + np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], indexing="xy"), -1).reshape(-1, 2)
     rn2 = (near ** 2).sum(1)
-    f, n, s, o = best_of(near[(rn2 > 0) & (rn2 <= max_px * max_px)])
-    return float(f), float(n), int(s[0]), int(s[1]), float(o)
-
-
-def moved_shrink(before: np.ndarray, after: np.ndarray, shrunk: np.ndarray, moves, tol_m: float = MOVED_TOL_M
-                 ) -> np.ndarray:
-    """The pixels of ``shrunk`` (depth came closer) that a moved neighbour explains.
-
-    A neighbour that rolled by (dx, dy) uncovered a strip on one side (the component :func:`moved_away`
-    found) and now covers new ground on the other: there the depth came closer, which QA would read as
-    something added (``depth_shrank``). A pixel x is explained when the after frame there shows the before
-    frame's surface from x - (dx, dy), at the move's depth offset, to ``tol_m``.
-
-    Parameters
-    ----------
-    before, after : (H, W) float32 ndarray
-        Depth in metres, 0 = no reading.
-    shrunk : (H, W) bool ndarray
-        The pixels that came closer.
-    moves : iterable of (dx, dy, off_m)
-        The moves found (:func:`settled_components`' fourth value).
-    tol_m : float
-        Agreement of the depths, m.
-
-    Returns
-    -------
-    (H, W) bool ndarray
-        The explained pixels (a subset of ``shrunk``).
-    """
-    out = np.zeros(shrunk.shape, bool)
-    ys, xs = np.nonzero(shrunk)
-    if len(ys) == 0:
-        return out
-    H, W = before.shape
-    for dx, dy, off in moves:
-        y0, x0 = ys - dy, xs - dx
-        ok = (y0 >= 0) & (y0 < H) & (x0 >= 0) & (x0 < W)
-        zb = before[np.clip(y0, 0, H - 1), np.clip(x0, 0, W - 1)]
-        za = after[ys, xs]
-        out[ys, xs] |= ok & (zb > 0) & (za > 0) & (np.abs(za - zb - off) < tol_m)
-    return out
+    f, n, s = best_of(near[(rn2 > 0) & (rn2 <= max_px * max_px)])
+    return float(f), float(n), int(s[0]), int(s[1])
 
 
 def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, large_px: int,
                        depth_ratio: float, rgb_ratio: float = 0.0, rgb_before: np.ndarray | None = None,
                        rgb_after: np.ndarray | None = None, before: np.ndarray | None = None,
                        after: np.ndarray | None = None, moved_px: int = 0,
-                       moved_match: float = 0.5, moved_off_m: float = 0.04) -> tuple[int, float, int, list]:
+                       moved_match: float = 0.5, moved_off_m: float = 0.04) -> tuple[int, float, int]:
     """The large components of a refined change that are a neighbour that settled or moved, not a second object.
 
     When a log is taken, a neighbour it held may slide or drop a little: its old place changes too, as a
@@ -242,8 +201,6 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
         The kept component's share of the refined change without the settled components.
     n_settled : int
         Large components taken for a neighbour that settled or moved.
-    moves : list of (dx, dy, off_m)
-        The shift (px) and depth offset (m) of each moved one (:func:`moved_away`), for :func:`moved_shrink`.
 
     Examples
     --------
@@ -253,11 +210,11 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
     >>> delta = np.zeros((40, 60), np.float32); delta[5:15, 5:50] = 0.06; delta[25:35, 5:50] = 0.02
     >>> rm = refine_mask(delta > 0.01, 1, 1, 0.0, 100)
     >>> rm.n_large_components, settled_components(rm, delta, np.ones((40, 60), bool), 100, 0.4)
-    (2, (1, 1.0, 1, []))
+    (2, (1, 1.0, 1))
     """
     moved = moved_px > 0 and before is not None and after is not None
     if (depth_ratio <= 0 and not moved) or rm.n_large_components <= 1 or rm.area_px == 0:
-        return rm.n_large_components, rm.largest_share, 0, []
+        return rm.n_large_components, rm.largest_share, 0
     n, lab, st, _ = cv2.connectedComponentsWithStats(rm.refined, connectivity=8)
     kept = int(np.bincount(lab[rm.mask > 0]).argmax())
     colour = None
@@ -272,7 +229,7 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
 
     dz0, c0 = change_of(kept)
     areas = st[1:, cv2.CC_STAT_AREA].astype(np.int64)
-    settled, moves = [], []
+    settled = []
     for i in range(1, n):
         if i == kept or areas[i - 1] < large_px:
             continue
@@ -280,13 +237,11 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
         if depth_ratio > 0 and dz < depth_ratio * dz0 and (colour is None or c < rgb_ratio * c0):
             settled.append(i)
         elif moved:
-            found, new, dx, dy, off = moved_away(before, after, lab == i, moved_px, moved_match,
-                                                 max_off_m=moved_off_m)
+            found, new, _, _ = moved_away(before, after, lab == i, moved_px, moved_match, max_off_m=moved_off_m)
             if found >= moved_match and new >= MOVED_NEW_SHARE:
                 settled.append(i)
-                moves.append((dx, dy, off))
     total = int(areas.sum() - sum(areas[i - 1] for i in settled))
-    return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled), moves
+    return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
 
 
 def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: RefineParams, fx: float,
@@ -326,14 +281,13 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px,
                      unread=((before <= 0) & (after > 0)) if refine.join_unread else None)
     moved_px = int(round(refine.moved_max_m * fx / max(z_ref, 1e-6)))
-    n_large, largest_share, n_settled, moves = settled_components(
-        rm, ch.delta_m, ch.valid, large_px, refine.settle_depth_ratio, refine.settle_rgb_ratio, rgb_before,
-        rgb_after, before, after, moved_px, refine.moved_match, refine.moved_max_m)
+    n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
+                                                           refine.settle_depth_ratio, refine.settle_rgb_ratio,
+                                                           rgb_before, rgb_after, before, after, moved_px,
+                                                           refine.moved_match, refine.moved_max_m)
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    if moves:  # where a neighbour rolled to, the depth came closer: that is not something added
-        shrunk &= ~moved_shrink(before, after, shrunk, moves)
     shrunk_cm2 = float(px_area_cm2(before[shrunk], fx, fy).sum())
     # change of either sign away from the mask: everything outside its bounding box grown by MARGIN_M
     x0, y0, x1, y1 = rm.bbox
