@@ -127,14 +127,23 @@ def test_int8_export_keeps_the_float_detections(exported, tmp_path):
     assert sorted(k for k, q8 in convs.items() if not q8) == sorted(head_convs(m))
     assert len(head_convs(m)) == 2 and sum(convs.values()) == len(convs) - 2
     q = mpred.Detector.load(tmp_path / "q.onnx")
-    hits = total = 0
-    for seed in range(3):
-        rgb, d = frame(seed)
-        a = fp32.predict(rgb, d, score_threshold=0.0, top_k=10, covered_rise_m=0)
-        b = q.predict(rgb, d, score_threshold=0.0, top_k=30, covered_rise_m=0)
-        rb = np.array([[g["x"], g["y"], g["w"], g["h"], g["angle_class"]] for g in b])
-        for g in a:  # each float grasp among the 8-bit ones: same class, within 3 px
-            near = np.abs(rb[:, :4] - [g["x"], g["y"], g["w"], g["h"]]).max(axis=1) <= 3.0
-            hits += bool(np.any(near & (rb[:, 4] == g["angle_class"])))
-            total += 1
-    assert total == 30 and hits >= 0.8 * total, (hits, total)
+
+    def hits(other: int) -> tuple[int, int]:
+        # each float grasp of frame `seed` among the 8-bit ones of frame `seed + other`: same class, within 3 px
+        n = total = 0
+        for seed in range(3):
+            a = fp32.predict(*frame(seed), score_threshold=0.0, top_k=10, covered_rise_m=0)
+            b = q.predict(*frame(seed + other), score_threshold=0.0, top_k=30, covered_rise_m=0)
+            rb = np.array([[g["x"], g["y"], g["w"], g["h"], g["angle_class"]] for g in b])
+            for g in a:
+                near = np.abs(rb[:, :4] - [g["x"], g["y"], g["w"], g["h"]]).max(axis=1) <= 3.0
+                n += bool(np.any(near & (rb[:, 4] == g["angle_class"])))
+                total += 1
+        return n, total
+
+    # A random-init network scores every candidate about 0.11, so 8-bit rounding reorders its top 10 and the
+    # share kept depends on the CPU's int8 kernels: 24+ of 30 on an Intel without VNNI, 23 on an AMD EPYC with
+    # it. Against another frame's 8-bit detections (chance) 3 of 30. A broken quantisation falls to chance.
+    same, total = hits(0)
+    chance, _ = hits(5)
+    assert total == 30 and same >= 0.6 * total and chance <= 0.3 * total, (same, chance, total)
