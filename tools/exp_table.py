@@ -4,6 +4,7 @@ needs no DVC call and sees every experiment of every baseline commit.
 
 Usage:
   python tools/exp_table.py rows NAME...                 one row per experiment (HEAD = the workspace's commit)
+  python tools/exp_table.py table1 NAME...               the same with the family, which manual labels and the trials
   python tools/exp_table.py seeds LABEL=NAME,NAME,... ... mean and spread of the valid rate over seeds
   python tools/exp_table.py finetune N=NAME ... [--auto NAME] [--manual NAME]
         -> reports/plots/finetune_curve.csv and reports/figures/finetune_curve.png (N = -1: all frames)
@@ -52,8 +53,17 @@ def read(name: str, refs: dict, rel: str = "reports/metrics.json"):
     return yaml.safe_load(text) if rel.endswith(".yaml") else json.loads(text)
 
 
+def trials(name: str, refs: dict) -> dict:
+    """The experiment's ``reports/trials.json``, {} where it has none (an older experiment)."""
+    try:
+        return read(name, refs, "reports/trials.json")
+    except subprocess.CalledProcessError:
+        return {}
+
+
 def row(name: str, refs: dict) -> dict:
     m, p = read(name, refs), read(name, refs, "params.yaml")
+    t = trials(name, refs)
     m = {k: np.nan if v is None else v for k, v in m.items()}  # null: no candidate above the threshold
     lo, hi = m["valid_rate_ci"] if isinstance(m.get("valid_rate_ci"), list) else (np.nan, np.nan)
     return dict(name=name, labels=m.get("label_source", p["train"]["labels"]), seed=p["train"].get("seed", 0),
@@ -62,7 +72,11 @@ def row(name: str, refs: dict) -> dict:
                 finetune=p.get("finetune", {}).get("frames", 0), valid_rate=m["valid_rate"], ci_low=lo, ci_high=hi,
                 n_candidates=m["n_candidates"], n_test_images=m["n_test_images"],
                 top1_free=m.get("rect_top1_accuracy_free", np.nan), covered=m.get("fail_log_covered", np.nan),
-                too_small=m.get("fail_too_small", np.nan), too_big=m.get("fail_too_big", np.nan))
+                too_small=m.get("fail_too_small", np.nan), too_big=m.get("fail_too_big", np.nan),
+                family=p["model"].get("family", "frcnn"),
+                manual=p["sim"].get("manual_logs", "next") if m.get("label_source") == "manual" else "",
+                trial=t.get("grasp_success_rate", np.nan), trial_ci=t.get("grasp_success_rate_ci") or [np.nan] * 2,
+                clearance=t.get("clearance_rate", np.nan), clearance_ci=t.get("clearance_rate_ci") or [np.nan] * 2)
 
 
 def cmd_rows(names):
@@ -76,6 +90,21 @@ def cmd_rows(names):
               f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {r['n_test_images']} | "
               f"{r['top1_free']:.2f} | {100 * r['covered']:.1f} % | {100 * r['too_small']:.1f} / "
               f"{100 * r['too_big']:.1f} % |")
+
+
+def cmd_table1(names):
+    """Table 1 rows with the family, which manual labels (next log / every free log) and the grasp trials."""
+    refs = exp_refs()
+    print("| experiment | family | labels | seed | valid rate [95 % CI] | candidates | on covered logs | top-1 free | "
+          "trial top-1 success [95 % CI] | clearance [95 % CI] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
+    for n in names:
+        r = row(n, refs)
+        lab = r["labels"] + (f" ({r['manual']})" if r["manual"] else "")
+        print(f"| {n} | {r['family']} | {lab} | {r['seed']} | {100 * r['valid_rate']:.1f} % "
+              f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {100 * r['covered']:.1f} % | "
+              f"{r['top1_free']:.2f} | {100 * r['trial']:.1f} % [{100 * r['trial_ci'][0]:.1f}, {100 * r['trial_ci'][1]:.1f}] | "
+              f"{r['clearance']:.2f} [{r['clearance_ci'][0]:.2f}, {r['clearance_ci'][1]:.2f}] |")
 
 
 def cmd_seeds(groups):
@@ -120,6 +149,6 @@ def cmd_finetune(args):
 
 
 if __name__ == "__main__":
-    if len(sys.argv) < 2 or sys.argv[1] not in ("rows", "seeds", "finetune"):
+    if len(sys.argv) < 2 or sys.argv[1] not in ("rows", "table1", "seeds", "finetune"):
         raise SystemExit(__doc__)
-    {"rows": cmd_rows, "seeds": cmd_seeds, "finetune": cmd_finetune}[sys.argv[1]](sys.argv[2:])
+    {"rows": cmd_rows, "table1": cmd_table1, "seeds": cmd_seeds, "finetune": cmd_finetune}[sys.argv[1]](sys.argv[2:])
