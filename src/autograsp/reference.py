@@ -95,3 +95,74 @@ def top_rects(row, ids: np.ndarray, project, fx: float, n: int, jaw_width_m: flo
             continue
         out.append([u, v, theta, jaw_width_m * fx / z[0], width_px * open_factor])
     return np.asarray(out, float).reshape(-1, 5)
+
+
+BLOB_ANGLES = 12             # closing angles tried per centre (15 degree steps)
+BLOB_ANGLE_TOL_DEG = 10.0    # a blob's reference grasp: both contact normals within this of the closing axis
+BLOB_SPACING_PX = 3.0        # its centres at least this far apart
+BLOB_MAX_CENTRES = 60        # centres tried per object, nearest the visible centroid first
+
+
+def blob_rects(row, ids: np.ndarray, camera, n: int, jaw_width_m: float, open_factor: float) -> np.ndarray:
+    """Reference rectangles of an irregular object (a ``blob``) from its truth shape, as a person marks one:
+    where the jaws close on it squarely, nearest the middle of what is visible.
+
+    The object's visible pixels (every second row and column) are tried nearest their centroid first, at
+    :data:`BLOB_ANGLES` closing angles each; a centre gives a rectangle at the angle whose contact normals
+    lie closest to the closing axis (:func:`autograsp.shapes.grasp_geometry`), when both are within
+    :data:`BLOB_ANGLE_TOL_DEG` and no other part of the object stands inside the open jaws; opening = the
+    width there x ``open_factor``. At most ``n`` rectangles, centres :data:`BLOB_SPACING_PX` apart, from the
+    first :data:`BLOB_MAX_CENTRES` centres.
+
+    Parameters
+    ----------
+    row : mapping
+        The object's truth row (pose, ``kind``, ``size_*_m``, ``mesh_id``, ``mesh_scale``, ``log_id``).
+    ids : (H, W) int
+        The frame's truth instance ids.
+    camera : tuple
+        ``((fx, fy, cx, cy), T_world_camera)`` of the frame.
+    n : int
+        Rectangles per object.
+    jaw_width_m, open_factor : float
+        Jaw extent (m) and opening / true width.
+
+    Returns
+    -------
+    (K, 5) float64 ``x, y, theta, w, h`` (px, degrees), K <= n.
+    """
+    from autograsp.shapes import grasp_geometry, pose_in_camera, shape_of
+
+    intr, T = camera
+    fx = float(intr[0])
+    ys, xs = np.nonzero(ids == int(row["log_id"]))
+    out: list[list[float]] = []
+    if len(xs) < 3:
+        return np.zeros((0, 5))
+    cx, cy = xs.mean(), ys.mean()
+    keep = (xs % 2 == 0) & (ys % 2 == 0)
+    xs, ys = xs[keep], ys[keep]
+    order = np.lexsort((xs, ys, (xs - cx) ** 2 + (ys - cy) ** 2))[:BLOB_MAX_CENTRES]
+    shape = shape_of(row)
+    Rc, tc = pose_in_camera(row, T)
+    for i in order:
+        x, y = float(xs[i]), float(ys[i])
+        if any((x - o[0]) ** 2 + (y - o[1]) ** 2 < BLOB_SPACING_PX ** 2 for o in out):
+            continue
+        best = None
+        for k in range(BLOB_ANGLES):
+            th = 180.0 * k / BLOB_ANGLES
+            g = grasp_geometry(shape, Rc, tc, intr, x, y, th, 0.0)
+            if np.isfinite(g.width_px) and g.angle_err_deg <= BLOB_ANGLE_TOL_DEG and \
+                    (best is None or g.angle_err_deg < best[1].angle_err_deg):
+                best = (th, g)
+        if best is None:
+            continue
+        th, g = best
+        h = g.width_px * open_factor
+        if grasp_geometry(shape, Rc, tc, intr, x, y, th, h).blocked:
+            continue
+        out.append([x, y, float(R.wrap_angle(th)), jaw_width_m * fx / g.depth_m, h])
+        if len(out) == n:
+            break
+    return np.asarray(out, float).reshape(-1, 5)
