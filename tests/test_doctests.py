@@ -32,7 +32,8 @@ FLAGS = doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS
 WITH_EXAMPLES = ["autograsp.rect", "autograsp.keys", "autograsp.validity", "autograsp.label.diff",
                  "autograsp.label.refine", "autograsp.label.spine", "autograsp.label.proposals"]
 MAY_HAVE_EXAMPLES = ["autograsp.io.rejects", "autograsp.config", "autograsp.qa", "autograsp.label.batch",
-                     "autograsp.io.schemas", "autograsp.paths"]
+                     "autograsp.io.schemas", "autograsp.paths", "autograsp.label.propagate", "autograsp.shapes",
+                 "autograsp.reference"]
 
 
 # --- doctests -------------------------------------------------------------------------------------------

@@ -138,10 +138,12 @@ def moved_rects(g: pd.DataFrame, T: np.ndarray, width: int, height: int) -> pd.D
 
     Examples
     --------
-    >>> g = pd.DataFrame(dict(x=[10.0, 95.0], y=[20.0, 5.0], theta=[-89.0, 0.0], w=[4.0, 4.0], h=[9.0, 9.0]))
+    A turn by 2 degrees and a shift of (3, 1) px; the second centre leaves the 100 x 50 frame (x = 101.8):
+
+    >>> g = pd.DataFrame(dict(x=[10.0, 99.0], y=[20.0, 5.0], theta=[-89.0, 0.0], w=[4.0, 4.0], h=[9.0, 9.0]))
     >>> T = np.array([[np.cos(np.radians(2)), -np.sin(np.radians(2)), 3.0], [np.sin(np.radians(2)), np.cos(np.radians(2)), 1.0]])
-    >>> r = moved_rects(g, T, 100, 50); [round(v, 2) for v in (r.x.iloc[0], r.y.iloc[0], r.theta.iloc[0])], len(r)
-    ([12.29, 21.33, -87.0], 1)
+    >>> r = moved_rects(g, T, 100, 50); [round(float(v), 2) for v in (r.x.iloc[0], r.y.iloc[0], r.theta.iloc[0])], len(r)
+    ([12.3, 21.34, -87.0], 1)
     """
     xy = affine_points(np.c_[g["x"].to_numpy(float), g["y"].to_numpy(float)], T)
     rot = float(np.degrees(np.arctan2(T[1, 0], T[0, 0])))
