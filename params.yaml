@@ -173,6 +173,9 @@ grasps:
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
                        #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)
   hollow: rim          # a mask with an enclosed hole (a bowl or cup taken from above): rim grasps | off (spine ones)
+  antipodal: none      # none | compact | all: grasps placed where the outline's normals face the closing axis
+                       #   and nothing lies under a jaw (label/proposals.py antipodal_rects), on compact masks
+                       #   or every mask; for irregular objects (docs/results.md: blobs)
   ablate: none         # none | axis | opening | centres | qa: swap that part of the auto labels for the truth (simulation only)
 
 qa:                   # each threshold: its name, its unit, why

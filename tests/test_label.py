@@ -189,6 +189,36 @@ def test_compact_mask_grasps_go_across_the_shorter_extent():
     assert np.median(rects[:, 4]) == pytest.approx(40 * (1 + P.grasps.open_margin), rel=0.15)
 
 
+@pytest.mark.parametrize("mode", ["compact", "all"])
+def test_antipodal_grasps_close_squarely_and_never_land_a_jaw_on_the_object(mode):
+    """``grasps.antipodal``: a rotated box is taken across its short side (h = 40 px x 1.3), as the default
+    does; an L-shaped part is taken across one arm, never through its corner (a jaw would land on the other
+    arm), and every rectangle's two jaws stand off the mask."""
+    import dataclasses
+
+    g = dataclasses.replace(P.grasps, antipodal=mode)
+    mask = np.zeros((200, 200), np.uint8)
+    cv2.fillPoly(mask, [cv2.boxPoints(((100, 100), (60, 40), 30.0)).astype(np.int32)], 1)
+    rects, st = grasp_pair(mask, None, None, None, g)
+    assert st["compact"] and len(rects) == g.per_object
+    assert np.all(R.angle_diff(rects[:, 2], 120.0) < 8), rects[:, 2]
+    assert np.median(rects[:, 4]) == pytest.approx(40 * (1 + g.open_margin), rel=0.1)
+    ell = np.zeros((200, 200), np.uint8)
+    ell[60:140, 60:80] = 1   # a 20 px arm down ...
+    ell[120:140, 60:150] = 1  # ... and one 20 px across
+    rects, st = grasp_pair(ell, None, None, None, g)
+    if mode == "compact" and not st["compact"]:
+        assert len(rects)  # elongated: the spine's rectangles, as without antipodal
+        return
+    assert len(rects) >= 5
+    assert np.all(np.abs(rects[:, 4] - 20 * (1 + g.open_margin)) < 2.0), rects[:, 4]
+    for x, y, th, w, h in rects:
+        d = np.array([np.cos(np.radians(th)), np.sin(np.radians(th))])
+        for sgn in (1, -1):
+            jx, jy = np.round(np.array([x, y]) + sgn * (h / 2) * d).astype(int)
+            assert ell[jy, jx] == 0, (x, y, th)
+
+
 def test_manual_rejects_csv(tmp_path):
     from autograsp.io.rejects import read_rejects
     from autograsp.qa import qa_reasons

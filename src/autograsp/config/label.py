@@ -76,6 +76,8 @@ class GraspParams(Block):
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
     border: Literal["keep", "fill", "drop"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
     hollow: Literal["rim", "off"] = "rim"  # a mask with an enclosed hole (a bowl, a cup): rim grasps | spine ones
+    antipodal: Literal["none", "compact", "all"] = "none"  # grasps placed by the outline (label/proposals.py
+    #   antipodal_rects) on compact masks | on every mask but a hollow one | none: spine or rectangle axis
     ablate: Literal["none", "axis", "opening", "centres", "qa"] = "none"  # swap one part for the truth (label/ablate.py)
 
     def validate(self) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 from autograsp.config import DiffParams, GraspParams, MotionParams, RefineParams
 from autograsp.io.images import BadInput
 from autograsp.label.diff import pair_change
-from autograsp.label.proposals import grasp_rects, jaw_px_from_depth, mask_hole, rim_rects
+from autograsp.label.proposals import antipodal_rects, grasp_rects, jaw_px_from_depth, mask_hole, rim_rects
 from autograsp.label.refine import RefinedMask, refine_mask
 from autograsp.label.spine import Spine, fit_spine
 
@@ -512,6 +512,8 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     hole = mask_hole(mask, bbox) if grasps.hollow == "rim" else None
     if hole is not None:  # a bowl or cup: by its rim, not across its hollow
         rects, dropped = rim_rects(mask, hole, grasps.per_object, grasps.open_margin, jaw), 0
+    elif grasps.antipodal == "all" or (grasps.antipodal == "compact" and compact):
+        rects, dropped = antipodal_rects(mask, grasps.per_object, grasps.open_margin, jaw, bbox), 0
     else:
         rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin,
                                      grasps.open_margin, jaw, opening=grasps.opening, border=grasps.border,

@@ -395,3 +395,134 @@ def rim_rects(mask: np.ndarray, hole: np.ndarray, n: int, open_margin: float, ja
     w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
     theta = np.array([float(R.wrap_angle(np.degrees(f[2]))) for f in narrow])
     return np.stack([c[:, 0], c[:, 1], theta, w, np.full(len(c), wall)], axis=1)
+
+
+ANTIPODAL_ANGLES = 12        # closing angles tried per centre (15 degree steps)
+ANTIPODAL_TOL_DEG = 15.0     # both ends' outline normals within this of the closing axis
+ANTIPODAL_CENTRES = 240      # centres tried, nearest the mask's centroid first (every second row and column)
+ANTIPODAL_SPACING_PX = 3.0   # accepted centres at least this far apart
+ANTIPODAL_SIGMA_PX = 1.5     # Gaussian on the mask before its gradient gives the outline's normals
+JAW_CLEAR_PX = 2.0           # a jaw's path is checked from this far beyond the contact
+ANTIPODAL_MAX_RATIO = 1.5    # runs longer than this x the median of the centres' narrowest runs are dropped
+
+
+def antipodal_rects(mask: np.ndarray, n: int, open_margin: float, jaw_px, bbox=None) -> np.ndarray:
+    """Grasps placed by the outline, for masks a spine says little about (irregular or compact objects):
+    where the two jaws would meet the outline squarely and close on nothing else.
+
+    Centres are tried nearest the mask's centroid first (``ANTIPODAL_CENTRES`` of the pixels on every second
+    row and column). At each, for each of ``ANTIPODAL_ANGLES`` closing axes, the run of the mask through the
+    centre along the axis (:func:`chord`) gives the two contacts; the outline's normals there (the gradient
+    of the mask blurred by ``ANTIPODAL_SIGMA_PX``) must lie within ``ANTIPODAL_TOL_DEG`` of the axis, and no
+    part of the mask may lie where a jaw closes, between ``h / 2`` from the run's middle and the run's end,
+    over the jaw's extent w (it would land on it). Of the axes that pass, the narrowest run wins (a person
+    takes an object across its narrow side), and a centre whose narrowest run is more than
+    ``ANTIPODAL_MAX_RATIO`` x the median of all centres' is dropped (it would close along the object). The
+    rectangle is centred on the run's middle with h = the run x (1 + ``open_margin``). At most ``n``
+    rectangles, ``ANTIPODAL_SPACING_PX`` apart.
+
+    Parameters
+    ----------
+    mask : (H, W) uint8 ndarray
+        1 = the object.
+    n : int
+        Rectangles to place (``grasps.per_object``).
+    open_margin : float
+        h = the run across the mask x (1 + open_margin).
+    jaw_px : float or callable
+        Jaw extent w in px, or a function of the (N, 2) centres (:func:`jaw_px_from_depth`).
+    bbox : tuple of 4 int, optional
+        (x0, y0, x1, y1) inclusive px of the mask: the work stays in its box.
+
+    Returns
+    -------
+    (N, 5) float64 ``x, y, theta, w, h`` (px, degrees), N <= n.
+
+    Examples
+    --------
+    A plus-shaped mask of 10-px bars: at the middle the jaws could only close along a whole bar (a diagonal
+    would land them on the arms), so the grasps close across the arms (h = 10 x 1.3), squarely (theta 0
+    or -90):
+
+    >>> m = np.zeros((80, 80), np.uint8); m[35:45, 10:70] = 1; m[10:70, 35:45] = 1
+    >>> r = antipodal_rects(m, 4, 0.3, 8.0)
+    >>> len(r), sorted({float(t) for t in r[:, 2]}), r[:, 4].round(1).tolist()
+    (4, [-90.0, 0.0], [13.0, 13.0, 13.0, 13.0])
+    """
+    H, W = mask.shape
+    if bbox is None or int(bbox[0]) < 0:
+        x, y, w_, h_ = cv2.boundingRect((mask > 0).astype(np.uint8))
+        if w_ == 0:
+            return np.zeros((0, 5))
+        bbox = (x, y, x + w_ - 1, y + h_ - 1)
+    pad = 4
+    x0, y0 = max(int(bbox[0]) - pad, 0), max(int(bbox[1]) - pad, 0)
+    x1, y1 = min(int(bbox[2]) + pad, W - 1), min(int(bbox[3]) + pad, H - 1)
+    crop = (mask[y0:y1 + 1, x0:x1 + 1] > 0).astype(np.uint8)
+    ys, xs = np.nonzero(crop)
+    if len(xs) < 4:
+        return np.zeros((0, 5))
+    blur = cv2.GaussianBlur(crop.astype(np.float32), (0, 0), ANTIPODAL_SIGMA_PX)
+    gy, gx = np.gradient(blur)
+    cx, cy = xs.mean(), ys.mean()
+    keep = (xs % 2 == 0) & (ys % 2 == 0)
+    gxs, gys = xs[keep], ys[keep]
+    order = np.lexsort((gxs, gys, (gxs - cx) ** 2 + (gys - cy) ** 2))[:ANTIPODAL_CENTRES]
+    cand = np.stack([gxs[order], gys[order]], 1).astype(float)
+    reach = float(np.hypot(*crop.shape)) + 2
+    Hc, Wc = crop.shape
+    w_c = np.broadcast_to(np.asarray(jaw_px(cand + (x0, y0)) if callable(jaw_px) else jaw_px, float), (len(cand),))
+    w_c = np.where(np.isfinite(w_c), w_c, 0.0)
+    best_err = np.full(len(cand), np.inf)
+    best = np.zeros((len(cand), 4))  # theta, middle x, middle y, run
+    cos_tol = np.cos(np.radians(ANTIPODAL_TOL_DEG))
+    for k in range(ANTIPODAL_ANGLES):
+        th = np.pi * k / ANTIPODAL_ANGLES
+        d = np.array([np.cos(th), np.sin(th)])
+        dp, dm = chord(crop, cand, d, max_px=reach)
+        ends = (cand + dp[:, None] * d[None], cand - dm[:, None] * d[None])
+        cos_end = []
+        for e, sgn in zip(ends, (1.0, -1.0)):
+            xi = np.clip(np.round(e[:, 0]).astype(int), 0, Wc - 1)
+            yi = np.clip(np.round(e[:, 1]).astype(int), 0, Hc - 1)
+            g = -np.stack([gx[yi, xi], gy[yi, xi]], 1)  # outward
+            gn = np.hypot(g[:, 0], g[:, 1])
+            cos_end.append(np.where(gn > 1e-9, sgn * (g[:, 0] * d[0] + g[:, 1] * d[1]) / np.maximum(gn, 1e-9), -1.0))
+        cmin = np.minimum(cos_end[0], cos_end[1])
+        run = dp + dm
+        mid = cand + ((dp - dm) / 2)[:, None] * d[None]
+        # nothing of the mask where each jaw closes: from half the opening to the run's end, over the jaw's
+        # extent (from JAW_CLEAR_PX off the contact: the pixels of an oblique edge lie within a pixel of it)
+        half = run * (1 + open_margin) / 2
+        nrm = np.array([-d[1], d[0]])
+        clear = np.ones(len(cand), bool)
+        for sgn in (1.0, -1.0):
+            for f in np.linspace(0.0, 1.0, 8):
+                s_ = run / 2 + JAW_CLEAR_PX + f * np.maximum(half - run / 2 - JAW_CLEAR_PX, 0.0)
+                for t in np.linspace(-0.5, 0.5, 5):
+                    p = mid + sgn * s_[:, None] * d[None] + (t * w_c)[:, None] * nrm[None]
+                    xi, yi = np.round(p[:, 0]).astype(int), np.round(p[:, 1]).astype(int)
+                    inside = (xi >= 0) & (xi < Wc) & (yi >= 0) & (yi < Hc)
+                    hit = np.zeros(len(cand), bool)
+                    hit[inside] = crop[yi[inside], xi[inside]] > 0
+                    clear &= ~hit
+        err = np.where((cmin >= cos_tol) & clear, run - 1e-3 * cmin, np.inf)
+        better = err < best_err - 1e-12
+        best_err = np.where(better, err, best_err)
+        best[better] = np.stack([np.full(len(cand), np.degrees(th)), mid[:, 0], mid[:, 1], run], 1)[better]
+    ok = np.isfinite(best_err)
+    if ok.any():  # a run much longer than the object's usual width is a grasp along it (the L's arm): none
+        ok &= best[:, 3] <= ANTIPODAL_MAX_RATIO * float(np.median(best[ok, 3]))
+    out: list[np.ndarray] = []
+    for i in np.flatnonzero(ok):
+        c = best[i, 1:3] + (x0, y0)
+        if any((c[0] - o[0]) ** 2 + (c[1] - o[1]) ** 2 < ANTIPODAL_SPACING_PX ** 2 for o in out):
+            continue
+        out.append(np.array([c[0], c[1], float(R.wrap_angle(best[i, 0])), 0.0, best[i, 3] * (1 + open_margin)]))
+        if len(out) == n:
+            break
+    if not out:
+        return np.zeros((0, 5))
+    r = np.stack(out)
+    r[:, 3] = np.broadcast_to(np.asarray(jaw_px(r[:, :2]) if callable(jaw_px) else jaw_px, float), (len(r),))
+    return r
