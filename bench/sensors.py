@@ -14,11 +14,14 @@ Arguments ``block.key=value`` override params.yaml as ``dvc exp run -S`` does (v
 ``sim.pile=heap`` or ``grasps.border=keep``.
 
 Usage: python bench/sensors.py [piles per profile, default 6] [fault rate, default 0.10] [split: train | test]
-                               [block.key=value ...]
+                               [block.key=value ...] [--profile NAME ...]
+(``--profile`` runs only the profiles named, e.g. ``--profile tof``; default every one. ``--out DIR`` keeps the
+simulated piles and masks in DIR instead of a temporary folder. Each clean pair QA rejects is named.)
 """
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import tempfile
 import time
@@ -58,6 +61,9 @@ def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path, split: str =
     m = labels_metrics(pairs, qa, grasps, res.manual, frames, raw, p.validity, p.qa.bad_iou)
     df = pairs.merge(qa, on="pair_id")
     unique_catch, unique_false = Counter(), Counter()
+    clean_rejected = df[(df["truth_fault"] == "none") & (df["truth_iou"] >= p.qa.bad_iou) & ~df["keep"]]
+    for r in clean_rejected.itertuples():
+        print(f"  {sensor}: clean pair rejected: {r.pair_id} ({r.reasons}; mask IoU {r.truth_iou:.3f})", flush=True)
     for r in df.itertuples():
         why = [w for w in r.reasons.split(";") if w]
         if len(why) != 1:
@@ -73,7 +79,8 @@ def _f(v, fmt: str) -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
-def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=()) -> None:
+def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=(), profiles=PROFILES,
+         out: str | None = None) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
     print(f"{piles} {split} piles per profile, faults at {rate if split == 'train' else 0:.2f} per kind, "
           f"diff.method={p.diff.method} k={p.diff.k}, qa.objects={p.qa.objects}, sim.pile={p.sim.pile}, "
@@ -84,8 +91,8 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=())
     print("|---|---|---|---|---|---|---|---|---|")
     worst = dict(recall=1.0, false=0.0, iou=1.0, valid=1.0)
     catches, falses = {}, {}
-    with tempfile.TemporaryDirectory() as tmp:
-        for sensor in PROFILES:
+    with (contextlib.nullcontext(out) if out else tempfile.TemporaryDirectory()) as tmp:
+        for sensor in profiles:
             t = time.perf_counter()
             m, uc, uf = run_profile(p, sensor, piles, rate, Path(tmp), split)
             catches[sensor], falses[sensor] = uc, uf
@@ -107,13 +114,25 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=())
     print()
     print("QA rule: faulty pairs only it rejects / clean pairs only it rejects, per sensor")
     for rule in REASONS:
-        cells = " ".join(f"{s}={catches[s][rule]}/{falses[s][rule]}" for s in PROFILES)
+        cells = " ".join(f"{s}={catches[s][rule]}/{falses[s][rule]}" for s in profiles)
         print(f"  {rule:<17} {cells}")
     print(f"worst recall={worst['recall']:.3f} worst false_rejects={worst['false']:.3f} "
           f"worst iou_median={worst['iou']:.3f} worst label_valid={worst['valid']:.3f}")
 
 
 if __name__ == "__main__":
-    pos = [a for a in sys.argv[1:] if "=" not in a]
+    args, chosen, out_dir = [], [], None
+    it = iter(sys.argv[1:])
+    for a in it:
+        if a == "--out":
+            out_dir = next(it, None)
+        elif a == "--profile":
+            name = next(it, "")
+            if name not in PROFILES:
+                raise SystemExit(f"--profile {name!r}: not one of {', '.join(PROFILES)}")
+            chosen.append(name)
+        else:
+            args.append(a)
+    pos = [a for a in args if "=" not in a]
     main(*([int(pos[0])] if pos else []), *([float(pos[1])] if len(pos) > 1 else []), *pos[2:3],
-         overrides=[a for a in sys.argv[1:] if "=" in a])
+         overrides=[a for a in args if "=" in a], profiles=tuple(chosen) or PROFILES, out=out_dir)
