@@ -115,3 +115,32 @@ def test_a_flat_top_is_never_found_again():
     comp = np.zeros(before.shape, bool)
     comp[140:170, 120:220] = True
     assert moved_away(before, after, comp, 15) == (0.0, 0.0, 0, 0)
+
+
+def _slide_scene(b_after_px: float):
+    """Log A (row 70) is taken; neighbour B (radius 2.5 cm, on the plane at row 140) slides to ``b_after_px``."""
+    rng = np.random.default_rng(1)
+    before, after = np.full((200, 300), 0.8), np.full((200, 300), 0.8)
+    _log(before, 70, 0.03, 40, 200)
+    _log(before, 140, 0.025, 60, 220)
+    _log(after, b_after_px, 0.025, 60, 220)
+    before += rng.normal(0, 0.0015, before.shape)
+    after += rng.normal(0, 0.0015, after.shape)
+    q = lambda z: (np.round(z / 1e-3) * 1e-3).astype(np.float32)  # noqa: E731
+    return q(before), q(after)
+
+
+def test_the_sliver_a_sliding_neighbour_leaves_is_not_depth_that_came():
+    """``refine.shrunk_min_width_m``: a neighbour that slid 3 px (8 mm) leaves a sliver of nearer depth along
+    its leading edge, counted in full by default and not at all with a 1 cm width; one that slid 30 px (8 cm)
+    came to lie where the floor was, and the width keeps most of that area."""
+    for slide, kept in ((3, 0.0), (30, 0.5)):
+        before, after = _slide_scene(140 - slide)
+        _, off = mask_pair(before, after, DiffParams(), RefineParams(), 300.0)
+        _, on = mask_pair(before, after, DiffParams(), RefineParams(shrunk_min_width_m=0.01), 300.0)
+        assert off["shrunk_cm2"] > 5.0, (slide, off["shrunk_cm2"])
+        if kept == 0.0:
+            assert on["shrunk_cm2"] == 0.0, on["shrunk_cm2"]
+        else:
+            assert on["shrunk_cm2"] >= kept * off["shrunk_cm2"], (on["shrunk_cm2"], off["shrunk_cm2"])
+        assert on["area_px"] == off["area_px"]  # the mask is not touched

@@ -47,8 +47,13 @@ class RefineParams(Block):
     moved_match: float = 0.5          #   frame, moved by at most this (m; 0: off), on this share of its pixels:
                                       #   a neighbour that rolled or slid, not a second object; keep it below
                                       #   the thinnest object's thickness (the sim's logs: 4.25 cm)
+    shrunk_min_width_m: float = 0.0   # depth that came closer counts for qa.max_shrunk_cm2 only where it is at
+                                      #   least this wide (m at its depth): a neighbour that slid a few mm leaves
+                                      #   a sliver along its edge, something that came lies there whole; 0: off
 
     def validate(self) -> None:
+        if self.shrunk_min_width_m < 0:
+            raise ValueError(f"shrunk_min_width_m {self.shrunk_min_width_m} must be >= 0")
         if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:
             raise ValueError(f"settle_depth_ratio {self.settle_depth_ratio} and settle_rgb_ratio "
                              f"{self.settle_rgb_ratio} must be >= 0")

@@ -288,6 +288,11 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    if refine.shrunk_min_width_m > 0:  # not the slivers a neighbour's slide leaves along its edges
+        w_px = int(round(refine.shrunk_min_width_m * fx / max(z_ref, 1e-6)))
+        if w_px > 1:
+            k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (w_px, w_px))
+            shrunk = cv2.morphologyEx(shrunk.view(np.uint8), cv2.MORPH_OPEN, k) > 0
     shrunk_cm2 = float(px_area_cm2(before[shrunk], fx, fy).sum())
     # change of either sign away from the mask: everything outside its bounding box grown by MARGIN_M
     x0, y0, x1, y1 = rm.bbox
