@@ -149,6 +149,64 @@ def test_views_have_the_trained_metres_per_pixel_at_any_resolution_and_distance(
     assert info["side_px"] * z / fx == pytest.approx(SIZE * mpp, rel=1e-12)
 
 
+class ScaleBlobStub(BlobStub):
+    """BlobStub that, like a trained network, knows one object size: it answers only for a blob whose box is
+    ``width_px`` +- 10 % wide in its view, and scores it by its pixels (0.5 + n / 4000), so where tiles
+    overlap the tile that holds the blob whole outranks one that cuts it."""
+
+    def __init__(self, width_px: float):
+        super().__init__()
+        self.width_px = width_px
+
+    def __call__(self, images):
+        out = super().__call__(images)
+        b = out[0]["boxes"]
+        ok = torch.ones(len(b), dtype=torch.bool) if len(b) == 0 else \
+            (torch.abs((b[:, 2] - b[:, 0]) - self.width_px) <= 0.1 * self.width_px)
+        n = int((images[0][0].numpy() > 0.5).sum())
+        return [{"boxes": b[ok], "labels": out[0]["labels"][ok],
+                 "scores": torch.full((int(ok.sum()),), 0.5 + min(n, 1500) / 4000.0)}]
+
+
+def test_the_same_scene_at_two_resolutions_and_two_distances_gives_the_same_3d_grasp():
+    """Issue 20's scale test: a disc 3 cm across, 4 cm right of the optical axis, on a plane 0.6 m or 1.0 m
+    away, seen at 640x480 (fx 600) and 1280x720 (fx 915). The frame views have the trained metres per pixel,
+    so the network (a stub that boxes the bright blob of its view) sees the disc at one size in every case,
+    and the grasp back in metres (``grasp_3d``) is the same in all four: centres within 3 mm of each other and
+    of the truth, openings within 2.1 mm (a view pixel) of each other and 4.2 mm of the disc's 3 cm (the box
+    holds the view pixels above half brightness, whole pixels). The disc is less than the tiles' overlap (a
+    quarter of the 13.4 cm a view covers here), so one tile holds it whole. The stub answers only at the
+    trained size (``ScaleBlobStub``): views at the pixel scale instead find it in none of the four."""
+    from autograsp.grasp3d import grasp_3d
+
+    mpp = 0.0021
+    got = []
+    for w, h, fx in ((640, 480, 600.0), (1280, 720, 915.0)):
+        for z in (0.6, 1.0):
+            cam = camera(w, h, fx)
+            vv, uu = np.mgrid[0:h, 0:w]
+            X, Y = (uu - cam.cx) / fx * z, (vv - cam.cy) / fx * z
+            disc = (X - 0.04) ** 2 + Y ** 2 <= 0.015 ** 2
+            rgb = np.zeros((h, w, 3), np.uint8)
+            rgb[disc] = 255
+            stub = ScaleBlobStub(0.03 / mpp)
+            det = mpred.Detector(stub, mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb", input_m_per_px=mpp))
+            depth = np.full((h, w), z)
+            g = det.predict(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame")
+            assert len(g) == 1, (w, z, g)
+            # without the camera the views are crop_px (100 px) wide: the disc is 0.03 fx / z source px,
+            # 64 / 100 of that in the view (11.5, 19.2, 17.6 and 29.3 px here, not 14.3 +- 10 %): not found
+            assert det.predict(rgb, score_threshold=0.5, top_k=100, view="frame") == [], (w, z)
+            r = np.array([g[0]["x"], g[0]["y"], g[0]["theta"], g[0]["w"], g[0]["h"]])
+            g3 = grasp_3d(r, depth.astype(np.float32), cam)
+            got.append((np.array(g3["center_m"]), g3["opening_m"]))
+    for c, o in got:
+        assert np.allclose(c[:2], [0.04, 0.0], atol=0.003), c
+        assert o == pytest.approx(0.03, abs=2 * mpp), o
+    assert max(np.linalg.norm(a[0][:2] - b[0][:2]) for a in got for b in got) < 0.003
+    assert max(o for _, o in got) - min(o for _, o in got) <= mpp + 1e-9, [o for _, o in got]
+
+
 def test_without_a_recorded_training_scale_or_a_camera_the_side_is_crop_px():
     det, _ = stub_detector()  # input_m_per_px None: an older checkpoint
     _, info = det.views(640, 480, np.full((480, 640), 1.0), camera(640, 480, 600.0), "frame")
