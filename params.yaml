@@ -150,8 +150,9 @@ refine:
                              #   1 cm) and partly where the frame changed, is a neighbour that rolled or slid, not a
                              #   second removal (label/pair.py moved_away); 0: off. Keep it below the thinnest
                              #   object's thickness: a thinner one taken could be 'found' on what lay under it
-  shrunk_min_width_m: 0.0    # qa.max_shrunk_cm2 counts only depth that came closer over at least this width (m):
-                             #   not the sliver along a neighbour that slid a few mm; 0: every shrunk pixel
+  shrunk_min_width_m: 0.01   # qa.max_shrunk_cm2 counts only depth that came closer over at least this width (m):
+                             #   not the sliver along a neighbour that slid a few mm; 0: every shrunk pixel (heaps,
+                             #   tof: false rejects 2 of 86 -> 0, every other profile and pile as before)
 
 motion:                # camera motion between the frames of a pair, by registration of what did not change
   correct: false       # warp the second frame onto the first and label the pair anyway (masks stage) ...

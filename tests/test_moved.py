@@ -132,11 +132,11 @@ def _slide_scene(b_after_px: float):
 
 def test_the_sliver_a_sliding_neighbour_leaves_is_not_depth_that_came():
     """``refine.shrunk_min_width_m``: a neighbour that slid 3 px (8 mm) leaves a sliver of nearer depth along
-    its leading edge, counted in full by default and not at all with a 1 cm width; one that slid 30 px (8 cm)
+    its leading edge, counted in full with the width 0 and not at all with 1 cm (the default); one that slid 30 px (8 cm)
     came to lie where the floor was, and the width keeps most of that area."""
     for slide, kept in ((3, 0.0), (30, 0.5)):
         before, after = _slide_scene(140 - slide)
-        _, off = mask_pair(before, after, DiffParams(), RefineParams(), 300.0)
+        _, off = mask_pair(before, after, DiffParams(), RefineParams(shrunk_min_width_m=0.0), 300.0)
         _, on = mask_pair(before, after, DiffParams(), RefineParams(shrunk_min_width_m=0.01), 300.0)
         assert off["shrunk_cm2"] > 5.0, (slide, off["shrunk_cm2"])
         if kept == 0.0:

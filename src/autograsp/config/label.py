@@ -47,7 +47,7 @@ class RefineParams(Block):
     moved_match: float = 0.5          #   frame, moved by at most this (m; 0: off), on this share of its pixels:
                                       #   a neighbour that rolled or slid, not a second object; keep it below
                                       #   the thinnest object's thickness (the sim's logs: 4.25 cm)
-    shrunk_min_width_m: float = 0.0   # depth that came closer counts for qa.max_shrunk_cm2 only where it is at
+    shrunk_min_width_m: float = 0.01  # depth that came closer counts for qa.max_shrunk_cm2 only where it is at
                                       #   least this wide (m at its depth): a neighbour that slid a few mm leaves
                                       #   a sliver along its edge, something that came lies there whole; 0: off
 
