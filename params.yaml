@@ -169,8 +169,8 @@ grasps:
   propagate: true      # also label earlier frames where the removed log was provably free (depth unchanged on it)
   propagate_margin_m: 0.013   # guard band around its mask that must stay unchanged too, m at its depth (8 px here)
   propagate_noise_px: 4    # opening (px) dropping sensor noise from each pair's depth change (diff threshold)
-  propagate_bumps: false   # also across a camera bump, by the pair's registered motion (label/propagate.py)
-  propagate_guard: any     # any: any change on the guard band stops it | beside: not a neighbour taken away beside the log ...
+  propagate_bumps: true    # also across a camera bump, by the pair's registered motion (label/propagate.py)
+  propagate_guard: beside  # any: any change on the guard band stops it | beside: not a neighbour taken away beside the log ...
   propagate_above_m: 0.005 # ... i.e. one that lay no higher than the log's adjacent surface + this (m): it did not rest on it
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:

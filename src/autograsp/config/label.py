@@ -75,8 +75,8 @@ class GraspParams(Block):
     propagate: bool = True            # also label earlier frames where the log was provably free (label/propagate.py)
     propagate_margin_m: float = 0.013  # guard band around the mask that must not change either, m at its depth
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
-    propagate_bumps: bool = False     # also across a pair whose camera moved, by its registered motion
-    propagate_guard: Literal["any", "beside"] = "any"  # beside: a neighbour taken away beside the log does not stop it
+    propagate_bumps: bool = True      # also across a pair whose camera moved, by its registered motion
+    propagate_guard: Literal["any", "beside"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
     propagate_above_m: float = 0.005  # beside: ... unless it lay higher than the log's adjacent surface by this, m
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
     border: Literal["keep", "fill", "drop"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
