@@ -47,6 +47,20 @@ def test_bad_enum_is_named():
         Params.from_dict(d)
 
 
+def test_an_unquoted_off_in_yaml_is_the_choice_off(tmp_path):
+    """PyYAML reads ``hollow: off`` as False (YAML 1.1); a choice named "off" takes it, a bool anywhere else is
+    still refused by name."""
+    text = (ROOT / "params.yaml").read_text().replace("  hollow: rim ", "  hollow: off ", 1)
+    assert "hollow: off" in text
+    (tmp_path / "params.yaml").write_text(text)
+    assert yaml.safe_load(text)["grasps"]["hollow"] is False
+    assert load_params(tmp_path / "params.yaml").grasps.hollow == "off"
+    d = to_dict(Params())
+    d["diff"]["method"] = False
+    with pytest.raises(ParamsError, match=r"diff\.method: False is not one of"):
+        Params.from_dict(d)
+
+
 def test_missing_and_wrong_type_are_named():
     d = DiffParams().to_dict()
     del d["min_m"]

@@ -61,6 +61,8 @@ def _check(tp, value, key: str):
         return from_dict(tp, value, key)
     if origin is Literal:
         choices = typing.get_args(tp)
+        if isinstance(value, bool) and ("on" if value else "off") in choices:
+            value = "on" if value else "off"  # YAML 1.1 (PyYAML) reads an unquoted off / on as a boolean
         if value not in choices:
             raise ParamsError(f"{key}: {value!r} is not one of {', '.join(map(repr, choices))}")
         return value
