@@ -123,30 +123,37 @@ def test_line_intervals_merge_overlapping_parts_into_one_crossing():
     assert line_intervals(bowl, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]) == []
 
 
+def _small_mixed_pile(tmp_path, n: int, **shares):
+    """Simulate one 320x240 test pile of ``n`` mixed objects drawn by ``shares`` (``MixedParams`` share_*),
+    seed 5 -> (sequence folder, SimConfig, truth objects, camera.json, intrinsics, T_world_camera)."""
+    from autograsp.config import MixedParams, SimParams
+    from autograsp.sim.pipeline import config_from_params
+    from autograsp.sim.record import simulate_sequence
+
+    mixed = MixedParams(objects_min=n, objects_max=n, **shares)
+    cfg = config_from_params(SimParams(objects="mixed", mixed=mixed), 5, "test", width=320, height=240,
+                             fx=307.5, fy=307.5)
+    seq = tmp_path / "pile00"
+    simulate_sequence(seq, cfg, "test", "pile00", faults=False)
+    objs = pd.read_parquet(seq / "truth" / "objects.parquet")
+    camera = pd.read_json(seq / "camera.json", typ="series")
+    return (seq, cfg, objs, camera, (camera["fx"], camera["fy"], camera["cx"], camera["cy"]),
+            np.asarray(camera["T_world_camera"], float))
+
+
 def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
     """``sim.objects: mixed``: a small pile of one object of each kind is recorded with its shapes in the
     truth, its manual labels are valid by the shape rule, and the trials' rebuild puts the same bodies back
     (instance masks of the rebuilt frame 0 match the recording's)."""
     import cv2
 
-    from autograsp.config import MixedParams, SimParams
     from autograsp.io.labelformats import read_cornell
-    from autograsp.sim.pipeline import config_from_params
     from autograsp.sim.rebuild import PileDynamics, rebuild_iou
-    from autograsp.sim.record import simulate_sequence
 
-    mixed = MixedParams(objects_min=4, objects_max=4, share_box=1, share_cylinder=1, share_bowl=1, share_log=1,
-                        share_blob=0)
-    cfg = config_from_params(SimParams(objects="mixed", mixed=mixed), 5, "test", width=320, height=240,
-                             fx=307.5, fy=307.5)
-    seq = tmp_path / "pile00"
-    simulate_sequence(seq, cfg, "test", "pile00", faults=False)
-    objs = pd.read_parquet(seq / "truth" / "objects.parquet")
+    seq, cfg, objs, camera, intr, T = _small_mixed_pile(tmp_path, 4, share_box=1, share_cylinder=1, share_bowl=1,
+                                                        share_log=1, share_blob=0)
     assert {"kind", "size_x_m", "wall_m", "shape_length_m"} <= set(objs.columns)
     assert set(objs["kind"]) <= {"log", "cylinder", "box", "bowl"} and objs["kind"].nunique() >= 2
-    camera = pd.read_json(seq / "camera.json", typ="series")
-    T = np.asarray(camera["T_world_camera"], float)
-    intr = (camera["fx"], camera["fy"], camera["cx"], camera["cy"])
     verdicts = []
     for f in sorted((seq / "labels_manual").glob("*.txt")):
         rects = read_cornell(f)
@@ -248,24 +255,13 @@ def test_a_pile_of_blobs_records_square_manual_grasps_and_rebuilds(tmp_path):
     next are the same ones, and the trials' rebuild puts the same bodies back."""
     import cv2
 
-    from autograsp.config import MixedParams, SimParams
     from autograsp.evaluate import free_log_rects
     from autograsp.io.labelformats import read_cornell
-    from autograsp.sim.pipeline import config_from_params
     from autograsp.sim.rebuild import PileDynamics, rebuild_iou
-    from autograsp.sim.record import simulate_sequence
 
-    mixed = MixedParams(objects_min=5, objects_max=5, share_box=0, share_cylinder=0, share_bowl=0, share_log=0,
-                        share_blob=1)
-    cfg = config_from_params(SimParams(objects="mixed", mixed=mixed), 5, "test", width=320, height=240,
-                             fx=307.5, fy=307.5)
-    seq = tmp_path / "pile00"
-    simulate_sequence(seq, cfg, "test", "pile00", faults=False)
-    objs = pd.read_parquet(seq / "truth" / "objects.parquet")
+    seq, cfg, objs, camera, intr, T = _small_mixed_pile(tmp_path, 5, share_box=0, share_cylinder=0, share_bowl=0,
+                                                        share_log=0, share_blob=1)
     assert set(objs["kind"]) == {"blob"} and objs["mesh_id"].between(0, 999).all() and (objs["mesh_scale"] > 0).all()
-    camera = pd.read_json(seq / "camera.json", typ="series")
-    T = np.asarray(camera["T_world_camera"], float)
-    intr = (camera["fx"], camera["fy"], camera["cx"], camera["cy"])
     verdicts = []
     for f in sorted((seq / "labels_manual").glob("*.txt")):
         rects = read_cornell(f)
