@@ -15,6 +15,7 @@ stages:
       - src/autograsp/reference.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/domain.py
       - src/autograsp/config/heap.py
       - src/autograsp/config/mixed.py
       - src/autograsp/config/params.py
@@ -24,6 +25,7 @@ stages:
       - src/autograsp/rect.py
       - src/autograsp/seeding.py
       - src/autograsp/shapes.py
+      - src/autograsp/sim/domain.py
       - src/autograsp/viz.py
       - src/autograsp/io
       - src/autograsp/sim/__init__.py
@@ -280,6 +282,7 @@ stages:
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/domain.py
       - src/autograsp/config/evaluate.py
       - src/autograsp/config/finetune.py
       - src/autograsp/config/heap.py
@@ -351,6 +354,7 @@ stages:
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/domain.py
       - src/autograsp/config/heap.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
@@ -361,6 +365,7 @@ stages:
       - src/autograsp/rect.py
       - src/autograsp/seeding.py
       - src/autograsp/shapes.py
+      - src/autograsp/sim/domain.py
       - src/autograsp/trials
       - src/autograsp/viz.py
       - src/autograsp/io

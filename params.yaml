@@ -103,6 +103,44 @@ sim:
     - 0.06
     - 0.14
     blob_narrow_max_m: 0.065  # scaled down where its middle extent (the side a gripper closes across) would be more
+  domain:              # domain randomisation for real cameras (sim/domain.py): a look drawn per pile
+    randomise: false   # true: per pile the camera, the support's and objects' colours, the light, a tray
+    splits: train      # train | both (the test split keeps sim.test_eye unless both)
+    height_m:          # the camera's height above the support
+    - 0.45
+    - 1.0
+    tilt_deg:          # its optical axis from the vertical, any azimuth
+    - 0.0
+    - 35.0
+    target_jitter_m: 0.05
+    fx_scale:          # focal length x this
+    - 0.85
+    - 1.15
+    plain_ground_share: 0.6   # a plain support of any hue (painted, a plastic bin) instead of the soil
+    ground_saturation:
+    - 0.05
+    - 0.85
+    ground_value:
+    - 0.25
+    - 0.9
+    any_colour_share: 0.6     # objects other than logs of any hue instead of their kind's palette
+    ambient:           # light coefficients (the fixed look: 0.45, 0.6, gain 1.25)
+    - 0.3
+    - 0.6
+    diffuse:
+    - 0.4
+    - 0.8
+    gain:
+    - 0.8
+    - 1.25
+    tray_share: 0.5    # piles set in a tray: four static walls around the drop square
+    tray_margin_m:     # wall distance beyond sim.spread_m
+    - 0.14
+    - 0.24
+    tray_height_m:
+    - 0.05
+    - 0.15
+    sensors: []        # each pile's sensor profile drawn from these, e.g. [d435, tof] (empty: sim.sensor)
   faults:              # per-step probabilities, train split only (the test split has none)
     two_removed: 0.05
     nothing_removed: 0.05

@@ -10,7 +10,7 @@ Units are in the field names (``_px``, ``_m``, ``_deg``, ``_share``) or in the c
 
 One module per group of blocks, so that a stage's code deps in dvc.yaml follow the blocks it reads (a new
 ``sim`` key does not make ``train`` stale): :mod:`~autograsp.config.core` (the checker),
-:mod:`~autograsp.config.params` (the whole file), and ``sim``, ``sensor``, ``heap``, ``mixed``, ``ingest``,
+:mod:`~autograsp.config.params` (the whole file), and ``sim``, ``sensor``, ``heap``, ``mixed``, ``domain``, ``ingest``,
 ``label``, ``qa``, ``validity``, ``augment``, ``model``, ``finetune``, ``evaluate``, ``trials``.
 ``from autograsp.config import X`` works for every name below and imports only X's module (PEP 562),
 which is what tests/test_dvc_deps.py's import walk assumes when it resolves such an import.
@@ -27,6 +27,7 @@ EXPORTS = {
     "sensor": ("D435Params", "ToFParams", "Normalised8Params", "RGBDriftParams"),
     "heap": ("HeapParams",),
     "mixed": ("MixedParams",),
+    "domain": ("DomainParams",),
     "sim": ("FaultParams", "SimParams"),
     "ingest": ("IngestParams",),
     "label": ("DiffParams", "RefineParams", "GraspParams", "MotionParams"),

@@ -1,6 +1,7 @@
 """Block ``sim``: the simulated recordings (stage simulate; evaluate reads ``sim.jaw_width_m`` and
-``sim.manual_open_factor``), with its fault probabilities; its sensor and heap sub-blocks live in
-:mod:`autograsp.config.sensor` and :mod:`autograsp.config.heap`."""
+``sim.manual_open_factor``), with its fault probabilities; its sensor, heap, mixed and domain sub-blocks live in
+:mod:`autograsp.config.sensor`, :mod:`autograsp.config.heap`, :mod:`autograsp.config.mixed` and
+:mod:`autograsp.config.domain`."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from autograsp.config.core import Block
+from autograsp.config.domain import DomainParams
 from autograsp.config.heap import HeapParams
 from autograsp.config.mixed import MixedParams
 from autograsp.config.sensor import SENSORS, RGBDriftParams, SensorBlocks
@@ -52,6 +54,7 @@ class SimParams(SensorBlocks, Block):
     faults: FaultParams = field(default_factory=FaultParams)
     heap: HeapParams = field(default_factory=HeapParams)
     mixed: MixedParams = field(default_factory=MixedParams)
+    domain: DomainParams = field(default_factory=DomainParams)
 
     def validate(self) -> None:
         if self.logs_min > self.logs_max:

@@ -35,7 +35,7 @@ def config_from_params(sim: SimParams | None = None, seed: int = 0, split: str =
     sim = SimParams() if sim is None else sim
     train, f = split == "train", sim.faults
     cfg = SimConfig(
-        seed=seed, pile=sim.pile, heap=sim.heap, objects=sim.objects, mixed=sim.mixed, logs_min=sim.logs_min, logs_max=sim.logs_max,
+        seed=seed, pile=sim.pile, heap=sim.heap, objects=sim.objects, mixed=sim.mixed, domain=sim.domain, logs_min=sim.logs_min, logs_max=sim.logs_max,
         radius_m=tuple(sim.radius_m), length_m=tuple(sim.length_m), taper=sim.taper, spread_m=sim.spread_m,
         depth_scale_m=sim.depth_scale_m, jaw_width_m=sim.jaw_width_m, manual_open_factor=sim.manual_open_factor,
         eye=tuple(sim.train_eye if train else sim.test_eye),

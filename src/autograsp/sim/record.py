@@ -29,7 +29,7 @@ import pandas as pd
 
 from autograsp import rect as R
 from autograsp import reference
-from autograsp.config import HeapParams, MixedParams, RGBDriftParams
+from autograsp.config import DomainParams, HeapParams, MixedParams, RGBDriftParams
 from autograsp.config.sensor import SensorBlocks
 from autograsp.io.atomic import write_text_atomic
 from autograsp.io.camera import Camera
@@ -41,6 +41,7 @@ from autograsp.io.tables import write_table
 from autograsp.seeding import rng_for
 from autograsp.shapes import blob_extents_m, blob_ids
 from autograsp.sim.camera import SimCamera, look_at
+from autograsp.sim.domain import apply_camera, draw_look, randomised
 from autograsp.sim.scene import LogPile, LogSpec, resting_share
 from autograsp.sim import sensor as S
 from autograsp.sim.sensor import SENSORS, NoiseModel
@@ -84,6 +85,7 @@ class SimConfig(SensorBlocks):
     heap: HeapParams
     objects: str  # logs | mixed (sim.objects)
     mixed: MixedParams  # sim.mixed
+    domain: DomainParams  # sim.domain: a look drawn per pile (sim/domain.py)
     width: int = 640
     height: int = 480
     fx: float = 615.0
@@ -299,7 +301,14 @@ def blob_spec(log_id: int, mesh_id: int, long_m: float, narrow_max_m: float) -> 
                    mesh_scale=float(scale))
 
 
-def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
+def pile_look(cfg: SimConfig, split: str, seq: str):
+    """The pile's ``sim.domain`` look (``sim/domain.py``), None where its split is not randomised."""
+    if not randomised(cfg.domain, split):
+        return None
+    return draw_look(cfg.domain, cfg.spread_m, rng_for(cfg.seed, split, seq, "domain"))
+
+
+def build_pile(cfg: SimConfig, split: str, seq: str, look=None) -> LogPile:
     """The settled pile of one sequence (``cfg.pile``: ``scatter`` or ``heap``), as ``simulate_sequence``
     builds it before frame 0. The caller closes it.
 
@@ -308,12 +317,14 @@ def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
     (``rebuild.pile_textures``). ``heap`` takes its count from ``cfg.heap`` and heaps the logs
     (``LogPile``); a heap with fewer than ``cfg.heap.min_resting_share`` of its logs on another log is built
     again from the same logs, the pile generator drawing on, up to ``cfg.heap.attempts`` times in all, and
-    the heap with the largest share is kept.
+    the heap with the largest share is kept. ``look`` (``sim.domain``, :func:`pile_look`) colours it, lights it
+    and may set it in a tray.
     """
     rng = rng_for(cfg.seed, split, seq, "pile")
     if cfg.objects == "mixed":
         specs = mixed_specs(cfg.mixed, cfg.radius_m, cfg.length_m, cfg.taper, rng)
-        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"))
+        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"),
+                       look=look)
     heap = cfg.pile == "heap"
     lo, hi = (cfg.heap.logs_min, cfg.heap.logs_max) if heap else (cfg.logs_min, cfg.logs_max)
     n = int(rng.integers(lo, hi + 1))
@@ -324,10 +335,11 @@ def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
         r0, r1 = (r, r * t) if rng.random() < 0.5 else (r * t, r)
         specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*cfg.length_m)))
     if not heap:
-        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"))
+        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"),
+                       look=look)
     best, best_share = None, -1.0
     for attempt in range(1, cfg.heap.attempts + 1):
-        pile = LogPile(specs, rng, texture_rng=rng_for(cfg.seed, split, seq, "texture"), heap=cfg.heap)
+        pile = LogPile(specs, rng, texture_rng=rng_for(cfg.seed, split, seq, "texture"), heap=cfg.heap, look=look)
         share = resting_share(pile.rests_on())
         if share > best_share:
             if best is not None:
@@ -344,7 +356,10 @@ def build_pile(cfg: SimConfig, split: str, seq: str) -> LogPile:
 def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: bool) -> dict:
     """Simulate one pile cleared log by log into ``out_dir`` (the sequence folder). Returns a summary."""
     out = Path(out_dir)
-    pile = build_pile(cfg, split, seq)
+    look = pile_look(cfg, split, seq)
+    if look is not None:
+        cfg = apply_camera(cfg, look)
+    pile = build_pile(cfg, split, seq, look)
     n = len(pile.present)
     cam = cfg.camera()
     _write_json(out / "camera.json", {**cam.intr.to_dict(), **cfg.depth_encoding(),

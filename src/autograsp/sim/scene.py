@@ -18,7 +18,8 @@ from scipy.spatial.transform import Rotation
 from autograsp.config import HeapParams
 from autograsp.shapes import Shape, blob_mesh, bowl_parts
 from autograsp.sim.camera import SimCamera
-from autograsp.sim.texture import BarkTexture, GroundTexture, PlainTexture
+from autograsp.sim.domain import FIXED_LIGHT
+from autograsp.sim.texture import BarkTexture, GroundTexture, PlainGround, PlainTexture
 
 
 @dataclass
@@ -193,14 +194,20 @@ def resting_share(on: dict[int, set[int]]) -> float:
 class LogPile:
     """A pile of logs on textured ground in its own headless pybullet world."""
 
+    look = None  # sim.domain's Look of the pile (None: the fixed look; a rebuilt pile renders with it)
+
     def __init__(self, specs: list[LogSpec], rng: np.random.Generator, spread_m: float = 0.12,
-                 texture_rng: np.random.Generator | None = None, heap: HeapParams | None = None):
+                 texture_rng: np.random.Generator | None = None, heap: HeapParams | None = None,
+                 look=None):
         """Drop ``specs`` one at a time at poses drawn from ``rng``, settle, lay down logs left on their ends.
 
         ``heap=None`` (a scatter): each log at a uniform yaw and a uniform point of the square of half-width
         ``spread_m``, dropped from above the pile's highest log. ``heap`` (``sim.heap``): each log is laid
         just above what lies under it, at a spot where it stays (``_heap_place``), preferably across two logs,
         so that the heap grows in layers; ``spread_m`` is then unused.
+
+        ``look`` (a ``sim.domain.Look``, None: the fixed look) sets the support's and the objects' colours, the
+        light, and a tray: four static walls, background in the segmentation, built before the drop.
         """
         self.client = pb.connect(pb.DIRECT)
         self.attempts = 1  # heaps built to get this one (``record.build_pile`` sets it)
@@ -213,11 +220,20 @@ class LogPile:
                                           physicsClientId=c)
         self.ground = pb.createMultiBody(0, ground_col, ground_vis, basePosition=[0, 0, -0.05], physicsClientId=c)
         pb.changeDynamics(self.ground, -1, lateralFriction=0.9, physicsClientId=c)
+        self.look = look
+        if look is not None and look.tray is not None:
+            self._tray(*look.tray)
         trng = texture_rng or rng
         self.ground_texture = GroundTexture(trng)
         self.specs = {s.log_id: s for s in specs}
         self.textures = {s.log_id: BarkTexture(trng) if s.kind == "log" else PlainTexture(trng, s.kind)
                          for s in specs}
+        if look is not None:
+            if look.ground_rgb is not None:
+                self.ground_texture = PlainGround(trng, look.ground_rgb)
+            for i, s in self.specs.items():
+                if s.kind != "log" and i in look.object_rgb:
+                    self.textures[i].base = np.asarray(look.object_rgb[i], np.float32)
         self.body_of: dict[int, int] = {}
         self.log_of: dict[int, int] = {}
         for s in specs:
@@ -259,6 +275,17 @@ class LogPile:
                     self._lay(i, [pos[0], pos[1], top + 0.06], rng.uniform(0, np.pi))
                 self.settle(seconds=0.3, max_seconds=1.0, v_tol=0.02)
         self.settle(seconds=1.0, max_seconds=3.0)
+
+    def _tray(self, half_x: float, half_y: float, height: float, wall_m: float = 0.01) -> None:
+        """Four static walls ``height`` high whose inner faces stand ``half_x`` / ``half_y`` (m) from the origin."""
+        c = self.client
+        for sx, sy, ex, ey in ((1, 0, wall_m / 2, half_y + wall_m), (-1, 0, wall_m / 2, half_y + wall_m),
+                               (0, 1, half_x + wall_m, wall_m / 2), (0, -1, half_x + wall_m, wall_m / 2)):
+            half = [ex, ey, height / 2]
+            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+            pos = [sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), height / 2]
+            pb.createMultiBody(0, col, vis, basePosition=pos, physicsClientId=c)
 
     def close(self):
         pb.disconnect(self.client)
@@ -399,10 +426,13 @@ class LogPile:
         """-> RGB (H, W, 3) uint8 with textures, clean z-depth (H, W) float32 metres, instance ids uint16."""
         view, proj = cam.gl_matrices()
         W, H = cam.intr.width, cam.intr.height
+        lk = self.look
+        light = FIXED_LIGHT if lk is None else dict(light_dir=lk.light_dir, ambient=lk.ambient, diffuse=lk.diffuse,
+                                                    gain=lk.gain)
         _, _, rgba, zbuf, seg = pb.getCameraImage(
             W, H, viewMatrix=view, projectionMatrix=proj, renderer=pb.ER_TINY_RENDERER,
-            lightDirection=[0.4, -0.3, 1.0], lightColor=[1, 1, 1], lightDistance=3.0, shadow=1,
-            lightAmbientCoeff=0.45, lightDiffuseCoeff=0.6, lightSpecularCoeff=0.05,
+            lightDirection=list(light["light_dir"]), lightColor=[1, 1, 1], lightDistance=3.0, shadow=1,
+            lightAmbientCoeff=light["ambient"], lightDiffuseCoeff=light["diffuse"], lightSpecularCoeff=0.05,
             flags=pb.ER_NO_SEGMENTATION_MASK * 0, physicsClientId=self.client)
         rgba = np.asarray(rgba, np.uint8).reshape(H, W, 4)
         zbuf = np.asarray(zbuf, np.float32).reshape(H, W)
@@ -413,7 +443,7 @@ class LogPile:
             ids[seg == b] = lid
         shading = rgba[..., :3].astype(np.float32) / 255.0
         albedo = self._albedo(cam, depth, ids)
-        rgb = np.clip(shading * albedo * 255.0 * 1.25, 0, 255).astype(np.uint8)
+        rgb = np.clip(shading * albedo * 255.0 * light["gain"], 0, 255).astype(np.uint8)
         return rgb, depth, ids
 
     def _albedo(self, cam: SimCamera, depth: np.ndarray, ids: np.ndarray) -> np.ndarray:

@@ -36,6 +36,18 @@ class GroundTexture:
         return self.albedo[i[:, 1], i[:, 0]]
 
 
+class PlainGround(GroundTexture):
+    """A plain support of one albedo (painted wood, a plastic bin) with faint blotches and scuffs, sampled by
+    world (x, y) in metres like :class:`GroundTexture` (``sim.domain``)."""
+
+    def __init__(self, rng: np.random.Generator, rgb, size_m: float = 3.0, px: int = 512):
+        self.size_m = size_m
+        self.px = px
+        t = 0.7 * value_noise((px, px), rng, 10) + 0.3 * value_noise((px, px), rng, 1.0)
+        base = np.asarray(rgb, np.float32)
+        self.albedo = np.clip(base[None, None] * (0.88 + 0.24 * t[..., None]), 0, 1)
+
+
 class BarkTexture:
     """Bark albedo for one log, a function of (arc length around, position along) in metres."""
 
