@@ -213,6 +213,8 @@ grasps:
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
                        #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)
+                       #   | mirror: fill, and where no chord is whole, twice the distance to the depth's nearest
+                       #   reading by range (the object's near side in view; label/proposals.py mirror_chords)
   hollow: rim          # a mask with an enclosed hole (a bowl or cup taken from above): rim grasps | off (spine ones)
   antipodal: none      # none | compact | all: grasps placed where the outline's normals face the closing axis
                        #   and nothing lies under a jaw (label/proposals.py antipodal_rects), on compact masks

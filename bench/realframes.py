@@ -11,8 +11,8 @@ metric scale (``view: frame``), and, judged without labels:
 - ``stroke_ok``: the share of those grasps whose opening (``grasp3d``, metres) is within the gripper's
   stroke (``trials.gripper.max_opening_m``).
 
-Usage: python bench/realframes.py [model .pt or .onnx, default models/detector.pt] [score threshold, default
-0.3] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
+Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
+default models/detector.pt] [score threshold, default 0.3] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
 worst stroke_ok=<r>``. Without ../shared/realdata it says so and exits 0.
 """
 
@@ -60,6 +60,11 @@ def main(argv: list[str]) -> int:
         fig = argv[i + 1]
         argv = argv[:i] + argv[i + 2:]
     model = Path(argv[0]) if argv else ROOT / "models" / "detector.pt"
+    if not model.is_file():  # a DVC experiment or git revision: its models/final.pt from the DVC cache
+        sys.path.insert(0, str(ROOT / "tools"))
+        from reevaluate import model_path
+
+        model = model_path(argv[0])
     thr = float(argv[1]) if len(argv) > 1 else 0.3
     if not DATA.is_dir():
         print(f"skipped: {DATA} is absent (the real recordings stay in ../shared)")

@@ -1,3 +1,4 @@
+import dataclasses
 import filecmp
 from pathlib import Path
 
@@ -442,3 +443,61 @@ def test_border_fill_drops_a_log_lying_along_the_border():
     assert len(rects) == 0 and dropped == 10
     rects, st = grasp_pair(mask, None, None, None, Params().grasps)
     assert len(rects) == 0 and st["border_dropped"] == 10 and st["n_rects"] == 0
+
+
+def _cylinder_depth(H, W, fx, eye, radius, axis_y, noise_m=0.0, seed=0):
+    """z-depth (m) of a horizontal cylinder (axis along world x at y = ``axis_y``, resting on the ground z = 0)
+    on a ground plane, seen by a pinhole camera at ``eye`` looking straight down (camera x = world x, camera
+    y = -world y), by ray casting; the cylinder's mask."""
+    v, u = np.mgrid[0:H, 0:W].astype(float)
+    cx, cy = (W - 1) / 2, (H - 1) / 2
+    dx, dy, dz = (u - cx) / fx, -(v - cy) / fx, -np.ones_like(u)  # world ray directions (z-depth 1)
+    ox, oy, oz = eye
+    # (oy + t dy - axis_y)^2 + (oz + t dz - radius)^2 = radius^2
+    a = dy ** 2 + dz ** 2
+    b = 2 * (dy * (oy - axis_y) + dz * (oz - radius))
+    c = (oy - axis_y) ** 2 + (oz - radius) ** 2 - radius ** 2
+    disc = b ** 2 - 4 * a * c
+    hit = disc >= 0
+    t_cyl = np.where(hit, (-b - np.sqrt(np.clip(disc, 0, None))) / (2 * a), np.inf)
+    t_ground = oz / 1.0
+    depth = np.minimum(t_cyl, t_ground)  # t is the z-depth, the rays' z component being 1
+    depth = depth + np.random.default_rng(seed).normal(0, noise_m, depth.shape)
+    return depth.astype(np.float32), hit.astype(np.uint8)
+
+
+@pytest.mark.parametrize("noise_m", [0.0, 0.0015])
+@pytest.mark.parametrize("axis_y", [0.312, 0.32])
+def test_border_mirror_labels_a_log_lying_along_the_border_by_its_depth(noise_m, axis_y):
+    """A log of 6 cm lying along the top edge, its far side beyond the frame, seen by a camera 0.9 m up whose
+    edge rays lean 20 degrees: fill has no whole chord and drops it; mirror takes the middle at the nearest
+    reading by range and the width twice from there, so the rectangles sit on the axis and open 0.9-1.8x the
+    true width (what the validity rule asks), with the d435's noise at that range too."""
+    H, W, fx = 240, 320, 307.5
+    depth, mask = _cylinder_depth(H, W, fx, (0.0, 0.0, 0.9), 0.03, axis_y, noise_m)
+    g = Params().grasps
+    rects, st = grasp_pair(mask, None, depth, fx, g)
+    assert len(rects) == 0 and st["border_dropped"] > 0  # fill: nothing says how wide it is
+    rects, st = grasp_pair(mask, None, depth, fx, dataclasses.replace(g, border="mirror"))
+    assert len(rects) >= 5
+    # the truth: the axis and the silhouette's width in the image, where the rays graze the cylinder
+    z_axis = 0.9 - 0.03
+    v_axis = (H - 1) / 2 - axis_y * fx / z_axis
+    ang = np.arctan2(axis_y, z_axis)
+    half = np.arcsin(0.03 / np.hypot(axis_y, z_axis))
+    v_edges = (H - 1) / 2 - fx * np.tan([ang - half, ang + half])
+    true_w = abs(v_edges[0] - v_edges[1])
+    assert v_edges.min() < 0 < v_edges.max()  # the far side is off the frame
+    assert np.all(np.abs(rects[:, 1] - v_axis) < 0.15 * true_w), (rects[:, 1], v_axis)
+    ratio = rects[:, 4] / true_w
+    assert np.all((ratio >= 0.9) & (ratio <= 1.8)), ratio
+    assert np.all(np.abs(np.abs(rects[:, 2]) - 90) < 1)  # closing across the log (image vertical)
+
+
+def test_border_mirror_does_not_guess_where_the_middle_is_off_the_frame():
+    """Less than half the log in view: the nearest reading is at the border itself, so mirror drops the log."""
+    H, W, fx = 240, 320, 307.5
+    depth, mask = _cylinder_depth(H, W, fx, (0.0, 0.0, 0.9), 0.03, 0.35)  # the axis beyond the top edge
+    assert mask[0].any() and mask.sum() > 500
+    rects, _ = grasp_pair(mask, None, depth, fx, dataclasses.replace(Params().grasps, border="mirror"))
+    assert len(rects) == 0

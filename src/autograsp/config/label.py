@@ -79,7 +79,7 @@ class GraspParams(Block):
     propagate_guard: Literal["any", "beside"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
     propagate_above_m: float = 0.005  # beside: ... unless it lay higher than the log's adjacent surface by this, m
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
-    border: Literal["keep", "fill", "drop"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
+    border: Literal["keep", "fill", "drop", "mirror"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
     hollow: Literal["rim", "off"] = "rim"  # a mask with an enclosed hole (a bowl, a cup): rim grasps | spine ones
     antipodal: Literal["none", "compact", "all"] = "none"  # grasps placed by the outline (label/proposals.py
     #   antipodal_rects) on compact masks | on every mask but a hollow one | none: spine or rectangle axis

@@ -522,7 +522,7 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     else:
         rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin,
                                      grasps.open_margin, jaw, opening=grasps.opening, border=grasps.border,
-                                     return_dropped=True)
+                                     return_dropped=True, depth_m=depth_before, fx=fx)
     rects = rects[np.isfinite(rects).all(axis=1)]
     hmed = float(np.median(rects[:, 4])) if len(rects) else np.nan
     z = _median_valid(depth_before[mask > 0]) if depth_before is not None else 0.0

@@ -139,8 +139,119 @@ def reaches_border(centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, mi
     return out
 
 
+#: mirror: the nearest reading must lie this far (px) from either end of the visible chord, ...
+MIRROR_END_PX = 2.0
+#: ... and the readings beyond it, toward the border, this much farther (m): the far side is seen falling away
+MIRROR_FALL_M = 0.002
+
+
+def mirror_chords(depth_m: np.ndarray, centres: np.ndarray, normal: np.ndarray, plus: np.ndarray,
+                  minus: np.ndarray, fx: float, tol: float = BORDER_PX) -> tuple[np.ndarray, np.ndarray]:
+    """Where a chord runs off the frame at one end: the object's width and middle from its depth, mirrored.
+
+    A roughly round object's cross-section is symmetric about the ray through its axis, so the visible
+    chord's reading nearest the camera *by range* (distance along the ray, not z, which an off-centre pixel
+    tilts; the vertex of a parabola fitted over a window symmetric about it, :func:`_ridge`) marks the middle; the width is twice its distance from the chord's end inside the frame.
+    ``fill`` needs whole chords elsewhere on the spine; this needs only the object's near side in view.
+
+    Parameters
+    ----------
+    depth_m : (H, W) float ndarray
+        Depth of the frame before, metres (0 = no reading).
+    centres, normal, plus, minus : as for :func:`reaches_border`
+    fx : float
+        Focal length, px (the principal point is taken at the image centre).
+    tol : float
+        As for :func:`reaches_border`.
+
+    Returns
+    -------
+    width : (N,) float ndarray
+        Mirrored width (px), at least the visible chord; NaN where the chord is not cut at exactly one end, or
+        its nearest reading lies within ``MIRROR_END_PX`` of an end, or the readings beyond it do not fall
+        away by ``MIRROR_FALL_M`` (the middle may lie beyond the frame).
+    middle : (N, 2) float ndarray
+        The mirrored middle (x, y) px (NaN with the width).
+
+    A log 29 px across (rows -4..24), its axis along x at row 10, its range symmetric about the axis:
+
+    >>> H, W = 60, 80
+    >>> v, u = np.mgrid[0:H, 0:W].astype(float)
+    >>> ray = np.sqrt(1 + ((u - 39.5) / 600) ** 2 + ((v - 29.5) / 600) ** 2)   # range / z of each pixel
+    >>> rng = np.where(np.abs(v - 10) < 15, 1.0 - 0.05 * np.sqrt(np.clip(1 - ((v - 10) / 15) ** 2, 0, 1)), 1.2)
+    >>> d = rng / ray
+    >>> c = np.array([[40.0, 12.0]]); n = np.array([0.0, 1.0])
+    >>> width, middle = mirror_chords(d, c, n, np.array([12.5]), np.array([12.0]), 600.0)
+    >>> round(float(width[0]), 1), middle[0].round(1).tolist()   # 24.5 px cut at the top: 29 across, middle row 10
+    (29.0, [40.0, 10.0])
+    """
+    H, W = depth_m.shape[:2]
+    cx, cy = (W - 1) / 2, (H - 1) / 2
+    n = len(centres)
+    width, middle = np.full(n, np.nan), np.full((n, 2), np.nan)
+    for i in range(n):
+        ends = [centres[i] + plus[i] * normal, centres[i] - minus[i] * normal]
+        cut = [(e[0] < tol) or (e[0] > W - 1 - tol) or (e[1] < tol) or (e[1] > H - 1 - tol) for e in ends]
+        if sum(cut) != 1:
+            continue
+        inner, outer = (ends[1], ends[0]) if cut[0] else (ends[0], ends[1])
+        length = float(np.hypot(*(outer - inner)))
+        if length < 2 * MIRROR_END_PX + 2:
+            continue
+        u = (outer - inner) / length
+        t = np.arange(0.5, length, 1.0)  # inside the visible chord, 1 px apart
+        pts = inner[None] + t[:, None] * u[None]
+        xi = np.clip(np.floor(pts[:, 0] + 0.5).astype(int), 0, W - 1)
+        yi = np.clip(np.floor(pts[:, 1] + 0.5).astype(int), 0, H - 1)
+        z = np.asarray(depth_m[yi, xi], float)
+        rng = np.where(z > 0, z * np.sqrt(1 + ((xi - cx) / fx) ** 2 + ((yi - cy) / fx) ** 2), np.nan)
+        if np.isnan(rng).all():
+            continue
+        ok = np.isfinite(rng)
+        ok[:1] = ok[-1:] = False  # the chord's outermost samples mix the object with what lies behind it
+        if ok.sum() < 5:
+            continue
+        tm = _ridge(t[ok], rng[ok])
+        if tm is None or tm < MIRROR_END_PX or tm > length - MIRROR_END_PX:
+            continue
+        beyond = rng[ok][t[ok] > tm + 1]
+        if len(beyond) < 2 or float(np.median(beyond[-3:])) - _range_at(t[ok], rng[ok], tm) < MIRROR_FALL_M:
+            continue
+        width[i] = max(2 * tm, length)
+        middle[i] = inner + tm * u
+    return width, middle
+
+
+def _range_at(t: np.ndarray, r: np.ndarray, at: float, half: float = 2.0) -> float:
+    """The median range of the samples within ``half`` px of ``at``."""
+    near = np.abs(t - at) <= half
+    return float(np.median(r[near])) if near.any() else float(np.median(r))
+
+
+def _ridge(t: np.ndarray, r: np.ndarray, iterations: int = 4) -> float | None:
+    """Where a range profile along a chord comes nearest the camera (px along it): the vertex of a parabola
+    fitted over a window symmetric about the last estimate (so the longer side does not pull it), started at
+    the 5-sample running median's minimum; None where the profile bends the wrong way (no near side)."""
+    smooth = np.array([np.median(r[max(0, j - 2): j + 3]) for j in range(len(r))])
+    tm = float(t[int(np.argmin(smooth))])
+    for _ in range(iterations):
+        w = min(tm - t[0], t[-1] - tm)
+        sel = np.abs(t - tm) <= w
+        if sel.sum() < 5:
+            return tm
+        a, b, _ = np.polyfit(t[sel] - tm, r[sel], 2)
+        if a <= 0:
+            return None
+        step = -b / (2 * a)
+        tm = float(np.clip(tm + step, t[0], t[-1]))
+        if abs(step) < 0.25:
+            break
+    return tm
+
+
 def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margin: float, open_margin: float,
-                jaw_px, opening: str = "chord", border: str = "keep", return_dropped: bool = False):
+                jaw_px, opening: str = "chord", border: str = "keep", return_dropped: bool = False,
+                depth_m: np.ndarray | None = None, fx: float | None = None):
     """Dense grasp rectangles along the spine of a mask.
 
     Parameters
@@ -171,8 +282,12 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
         width of the spine's stations whose chords lie wholly in the frame, when there are at least
         ``MIN_WHOLE_STATIONS``, else the centre is dropped. ``drop``: the centre is dropped. With ``robust``
         and a border other than ``keep``, the robust floor is the median of the whole chords only.
+        ``mirror``: as ``fill``, and where it would drop the centre, :func:`mirror_chords` (the width and
+        middle from the depth) with ``depth_m`` and ``fx``; dropped where that gives none.
     return_dropped : bool
         Also return how many centres were dropped at the border.
+    depth_m, fx : (H, W) float ndarray (metres) and float (px), optional
+        The frame before and its focal length, for ``border="mirror"`` (without them it is ``fill``).
 
     Returns
     -------
@@ -197,13 +312,15 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
     """
     if opening not in ("chord", "robust"):
         raise ValueError(f"grasps.opening {opening!r}: unknown (chord | robust)")
-    if border not in ("keep", "fill", "drop"):
-        raise ValueError(f"grasps.border {border!r}: unknown (keep | fill | drop)")
-    rects, dropped = _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening, border)
+    if border not in ("keep", "fill", "drop", "mirror"):
+        raise ValueError(f"grasps.border {border!r}: unknown (keep | fill | drop | mirror)")
+    mirror = (depth_m, fx) if border == "mirror" and depth_m is not None and fx else None
+    rects, dropped = _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening,
+                                  "fill" if border == "mirror" else border, mirror)
     return (rects, dropped) if return_dropped else rects
 
 
-def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening, border):
+def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening, border, mirror=None):
     d = spine.direction
     nrm = np.array([-d[1], d[0]])
     bx, by, bw, bh = cv2.boundingRect(mask)
@@ -239,6 +356,12 @@ def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, openin
     if clipped.any():
         if border == "fill" and len(whole) >= MIN_WHOLE_STATIONS:
             width = np.where(clipped, np.maximum(width, float(np.median(whole))), width)
+        elif mirror is not None:
+            mw, mid = mirror_chords(mirror[0], c, nrm, dp, dm, mirror[1])
+            got = clipped & np.isfinite(mw)
+            c = np.where(got[:, None], mid, c)
+            width = np.where(got, mw, width)
+            keep = ~clipped | got
         else:
             keep = ~clipped
     c, width = c[keep], width[keep]

@@ -111,3 +111,10 @@ def apply_camera(cfg, look: Look):
     """``cfg`` (a ``SimConfig``) seen with ``look``'s camera (its eye, target and focal length) and sensor."""
     return dataclasses.replace(cfg, eye=tuple(look.eye), target=tuple(look.target), fx=cfg.fx * look.fx_scale,
                                fy=cfg.fy * look.fx_scale, sensor=look.sensor or cfg.sensor)
+
+
+def look_dict(look: Look) -> dict:
+    """``look`` as plain JSON values (``truth/look.json`` of a randomised sequence; object ids as strings)."""
+    d = dataclasses.asdict(look)
+    d["object_rgb"] = {str(k): list(v) for k, v in look.object_rgb.items()}
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

@@ -41,7 +41,7 @@ from autograsp.io.tables import write_table
 from autograsp.seeding import rng_for
 from autograsp.shapes import blob_extents_m, blob_ids
 from autograsp.sim.camera import SimCamera, look_at
-from autograsp.sim.domain import apply_camera, draw_look, randomised
+from autograsp.sim.domain import apply_camera, draw_look, look_dict, randomised
 from autograsp.sim.scene import LogPile, LogSpec, resting_share
 from autograsp.sim import sensor as S
 from autograsp.sim.sensor import SENSORS, NoiseModel
@@ -364,6 +364,8 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
     cam = cfg.camera()
     _write_json(out / "camera.json", {**cam.intr.to_dict(), **cfg.depth_encoding(),
                                        "T_world_camera": cam.T_world_camera.round(6).tolist()})
+    if look is not None:  # what the pile was drawn with (sim.domain), beside the truth it explains
+        _write_json(out / "truth" / "look.json", {**look_dict(look), "sensor": cfg.sensor})
     poses = []  # T_world_camera of every frame: camera.json holds frame 0's, a bump moves the camera after it
     fault_rng = rng_for(cfg.seed, split, seq, "faults")
     objects, steps = [], []
