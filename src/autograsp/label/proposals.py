@@ -131,12 +131,18 @@ def reaches_border(centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, mi
     >>> reaches_border(c, n, *chord(mask, c, n), mask.shape)
     array([ True])
     """
+    plus_cut, minus_cut = _ends_at_border(centres, normal, plus, minus, shape, tol)
+    return plus_cut | minus_cut
+
+
+def _ends_at_border(centres, normal, plus, minus, shape, tol: float = BORDER_PX):
+    """(N,) bool each: whether the chord's +normal end and its -normal end lie at the image border."""
     H, W = shape[:2]
-    out = np.zeros(len(centres), bool)
+    out = []
     for sign, dist in ((1.0, plus), (-1.0, minus)):
         end = centres + sign * np.asarray(dist, float)[:, None] * normal[None, :]
-        out |= (end[:, 0] < tol) | (end[:, 0] > W - 1 - tol) | (end[:, 1] < tol) | (end[:, 1] > H - 1 - tol)
-    return out
+        out.append((end[:, 0] < tol) | (end[:, 0] > W - 1 - tol) | (end[:, 1] < tol) | (end[:, 1] > H - 1 - tol))
+    return out[0], out[1]
 
 
 #: mirror: the nearest reading must lie this far (px) from either end of the visible chord, ...
@@ -189,12 +195,12 @@ def mirror_chords(depth_m: np.ndarray, centres: np.ndarray, normal: np.ndarray, 
     cx, cy = (W - 1) / 2, (H - 1) / 2
     n = len(centres)
     width, middle = np.full(n, np.nan), np.full((n, 2), np.nan)
+    plus_cut, minus_cut = _ends_at_border(centres, normal, plus, minus, depth_m.shape, tol)
     for i in range(n):
-        ends = [centres[i] + plus[i] * normal, centres[i] - minus[i] * normal]
-        cut = [(e[0] < tol) or (e[0] > W - 1 - tol) or (e[1] < tol) or (e[1] > H - 1 - tol) for e in ends]
-        if sum(cut) != 1:
+        if plus_cut[i] == minus_cut[i]:  # whole, or cut at both ends
             continue
-        inner, outer = (ends[1], ends[0]) if cut[0] else (ends[0], ends[1])
+        ends = [centres[i] + plus[i] * normal, centres[i] - minus[i] * normal]
+        inner, outer = (ends[1], ends[0]) if plus_cut[i] else (ends[0], ends[1])
         length = float(np.hypot(*(outer - inner)))
         if length < 2 * MIRROR_END_PX + 2:
             continue
@@ -204,18 +210,18 @@ def mirror_chords(depth_m: np.ndarray, centres: np.ndarray, normal: np.ndarray, 
         xi = np.clip(np.floor(pts[:, 0] + 0.5).astype(int), 0, W - 1)
         yi = np.clip(np.floor(pts[:, 1] + 0.5).astype(int), 0, H - 1)
         z = np.asarray(depth_m[yi, xi], float)
-        rng = np.where(z > 0, z * np.sqrt(1 + ((xi - cx) / fx) ** 2 + ((yi - cy) / fx) ** 2), np.nan)
-        if np.isnan(rng).all():
+        ray_range = np.where(z > 0, z * np.sqrt(1 + ((xi - cx) / fx) ** 2 + ((yi - cy) / fx) ** 2), np.nan)
+        if np.isnan(ray_range).all():
             continue
-        ok = np.isfinite(rng)
+        ok = np.isfinite(ray_range)
         ok[:1] = ok[-1:] = False  # the chord's outermost samples mix the object with what lies behind it
         if ok.sum() < 5:
             continue
-        tm = _ridge(t[ok], rng[ok])
+        tm = _ridge(t[ok], ray_range[ok])
         if tm is None or tm < MIRROR_END_PX or tm > length - MIRROR_END_PX:
             continue
-        beyond = rng[ok][t[ok] > tm + 1]
-        if len(beyond) < 2 or float(np.median(beyond[-3:])) - _range_at(t[ok], rng[ok], tm) < MIRROR_FALL_M:
+        beyond = ray_range[ok][t[ok] > tm + 1]
+        if len(beyond) < 2 or float(np.median(beyond[-3:])) - _range_at(t[ok], ray_range[ok], tm) < MIRROR_FALL_M:
             continue
         width[i] = max(2 * tm, length)
         middle[i] = inner + tm * u
