@@ -211,8 +211,6 @@ def mirror_chords(depth_m: np.ndarray, centres: np.ndarray, normal: np.ndarray, 
         yi = np.clip(np.floor(pts[:, 1] + 0.5).astype(int), 0, H - 1)
         z = np.asarray(depth_m[yi, xi], float)
         ray_range = np.where(z > 0, z * np.sqrt(1 + ((xi - cx) / fx) ** 2 + ((yi - cy) / fx) ** 2), np.nan)
-        if np.isnan(ray_range).all():
-            continue
         ok = np.isfinite(ray_range)
         ok[:1] = ok[-1:] = False  # the chord's outermost samples mix the object with what lies behind it
         if ok.sum() < 5:
