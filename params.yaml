@@ -210,6 +210,10 @@ grasps:
   propagate_bumps: true    # also across a camera bump, by the pair's registered motion (label/propagate.py)
   propagate_guard: beside  # any: any change on the guard band stops it | beside: not a neighbour taken away beside the log ...
   propagate_above_m: 0.005 # ... i.e. one that lay no higher than the log's adjacent surface + this (m): it did not rest on it
+                           # | support: judged in 3-D above the fitted support plane, on the band and the mask: what left
+                           #   did not lie over the log's footprint (label/propagate.py SupportGuard)
+  propagate_inside_m: 0.0  # support: ... at least this far inside its footprint (m) and above_m higher than the log there
+  propagate_band_above_m: 0.015 # support: ... or what left the guard band lay higher than the log next to it by this (m)
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
                        #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)

@@ -1,5 +1,6 @@
 """Dense labels, order kept: a removed log's label goes back to the frames where it was provably free."""
 
+import cv2
 import numpy as np
 import pandas as pd
 import pytest
@@ -235,3 +236,112 @@ def test_augment_groups_labels_by_frame_and_keeps_qa_kept_sources():
     qa2 = qa.assign(keep=[False, True, False])
     keys = [j["frame_key"] for j in augment_jobs(frames, pairs, qa2, grasps, grasps.iloc[:0], "/r", factor=4)]
     assert keys == ["train/s/0001"]
+
+
+# --- the support guard (grasps.propagate_guard: support): judged in 3-D above the fitted ground plane ---
+
+OBL_SHAPE, OBL_FX = (200, 260), 320.0
+
+
+def _oblique_depth(logs, eye=(0.0, -0.55, 0.75), tilt_deg=35.0, noise_m=0.001, seed=0):
+    """z-depth (m) and per-log masks of horizontal logs (cylinders along world x, the ground z = 0) seen by a
+    camera at ``eye`` that looks down, tilted ``tilt_deg`` towards +y (image x = world x, image up = away),
+    by ray casting. ``logs``: list of (y, z_centre, radius, x0, x1) in m; nearest surface wins."""
+    H, W = OBL_SHAPE
+    v, u = np.mgrid[0:H, 0:W].astype(float)
+    a = np.radians(tilt_deg)
+    xc, zc = np.array([1.0, 0, 0]), np.array([0.0, np.sin(a), -np.cos(a)])
+    yc = np.cross(zc, xc)
+    D = (xc[:, None, None] * (u - (W - 1) / 2) / OBL_FX + yc[:, None, None] * (v - (H - 1) / 2) / OBL_FX
+         + zc[:, None, None])  # world ray per pixel, scaled to a camera z of 1: t is the z-depth
+    O = np.asarray(eye, float)
+    best = np.where(D[2] < 0, -O[2] / np.where(D[2] < 0, D[2], -1), np.inf)
+    ids = np.zeros((H, W), np.int32)
+    for i, (y, zc_, r, x0, x1) in enumerate(logs, start=1):
+        qa = D[1] ** 2 + D[2] ** 2
+        qb = 2 * (D[1] * (O[1] - y) + D[2] * (O[2] - zc_))
+        qc = (O[1] - y) ** 2 + (O[2] - zc_) ** 2 - r ** 2
+        disc = qb ** 2 - 4 * qa * qc
+        t = np.where(disc >= 0, (-qb - np.sqrt(np.clip(disc, 0, None))) / (2 * qa), np.inf)
+        x = O[0] + t * D[0]
+        t = np.where((x >= x0) & (x <= x1) & (t > 0), t, np.inf)
+        near = t < best
+        best, ids = np.where(near, t, best), np.where(near, i, ids)
+    z = best + np.random.default_rng(seed).normal(0, noise_m, best.shape)
+    return z.astype(np.float32), ids
+
+
+def _oblique_rects(mask, pair_id, frame, n=8):
+    """Rectangles across a log whose axis runs along image x: centres on the mask's middle row per column,
+    the closing axis vertical, h = 1.3 x the column's chord."""
+    cols = np.flatnonzero(mask.any(axis=0))
+    xs = np.linspace(cols[0] + 0.15 * len(cols), cols[-1] - 0.15 * len(cols), n).round()
+    rows = []
+    for x in xs:
+        r = np.flatnonzero(mask[:, int(x)])
+        rows.append([x, (r[0] + r[-1]) / 2, 90.0, 8.0, 1.3 * (r[-1] - r[0] + 1)])
+    return R.to_frame(np.array(rows), pair_id=pair_id, split="train", sequence="s", frame=frame,
+                      removal_index=frame + 1, rgb_path=f"rgb/{frame:04d}.png").assign(source="auto", removal_rank=0)
+
+
+def _oblique_frames(n):
+    H, W = OBL_SHAPE
+    return [dict(frame=i, rgb_path=f"rgb/{i:04d}.png", fx=OBL_FX, fy=OBL_FX, cx=(W - 1) / 2, cy=(H - 1) / 2)
+            for i in range(n)]
+
+
+A_LOG = (0.05, 0.03, 0.03, -0.15, 0.15)  # log A on the ground: y 5 cm, radius 3 cm, 30 cm long
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_support_guard_crosses_a_neighbour_in_front_and_drops_what_it_hid(method):
+    """On an oblique camera a neighbour lying on the ground in front of log A hides A's near side: its
+    removal changes A's own mask, so ``beside`` stops there. Above the ground the neighbour lay beside A's
+    footprint, not over it: ``support`` takes A's label back to the frame before, without the rectangles
+    that touch what the neighbour hid."""
+    diff = DiffParams(method=method)
+    front = (0.05 - 0.057, 0.025, 0.025, -0.05, 0.05)  # touching A's near side, 5 cm high (A: 6 cm)
+    frames = [_oblique_depth(s, seed=i) for i, s in enumerate([[A_LOG, front], [A_LOG], []])]
+    depths = [z for z, _ in frames]
+    mask = (frames[1][1] == 1).astype(np.uint8)
+    hid = (frames[0][1] == 2) & (mask > 0)
+    assert hid.sum() > 50  # the neighbour hid part of A's mask in frame 0
+    rects = _oblique_rects(mask > 0, "train/s/0001", 1)
+    kw = dict(margin_m=0.013, noise_px=4, above_m=0.005)
+    beside = propagate_sequence(rects, {"train/s/0001": mask}, depths, _oblique_frames(3), diff, **kw)
+    assert len(beside) == 0
+    out = propagate_sequence(rects, {"train/s/0001": mask}, depths, _oblique_frames(3), diff, support=(0.0, 0.025),
+                             **kw)
+    assert set(out["frame"]) == {0} and 0 < len(out) < len(rects)
+    kept = R.from_frame(out)
+    for c in R.to_corners(kept):  # no kept rectangle reaches over what the neighbour hid
+        poly = np.zeros(OBL_SHAPE, np.uint8)
+        cv2.fillConvexPoly(poly, np.round(c).astype(np.int32), 1)
+        assert not (hid & (poly > 0)).any()
+    ids0 = frames[0][1]
+    assert all(ids0[int(round(y)), int(round(x))] == 1 for x, y in kept[:, :2])  # each kept centre is on A
+
+
+@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("resting", ["on_top", "on_top_off_axis", "groove_in_front"])
+def test_support_guard_stops_where_something_rested_on_the_log(method, resting):
+    """What rested on A stops propagation under ``support`` as under ``beside``: a log lying along A's top,
+    one lying on it 1.5 cm off its axis, and one in the groove between A and a third log in front of it (it
+    touches A's near upper side, beside A's axis). Neither guard sees a log in the groove *behind* A: the
+    camera sees its top only, level with A's, and A hides where they touch (docs/results.md)."""
+    diff = DiffParams(method=method)
+    front = (0.05 - 0.066, 0.03, 0.03, -0.15, 0.15)  # a third log beside A, in front of it
+    b = {"on_top": (0.05, 0.06 + 0.025, 0.025, -0.08, 0.08),
+         "on_top_off_axis": (0.05 + 0.015, 0.03 + 0.045, 0.025, -0.08, 0.08),
+         "groove_in_front": (0.05 - 0.033, 0.03 + 0.04, 0.025, -0.08, 0.08)}[resting]
+    frames = [_oblique_depth(s, seed=i) for i, s in enumerate([[A_LOG, front, b], [A_LOG, front], [front]])]
+    depths = [z for z, _ in frames]
+    mask = ((frames[1][1] == 1) & (frames[2][1] != 1)).astype(np.uint8)
+    rects = _oblique_rects(mask > 0, "train/s/0001", 1)
+    out = propagate_sequence(rects, {"train/s/0001": mask}, depths, _oblique_frames(3), diff, margin_m=0.013,
+                             noise_px=4, above_m=0.005, support=(0.0, 0.025))
+    assert len(out) == 0, resting
+    # without the resting log the same scene goes back (what stops it is the log on A, not the scene)
+    calm = [frames[1][0]] + depths[1:]
+    assert len(propagate_sequence(rects, {"train/s/0001": mask}, calm, _oblique_frames(3), diff, margin_m=0.013,
+                                  noise_px=4, above_m=0.005, support=(0.0, 0.025))) == len(rects)

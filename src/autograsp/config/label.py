@@ -76,8 +76,10 @@ class GraspParams(Block):
     propagate_margin_m: float = 0.013  # guard band around the mask that must not change either, m at its depth
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
     propagate_bumps: bool = True      # also across a pair whose camera moved, by its registered motion
-    propagate_guard: Literal["any", "beside"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
+    propagate_guard: Literal["any", "beside", "support"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
     propagate_above_m: float = 0.005  # beside: ... unless it lay higher than the log's adjacent surface by this, m
+    propagate_inside_m: float = 0.0  # support: ... unless it lay above the log's footprint, this far inside it, m
+    propagate_band_above_m: float = 0.015  # support: ... or beside it, higher than its surface there by this, m
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
     border: Literal["keep", "fill", "drop", "mirror"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
     hollow: Literal["rim", "off"] = "rim"  # a mask with an enclosed hole (a bowl, a cup): rim grasps | spine ones

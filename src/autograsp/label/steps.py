@@ -82,8 +82,10 @@ def label_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffPara
 def propagate(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,
               grasps: GraspParams, workers: int) -> pd.DataFrame:
     """Propagation as the grasps stage runs it: :func:`autograsp.label.propagate.propagate_labels` with
-    ``grasps.propagate_margin_m``, ``propagate_noise_px``, ``propagate_bumps``, ``propagate_guard`` and
-    ``propagate_above_m`` (``rects``: rows of removal rank 0)."""
+    ``grasps.propagate_margin_m``, ``propagate_noise_px``, ``propagate_bumps``, ``propagate_guard``,
+    ``propagate_above_m``, ``propagate_inside_m`` and ``propagate_band_above_m`` (``rects``: rows of removal rank 0)."""
     return propagate_labels(rects, pairs, frames, root, diff, grasps.propagate_margin_m, grasps.propagate_noise_px,
                             workers=workers, bumps=grasps.propagate_bumps,
-                            above_m=grasps.propagate_above_m if grasps.propagate_guard == "beside" else None)
+                            above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None,
+                            support=(grasps.propagate_inside_m, grasps.propagate_band_above_m)
+                            if grasps.propagate_guard == "support" else None)
