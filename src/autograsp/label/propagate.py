@@ -333,9 +333,10 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
         away beside the log does not stop propagation; ``mask`` is the log's mask (frame k's pixels),
         ``depths`` the sequence's depth frames, ``margin_px`` the band's width. None: any change stops it.
     support : SupportGuard, optional
-        In place of ``above_m``: a change on the guard band *or the mask* does not stop propagation when
-        :meth:`SupportGuard.passes` finds it was something taken away beside or in front of the log, judged
-        in 3-D above the support; the part of the mask it hid is then returned with the frame.
+        Beside :func:`beside_only` (with ``support.above_m``): a change on the guard band *or the mask* does
+        not stop propagation either when :meth:`SupportGuard.passes` finds it was something taken away beside
+        or in front of the log, judged in 3-D above the support; the part of the mask it hid is then
+        returned with the frame. ``mask``, ``depths`` and ``margin_px`` are needed.
 
     Returns
     -------
@@ -362,11 +363,18 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
                 hidden = _moved_region(hidden, step)
             if np.any(c[reg]):
                 m_j = mask if T is None else _moved_region(mask, T)
-                hid = support.passes(j - 1, c, m_j, reg, mo, hidden, margin_px)
-                if hid is None:
-                    break
-                hidden = hid if hidden is None else hidden | hid
-                if np.count_nonzero(hidden & m_j) > support.max_hidden * max(np.count_nonzero(m_j), 1):
+                before, after = depths[j - 1], depths[j]
+                if after is not None and mo is not None:
+                    after = warp_to(after, mo, cv2.INTER_NEAREST)
+                # either test may show that what left lay beside the log: the depth one (beside_only, on the
+                # band alone) or the one in 3-D above the support (which also crosses a change on the mask)
+                if not beside_only(c, m_j, reg, before, after, margin_px, support.above_m):
+                    hid = support.passes(j - 1, c, m_j, reg, mo, hidden, margin_px)
+                    if hid is None:
+                        break
+                    hidden = hid if hidden is None else hidden | hid
+                if hidden is not None and (np.count_nonzero(hidden & m_j)
+                                           > support.max_hidden * max(np.count_nonzero(m_j), 1)):
                     break
             j -= 1
             out.append((j, T, None if hidden is None else hidden.copy()))
