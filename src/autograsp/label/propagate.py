@@ -28,6 +28,14 @@ change on the guard band alone stops propagation unless :func:`beside_only` find
 with the log's adjacent surface or below it (it lay beside the log), not higher (it rested on it). A change
 on the mask itself always stops it.
 
+**Judged above the support** (``support``, the ``grasps.propagate_guard: support`` param; off by default): an
+oblique camera sees a neighbour lying in front of the log hide its near side, so that neighbour's removal changes
+the log's own mask, and its depth reads nearer than the log as one resting on it would. :class:`SupportGuard`
+fits the support plane to the frame and crosses such a change when what left lay neither over the log's
+footprint (in plan view, higher than the log there) nor beside it higher than its surface, and the log did not
+move (the depth came nearer on almost none of its mask); the rectangles that touch what it hid are dropped
+from the earlier frames (:func:`clear_of`). :func:`beside_only` still crosses what it crosses.
+
 A propagated row keeps the ``pair_id`` and ``removal_index`` of its source pair (so a later QA verdict on
 that pair applies to it) and gets the frame, ``rgb_path`` and ``removal_rank = k - j`` (positions in the
 sequence) of the frame it labels; the rows of the source pair have ``removal_rank = 0``.
@@ -224,12 +232,12 @@ class SupportGuard:
     band_above_m : float
         What left the guard band beside the mask lay higher than the log's surface next to it by more than
         this (medians, m): it leaned on the log (the end of a log propped on it), propagation stops.
-    margin_px : int
-        The guard band's width, px (the log's surface next to what left is taken within it).
     max_hidden : float
         Propagation stops where more than this share of the log's mask was hidden by what left.
     came_share : float
         ... or where the depth came nearer on more than this share of it (the log moved, or something came).
+    min_px : int
+        Pixels of what left over the log's footprint that make it a thing resting on the log.
     """
 
     def __init__(self, depths: list, fx: float, fy: float, cx: float, cy: float, above_m: float, inside_m: float,
