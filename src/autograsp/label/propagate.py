@@ -453,10 +453,12 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
             continue
         changes.append(c if c is not None else change_mask(a, b, diff, noise_px) if ok else None)
     guard = None
+    if support is not None and above_m is None:
+        raise ValueError("propagate_sequence: the support guard needs above_m (grasps.propagate_above_m)")
     if support is not None and frame_rows:
         f0 = frame_rows[0]
         guard = SupportGuard(depths, float(f0["fx"]), float(f0["fy"]), float(f0["cx"]), float(f0["cy"]),
-                             above_m if above_m is not None else 0.005, *support)
+                             above_m, *support)
     out = []
     for pid, g in rects.groupby("pair_id", sort=True):
         k = pos[int(g["frame"].iloc[0])]
