@@ -254,25 +254,22 @@ class SupportGuard:
             self._planes[i] = None if d is None else fit_plane(d, *self.K)
         return self._planes[i]
 
-    def passes(self, i: int, change: np.ndarray, mask: np.ndarray, region: np.ndarray, motion,
+    def passes(self, i: int, change: np.ndarray, mask: np.ndarray, region: np.ndarray, before, after,
                hidden: np.ndarray | None = None, margin_px: int = 0) -> np.ndarray | None:
         """The part of ``mask`` that what left pair (i, i + 1) hid, when it neither rested on the log nor
         moved it; None when propagation must stop.
 
         ``change`` (:func:`change_mask`), ``mask`` (the log's mask), ``region`` (its guarded region) and
         ``hidden`` (the part of the mask hidden in frame i + 1 already, or None) are in frame i's pixels;
-        ``motion`` is the pair's camera motion (its later depth is warped onto frame i), or None;
-        ``margin_px`` the band's width. It stops where a depth is unknown, no support plane is found, the
+        ``before`` and ``after`` are the pair's depths (m; None: unreadable), ``after`` already warped onto
+        frame i where the camera moved; ``margin_px`` is the band's width. It stops where a depth is unknown, no support plane is found, the
         depth came nearer on more than ``came_share`` of the mask, what left the band beside the mask lay
         higher than the log next to it by more than ``band_above_m``, or what left (the pair's change
         components that reach the region, where the depth grew) lay over the log
         (:func:`autograsp.label.support.rested_on`)."""
-        before, after = self.depths[i], self.depths[i + 1]
         plane = self.plane(i)
         if before is None or after is None or plane is None or before.shape != change.shape:
             return None
-        if motion is not None:
-            after = warp_to(after, motion, cv2.INTER_NEAREST)
         came = change & mask & (before > 0) & (after > 0) & (after < before)
         if np.count_nonzero(came) > self.came_share * max(np.count_nonzero(mask), 1):
             return None
@@ -377,7 +374,7 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
                 # either test may show that what left lay beside the log: the depth one (beside_only, on the
                 # band alone) or the one in 3-D above the support (which also crosses a change on the mask)
                 if not beside_only(c, m_j, reg, before, after, margin_px, support.above_m):
-                    hid = support.passes(j - 1, c, m_j, reg, mo, hidden, margin_px)
+                    hid = support.passes(j - 1, c, m_j, reg, before, after, hidden, margin_px)
                     if hid is None:
                         break
                     hidden = hid if hidden is None else hidden | hid

@@ -17,12 +17,15 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from autograsp.io.camera import Camera
+
 
 def backproject(depth: np.ndarray, mask: np.ndarray, fx: float, fy: float, cx: float, cy: float) -> np.ndarray:
-    """Camera-frame points (N, 3), m, of the pixels of ``mask`` with a reading, in row-major pixel order."""
+    """Camera-frame points (N, 3), m, of the pixels of ``mask`` with a reading, in row-major pixel order
+    (:meth:`autograsp.io.camera.Camera.backproject`)."""
     v, u = np.nonzero(mask & (depth > 0))
-    z = depth[v, u].astype(np.float64)
-    return np.stack([(u - cx) * z / fx, (v - cy) * z / fy, z], axis=1)
+    cam = Camera(depth.shape[1], depth.shape[0], fx, fy, cx, cy)
+    return cam.backproject(u, v, depth[v, u].astype(np.float64)).reshape(-1, 3)
 
 
 def fit_plane(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float, inlier_m: float = 0.006,
