@@ -214,6 +214,7 @@ grasps:
                            #   did not lie over the log's footprint (label/propagate.py SupportGuard)
   propagate_inside_m: 0.0  # support: ... at least this far inside its footprint (m) and above_m higher than the log there
   propagate_band_above_m: 0.015 # support: ... or what left the guard band lay higher than the log next to it by this (m)
+  propagate_clear_m: 0.08  # support: ... by at most this (m): higher, it lay on other logs, clear of this one
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
                        #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)

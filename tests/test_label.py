@@ -501,3 +501,23 @@ def test_border_mirror_does_not_guess_where_the_middle_is_off_the_frame():
     assert mask[0].any() and mask.sum() > 500
     rects, _ = grasp_pair(mask, None, depth, fx, dataclasses.replace(Params().grasps, border="mirror"))
     assert len(rects) == 0
+
+
+def test_fault_recall_counts_a_repaired_bump_as_handled_and_a_kept_bad_one_as_missed():
+    """``qa_fault_recall``: a bump that ``motion.correct`` warped away and whose mask is right was handled (its
+    labels are good), as a rejected fault is; a kept fault with a bad mask, or kept uncorrected, is a miss."""
+    from autograsp.qa import fault_scores
+
+    pairs = pd.DataFrame(dict(
+        pair_id=["a", "b", "c", "d", "e", "f"],
+        truth_fault=["camera_bumped", "camera_bumped", "camera_bumped", "two_removed", "none", "none"],
+        truth_iou=[0.95, 0.40, 0.95, 0.90, 0.97, 0.96],
+        motion_corrected=[True, True, False, False, False, False]))
+    qa = pd.DataFrame(dict(pair_id=list("abcdef"), keep=[True, True, True, False, True, False], reasons=""))
+    s = fault_scores(pairs, qa, bad_iou=0.8)
+    assert s["qa_faults"] == 4 and s["qa_fault_recall"] == 0.5  # a (repaired) and d (rejected) of a, b, c, d
+    assert s["qa_per_fault"]["camera_bumped"] == dict(n=3, rejected=0, repaired=1)
+    assert s["qa_false_reject_rate"] == 0.5
+    # a PAIRS table without the column (older tables): nothing counts as repaired
+    s = fault_scores(pairs.drop(columns="motion_corrected"), qa, bad_iou=0.8)
+    assert s["qa_fault_recall"] == 0.25 and s["qa_per_fault"]["camera_bumped"]["repaired"] == 0

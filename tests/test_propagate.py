@@ -323,8 +323,35 @@ def test_support_guard_crosses_a_neighbour_in_front_and_drops_what_it_hid(method
 
 
 @pytest.mark.parametrize("method", METHODS)
+def test_support_guard_crosses_a_neighbour_held_high_in_front(method):
+    """A log held 10-17 cm above the ground in front of A (propped on other logs, clear of A) hides A's near
+    side: what left A's band lay far higher than A next to it. Higher than ``clear_m`` (the third value of
+    ``support``, ``grasps.propagate_clear_m``) nothing resting on A can lie, so propagation crosses it and
+    drops the rectangles that touch what it hid; with no upper bound the band test stops there."""
+    diff = DiffParams(method=method)
+    kw = dict(margin_m=0.013, noise_px=4, above_m=0.005)
+    for y, z in [(-0.04, 0.13), (-0.04, 0.16), (-0.06, 0.16)]:
+        high = (y, z, 0.025, -0.04, 0.04)
+        frames = [_oblique_depth(s, seed=i) for i, s in enumerate([[A_LOG, high], [A_LOG], []])]
+        depths = [d for d, _ in frames]
+        mask = (frames[1][1] == 1).astype(np.uint8)
+        hid = (frames[0][1] == 2) & (mask > 0)
+        assert hid.sum() > 200
+        rects = _oblique_rects(mask > 0, "train/s/0001", 1)
+        args = (rects, {"train/s/0001": mask}, depths, _oblique_frames(3), diff)
+        assert len(propagate_sequence(*args, support=(0.0, 0.015), **kw)) == 0
+        out = propagate_sequence(*args, support=(0.0, 0.015, 0.08), **kw)
+        assert set(out["frame"]) == {0} and 0 < len(out) < len(rects), (y, z)
+        for c in R.to_corners(R.from_frame(out)):
+            poly = np.zeros(OBL_SHAPE, np.uint8)
+            cv2.fillConvexPoly(poly, np.round(c).astype(np.int32), 1)
+            assert not (hid & (poly > 0)).any()
+
+
+@pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("resting", ["on_top", "on_top_off_axis", "groove_in_front"])
-def test_support_guard_stops_where_something_rested_on_the_log(method, resting):
+@pytest.mark.parametrize("clear_m", [np.inf, 0.08])
+def test_support_guard_stops_where_something_rested_on_the_log(method, resting, clear_m):
     """What rested on A stops propagation under ``support`` as under ``beside``: a log lying along A's top,
     one lying on it 1.5 cm off its axis, and one in the groove between A and a third log in front of it (it
     touches A's near upper side, beside A's axis). Neither guard sees a log in the groove *behind* A: the
@@ -339,7 +366,7 @@ def test_support_guard_stops_where_something_rested_on_the_log(method, resting):
     mask = ((frames[1][1] == 1) & (frames[2][1] != 1)).astype(np.uint8)
     rects = _oblique_rects(mask > 0, "train/s/0001", 1)
     out = propagate_sequence(rects, {"train/s/0001": mask}, depths, _oblique_frames(3), diff, margin_m=0.013,
-                             noise_px=4, above_m=0.005, support=(0.0, 0.025))
+                             noise_px=4, above_m=0.005, support=(0.0, 0.025, clear_m))
     assert len(out) == 0, resting
     # without the resting log the same scene goes back (what stops it is the log on A, not the scene)
     calm = [frames[1][0]] + depths[1:]

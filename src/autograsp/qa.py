@@ -155,7 +155,9 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects
 def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     """QA scored against simulation truth.
 
-    ``qa_fault_recall``: share of pairs with an injected fault that QA rejects. ``qa_false_reject_rate``:
+    ``qa_fault_recall``: share of pairs with an injected fault that QA rejects, or that the masks stage
+    repaired (a bump that ``motion.correct`` warped away, ``motion_corrected``, whose mask then has an IoU with
+    the truth of at least ``bad_iou``: its labels are right, so keeping it is no miss). ``qa_false_reject_rate``:
     share of clean pairs (no injected fault and a mask IoU with the truth of at least ``bad_iou``) that
     QA rejects. Pairs with no fault but a bad mask (the pile resettled a lot) are counted apart: rejecting
     them is right, keeping them is a miss.
@@ -163,8 +165,8 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     Parameters
     ----------
     pairs : pandas.DataFrame
-        The PAIRS table; ``truth_fault`` ('' unknown, 'none' or the fault's name) and ``truth_iou`` (float,
-        NaN unknown) are read. Pairs without truth are left out.
+        The PAIRS table; ``truth_fault`` ('' unknown, 'none' or the fault's name), ``truth_iou`` (float,
+        NaN unknown) and, where present, ``motion_corrected`` (bool) are read. Pairs without truth are left out.
     qa : pandas.DataFrame
         The QA table of :func:`qa_reasons`.
     bad_iou : float
@@ -174,19 +176,24 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     -------
     dict
         ``qa_faults`` (int), ``qa_fault_recall`` and ``qa_false_reject_rate`` (float in [0, 1], NaN when
-        there is nothing to count), ``qa_per_fault`` (fault name -> ``{"n", "rejected"}``),
+        there is nothing to count), ``qa_per_fault`` (fault name -> ``{"n", "rejected", "repaired"}``),
         ``qa_clean_pairs``, ``qa_bad_mask_pairs``, ``qa_bad_mask_rejected`` (int).
     """
-    df = pairs[["pair_id", "truth_fault", "truth_iou"]].merge(qa, on="pair_id")
+    cols = ["pair_id", "truth_fault", "truth_iou"] + (["motion_corrected"] if "motion_corrected" in pairs else [])
+    df = pairs[cols].merge(qa, on="pair_id")
     df = df[df["truth_fault"] != ""]
+    corrected = df["motion_corrected"].astype(bool) if "motion_corrected" in df else pd.Series(False, df.index)
+    df = df.assign(repaired=df["keep"] & corrected & (df["truth_fault"] == "camera_bumped")
+                   & (df["truth_iou"] >= bad_iou))
     fault = df[df["truth_fault"] != "none"]
     nofault = df[df["truth_fault"] == "none"]
     clean = nofault[nofault["truth_iou"] >= bad_iou]
     natural = nofault[~(nofault["truth_iou"] >= bad_iou)]
-    per = {f: dict(n=int(len(g)), rejected=int((~g["keep"]).sum())) for f, g in fault.groupby("truth_fault")}
+    per = {f: dict(n=int(len(g)), rejected=int((~g["keep"]).sum()), repaired=int(g["repaired"].sum()))
+           for f, g in fault.groupby("truth_fault")}
     return dict(
         qa_faults=int(len(fault)),
-        qa_fault_recall=float((~fault["keep"]).mean()) if len(fault) else float("nan"),
+        qa_fault_recall=float((~fault["keep"] | fault["repaired"]).mean()) if len(fault) else float("nan"),
         qa_false_reject_rate=float((~clean["keep"]).mean()) if len(clean) else float("nan"),
         qa_per_fault=per,
         qa_clean_pairs=int(len(clean)),

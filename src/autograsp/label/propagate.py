@@ -32,7 +32,8 @@ on the mask itself always stops it.
 oblique camera sees a neighbour lying in front of the log hide its near side, so that neighbour's removal changes
 the log's own mask, and its depth reads nearer than the log as one resting on it would. :class:`SupportGuard`
 fits the support plane to the frame and crosses such a change when what left lay neither over the log's
-footprint (in plan view, higher than the log there) nor beside it higher than its surface, and the log did not
+footprint (in plan view, higher than the log there) nor beside it higher than its surface (though not so high
+that it must have lain on something else: ``clear_m``), and the log did not
 move (the depth came nearer on almost none of its mask); the rectangles that touch what it hid are dropped
 from the earlier frames (:func:`clear_of`). :func:`beside_only` still crosses what it crosses.
 
@@ -231,7 +232,11 @@ class SupportGuard:
         :func:`autograsp.label.support.rested_on`'s thresholds, m.
     band_above_m : float
         What left the guard band beside the mask lay higher than the log's surface next to it by more than
-        this (medians, m): it leaned on the log (the end of a log propped on it), propagation stops.
+        this (medians, m): it leaned on the log (the end of a log propped on it), propagation stops ...
+    clear_m : float
+        ... unless it lay higher than that by more than this, m: then it lay on something else, clear of the
+        log (a log propped on its neighbours above and in front of it), and had it rested on the log anywhere,
+        the footprint test would see it. Infinite: no upper bound (the guard before this bound).
     max_hidden : float
         Propagation stops where more than this share of the log's mask was hidden by what left.
     came_share : float
@@ -241,9 +246,10 @@ class SupportGuard:
     """
 
     def __init__(self, depths: list, fx: float, fy: float, cx: float, cy: float, above_m: float, inside_m: float,
-                 band_above_m: float, max_hidden: float = 0.5, came_share: float = 0.02, min_px: int = 10):
+                 band_above_m: float, clear_m: float = np.inf, max_hidden: float = 0.5, came_share: float = 0.02,
+                 min_px: int = 10):
         self.depths, self.K = depths, (fx, fy, cx, cy)
-        self.above_m, self.inside_m, self.band_above_m = above_m, inside_m, band_above_m
+        self.above_m, self.inside_m, self.band_above_m, self.clear_m = above_m, inside_m, band_above_m, clear_m
         self.max_hidden, self.came_share, self.min_px = max_hidden, came_share, min_px
         self._planes: dict = {}
 
@@ -262,10 +268,11 @@ class SupportGuard:
         ``change`` (:func:`change_mask`), ``mask`` (the log's mask), ``region`` (its guarded region) and
         ``hidden`` (the part of the mask hidden in frame i + 1 already, or None) are in frame i's pixels;
         ``before`` and ``after`` are the pair's depths (m; None: unreadable), ``after`` already warped onto
-        frame i where the camera moved; ``margin_px`` is the band's width. It stops where a depth is unknown, no support plane is found, the
-        depth came nearer on more than ``came_share`` of the mask, what left the band beside the mask lay
-        higher than the log next to it by more than ``band_above_m``, or what left (the pair's change
-        components that reach the region, where the depth grew) lay over the log
+        frame i where the camera moved; ``margin_px`` is the band's width. It stops where a depth is unknown,
+        no support plane is found, the depth came nearer on more than ``came_share`` of the mask, what left the
+        band beside the mask lay higher than the log next to it by more than ``band_above_m`` (and at most
+        ``clear_m``), or what left (the pair's change components that reach the region, where the depth grew)
+        lay over the log
         (:func:`autograsp.label.support.rested_on`)."""
         plane = self.plane(i)
         if before is None or after is None or plane is None or before.shape != change.shape:
@@ -280,7 +287,7 @@ class SupportGuard:
         if band.any() and beside.any():
             hb = backproject(before, band, *self.K) @ n + d
             hl = backproject(after, beside, *self.K) @ n + d
-            if float(np.median(hb) - np.median(hl)) > self.band_above_m:
+            if self.band_above_m < float(np.median(hb) - np.median(hl)) <= self.clear_m:
                 return None
         _, lab = cv2.connectedComponents(change.astype(np.uint8), connectivity=8)
         ids = np.unique(lab[change & region])
@@ -428,7 +435,7 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
         depth warped onto the earlier one. None: no motion is crossed (a bumped pair stops propagation).
     above_m : float, optional
         The guard band's test (:func:`beside_only`), m; None: any change on it stops propagation.
-    support : (inside_m, band_above_m), optional
+    support : (inside_m, band_above_m[, clear_m]), optional
         With it, the ``support`` guard in place of :func:`beside_only` (:class:`SupportGuard` with
         ``above_m`` and these, m): a change on the band or the mask that was something beside or in front
         of the log does not stop propagation, and the rectangles that touch what it hid are left out of the
@@ -599,7 +606,7 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
     above_m : float, optional
         Propagate past a neighbour taken away beside the log (:func:`beside_only` with this height, m);
         None: any change on the guard band stops propagation.
-    support : (inside_m, band_above_m), optional
+    support : (inside_m, band_above_m[, clear_m]), optional
         The ``support`` guard in place of :func:`beside_only` (:func:`propagate_sequence`), m.
 
     Returns

@@ -87,5 +87,5 @@ def propagate(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, ro
     return propagate_labels(rects, pairs, frames, root, diff, grasps.propagate_margin_m, grasps.propagate_noise_px,
                             workers=workers, bumps=grasps.propagate_bumps,
                             above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None,
-                            support=(grasps.propagate_inside_m, grasps.propagate_band_above_m)
+                            support=(grasps.propagate_inside_m, grasps.propagate_band_above_m, grasps.propagate_clear_m)
                             if grasps.propagate_guard == "support" else None)
