@@ -183,6 +183,9 @@ refine:
                              #   a little lower), not a second removal (label/pair.py settled_components); 0: off
   join_unread: false         # true: pieces of the change joined only through pixels without a reading before the
                              #   removal and with one after it (a top nearer than the sensor's minimum range) are one
+  objects_per_pair: 1        # 2: the mask of a pair where two objects were taken at once holds both (the two largest
+                             #   large components that did not settle), each labelled on its own; QA then keeps the
+                             #   pair only with qa.max_large_components: 2 (label/pair.py object_components)
   moved_max_m: 0.04          # another large component whose before-surface the after frame shows again, moved by
   moved_match: 0.5           #   at most moved_max_m (m, in the image and in depth), on moved_match of its pixels (to
                              #   1 cm) and partly where the frame changed, is a neighbour that rolled or slid, not a

@@ -521,3 +521,45 @@ def test_fault_recall_counts_a_repaired_bump_as_handled_and_a_kept_bad_one_as_mi
     # a PAIRS table without the column (older tables): nothing counts as repaired
     s = fault_scores(pairs.drop(columns="motion_corrected"), qa, bad_iou=0.8)
     assert s["qa_fault_recall"] == 0.25 and s["qa_per_fault"]["camera_bumped"]["repaired"] == 0
+    # two taken at once, kept: handled where the mask holds both (refine.objects_per_pair: 2) and matches the
+    # truth of both; a mask of the larger one alone (IoU with both low) is a miss
+    two = pd.DataFrame(dict(pair_id=["g", "h"], truth_fault="two_removed", truth_iou=[0.98, 0.6],
+                            motion_corrected=False, n_large_components=[2, 2]))
+    s = fault_scores(two, pd.DataFrame(dict(pair_id=["g", "h"], keep=True, reasons="")), bad_iou=0.8)
+    assert s["qa_fault_recall"] == 0.5 and s["qa_per_fault"]["two_removed"] == dict(n=2, rejected=0, repaired=1)
+
+
+@pytest.mark.parametrize("objects_per_pair", [1, 2])
+def test_two_objects_taken_at_once_are_both_labelled_with_objects_per_pair_2(objects_per_pair):
+    """Two logs taken in one step leave two large components. By default the mask is the larger one (QA then
+    rejects the pair as ``multiple_objects``); with ``refine.objects_per_pair: 2`` it holds both, and each gets
+    its own spine and rectangles (every centre on one of the two logs, closing across it). A third, settled
+    component (a neighbour 1.5 cm lower) stays out of the mask either way."""
+    before = _plane(1.0, (240, 320))
+    before[40:70, 30:230] = 0.96  # log 1: 4 cm thick, along x
+    before[110:300, 250:280] = 0.955  # log 2: along y, a little smaller in the image
+    before[180:205, 40:200] = 0.95  # a neighbour that settles 1.5 cm
+    after = _plane(1.0, (240, 320))
+    after[180:205, 40:200] = 0.965
+    refine = dataclasses.replace(P.refine, objects_per_pair=objects_per_pair)
+    rm, st = mask_pair(before, after, P.diff, refine, 300.0)
+    log1, log2 = np.zeros(before.shape, bool), np.zeros(before.shape, bool)
+    log1[40:70, 30:230] = True
+    log2[110:300, 250:280] = True
+    m = rm.mask > 0
+    assert st["n_large_components"] == 2 and st["n_settled"] == 1
+    assert not m[180:205, 40:200].any()
+    if objects_per_pair == 1:
+        assert (m & log1).sum() > 0.9 * log1.sum() and not (m & log2).any() and st["largest_share"] < 0.75
+    else:
+        for log in (log1, log2):
+            assert (m & log).sum() > 0.9 * log.sum()
+        assert st["largest_share"] > 0.95 and st["area_px"] == int(m.sum())
+    rects, spine = grasp_pair(rm.mask, rm.bbox, before, 300.0, P.grasps)
+    on1 = log1[rects[:, 1].round().astype(int), rects[:, 0].round().astype(int)]
+    on2 = log2[rects[:, 1].round().astype(int), rects[:, 0].round().astype(int)]
+    assert (on1 | on2).all() and on1.sum() == P.grasps.per_object
+    assert on2.sum() == (P.grasps.per_object if objects_per_pair == 2 else 0)
+    theta = np.abs(((rects[:, 2] + 90) % 180) - 90)  # 0 = closing along x
+    assert (theta[on1] > 80).all() and (theta[on2] < 10).all()  # across each log
+    assert spine["n_rects"] == len(rects) and spine["spine_length_px"] > 150  # the larger log's spine

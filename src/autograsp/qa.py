@@ -156,8 +156,10 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     """QA scored against simulation truth.
 
     ``qa_fault_recall``: share of pairs with an injected fault that QA rejects, or that the masks stage
-    repaired (a bump that ``motion.correct`` warped away, ``motion_corrected``, whose mask then has an IoU with
-    the truth of at least ``bad_iou``: its labels are right, so keeping it is no miss). ``qa_false_reject_rate``:
+    repaired into a mask with an IoU with the truth of at least ``bad_iou`` (its labels are right, so keeping it
+    is no miss): a bump that ``motion.correct`` warped away (``motion_corrected``), or two objects taken at once
+    that the mask holds both of (``refine.objects_per_pair: 2``; ``n_large_components`` >= 2).
+    ``qa_false_reject_rate``:
     share of clean pairs (no injected fault and a mask IoU with the truth of at least ``bad_iou``) that
     QA rejects. Pairs with no fault but a bad mask (the pile resettled a lot) are counted apart: rejecting
     them is right, keeping them is a miss.
@@ -166,7 +168,8 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     ----------
     pairs : pandas.DataFrame
         The PAIRS table; ``truth_fault`` ('' unknown, 'none' or the fault's name), ``truth_iou`` (float,
-        NaN unknown) and, where present, ``motion_corrected`` (bool) are read. Pairs without truth are left out.
+        NaN unknown) and, where present, ``motion_corrected`` (bool) and ``n_large_components`` are read. Pairs
+        without truth are left out.
     qa : pandas.DataFrame
         The QA table of :func:`qa_reasons`.
     bad_iou : float
@@ -179,12 +182,13 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
         there is nothing to count), ``qa_per_fault`` (fault name -> ``{"n", "rejected", "repaired"}``),
         ``qa_clean_pairs``, ``qa_bad_mask_pairs``, ``qa_bad_mask_rejected`` (int).
     """
-    cols = ["pair_id", "truth_fault", "truth_iou"] + (["motion_corrected"] if "motion_corrected" in pairs else [])
-    df = pairs[cols].merge(qa, on="pair_id")
+    extra = [c for c in ("motion_corrected", "n_large_components") if c in pairs]
+    df = pairs[["pair_id", "truth_fault", "truth_iou"] + extra].merge(qa, on="pair_id")
     df = df[df["truth_fault"] != ""]
     corrected = df["motion_corrected"].astype(bool) if "motion_corrected" in df else pd.Series(False, df.index)
-    df = df.assign(repaired=df["keep"] & corrected & (df["truth_fault"] == "camera_bumped")
-                   & (df["truth_iou"] >= bad_iou))
+    both = df["n_large_components"] >= 2 if "n_large_components" in df else pd.Series(False, df.index)
+    fixed = ((df["truth_fault"] == "camera_bumped") & corrected) | ((df["truth_fault"] == "two_removed") & both)
+    df = df.assign(repaired=df["keep"] & fixed & (df["truth_iou"] >= bad_iou))
     fault = df[df["truth_fault"] != "none"]
     nofault = df[df["truth_fault"] == "none"]
     clean = nofault[nofault["truth_iou"] >= bad_iou]

@@ -43,6 +43,9 @@ class RefineParams(Block):
     settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
                                       #   that settled (it is still there, lower), not a second object; 0: off
     join_unread: bool = False         # pieces joined only through pixels unread before, read after, are one object
+    objects_per_pair: int = 1         # 2: a pair's mask holds the two largest large components that are objects
+                                      #   (two taken at once), each labelled on its own; QA keeps such a pair
+                                      #   only with qa.max_large_components: 2
     moved_max_m: float = 0.04         # another large component whose before-surface is found again in the after
     moved_match: float = 0.5          #   frame, moved by at most this (m; 0: off), on this share of its pixels:
                                       #   a neighbour that rolled or slid, not a second object; keep it below
@@ -57,6 +60,8 @@ class RefineParams(Block):
         if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:
             raise ValueError(f"settle_depth_ratio {self.settle_depth_ratio} and settle_rgb_ratio "
                              f"{self.settle_rgb_ratio} must be >= 0")
+        if self.objects_per_pair < 1:
+            raise ValueError(f"objects_per_pair {self.objects_per_pair} must be >= 1")
         if self.moved_max_m < 0 or not 0 < self.moved_match <= 1:
             raise ValueError(f"moved_max_m {self.moved_max_m} must be >= 0 and moved_match {self.moved_match} "
                              "in (0, 1]")

@@ -7,6 +7,8 @@ Depth in metres (0 = no reading), pixel coordinates (x right, y down), areas in 
 
 from __future__ import annotations
 
+import dataclasses
+
 import cv2
 import numpy as np
 
@@ -153,7 +155,8 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
                        depth_ratio: float, rgb_ratio: float = 0.0, rgb_before: np.ndarray | None = None,
                        rgb_after: np.ndarray | None = None, before: np.ndarray | None = None,
                        after: np.ndarray | None = None, moved_px: int = 0,
-                       moved_match: float = 0.5, moved_off_m: float = 0.04) -> tuple[int, float, int]:
+                       moved_match: float = 0.5, moved_off_m: float = 0.04, ids: list | None = None
+                       ) -> tuple[int, float, int]:
     """The large components of a refined change that are a neighbour that settled or moved, not a second object.
 
     When a log is taken, a neighbour it held may slide or drop a little: its old place changes too, as a
@@ -191,6 +194,8 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
         ``refine.moved_match``.
     moved_off_m : float
         The largest depth offset of a moved neighbour, m (``refine.moved_max_m``).
+    ids : list, optional
+        Filled with the settled components' masks ((H, W) bool each), for :func:`object_components`.
 
     Returns
     -------
@@ -241,7 +246,55 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
             if found >= moved_match and new >= MOVED_NEW_SHARE:
                 settled.append(i)
     total = int(areas.sum() - sum(areas[i - 1] for i in settled))
+    if ids is not None:
+        ids.extend(lab == i for i in settled)
     return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
+
+
+def object_components(rm: RefinedMask, large_px: int, settled: list, n_objects: int) -> RefinedMask:
+    """The pair's mask as the ``n_objects`` largest large components that are objects taken, not the largest
+    alone (``refine.objects_per_pair``: two objects taken at once are both labelled, each on its own).
+
+    Parameters
+    ----------
+    rm : RefinedMask
+        :func:`autograsp.label.refine.refine_mask` of the pair.
+    large_px : int
+        Area (px) from which a component is large.
+    settled : list of (H, W) bool
+        The components :func:`settled_components` took for a neighbour that settled or moved (left out).
+    n_objects : int
+        The most components the mask may hold.
+
+    Returns
+    -------
+    RefinedMask with ``mask``, ``area_px``, ``bbox`` and ``largest_share`` (the mask's share of the change
+    less the settled components) of those components; ``rm`` itself where one component (or none) qualifies.
+
+    >>> from autograsp.label.refine import refine_mask
+    >>> ch = np.zeros((40, 60), bool); ch[5:15, 5:50] = True; ch[25:33, 5:40] = True; ch[36:38, 50:52] = True
+    >>> rm = refine_mask(ch, 1, 1, 0.0, 100)
+    >>> two = object_components(rm, 100, [], 2)
+    >>> rm.area_px, two.area_px, two.bbox, round(two.largest_share, 3)
+    (450, 730, (5, 5, 49, 32), 0.995)
+    """
+    if n_objects <= 1 or rm.n_large_components <= 1 or rm.area_px == 0:
+        return rm
+    n, lab, st, _ = cv2.connectedComponentsWithStats(rm.refined, connectivity=8)
+    gone = np.zeros(rm.refined.shape, bool)
+    for m in settled:
+        gone |= m
+    areas = st[1:, cv2.CC_STAT_AREA].astype(np.int64)
+    objects = [i for i in range(1, n) if areas[i - 1] >= large_px and not gone[lab == i].any()]
+    objects = sorted(objects, key=lambda i: (-areas[i - 1], i))[:n_objects]
+    if len(objects) <= 1:
+        return rm
+    mask = np.isin(lab, objects).astype(np.uint8)
+    x, y, w, h = cv2.boundingRect(mask)
+    total = int(areas.sum() - sum(areas[i - 1] for i in range(1, n) if gone[lab == i].any()))
+    area = int(sum(areas[i - 1] for i in objects))
+    return dataclasses.replace(rm, mask=mask, area_px=area, bbox=(x, y, x + w - 1, y + h - 1),
+                               largest_share=float(area / max(total, 1)))
 
 
 def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: RefineParams, fx: float,
@@ -281,10 +334,14 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px,
                      unread=((before <= 0) & (after > 0)) if refine.join_unread else None)
     moved_px = int(round(refine.moved_max_m * fx / max(z_ref, 1e-6)))
+    settled: list = []
     n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
                                                            refine.settle_depth_ratio, refine.settle_rgb_ratio,
                                                            rgb_before, rgb_after, before, after, moved_px,
-                                                           refine.moved_match, refine.moved_max_m)
+                                                           refine.moved_match, refine.moved_max_m, ids=settled)
+    if refine.objects_per_pair > 1 and n_large > 1:  # two taken at once: both in the mask, labelled each
+        rm = object_components(rm, large_px, settled, refine.objects_per_pair)
+        largest_share = rm.largest_share
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -502,7 +559,30 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         ``x, y, theta, w, h`` (px, degrees), rows with a non-finite value dropped; (0, 5) without a spine.
     spine : dict
         The SPINES columns but ``pair_id`` (:data:`autograsp.io.schemas.SPINES`), lengths in px.
+
+    A mask of several components (``refine.objects_per_pair``: two objects taken at once) is labelled one
+    component at a time; the spine columns are then the largest component's, with every component's
+    rectangles (``n_rects``, ``h_median_px``, ``border_dropped``).
     """
+    n, lab, st, _ = cv2.connectedComponentsWithStats((mask > 0).astype(np.uint8), connectivity=8)
+    if n > 2:
+        parts = []
+        for i in sorted(range(1, n), key=lambda i: (-st[i, cv2.CC_STAT_AREA], i)):
+            x, y, w, h = (int(v) for v in st[i, :4])
+            parts.append(_grasp_one((lab == i).astype(np.uint8), (x, y, x + w - 1, y + h - 1), depth_before, fx,
+                                    grasps))
+        rects = np.concatenate([r for r, _ in parts])
+        spine = dict(parts[0][1], n_rects=len(rects),
+                     h_median_px=float(np.median(rects[:, 4])) if len(rects) else np.nan,
+                     border_dropped=int(sum(p[1]["border_dropped"] for p in parts)))
+        spine["elongation"] = (spine["spine_length_px"] / spine["h_median_px"]
+                               if spine["h_median_px"] and spine["h_median_px"] > 0 else 0.0)
+        return rects, spine
+    return _grasp_one(mask, bbox, depth_before, fx, grasps)
+
+
+def _grasp_one(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: float | None, grasps: GraspParams):
+    """:func:`grasp_pair` of a mask of one component."""
     sp = fit_spine(mask, bbox, scale=grasps.skeleton_scale)
     empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
                  spine_length_cm=0.0, skeleton_px=0, n_rects=0, h_median_px=np.nan, elongation=0.0,
