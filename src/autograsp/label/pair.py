@@ -564,12 +564,16 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     component at a time; the spine columns are then the largest component's, with every component's
     rectangles (``n_rects``, ``h_median_px``, ``border_dropped``).
     """
-    n, lab, st, _ = cv2.connectedComponentsWithStats((mask > 0).astype(np.uint8), connectivity=8)
+    x0, y0 = (int(bbox[0]), int(bbox[1])) if bbox is not None and bbox[0] >= 0 else (0, 0)
+    crop = mask[y0:int(bbox[3]) + 1, x0:int(bbox[2]) + 1] if bbox is not None and bbox[0] >= 0 else mask
+    n, lab, st, _ = cv2.connectedComponentsWithStats((crop > 0).astype(np.uint8), connectivity=8)
     if n > 2:
         parts = []
         for i in sorted(range(1, n), key=lambda i: (-st[i, cv2.CC_STAT_AREA], i)):
             x, y, w, h = (int(v) for v in st[i, :4])
-            parts.append(_grasp_one((lab == i).astype(np.uint8), (x, y, x + w - 1, y + h - 1), depth_before, fx,
+            one = np.zeros_like(mask, dtype=np.uint8)
+            one[y0:y0 + lab.shape[0], x0:x0 + lab.shape[1]] = lab == i
+            parts.append(_grasp_one(one, (x0 + x, y0 + y, x0 + x + w - 1, y0 + y + h - 1), depth_before, fx,
                                     grasps))
         rects = np.concatenate([r for r, _ in parts])
         spine = dict(parts[0][1], n_rects=len(rects),
