@@ -16,8 +16,8 @@ Bumped pairs are left out (their later frame would have to be warped first, as p
 data: the default data (``data/``, after ``dvc repro qa``) and fresh piles of every sensor profile, simulated
 as ``bench/sensors.py`` does (another seed, the train faults at ``rate``; ``test``: the oblique test camera).
 
-Usage: python bench/propagate_guard.py [piles per profile, default 6; 0: the default data only] [fault rate, default 0.10]
-[split: train | test | both, default both] [block.key=value ...] [--profile NAME ...] [--no-default]
+Usage: python bench/propagate_guard.py [piles per profile, default 6; 0: the default data only]
+[fault rate, default 0.10] [split: train | test | both, default both] [block.key=value ...] [--profile NAME ...] [--no-default]
 Last line: ``rests=<n> rests_passed_beside=<n> rests_passed_support=<n> free=<n> free_stopped_beside=<r>
 free_stopped_support=<r>`` (shares of the free crossings).
 """
@@ -177,7 +177,8 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), 
     fr = max(int(tot["free"]), 1)
     print(f"rests={int(tot['rests'])} rests_passed_beside={int(tot['passed_beside'])} "
           f"rests_passed_support={int(tot['passed_support'])} free={int(tot['free'])} "
-          f"free_stopped_beside={tot['stopped_beside'] / fr:.3f} free_stopped_support={tot['stopped_support'] / fr:.3f}")
+          f"free_stopped_beside={tot['stopped_beside'] / fr:.3f} "
+          f"free_stopped_support={tot['stopped_support'] / fr:.3f}")
 
 
 if __name__ == "__main__":

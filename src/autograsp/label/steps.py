@@ -83,9 +83,10 @@ def propagate(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, ro
               grasps: GraspParams, workers: int) -> pd.DataFrame:
     """Propagation as the grasps stage runs it: :func:`autograsp.label.propagate.propagate_labels` with
     ``grasps.propagate_margin_m``, ``propagate_noise_px``, ``propagate_bumps``, ``propagate_guard``,
-    ``propagate_above_m``, ``propagate_inside_m`` and ``propagate_band_above_m`` (``rects``: rows of removal rank 0)."""
+    ``propagate_above_m``, ``propagate_inside_m``, ``propagate_band_above_m`` and ``propagate_clear_m`` (``rects``:
+    rows of removal rank 0)."""
     return propagate_labels(rects, pairs, frames, root, diff, grasps.propagate_margin_m, grasps.propagate_noise_px,
                             workers=workers, bumps=grasps.propagate_bumps,
                             above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None,
-                            support=(grasps.propagate_inside_m, grasps.propagate_band_above_m, grasps.propagate_clear_m)
-                            if grasps.propagate_guard == "support" else None)
+                            support=(grasps.propagate_inside_m, grasps.propagate_band_above_m,
+                                     grasps.propagate_clear_m) if grasps.propagate_guard == "support" else None)
