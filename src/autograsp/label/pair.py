@@ -195,7 +195,8 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
     moved_off_m : float
         The largest depth offset of a moved neighbour, m (``refine.moved_max_m``).
     ids : list, optional
-        Filled with the settled components' masks ((H, W) bool each), for :func:`object_components`.
+        Filled with the settled components' labels (8-connected components of ``rm.refined``, numbered as
+        ``cv2.connectedComponentsWithStats`` numbers them), for :func:`object_components`.
 
     Returns
     -------
@@ -247,7 +248,7 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
                 settled.append(i)
     total = int(areas.sum() - sum(areas[i - 1] for i in settled))
     if ids is not None:
-        ids.extend(lab == i for i in settled)
+        ids.extend(settled)
     return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
 
 
@@ -261,8 +262,9 @@ def object_components(rm: RefinedMask, large_px: int, settled: list, n_objects: 
         :func:`autograsp.label.refine.refine_mask` of the pair.
     large_px : int
         Area (px) from which a component is large.
-    settled : list of (H, W) bool
-        The components :func:`settled_components` took for a neighbour that settled or moved (left out).
+    settled : list of int
+        The labels of the components :func:`settled_components` took for a neighbour that settled or moved
+        (left out).
     n_objects : int
         The most components the mask may hold.
 
@@ -281,17 +283,15 @@ def object_components(rm: RefinedMask, large_px: int, settled: list, n_objects: 
     if n_objects <= 1 or rm.n_large_components <= 1 or rm.area_px == 0:
         return rm
     n, lab, st, _ = cv2.connectedComponentsWithStats(rm.refined, connectivity=8)
-    gone = np.zeros(rm.refined.shape, bool)
-    for m in settled:
-        gone |= m
+    gone = set(settled)
     areas = st[1:, cv2.CC_STAT_AREA].astype(np.int64)
-    objects = [i for i in range(1, n) if areas[i - 1] >= large_px and not gone[lab == i].any()]
+    objects = [i for i in range(1, n) if areas[i - 1] >= large_px and i not in gone]
     objects = sorted(objects, key=lambda i: (-areas[i - 1], i))[:n_objects]
     if len(objects) <= 1:
         return rm
     mask = np.isin(lab, objects).astype(np.uint8)
     x, y, w, h = cv2.boundingRect(mask)
-    total = int(areas.sum() - sum(areas[i - 1] for i in range(1, n) if gone[lab == i].any()))
+    total = int(areas.sum() - sum(areas[i - 1] for i in gone))
     area = int(sum(areas[i - 1] for i in objects))
     return dataclasses.replace(rm, mask=mask, area_px=area, bbox=(x, y, x + w - 1, y + h - 1),
                                largest_share=float(area / max(total, 1)))
