@@ -72,6 +72,7 @@ stages:
       - stages/masks.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
@@ -99,6 +100,7 @@ stages:
       - stages/grasps.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
@@ -127,6 +129,7 @@ stages:
       - stages/qa.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
@@ -173,9 +176,12 @@ stages:
       - stages/augment.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/height.py
+      - src/autograsp/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/model.py
       - src/autograsp/config/params.py
       - src/autograsp/exact.py
       - src/autograsp/keys.py
@@ -194,6 +200,7 @@ stages:
       - seed
       - workers
       - augment
+      - model.input
     outs:
       - data/augmented
 
@@ -203,6 +210,8 @@ stages:
       - stages/train.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/height.py
+      - src/autograsp/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -240,6 +249,8 @@ stages:
       - stages/finetune.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/height.py
+      - src/autograsp/plane.py
       - src/autograsp/covered.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
@@ -276,6 +287,8 @@ stages:
       - stages/evaluate.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/height.py
+      - src/autograsp/plane.py
       - src/autograsp/covered.py
       - src/autograsp/exact.py
       - src/autograsp/reference.py
@@ -345,6 +358,8 @@ stages:
       - stages/trials.py
       - stages/_common.py
       - src/autograsp/__init__.py
+      - src/autograsp/height.py
+      - src/autograsp/plane.py
       - src/autograsp/covered.py
       - src/autograsp/exact.py
       - src/autograsp/reference.py

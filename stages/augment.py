@@ -17,7 +17,8 @@ def main() -> None:
     log = logger("augment")
     jobs = augment_jobs(read_table(path(P.FRAMES), schemas.FRAMES), read_table(path(P.PAIRS), schemas.PAIRS),
                         read_table(path(P.QA), schemas.QA), read_table(path(P.GRASPS), schemas.GRASPS),
-                        read_table(path(P.MANUAL), schemas.MANUAL), ROOT, p.augment.factor)
+                        read_table(path(P.MANUAL), schemas.MANUAL), ROOT, p.augment.factor,
+                        channel="height" if p.model.input == "rgh" else "depth")
     out = path(P.AUGMENTED)
     if out.exists():
         shutil.rmtree(out)

@@ -23,7 +23,8 @@ import pyarrow.parquet as pq
 
 from autograsp import rect as R
 from autograsp.config import AugmentParams
-from autograsp.io.images import encode_png, read_depth_raw, read_rgb
+from autograsp.height import height_units
+from autograsp.io.images import encode_png, read_depth, read_depth_raw, read_rgb
 from autograsp.io.schemas import SHARD
 from autograsp.keys import frame_key, keys_of
 from autograsp.seeding import rng_for
@@ -98,7 +99,11 @@ def augment_image(args) -> list[dict]:
     centre transform; train variants are random, seeded by (seed, frame key, variant)."""
     job, cfg, seed = args
     rgb = read_rgb(job["rgb_path"])
-    depth = read_depth_raw(job["depth_path"])
+    if job.get("channel", "depth") == "height":  # model.input rgh: the height above the support, not depth
+        fx, fy, cx, cy, scale, offset = job["camera"]
+        depth = height_units(read_depth(job["depth_path"], scale, offset), fx, fy, cx, cy)
+    else:
+        depth = read_depth_raw(job["depth_path"])
     H, W = depth.shape
     size, crop = cfg.size, cfg.crop_px
     rows = []
@@ -122,7 +127,7 @@ def augment_image(args) -> list[dict]:
 
 
 def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, grasps: pd.DataFrame,
-                 manual: pd.DataFrame, root, factor: int) -> list[dict]:
+                 manual: pd.DataFrame, root, factor: int, channel: str = "depth") -> list[dict]:
     """One job per source image: each train frame with at least one auto label of a QA-kept pair, and the
     test frames (centre transform only, for evaluation): those with manual labels and, in a test sequence
     without any manual label (a recording nobody labelled), every frame, so that evaluate can measure the
@@ -132,7 +137,12 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     frame's own pair and, with ``grasps.propagate``, the later removals propagated back to it; a train
     frame keeps only the rows whose source pair (``pair_id``) QA kept, in (removal_rank, pair_id) order.
     ``source_pair`` of a job is the pair id of the frame itself (the pair id is the frame's key).
-    Test frames take all their auto rows (they are not trained on)."""
+    Test frames take all their auto rows (they are not trained on).
+
+    ``channel``: what the shards' depth column holds: ``depth`` (the frame's depth PNG values) or ``height``
+    (its height above the support, :func:`autograsp.height.height_units`, for ``model.input: rgh``)."""
+    if channel not in ("depth", "height"):
+        raise ValueError(f"augment channel {channel!r}: expected depth or height")
     root = Path(root)
     key = frame_key
     # grouped by an array: a one-element list (a single manual rectangle) would give tuple keys
@@ -148,12 +158,19 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     kept_rows = g[g["pair_id"].isin(keep) & (g["split"] == "train")]
     fr = frames.set_index(by_frame)
     jobs = []
+
+    def look(f) -> dict:  # what the depth channel needs beyond the files
+        if channel == "depth":
+            return {}
+        return dict(channel=channel, camera=tuple(float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m",
+                                                                          "depth_offset_m")))
+
     for (split, seq, fno), x in kept_rows.groupby(by_frame, sort=True) if len(kept_rows) else []:
         k = key(split, seq, fno)
         f = fr.loc[(split, seq, fno)]
         jobs.append(dict(split="train", frame_key=k, source_pair=k, random=True, factor=factor,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=R.from_frame(x), manual=man.get(k, np.zeros((0, 5)))))
+                         auto=R.from_frame(x), manual=man.get(k, np.zeros((0, 5))), **look(f)))
     labelled_seqs = {k.rsplit("/", 1)[0] for k in man}
     for (s, q, fno), f in fr.loc["test":"test"].iterrows() if "test" in fr.index.get_level_values(0) else []:
         k = key(s, q, fno)
@@ -161,7 +178,7 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
             continue
         jobs.append(dict(split="test", frame_key=k, source_pair=k, random=False, factor=1,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=auto_all.get(k, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5)))))
+                         auto=auto_all.get(k, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5))), **look(f)))
     return jobs
 
 

@@ -50,6 +50,7 @@ from autograsp import rect as R
 from autograsp import reference
 from autograsp.augment import Transform, unwarp_rects
 from autograsp.config import EvaluateParams, ValidityParams
+from autograsp.config.model import DEPTH_INPUTS
 from autograsp.io.images import decode_png
 from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.keys import frame_key, keys_of, parse_key
@@ -453,7 +454,7 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
             full, sc, cl = _predict_frame(detector, fi, root, lowest, ev.nms_iou, ev.covered_rise_m, ev.covered_scan_m)
         else:
             rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
-            dep = decode_png(row.depth_png) if detector.cfg.input == "rgd" else None
+            dep = decode_png(row.depth_png) if detector.cfg.input in DEPTH_INPUTS else None
             rects, scores, cls = detector.predict_resized(rgb, dep)
             tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
             keep = select(rects, scores, lowest, ev.nms_iou, 10 ** 6)

@@ -8,6 +8,10 @@ from typing import Literal
 
 from autograsp.config.core import Block
 
+#: ``model.input`` modes whose third channel comes from the shards' depth column: ``rgd`` (depth, Chu et al.)
+#: and ``rgh`` (height above the support, :mod:`autograsp.height`)
+DEPTH_INPUTS = ("rgd", "rgh")
+
 
 @dataclass(frozen=True)
 class ModelParams(Block):
@@ -16,7 +20,7 @@ class ModelParams(Block):
     backbone: Literal["resnet18", "resnet50"] = "resnet18"
     backbone_weights: str = ""
     angle_bins: int = 19
-    input: Literal["rgb", "rgd"] = "rgd"
+    input: Literal["rgb", "rgd", "rgh"] = "rgd"  # rgh: blue = height above the support (autograsp.height)
     norm: Literal["batch", "group"] = "batch"   # the backbone's normalisation layers
     anchors: Literal["fixed", "fitted"] = "fitted"  # fitted: sizes, ratios from the training boxes (model/anchors.py)
     anchor_sizes: tuple[float, ...] = (8, 16, 24, 28)   # fixed: these (Chu et al.'s)

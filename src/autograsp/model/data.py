@@ -7,19 +7,26 @@ import numpy as np
 import torch
 
 from autograsp import rect as R
+from autograsp.config.model import DEPTH_INPUTS
+from autograsp.height import network_channel
 from autograsp.io.images import decode_png
 
 
 def image_tensor(rgb: np.ndarray, depth_raw: np.ndarray | None, mode: str) -> torch.Tensor:
-    """(H, W, 3) uint8 RGB (+ (H, W) uint16 depth for ``rgd``) -> (3, H, W) float32 in [0, 1].
+    """(H, W, 3) uint8 RGB (+ (H, W) uint16 depth for ``rgd``, height units for ``rgh``) -> (3, H, W) float32
+    in [0, 1].
 
     RGD (Chu et al.): the blue channel replaced by depth, min-max normalised over valid readings (the 1st
     and 99th percentiles of the non-zero values, in the depth's own units; 0 stays 0 = no reading).
+    RGH: the blue channel replaced by the height above the support on a fixed metric scale
+    (:func:`autograsp.height.network_channel`; 0 = no reading).
     """
     x = rgb.astype(np.float32) / np.float32(255.0)
-    if mode == "rgd":
-        if depth_raw is None or depth_raw.size == 0:
-            raise ValueError("model.input=rgd needs depth; run augment with augment.with_depth: true")
+    if mode in DEPTH_INPUTS and (depth_raw is None or depth_raw.size == 0):
+        raise ValueError(f"model.input={mode} needs depth; run augment with augment.with_depth: true")
+    if mode == "rgh":
+        x = np.dstack([x[..., 0], x[..., 1], network_channel(depth_raw)])
+    elif mode == "rgd":
         d = depth_raw.astype(np.float32)
         v = d[d > 0]
         if len(v):
@@ -51,8 +58,8 @@ class ShardDataset(torch.utils.data.Dataset):
         col = f"{labels}_rects"
         keep = table[col].apply(len) > 0
         self.t = table[keep].reset_index(drop=True)
-        if mode == "rgd" and len(self.t) and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any():
-            raise ValueError("model.input=rgd needs depth, and augmentation images without it were found: run "
+        if mode in DEPTH_INPUTS and len(self.t) and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any():
+            raise ValueError(f"model.input={mode} needs depth, and augmentation images without it were found: run "
                              "augment with augment.with_depth: true, or train with model.input: rgb")
         self.col, self.bins, self.mode, self.family = col, bins, mode, family
 
@@ -62,7 +69,7 @@ class ShardDataset(torch.utils.data.Dataset):
     def __getitem__(self, i):
         row = self.t.iloc[i]
         rgb = cv2.cvtColor(decode_png(row["rgb_png"]), cv2.COLOR_BGR2RGB)
-        dep = decode_png(row["depth_png"]) if self.mode == "rgd" else None
+        dep = decode_png(row["depth_png"]) if self.mode in DEPTH_INPUTS else None
         rects = np.array([list(r) for r in row[self.col]], dtype=np.float64)
         return image_tensor(rgb, dep, self.mode), targets(rects, self.bins, self.family, rgb.shape[0])
 

@@ -148,9 +148,12 @@ class C4Backbone(nn.Sequential):
 
 def input_norm(mode: str) -> tuple[list, list]:
     """The per-channel mean and std both families normalise their input with: ImageNet's for ``rgb``; for
-    ``rgd`` the third channel (depth min-max normalised to [0, 1]) centred on 0.5 with std 0.25."""
+    ``rgd`` the third channel (depth min-max normalised to [0, 1]) centred on 0.5 with std 0.25; for ``rgh``
+    (height above the support, mostly near the support's 0.05, :mod:`autograsp.height`) on 0.15 with std 0.2."""
     if mode == "rgd":
         return [0.485, 0.456, 0.5], [0.229, 0.224, 0.25]
+    if mode == "rgh":
+        return [0.485, 0.456, 0.15], [0.229, 0.224, 0.2]
     return [0.485, 0.456, 0.406], [0.229, 0.224, 0.225]
 
 
@@ -162,7 +165,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
     Parameters
     ----------
     cfg : DetectorConfig
-        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd``), ``norm`` (``batch`` | ``group``), ``size`` (px, the square input side),
+        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd`` | ``rgh``), ``norm`` (``batch`` | ``group``), ``size`` (px, the square input side),
         anchor sizes (px) and aspect ratios (torchvision's height / width, i.e. our w / h), RPN proposal
         counts, RoI batch and sampling, head width.
     pretrained : bool

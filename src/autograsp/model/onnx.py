@@ -234,16 +234,16 @@ def calibration_images(folder, n: int, mode: str, seed: int = 0) -> list[np.ndar
     import pyarrow.parquet as pq
 
     from autograsp.io.images import decode_png
-    from autograsp.model.data import image_tensor
+    from autograsp.model.data import DEPTH_INPUTS, image_tensor
 
     files = sorted(Path(folder).glob("shard-*.parquet"))
     if not files:
         raise BadInput(f"{folder}: no shard-*.parquet to calibrate the 8-bit model on (run `dvc repro augment`)")
-    cols = ["rgb_png", "depth_png"] if mode == "rgd" else ["rgb_png"]
+    cols = ["rgb_png", "depth_png"] if mode in DEPTH_INPUTS else ["rgb_png"]
     t = pq.read_table(files[0], columns=cols).to_pandas()
     rows = np.sort(np.random.default_rng(seed).choice(len(t), min(n, len(t)), replace=False))
     return [image_tensor(cv2.cvtColor(decode_png(t["rgb_png"][i]), cv2.COLOR_BGR2RGB),
-                         decode_png(t["depth_png"][i]) if mode == "rgd" else None, mode).numpy() for i in rows]
+                         decode_png(t["depth_png"][i]) if mode in DEPTH_INPUTS else None, mode).numpy() for i in rows]
 
 
 class _OrtSession:

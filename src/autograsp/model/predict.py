@@ -14,6 +14,7 @@ import torch
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
 from autograsp.covered import covered
+from autograsp.height import height_units
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
@@ -236,8 +237,15 @@ class Detector:
         return tfs, dict(view=view, views=len(tfs), side_px=side, scale_from=src, scene_depth_m=z,
                          frame_m_per_px=frame_mpp, trained_m_per_px=trained)
 
-    def _network_depth(self, depth: np.ndarray | None) -> np.ndarray | None:
-        """The full frame's depth in the training units for an rgd model (None for rgb); BadInput without it."""
+    def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None) -> np.ndarray | None:
+        """The full frame's third channel in the training units: depth for an rgd model, height above the
+        support (:func:`autograsp.height.height_units`) for an rgh one; None for rgb. BadInput without what
+        it needs."""
+        if self.cfg.input == "rgh":
+            if depth is None or camera is None:
+                raise BadInput(f"{self.source}: an rgh detector (RGB + height above the support): pass depth and "
+                               "the camera (its intrinsics give the support plane)")
+            return height_units(depth, camera.fx, camera.fy, camera.cx, camera.cy)
         if self.cfg.input != "rgd":
             return None
         if depth is None:
@@ -260,7 +268,7 @@ class Detector:
             raise BadInput("a camera without depth: the 3-D fields need both")
         H, W = rgb.shape[:2]
         tfs, info = self.views(W, H, depth, camera, view)
-        d_units = self._network_depth(depth)
+        d_units = self._network_depth(depth, camera)
         cells = T.frame_cells(W, H, info["side_px"]) if len(tfs) > 1 else None
         found, best, n, n_covered = [], None, 0, 0
         check = covered_rise_m > 0 and depth is not None

@@ -42,7 +42,7 @@ import pyarrow.parquet as pq
 import torch
 
 from autograsp.io.images import decode_png
-from autograsp.model.data import image_tensor, targets
+from autograsp.model.data import DEPTH_INPUTS, image_tensor, targets
 from autograsp.seeding import rng_for
 
 READ_BATCH = 64  # rows per Arrow record batch when reading a row group
@@ -140,7 +140,7 @@ class ShardStream(torch.utils.data.IterableDataset):
     bins : int
         Angle classes (``model.angle_bins``) for :func:`autograsp.model.data.targets`.
     mode : str
-        ``rgb`` | ``rgd`` (``model.input``); ``rgd`` reads the depth column.
+        ``rgb`` | ``rgd`` | ``rgh`` (``model.input``); ``rgd`` and ``rgh`` read the depth column.
     shuffle_buffer : int
         Rows in the shuffle buffer (``train.shuffle_buffer``).
     world, rank : int
@@ -170,7 +170,7 @@ class ShardStream(torch.utils.data.IterableDataset):
         self.index, self.batch_size, self.seed, self.bins, self.mode = index, batch_size, seed, bins, mode
         self.shuffle_buffer, self.world, self.rank, self.epochs = shuffle_buffer, world, rank, epochs
         self.start_batch = start_batch
-        self.cols = ["image_id", "rgb_png", "depth_png" if mode == "rgd" else None, index.label_col]
+        self.cols = ["image_id", "rgb_png", "depth_png" if mode in DEPTH_INPUTS else None, index.label_col]
         self.cols = [c for c in self.cols if c]
 
     def pieces(self) -> Iterator[tuple[int, int, int]]:
@@ -233,10 +233,10 @@ class ShardStream(torch.utils.data.IterableDataset):
     def _decode(self, row: tuple):
         iid, rgb_png, *rest = row
         dep = None
-        if self.mode == "rgd":
+        if self.mode in DEPTH_INPUTS:
             dep_png = rest.pop(0)
             if not dep_png:
-                raise ValueError(f"model.input=rgd needs depth, and image {iid} has none: run augment with "
+                raise ValueError(f"model.input={self.mode} needs depth, and image {iid} has none: run augment with "
                                  "augment.with_depth: true, or train with model.input: rgb")
             dep = decode_png(dep_png)
         rgb = cv2.cvtColor(decode_png(rgb_png), cv2.COLOR_BGR2RGB)
