@@ -9,7 +9,7 @@ import sys
 
 import torch
 
-from _common import logger, params, path
+from _common import ROOT, logger, params, path
 
 from autograsp import paths as P
 from autograsp.io import schemas
@@ -36,7 +36,9 @@ def main() -> None:
     if model_p.input == "rgd" and len(scales) > 1:
         sys.exit(f"train: model.input rgd needs one depth scale, the train recordings have {scales}")
     cfg = DetectorConfig.from_params(model_p, p.augment, scales[0] if scales else 0.001,  # + metres per pixel:
-                                     training_input_m_per_px_of_shards(path(P.AUGMENTED) / "train", frames))
+                                     training_input_m_per_px_of_shards(
+                                         path(P.AUGMENTED) / "train", frames,
+                                         root=ROOT if model_p.input == "rgh" else None))
     cfg = with_fitted_anchors(cfg, path(P.AUGMENTED) / "train", tr.labels, log=log.info)
     summary = train(path(P.AUGMENTED) / "train", cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed + tr.seed, schedule=tr.schedule,
                     warmup_steps=tr.warmup_steps, device=tr.device,

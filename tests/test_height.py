@@ -123,3 +123,33 @@ def test_an_rgh_detector_needs_the_camera_and_sees_the_height():
     expect = NETWORK_FLOOR + (1 - NETWORK_FLOOR) * 0.04 / HEIGHT_SCALE_M
     assert abs(float(np.median(third[top_c])) - expect) < 0.01
     assert abs(float(np.median(third[~top_c])) - NETWORK_FLOOR) < 0.01
+
+
+def test_the_training_scale_of_height_shards_comes_from_the_source_depth(tmp_path):
+    """Height shards hold no depth: the metres per view pixel that predict's whole-frame views are cut at
+    must be read from the source frames (warped as the view was), and equal the depth shards' value."""
+    import pandas as pd
+
+    from autograsp.augment import write_shards
+    from autograsp.config import AugmentParams
+    from autograsp.io.images import write_depth, write_rgb
+    from autograsp.model.tiles import training_input_m_per_px_of_shards
+
+    z, _ = tilted_scene(0.6, 25.0)
+    write_rgb(tmp_path / "rgb.png", np.full((H, W, 3), 120, np.uint8))
+    write_depth(tmp_path / "d.png", z, 0.0001)
+    frames = pd.DataFrame(dict(split=["train"], sequence=["s"], frame=[0], fx=[FX], depth_scale_m=[0.0001],
+                               depth_offset_m=[0.0], depth_path=["d.png"]))
+    base = dict(split="train", frame_key="train/s/0000", source_pair="train/s/0000", random=True, factor=6,
+                rgb_path=str(tmp_path / "rgb.png"), depth_path=str(tmp_path / "d.png"),
+                auto=np.array([[160.0, 120.0, 0.0, 10.0, 30.0]]), manual=np.zeros((0, 5)))
+    cfg = AugmentParams(size=64, crop_px=200, max_shift_px=20, shard_size=10, with_depth=True)
+    write_shards([base], cfg, 0, tmp_path / "depth", workers=1)
+    write_shards([{**base, "channel": "height", "camera": (FX, FX, (W - 1) / 2, (H - 1) / 2, 0.0001, 0.0)}],
+                 cfg, 0, tmp_path / "height", workers=1)
+    from_depth = training_input_m_per_px_of_shards(tmp_path / "depth" / "train", frames)
+    assert from_depth == pytest.approx(float(np.median(z)) / (FX * 64 / 200), rel=0.1)
+    got = training_input_m_per_px_of_shards(tmp_path / "height" / "train", frames, root=tmp_path)
+    assert got == pytest.approx(from_depth, rel=1e-9)
+    # read as depth, the heights would give a scale thousands of times too fine (the bug this guards against)
+    assert training_input_m_per_px_of_shards(tmp_path / "height" / "train", frames) < from_depth / 50

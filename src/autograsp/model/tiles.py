@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from autograsp.augment import Transform, make_transform
-from autograsp.io.images import decode_png
+from autograsp.augment import Transform, make_transform, warp_image
+from autograsp.io.images import decode_png, read_depth_raw
 
 MIN_VALID_SHARE = 0.01  # a depth with fewer valid readings gives no scene depth
 
@@ -111,7 +111,7 @@ def in_cell(xy: np.ndarray, cell) -> np.ndarray:
     return (xy[:, 0] >= x0) & (xy[:, 0] < x1) & (xy[:, 1] >= y0) & (xy[:, 1] < y1)
 
 
-def training_input_m_per_px(table, frame_of, sample: int = 200) -> float | None:
+def training_input_m_per_px(table, frame_of, sample: int = 200, depth_of=None) -> float | None:
     """Metres per view pixel of the training views at their scenes' depth, for ``DetectorConfig``.
 
     Parameters
@@ -124,6 +124,9 @@ def training_input_m_per_px(table, frame_of, sample: int = 200) -> float | None:
         value x scale for a non-zero value).
     sample : int
         Rows looked at, evenly spaced over the table (deterministic).
+    depth_of : callable, optional
+        A row -> the view's raw depth units, where ``depth_png`` holds something else (``model.input: rgh``:
+        the height above the support); default: ``depth_png`` decoded.
 
     Returns
     -------
@@ -140,18 +143,23 @@ def training_input_m_per_px(table, frame_of, sample: int = 200) -> float | None:
         if r["depth_png"] is None or len(r["depth_png"]) == 0:
             continue
         fx, unit, offset = frame_of(r["frame_key"])
-        raw = decode_png(r["depth_png"]).astype(np.float64)
+        raw = (decode_png(r["depth_png"]) if depth_of is None else depth_of(r)).astype(np.float64)
         z = scene_depth_m(np.where(raw > 0, offset + raw * unit, 0.0))
         if z is not None:
             vals.append(z / (float(fx) * float(r["scale"])))
     return float(np.median(vals)) if vals else None
 
 
-def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_file: int = 25) -> float | None:
+def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_file: int = 25,
+                                      root=None) -> float | None:
     """:func:`training_input_m_per_px` of the augmentation shards in ``folder`` (``shard-*.parquet``):
     ``rows_per_file`` rows of up to ``files`` shards evenly spaced (only the columns it needs are read);
     ``frames`` (the frames table: split, sequence, frame, fx, depth_scale_m, depth_offset_m) describes each
-    view's source frame. None without shards."""
+    view's source frame. None without shards.
+
+    With ``root`` (the folder the frames table's ``depth_path`` is relative to), each view's depth is the
+    source frame's depth PNG warped with the row's ``transform``, not the shard's depth column: for shards
+    whose depth column holds the height above the support (``model.input: rgh``)."""
     import pyarrow.parquet as pq
 
     from autograsp.keys import keys_of
@@ -161,10 +169,20 @@ def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_f
         return None
     pick = np.unique(np.linspace(0, len(paths) - 1, min(files, len(paths))).round().astype(int))
     parts = []
+    cols = ["depth_png", "scale", "frame_key"] + ([] if root is None else ["transform", "angle_deg"])
     for i in pick:
-        t = pq.read_table(paths[int(i)], columns=["depth_png", "scale", "frame_key"]).to_pandas()
+        t = pq.read_table(paths[int(i)], columns=cols).to_pandas()
         parts.append(t.iloc[np.unique(np.linspace(0, len(t) - 1, min(rows_per_file, len(t))).round().astype(int))])
-    info = dict(zip(keys_of(frames), zip(frames["fx"].astype(float), frames["depth_scale_m"].astype(float),
-                                         frames["depth_offset_m"].astype(float))))
+    keys = keys_of(frames)
+    info = dict(zip(keys, zip(frames["fx"].astype(float), frames["depth_scale_m"].astype(float),
+                              frames["depth_offset_m"].astype(float))))
+    depth_of = None
+    if root is not None:
+        where = dict(zip(keys, frames["depth_path"]))
+
+        def depth_of(r):
+            size = decode_png(r["depth_png"]).shape[0]
+            tf = Transform(np.asarray(r["transform"], float).reshape(2, 3), float(r["angle_deg"]), float(r["scale"]))
+            return warp_image(read_depth_raw(Path(root) / where[r["frame_key"]]), tf, size, nearest=True)
     return training_input_m_per_px(pd.concat(parts, ignore_index=True), info.__getitem__,
-                                   sample=files * rows_per_file)
+                                   sample=files * rows_per_file, depth_of=depth_of)
