@@ -141,6 +141,20 @@ sim:
     - 0.05
     - 0.15
     sensors: []        # each pile's sensor profile drawn from these, e.g. [d435, tof] (empty: sim.sensor)
+    surround_share: 0.0  # piles with raised surroundings: static blocks of any hue beyond the tray's place (the
+                         #   next bin, a shelf, a book: a real bin's surroundings rise far above its floor); 0: none
+    surround_blocks:     # how many (at most 12)
+    - 3
+    - 8
+    surround_size_m:     # each side of a block's top
+    - 0.06
+    - 0.3
+    surround_height_m:
+    - 0.05
+    - 0.3
+    surround_reach_m:    # a block's near side beyond the tray's walls (their place where the pile has no tray)
+    - 0.0
+    - 0.3
   faults:              # per-step probabilities, train split only (the test split has none)
     two_removed: 0.05
     nothing_removed: 0.05

@@ -1,6 +1,7 @@
 """Domain randomisation (``sim.domain``, sim/domain.py): what a randomised pile is recorded with."""
 
 import colorsys
+import dataclasses
 import json
 
 import numpy as np
@@ -94,3 +95,50 @@ def test_a_randomised_pile_is_seen_by_its_drawn_camera_in_its_tray_on_its_ground
     got_h = colorsys.rgb_to_hsv(*med)[0]
     want_h = colorsys.rgb_to_hsv(*look.ground_rgb)[0]
     assert min(abs(got_h - want_h), 1 - abs(got_h - want_h)) < 0.04, (got_h, want_h)
+
+
+def test_surroundings_stand_beyond_the_tray_still_and_in_their_own_colour(tmp_path):
+    """sim.domain.surround_share: blocks of the drawn size and hue stand beyond the tray's walls; they are
+    background (id 0), do not move between frames and rise to their drawn height; a look without them
+    draws the same camera, tray and colours as before they existed (their draws come last)."""
+    d = DomainParams(randomise=True, plain_ground_share=1.0, tray_share=1.0, height_m=(0.9, 1.0),
+                     tilt_deg=(0.0, 5.0), surround_share=1.0, surround_reach_m=(0.0, 0.05),
+                     surround_size_m=(0.1, 0.12), surround_height_m=(0.1, 0.2), tray_margin_m=(0.12, 0.13))
+    cfg = small_config(domain=d, sensor="ideal")
+    look = pile_look(cfg, "train", "pile00")
+    plain = pile_look(small_config(domain=dataclasses.replace(d, surround_share=0.0), sensor="ideal"), "train",
+                      "pile00")
+    assert look.surround and not plain.surround
+    assert dataclasses.replace(look, surround=()) == plain
+    hx, hy, _ = look.tray
+    for cx, cy, bx, by, h, *rgb in look.surround:
+        assert abs(cx) - bx >= hx + 0.01 - 1e-9 or abs(cy) - by >= hy + 0.01 - 1e-9
+        assert 0.05 <= bx <= 0.06 and 0.1 <= h <= 0.2
+    out = tmp_path / "s"
+    simulate_sequence(out, cfg, "train", "pile00", faults=False)
+    cam = json.loads((out / "camera.json").read_text())
+    from autograsp.io.camera import Camera
+
+    sc = SimCamera(Camera(cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"], 0.001),
+                   np.array(cam["T_world_camera"]))
+    seg0 = read_depth_raw(out / "truth/seg/0000.png", allow_8bit=False)
+    d0, d1 = (read_depth(out / f"depth/000{i}.png", 0.001) for i in (0, 1))
+    rgb = read_rgb(out / "rgb/0000.png")
+    seen = 0
+    for cx, cy, bx, by, h, *alb in look.surround:
+        (u, v), = np.round(sc.project(np.array([[cx, cy, h]]))[0]).astype(int)
+        zz = float(sc.project(np.array([[cx, cy, h]]))[1][0])
+        if not (3 <= u < cam["width"] - 3 and 3 <= v < cam["height"] - 3):
+            continue
+        # background that stays; the block's top there, or another block in front of it
+        assert seg0[v, u] == 0 and float(d0[v, u]) < zz + 0.01 and abs(float(d1[v, u]) - float(d0[v, u])) < 0.005
+        if abs(float(d0[v, u]) - zz) > 0.01:
+            continue
+        seen += 1
+        got = colorsys.rgb_to_hsv(*(rgb[v - 2:v + 3, u - 2:u + 3].reshape(-1, 3).mean(0) / 255))[0]
+        want = colorsys.rgb_to_hsv(*alb)[0]
+        if colorsys.rgb_to_hsv(*alb)[1] > 0.3:  # a hue only where the colour has one
+            assert min(abs(got - want), 1 - abs(got - want)) < 0.05, (got, want)
+    assert seen, "no block's top centre in view"
+    saved = json.loads((out / "truth/look.json").read_text())
+    assert len(saved["surround"]) == len(look.surround)

@@ -10,6 +10,9 @@ from typing import Literal
 from autograsp.config.core import Block
 from autograsp.config.sensor import SENSORS
 
+#: surround blocks drawn per pile (a fixed count, so the draws do not depend on how many are used)
+MAX_SURROUND = 12
+
 
 @dataclass(frozen=True)
 class DomainParams(Block):
@@ -38,12 +41,20 @@ class DomainParams(Block):
     tray_margin_m: tuple[float, float] = (0.14, 0.24)  # wall distance beyond sim.spread_m
     tray_height_m: tuple[float, float] = (0.05, 0.15)
     sensors: tuple[str, ...] = ()     # each pile's sensor profile drawn from these (empty: sim.sensor)
+    surround_share: float = 0.0       # piles with raised surroundings: static blocks of any hue beyond the tray's
+                                      #   place (the next bin, a shelf, a book), background in the truth (0: none)
+    surround_blocks: tuple[int, int] = (3, 8)     # how many
+    surround_size_m: tuple[float, float] = (0.06, 0.3)   # each side of a block's top
+    surround_height_m: tuple[float, float] = (0.05, 0.3)
+    surround_reach_m: tuple[float, float] = (0.0, 0.3)   # its near side beyond the tray's walls (drawn with no tray too)
 
     def validate(self) -> None:
         pairs = dict(height_m=self.height_m, tilt_deg=self.tilt_deg, fx_scale=self.fx_scale,
                      ground_saturation=self.ground_saturation, ground_value=self.ground_value,
                      ambient=self.ambient, diffuse=self.diffuse, gain=self.gain,
-                     tray_margin_m=self.tray_margin_m, tray_height_m=self.tray_height_m)
+                     tray_margin_m=self.tray_margin_m, tray_height_m=self.tray_height_m,
+                     surround_blocks=self.surround_blocks, surround_size_m=self.surround_size_m,
+                     surround_height_m=self.surround_height_m, surround_reach_m=self.surround_reach_m)
         for name, (lo, hi) in pairs.items():
             if lo > hi or lo < 0:
                 raise ValueError(f"{name}: {[lo, hi]}: need 0 <= low <= high")
@@ -54,6 +65,8 @@ class DomainParams(Block):
         bad = [s for s in self.sensors if s not in SENSORS]
         if bad:
             raise ValueError(f"sensors: {bad} not among the profiles {', '.join(SENSORS)}")
-        for name in ("plain_ground_share", "any_colour_share", "tray_share"):
+        if self.surround_blocks[1] > MAX_SURROUND:
+            raise ValueError(f"surround_blocks: {list(self.surround_blocks)}: at most {MAX_SURROUND}")
+        for name in ("plain_ground_share", "any_colour_share", "tray_share", "surround_share"):
             if not 0 <= getattr(self, name) <= 1:
                 raise ValueError(f"{name}: {getattr(self, name)} must lie in [0, 1]")

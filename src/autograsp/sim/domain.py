@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from autograsp.config.domain import DomainParams
+from autograsp.config.domain import MAX_SURROUND, DomainParams
 
 #: colours drawn per pile for objects 1..MAX_OBJECTS (a fixed count, so the draws do not depend on the pile)
 MAX_OBJECTS = 64
@@ -39,6 +39,8 @@ class Look:
     light_dir, ambient, diffuse, gain : the renderer's light (``LogPile.render``).
     tray : (half_x, half_y, height) m of the tray's inner walls around the origin; None: no tray.
     sensor : the pile's sensor profile (``sim.domain.sensors``); None: ``sim.sensor``.
+    surround : static blocks beyond the tray's place, each ``(cx, cy, half_x, half_y, height, r, g, b)`` (m, and
+        an albedo in 0..1); empty: none (``sim.domain.surround_share``).
     """
 
     eye: tuple
@@ -52,6 +54,7 @@ class Look:
     gain: float
     tray: tuple | None
     sensor: str | None = None
+    surround: tuple = ()
 
 
 #: the fixed look's light (``LogPile.render`` without a look)
@@ -97,9 +100,46 @@ def draw_look(d: DomainParams, spread_m: float, rng: np.random.Generator) -> Loo
     tray_h = rng.uniform(*d.tray_height_m)
     u_sensor = rng.random()
     sensor = d.sensors[min(int(u_sensor * len(d.sensors)), len(d.sensors) - 1)] if d.sensors else None
+    # drawn after all the rest, so that a look drawn before the surroundings existed stays the same
+    surround = draw_surround(d, float(hx), float(hy), rng)
     return Look(eye=eye, target=(float(tx), float(ty), 0.0), fx_scale=fx_scale, ground_rgb=ground if plain else None,
                 object_rgb=objects, light_dir=light, ambient=ambient, diffuse=diffuse, gain=gain,
-                tray=(float(hx), float(hy), float(tray_h)) if has_tray else None, sensor=sensor)
+                tray=(float(hx), float(hy), float(tray_h)) if has_tray else None, sensor=sensor, surround=surround)
+
+
+def draw_surround(d: DomainParams, half_x: float, half_y: float, rng: np.random.Generator) -> tuple:
+    """Static blocks around a pile whose tray's inner walls (drawn, whether the pile has a tray or not) stand
+    ``half_x`` / ``half_y`` from the origin: at a uniform bearing, each block's near side
+    ``surround_reach_m`` beyond the walls (plus the walls' 1 cm), axis-aligned, of any hue. What a real bin
+    has around it (the next bin, a shelf, a book) rises far above its floor, where a simulated pile had
+    only more support. ``MAX_SURROUND`` blocks are drawn every time; the first ``n`` are kept with
+    probability ``surround_share`` (none otherwise).
+
+    >>> from autograsp.seeding import rng_for
+    >>> b = draw_surround(DomainParams(surround_share=1.0), 0.25, 0.3, rng_for(0, "train", "p", "domain"))
+    >>> 3 <= len(b) <= 8, all(abs(x) - hx >= 0.26 or abs(y) - hy >= 0.31 for x, y, hx, hy, *_ in b)
+    (True, True)
+    """
+    has = rng.random() < d.surround_share
+    n = int(rng.integers(d.surround_blocks[0], d.surround_blocks[1] + 1))
+    k = MAX_SURROUND
+    bearing = rng.uniform(0, 2 * np.pi, k)
+    reach = rng.uniform(*d.surround_reach_m, k)
+    side = rng.uniform(*d.surround_size_m, (k, 2))
+    height = rng.uniform(*d.surround_height_m, k)
+    hue, sat, val = rng.random(k), rng.uniform(0.1, 0.9, k), rng.uniform(0.2, 0.95, k)
+    if not has:
+        return ()
+    out = []
+    for i in range(n):
+        c, s_ = np.cos(bearing[i]), np.sin(bearing[i])
+        hx, hy = side[i] / 2
+        # out along the bearing until the block clears the walls' rectangle, grown by the walls and reach, in x or y
+        m = 0.01 + reach[i]
+        t = min((half_x + m + hx) / max(abs(c), 1e-9), (half_y + m + hy) / max(abs(s_), 1e-9))
+        out.append((float(t * c), float(t * s_), float(hx), float(hy), float(height[i]),
+                    *hsv_rgb(hue[i], sat[i], val[i])))
+    return tuple(out)
 
 
 def randomised(d: DomainParams, split: str) -> bool:
@@ -117,4 +157,8 @@ def look_dict(look: Look) -> dict:
     """``look`` as plain JSON values (``truth/look.json`` of a randomised sequence; object ids as strings)."""
     d = dataclasses.asdict(look)
     d["object_rgb"] = {str(k): list(v) for k, v in look.object_rgb.items()}
+    if look.surround:
+        d["surround"] = [list(b) for b in look.surround]
+    else:  # a look without surroundings writes the file it wrote before they existed
+        del d["surround"]
     return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}

@@ -293,3 +293,4 @@ class RebuiltPile(LogPile):
         self.textures = {i: textures[i] for i in self.specs}
         self.body_of = dict(bodies)
         self.log_of = {b: i for i, b in bodies.items()}
+        self.surround = {}  # a rebuilt pile renders with the fixed look: no surroundings, as no tray

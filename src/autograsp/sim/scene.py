@@ -223,6 +223,9 @@ class LogPile:
         self.look = look
         if look is not None and look.tray is not None:
             self._tray(*look.tray)
+        self.surround: dict[int, np.ndarray] = {}  # static block body -> its albedo (sim.domain.surround_share)
+        for cx, cy, hx, hy, h, *rgb in (look.surround if look is not None else ()):
+            self.surround[self._block(cx, cy, hx, hy, h)] = np.asarray(rgb, np.float32)
         trng = texture_rng or rng
         self.ground_texture = GroundTexture(trng)
         self.specs = {s.log_id: s for s in specs}
@@ -286,6 +289,14 @@ class LogPile:
             vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
             pos = [sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), height / 2]
             pb.createMultiBody(0, col, vis, basePosition=pos, physicsClientId=c)
+
+    def _block(self, cx: float, cy: float, half_x: float, half_y: float, height: float) -> int:
+        """A static axis-aligned block standing on the support (the pile's surroundings); its body id."""
+        c = self.client
+        half = [half_x, half_y, height / 2]
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
+        return pb.createMultiBody(0, col, vis, basePosition=[cx, cy, height / 2], physicsClientId=c)
 
     def close(self):
         pb.disconnect(self.client)
@@ -443,6 +454,8 @@ class LogPile:
             ids[seg == b] = lid
         shading = rgba[..., :3].astype(np.float32) / 255.0
         albedo = self._albedo(cam, depth, ids)
+        for b, rgb in self.surround.items():  # background in the truth, its own colour
+            albedo[seg == b] = rgb
         rgb = np.clip(shading * albedo * 255.0 * light["gain"], 0, 255).astype(np.uint8)
         return rgb, depth, ids
 
