@@ -281,17 +281,13 @@ class LogPile:
 
     def _tray(self, half_x: float, half_y: float, height: float, wall_m: float = 0.01) -> None:
         """Four static walls ``height`` high whose inner faces stand ``half_x`` / ``half_y`` (m) from the origin."""
-        c = self.client
         for sx, sy, ex, ey in ((1, 0, wall_m / 2, half_y + wall_m), (-1, 0, wall_m / 2, half_y + wall_m),
                                (0, 1, half_x + wall_m, wall_m / 2), (0, -1, half_x + wall_m, wall_m / 2)):
-            half = [ex, ey, height / 2]
-            col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
-            vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
-            pos = [sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), height / 2]
-            pb.createMultiBody(0, col, vis, basePosition=pos, physicsClientId=c)
+            self._block(sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), ex, ey, height)
 
     def _block(self, cx: float, cy: float, half_x: float, half_y: float, height: float) -> int:
-        """A static axis-aligned block standing on the support (the pile's surroundings); its body id."""
+        """A static axis-aligned block standing on the support (a tray's wall, the pile's surroundings); its
+        body id."""
         c = self.client
         half = [half_x, half_y, height / 2]
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
