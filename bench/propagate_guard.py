@@ -18,6 +18,8 @@ as ``bench/sensors.py`` does (another seed, the train faults at ``rate``; ``test
 
 Usage: python bench/propagate_guard.py [piles per profile, default 6; 0: the default data only]
 [fault rate, default 0.10] [split: train | test | both, default both] [block.key=value ...] [--profile NAME ...] [--no-default]
+[--seed-offset N: the fresh piles' seed is params.yaml's seed + N, default 1000 (bench/sensors.py's piles); another
+N gives piles the thresholds were not set on, e.g. 2000]
 Last line: ``rests=<n> rests_passed_beside=<n> rests_passed_support=<n> free=<n> free_stopped_beside=<r>
 free_stopped_support=<r>`` (shares of the free crossings).
 """
@@ -117,10 +119,11 @@ def crossings(root: Path, frames: pd.DataFrame, pairs: pd.DataFrame, sources: se
                                        "beside", "support"])
 
 
-def fresh(p, sensor: str, piles: int, rate: float, split: str, tmp: Path) -> pd.DataFrame:
-    """:func:`crossings` of fresh piles of one profile, simulated and labelled as bench/sensors.py does."""
+def fresh(p, sensor: str, piles: int, rate: float, split: str, tmp: Path, seed_offset: int = 1000) -> pd.DataFrame:
+    """:func:`crossings` of fresh piles of one profile, simulated and labelled as bench/sensors.py does (seed
+    ``p.seed + seed_offset``)."""
     sim = p.sim.replace(sensor=sensor, faults=FaultParams(rate, rate, rate))
-    cfg = config_from_params(sim, p.seed + 1000, split)
+    cfg = config_from_params(sim, p.seed + seed_offset, split)
     raw = tmp / f"{sensor}-{split}"
     with ProcessPoolExecutor(p.workers) as ex:
         list(ex.map(_sim, [(str(raw), cfg, f"s{i:02d}", split) for i in range(piles)]))
@@ -141,12 +144,12 @@ def row(name: str, c: pd.DataFrame) -> dict:
 
 
 def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), profiles=PROFILES,
-         default: bool = True) -> None:
+         default: bool = True, seed_offset: int = 1000) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
     g = p.grasps
     print(f"guards against the truth; band {g.propagate_margin_m} m, beside above_m {g.propagate_above_m}, support "
           f"inside_m {g.propagate_inside_m} band_above_m {g.propagate_band_above_m} clear_m {g.propagate_clear_m}; "
-          f"overrides: {' '.join(overrides) or 'none'}")
+          f"overrides: {' '.join(overrides) or 'none'}; fresh piles' seed: params seed + {seed_offset}")
     print("| data | crossings | rests | rests passed: beside / support | free | free stopped: beside / support | s |")
     print("|---|---|---|---|---|---|---|")
     rows = []
@@ -171,7 +174,7 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), 
         for sensor in profiles if piles > 0 else ():
             for s in splits:
                 t = time.perf_counter()
-                rows.append(row(f"{sensor} {s}", fresh(p, sensor, piles, rate, s, Path(tmp))))
+                rows.append(row(f"{sensor} {s}", fresh(p, sensor, piles, rate, s, Path(tmp), seed_offset)))
                 show(rows[-1], time.perf_counter() - t)
     tot = pd.DataFrame(rows).sum(numeric_only=True)
     fr = max(int(tot["free"]), 1)
@@ -182,9 +185,12 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), 
 
 
 if __name__ == "__main__":
-    args, chosen, use_default = [], [], True
+    args, chosen, use_default, offset = [], [], True, 1000
     it = iter(sys.argv[1:])
     for a in it:
+        if a == "--seed-offset":
+            offset = int(next(it, "1000"))
+            continue
         if a == "--profile":
             name = next(it, "")
             if name not in PROFILES:
@@ -198,4 +204,4 @@ if __name__ == "__main__":
     if len(pos) > 2 and pos[2] not in ("train", "test", "both"):
         raise SystemExit(f"split {pos[2]!r}: train, test or both")
     main(*([int(pos[0])] if pos else []), *([float(pos[1])] if len(pos) > 1 else []), *pos[2:3],
-         overrides=[a for a in args if "=" in a], profiles=tuple(chosen) or PROFILES, default=use_default)
+         overrides=[a for a in args if "=" in a], profiles=tuple(chosen) or PROFILES, default=use_default, seed_offset=offset)

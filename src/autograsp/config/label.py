@@ -84,7 +84,7 @@ class GraspParams(Block):
     propagate_guard: Literal["any", "beside", "support"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
     propagate_above_m: float = 0.005  # beside: ... unless it lay higher than the log's adjacent surface by this, m
     propagate_inside_m: float = 0.0  # support: ... unless it lay above the log's footprint, this far inside it, m
-    propagate_band_above_m: float = 0.015  # support: ... or beside it, higher than its surface there by this, m
+    propagate_band_above_m: float = 0.02  # support: ... or beside it, higher than its surface there by this, m
     propagate_clear_m: float = 0.08  # support: ... but by no more than this (higher, it lay on something else), m
     opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
     border: Literal["keep", "fill", "drop", "mirror"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
