@@ -230,7 +230,7 @@ grasps:
                            # | support: judged in 3-D above the fitted support plane, on the band and the mask: what left
                            #   did not lie over the log's footprint (label/propagate.py SupportGuard)
   propagate_inside_m: 0.0  # support: ... at least this far inside its footprint (m) and above_m higher than the log there
-  propagate_band_above_m: 0.015 # support: ... or what left the guard band lay higher than the log next to it by this (m)
+  propagate_band_above_m: 0.02  # support: ... or what left the guard band lay higher than the log next to it by this (m)
   propagate_clear_m: 0.08  # support: ... by at most this (m): higher, it lay on other logs, clear of this one
   opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
@@ -355,6 +355,9 @@ evaluate:
                        #   nearer before the object ends: something lies on it (src/autograsp/covered.py; view frame;
                        #   bench/covered.py on every profile: 1 cm drops 23 % of free-log grasps on 8-bit depth); 0: off
   covered_scan_m: 0.5  # how far along the object the scan looks, m (the longest object)
+  covered_end: fall    # fall: the object ends where the depth falls back 3 cm | support: also where its height above the
+                       #   frame's support plane drops below half the centre's (a thin object's end: its scan no longer
+                       #   runs on over the support to the next object; covered.py)
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
   max_frames: 1000     # test frames tried (one trial each of detector, oracle, naive), at most: every labelled one
@@ -366,6 +369,7 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   nms_iou: 0.3
   view: frame          # detector: the whole rendered frame in tiles at the trained metric scale | centre: its centre square
   covered_rise_m: 0.015  # detector: as evaluate.covered_rise_m (its top-1 is the best candidate nothing lies on)
+  covered_end: fall    # detector: as evaluate.covered_end
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

@@ -4,7 +4,8 @@ of the grasps on a covered log it catches and how many on a free log it drops, d
 For each profile (as bench/sensors.py: fresh piles of another seed than the default data, params.yaml as it
 is, no faults) and each frame, every visible log (at least 200 px) gets its true rectangles (evaluate's
 ``free_log_rects``: centres on the visible stretch of its axis, closing normal to it); the scan runs on the
-frame's stored depth. A log is *covered* when the truth says another one rests on it. Prints one table row
+frame's stored depth (with ``evaluate.covered_end: support`` also the heights above the frame's fitted support
+plane). A log is *covered* when the truth says another one rests on it. Prints one table row
 per profile and threshold: rectangles on covered / free logs, the share of each the scan drops.
 Last line: ``worst free_dropped=<f> at rise_m=<r> worst covered_caught=<c>`` for ``evaluate.covered_rise_m``.
 
@@ -26,6 +27,7 @@ import pandas as pd
 from autograsp.config import FaultParams, load_params
 from autograsp.covered import ridge_rise
 from autograsp.evaluate import free_log_rects
+from autograsp.height import height_map
 from autograsp.io.images import read_depth
 from autograsp.io.recording import scan_recordings
 from autograsp.io.truth import TruthCache
@@ -57,18 +59,20 @@ def profile_rises(p, sensor: str, piles: int, split: str, tmp: Path) -> pd.DataF
         seg = truth.seg(f)
         depth = read_depth(raw / f.depth_path, f.depth_scale_m, f.depth_offset_m)
         max_len = p.evaluate.covered_scan_m * f.fx / float(np.median(depth[depth > 0]))
+        above = height_map(depth, f.fx, f.fy, f.cx, f.cy) if p.evaluate.covered_end == "support" else None
         for log in objs[objs["visible_px"] >= 200].itertuples(index=False):
             one = objs[objs["log_id"] == log.log_id].assign(free=True)
             r = free_log_rects(one, seg, f.fx, p.sim.jaw_width_m, p.sim.manual_open_factor, 5)
             if len(r):
-                rise = ridge_rise(depth, r, max_len)
+                rise = ridge_rise(depth, r, max_len, height=above)
                 rows += [dict(covered=not bool(log.free), rise=float(x)) for x in rise]
     return pd.DataFrame(rows)
 
 
 def main(piles: int = 6, split: str = "test", overrides=()) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
-    print(f"{piles} {split} piles per profile, no faults; evaluate.covered_scan_m={p.evaluate.covered_scan_m}; "
+    print(f"{piles} {split} piles per profile, no faults; evaluate.covered_scan_m={p.evaluate.covered_scan_m}, "
+          f"covered_end={p.evaluate.covered_end}; "
           f"overrides: {' '.join(overrides) or 'none'}")
     print("| sensor | rectangles on covered / free logs | " + " | ".join(
         f"rise > {r} m: covered caught / free dropped" for r in RISES) + " | s |")

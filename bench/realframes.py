@@ -11,8 +11,11 @@ metric scale (``view: frame``), and, judged without labels:
 - ``stroke_ok``: the share of those grasps whose opening (``grasp3d``, metres) is within the gripper's
   stroke (``trials.gripper.max_opening_m``).
 
+The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``) is params.yaml's, with any
+``block.key=value`` overrides (e.g. ``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``).
+
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
-default models/detector.pt] [score threshold, default 0.3] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
+default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
 worst stroke_ok=<r>``. Without ../shared/realdata it says so and exits 0.
 """
 
@@ -59,6 +62,8 @@ def main(argv: list[str]) -> int:
         i = argv.index("--figure")
         fig = argv[i + 1]
         argv = argv[:i] + argv[i + 2:]
+    overrides = [a for a in argv if "=" in a]
+    argv = [a for a in argv if "=" not in a]
     model = Path(argv[0]) if argv else ROOT / "models" / "detector.pt"
     if not model.is_file():  # a DVC experiment or git revision: its models/final.pt from the DVC cache
         sys.path.insert(0, str(ROOT / "tools"))
@@ -69,11 +74,12 @@ def main(argv: list[str]) -> int:
     if not DATA.is_dir():
         print(f"skipped: {DATA} is absent (the real recordings stay in ../shared)")
         return 0
-    p = load_params(ROOT / "params.yaml")
+    p = load_params(ROOT / "params.yaml", overrides)
+    ev = p.evaluate
     stroke = p.trials.gripper.max_opening_m
     det = Detector.load(model)
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
-          f"the empty bin; stroke {stroke * 1000:.0f} mm")
+          f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}")
     print("| frame | object px | grasps | top-10 on an object | opening within the stroke | best score | why empty |")
     print("|---|---|---|---|---|---|---|")
     worst = [np.inf, np.inf, np.inf]
@@ -81,7 +87,9 @@ def main(argv: list[str]) -> int:
     for n in (0, 1):
         rgb, depth, bg, cam = read_frame(n)
         obj = object_mask(depth, bg)
-        grasps, info = det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame")
+        grasps, info = det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
+                                             covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
+                                             covered_end=ev.covered_end)
         on = [bool(obj[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
         g3 = [grasp_3d(np.array([g["x"], g["y"], g["theta"], g["w"], g["h"]]), depth, cam) for g in grasps]
         ok = [bool(g is not None and g["opening_m"] <= stroke) for g in g3]

@@ -259,6 +259,9 @@ def predict(
                                             "at the trained metric scale (with --depth and --camera; else crop_px)"),
     covered_rise_m: float = typer.Option(0.015, help="with --depth: drop a grasp whose object has something on "
                                                      "it this much nearer (m; 0: off), as evaluate.covered_rise_m"),
+    covered_end: str = typer.Option("fall", help="fall: the scan's object ends where the depth falls back 3 cm | "
+                                                 "support: also where its height above the fitted support drops "
+                                                 "below half the centre's (thin objects), as evaluate.covered_end"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -285,8 +288,11 @@ def predict(
         check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
         if view not in ("centre", "frame"):
             raise BadInput(f"--view {view}: expected centre or frame")
+        if covered_end not in ("fall", "support"):
+            raise BadInput(f"--covered-end {covered_end}: expected fall or support")
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
-                                             top_k=top_k, view=view, covered_rise_m=covered_rise_m)
+                                             top_k=top_k, view=view, covered_rise_m=covered_rise_m,
+                                             covered_end=covered_end)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np

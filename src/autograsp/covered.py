@@ -13,6 +13,13 @@ degrees (theta: the closing axis, from +x toward +y), so the object's axis is th
 every pixel, nearest neighbour. The reference surface at a sample is the median of the readings of the
 ``window`` samples before it (the ridge may slope: a tilted or tapered log, an oblique camera).
 
+**A thin object** (``height``, the ``evaluate.covered_end: support`` param): an object thinner than ``fall_m`` never
+falls back by that much, so its scan runs on over the support to whatever lies next along the line (another
+object, a bin's wall) and meets a rise that is not on it. Given the height of every reading above the support
+plane (:func:`autograsp.height.height_map`), the object also ends where its height drops below ``end_share`` of
+the height at the grasp centre for ``persist`` samples in a row: the scan has reached what it lies on. A log
+with another one across it stays above that share until the other log, so what it catches stays caught.
+
 Measured on the default data's 571 test candidates of the default detector (``evaluate`` on every test
 frame, the d435 profile): 32 of its 44 candidates on a covered log are covered by this test, 1 of its 525
 valid ones (docs/results.md).
@@ -20,12 +27,14 @@ valid ones (docs/results.md).
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 
 def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: float = 0.03, persist: int = 3,
-               window: int = 9) -> np.ndarray:
+               window: int = 9, height: np.ndarray | None = None, end_share: float = 0.5) -> np.ndarray:
     """How much nearer than the object's surface the first thing on it lies, per candidate (0: nothing).
 
     Parameters
@@ -42,6 +51,12 @@ def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: 
         A rise counts when this many samples in a row are nearer than the reference by the same amount.
     window : int
         Samples (px) behind each one whose median readings make its reference.
+    height : (H, W) float, optional
+        Height of each reading above the support, m (NaN = unknown), as :func:`autograsp.height.height_map`
+        gives it. With it, the object also ends where the height stays below ``end_share`` times the centre's
+        (the median over the first ``window`` readings) for ``persist`` samples; None: only ``fall_m`` ends it.
+    end_share : float
+        See ``height``.
 
     Returns
     -------
@@ -56,6 +71,15 @@ def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: 
     >>> z = np.full((60, 120), 1.0); z[10:20, 5:110] = 0.90; z[5:25, 70:80] = 0.84; z[40:50, 5:110] = 0.9
     >>> ridge_rise(z, np.array([[30, 15, 90, 5, 14], [30, 45, 90, 5, 14]], float), 100).round(3).tolist()
     [0.06, 0.0]
+
+    A 1.5 cm-thin handle on a table at 0.80 m (x 10..50) ends where it meets the table; a box 6 cm high stands
+    beyond it (x 70..90). By depth alone the scan never sees the handle end (it falls by 1.5 cm, not 3) and
+    meets the box; with the height above the table it stops at the handle's end:
+
+    >>> z = np.full((40, 100), 0.80); z[15:25, 10:50] = 0.785; z[10:30, 70:90] = 0.74
+    >>> h = 0.80 - z; r = np.array([[30, 20, 90, 5, 12]], float)
+    >>> ridge_rise(z, r, 80).round(3).tolist(), ridge_rise(z, r, 80, height=h).round(3).tolist()
+    ([0.06], [0.0])
     """
     rects = np.asarray(rects, float).reshape(-1, 5)
     if not len(rects):
@@ -74,20 +98,34 @@ def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: 
         vals = z[np.clip(yi, 0, H - 1), np.clip(xi, 0, W - 1)]
         ok = (np.arange(len(t))[None] < n_in[:, None]) & (vals > 0)  # the readings along the way
         order = np.argsort(~ok, axis=1, kind="stable")               # each row's readings first, in order
+        hv = None
+        if height is not None:
+            hv = np.asarray(height, float)[np.clip(yi, 0, H - 1), np.clip(xi, 0, W - 1)]
+            hv = np.take_along_axis(np.where(ok, hv, np.nan), order, 1)
         out = np.maximum(out, _rise_rows(np.take_along_axis(vals, order, 1), ok.sum(axis=1), fall_m, persist,
-                                         window))
+                                         window, hv, end_share))
     return out
 
 
-def _rise_rows(v: np.ndarray, n: np.ndarray, fall_m: float, persist: int, window: int) -> np.ndarray:
+def _rise_rows(v: np.ndarray, n: np.ndarray, fall_m: float, persist: int, window: int,
+               hv: np.ndarray | None = None, end_share: float = 0.5) -> np.ndarray:
     """:func:`ridge_rise` on scans of readings (m), one per row of ``v`` (N, S), centre first; row i holds
-    ``n[i]`` readings (the rest is ignored). Returns (N,) float64."""
+    ``n[i]`` readings (the rest is ignored); ``hv`` (N, S) their heights above the support (m, NaN unknown)
+    or None. Returns (N,) float64."""
     N, S = v.shape
     j = np.arange(S)[None]
     # the median of the ``window`` readings before each (the centre's reading stands in before the start)
     pad = np.concatenate([np.repeat(v[:, :1], window, axis=1), v], axis=1)
     ref = np.partition(sliding_window_view(pad, window, axis=1)[:, :S], window // 2, axis=2)[..., window // 2]
     ends = ((v - ref) > fall_m) & (j < n[:, None])
+    if hv is not None and S >= persist:  # ... or where it reaches what it lies on (a thin object's end)
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a scan without any height: no such end
+            h0 = np.nanmedian(hv[:, :window], axis=1)
+            run = sliding_window_view(np.nan_to_num(hv, nan=np.inf), persist, axis=1).max(axis=2)
+            low = np.zeros((N, S), bool)
+            low[:, :S - persist + 1] = (run < end_share * h0[:, None]) & (h0[:, None] > 0)
+        ends |= low & (j < (n - persist + 1)[:, None])
     stop = np.where(ends.any(axis=1), np.argmax(ends, axis=1), n)   # where the object ends
     # held over the run j .. j + persist - 1: the reference less the farthest of those readings (a run
     # that would pass the scan's end holds nothing)

@@ -14,7 +14,7 @@ import torch
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
 from autograsp.covered import covered
-from autograsp.height import height_units
+from autograsp.height import height_map, height_units
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
@@ -259,7 +259,7 @@ class Detector:
     def predict_with_info(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                           score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                           view: str = "centre", covered_rise_m: float = 0.015,
-                          covered_scan_m: float = 0.5) -> tuple[list[dict], dict]:
+                          covered_scan_m: float = 0.5, covered_end: str = "fall") -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` plus ``candidates`` (raw detections
         over all views), ``best_score`` (their highest, None without any), ``score_threshold`` and, when no
         grasp is returned, ``why`` (:func:`why_empty`)."""
@@ -272,8 +272,13 @@ class Detector:
         cells = T.frame_cells(W, H, info["side_px"]) if len(tfs) > 1 else None
         found, best, n, n_covered = [], None, 0, 0
         check = covered_rise_m > 0 and depth is not None
+        if covered_end not in ("fall", "support"):
+            raise ValueError(f"covered_end {covered_end!r}: fall or support")
+        above = None
         if check:
             z = np.nan_to_num(np.asarray(depth, float), nan=0.0)
+            if covered_end == "support" and camera is not None:  # a thin object also ends on its support
+                above = height_map(z.astype(np.float32), camera.fx, camera.fy, camera.cx, camera.cy)
             scan_px = max(H, W) / 2
             if camera is not None:  # the median of the readings > 0: the views' scene depth unless some are inf
                 zmed = info["scene_depth_m"]
@@ -293,7 +298,7 @@ class Detector:
             best = max(best or 0.0, float(scores.max())) if len(scores) else best
             if check:  # something lies on the object: out before NMS, so that the next one can take its place
                 cand = np.flatnonzero(scores >= score_threshold)
-                hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, covered_rise_m)]
+                hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, covered_rise_m, height=above)]
                 n_covered += len(hit)
                 keep_mask = np.ones(len(scores), bool)
                 keep_mask[hit] = False
@@ -321,7 +326,8 @@ class Detector:
 
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5) -> list[dict]:
+                view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5,
+                covered_end: str = "fall") -> list[dict]:
         """Grasps on a full frame.
 
         Parameters
@@ -344,6 +350,10 @@ class Detector:
             something on it this much nearer (m), within ``covered_scan_m`` of the grasp centre along the object
             (at the frame's median depth; without a camera half the frame's longer side), is dropped before the
             NMS (:func:`autograsp.covered.covered`); ``info["covered_dropped"]`` counts them. 0: off.
+        covered_end : str
+            Where the scan takes the object to end: ``fall`` (default) where the depth falls back by 3 cm;
+            ``support`` also where the height above the frame's support plane drops below half the centre's
+            (a thin object's end, :func:`autograsp.covered.ridge_rise`; needs ``camera``).
 
         Returns
         -------
@@ -359,7 +369,7 @@ class Detector:
             depth or without a known depth scale.
         """
         return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
-                                      covered_scan_m)[0]
+                                      covered_scan_m, covered_end)[0]
 
 
 def why_empty(info: dict) -> str:

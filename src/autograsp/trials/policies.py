@@ -133,7 +133,7 @@ def naive_grasp(depth_m: np.ndarray, camera: Camera, T_world_camera: np.ndarray,
 
 
 def detector_policy(detector, score_threshold: float, nms_iou: float, view_mode: str = "frame",
-                    covered_rise_m: float = 0.0) -> Policy:
+                    covered_rise_m: float = 0.0, covered_end: str = "fall") -> Policy:
     """The detector's top-1 candidate (``Detector.predict`` with ``top_k=1``, over the whole frame at the
     trained metric scale with ``view_mode`` frame, the rendered camera's intrinsics giving the scale, or its
     centre square with ``centre``); (None, NaN) without one."""
@@ -141,7 +141,8 @@ def detector_policy(detector, score_threshold: float, nms_iou: float, view_mode:
     def policy(view: View):
         cam = view.camera if view_mode == "frame" else None
         dets = detector.predict(view.rgb, view.depth_m, cam, score_threshold=score_threshold, top_k=1,
-                                nms_iou=nms_iou, view=view_mode, covered_rise_m=covered_rise_m)
+                                nms_iou=nms_iou, view=view_mode, covered_rise_m=covered_rise_m,
+                                covered_end=covered_end)
         if not dets:
             return None, float("nan")
         g = dets[0]
@@ -158,7 +159,8 @@ def make_policies(names, tp: TrialsParams, detector=None) -> dict[str, Policy]:
         if name == "detector":
             if detector is None:
                 raise ValueError("policy 'detector' needs a detector")
-            out[name] = detector_policy(detector, tp.score_threshold, tp.nms_iou, tp.view, tp.covered_rise_m)
+            out[name] = detector_policy(detector, tp.score_threshold, tp.nms_iou, tp.view, tp.covered_rise_m,
+                                        tp.covered_end)
         elif name == "oracle":
             out[name] = lambda v: (oracle_grasp(v.manual), float("nan"))
         elif name == "naive":
