@@ -61,6 +61,19 @@ def _rise_one(v, fall_m=0.03, persist=3, window=9):
     return best
 
 
+def _scan_pixels(rect, shape, max_len):
+    """The pixels (rows, cols) a candidate's scan visits each way from its centre, nearest neighbour, up to
+    ``max_len`` px or the frame's edge: the sampling written out."""
+    x, y, th = rect[:3]
+    u = np.array([np.cos(np.deg2rad(th + 90)), np.sin(np.deg2rad(th + 90))])
+    t = np.arange(max_len + 1)
+    for sign in (1, -1):
+        xi, yi = np.round(x + sign * u[0] * t).astype(int), np.round(y + sign * u[1] * t).astype(int)
+        inside = (xi >= 0) & (xi < shape[1]) & (yi >= 0) & (yi < shape[0])
+        n = len(t) if inside.all() else int(np.argmin(inside))
+        yield yi[:n], xi[:n]
+
+
 def test_the_scan_of_every_candidate_follows_the_rule_reading_by_reading():
     rng = np.random.default_rng(3)
     z = _scene(noise_m=0.003, seed=3)
@@ -69,15 +82,10 @@ def test_the_scan_of_every_candidate_follows_the_rule_reading_by_reading():
     rects = np.column_stack([rng.uniform(-5, 145, 40), rng.uniform(-5, 95, 40), rng.uniform(-90, 90, 40),
                              np.full(40, 6.0), np.full(40, 14.0)])
     got = ridge_rise(z, rects, 60)
-    t = np.arange(61)
-    for i, (x, y, th, _, _) in enumerate(rects):
-        u = np.array([np.cos(np.deg2rad(th + 90)), np.sin(np.deg2rad(th + 90))])
+    for i, rect in enumerate(rects):
         want = 0.0
-        for sign in (1, -1):
-            xi, yi = np.round(x + sign * u[0] * t).astype(int), np.round(y + sign * u[1] * t).astype(int)
-            inside = (xi >= 0) & (xi < z.shape[1]) & (yi >= 0) & (yi < z.shape[0])
-            n = len(t) if inside.all() else int(np.argmin(inside))
-            v = z[yi[:n], xi[:n]]
+        for yi, xi in _scan_pixels(rect, z.shape, 60):
+            v = z[yi, xi]
             v = v[v > 0]
             want = max(want, _rise_one(v) if len(v) >= 2 else 0.0)
         assert abs(got[i] - want) < 1e-12, (i, got[i], want)
@@ -154,15 +162,10 @@ def test_the_support_end_follows_the_rule_reading_by_reading():
     rects = np.column_stack([rng.uniform(0, 140, 40), rng.uniform(0, 90, 40), rng.uniform(-90, 90, 40),
                              np.full(40, 6.0), np.full(40, 14.0)])
     got = ridge_rise(z, rects, 60, height=h)
-    t = np.arange(61)
-    for i, (x, y, th, _, _) in enumerate(rects):
-        u = np.array([np.cos(np.deg2rad(th + 90)), np.sin(np.deg2rad(th + 90))])
+    for i, rect in enumerate(rects):
         want = 0.0
-        for sign in (1, -1):
-            xi, yi = np.round(x + sign * u[0] * t).astype(int), np.round(y + sign * u[1] * t).astype(int)
-            inside = (xi >= 0) & (xi < z.shape[1]) & (yi >= 0) & (yi < z.shape[0])
-            n = len(t) if inside.all() else int(np.argmin(inside))
-            v, hv = z[yi[:n], xi[:n]], h[yi[:n], xi[:n]]
+        for yi, xi in _scan_pixels(rect, z.shape, 60):
+            v, hv = z[yi, xi], h[yi, xi]
             keep = v > 0
             if keep.sum() >= 2:
                 want = max(want, _rise_one_support(v[keep], hv[keep]))
