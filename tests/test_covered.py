@@ -47,12 +47,13 @@ def test_a_sloping_ridge_is_not_a_rise():
     assert ridge_rise(z, np.array([_rect(150, 25)]), 200) < 0.005
 
 
-def _rise_one(v, fall_m=0.03, persist=3, window=9):
+def _rise_one(v, fall_m=0.03, persist=3, window=9, stop=None):
     """The rule of one scan written out reading by reading: the reference is the median of the ``window``
     readings before (the centre's own reading before the start); the scan ends where a reading lies more than
-    ``fall_m`` beyond its reference; a rise is the least of ``persist`` consecutive readings' rises."""
+    ``fall_m`` beyond its reference (or at reading ``stop``); a rise is the least of ``persist`` consecutive
+    readings' rises."""
     best = 0.0
-    for j in range(1, len(v)):
+    for j in range(1, len(v) if stop is None else stop):
         ref = float(np.median(([v[0]] * window + list(v))[j:j + window]))
         if v[j] - ref > fall_m:
             break
@@ -110,14 +111,7 @@ def _rise_one_support(v, h, end_share=0.5, fall_m=0.03, persist=3, window=9):
         if h0 > 0 and not np.isnan(run).any() and run.max() < end_share * h0:
             stop = j
             break
-    best = 0.0
-    for j in range(1, stop):
-        ref = float(np.median(([v[0]] * window + list(v))[j:j + window]))
-        if v[j] - ref > fall_m:
-            break
-        if j + persist <= len(v):
-            best = max(best, min(ref - v[j + k] for k in range(persist)))
-    return best
+    return _rise_one(v, fall_m, persist, window, stop=stop)
 
 def _tilted_table(shape=(120, 200), f=300.0, tilt_deg=25.0, z0=0.8):
     """Depth of a plane seen by a camera tilted by ``tilt_deg`` about x, and the backprojection helpers."""

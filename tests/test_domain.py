@@ -17,6 +17,15 @@ from autograsp.sim.record import pile_look, simulate_sequence
 from conftest import REPO, small_config
 
 
+def _recorded_camera(out):
+    """A simulated sequence's camera.json, and the SimCamera it records (intrinsics and pose)."""
+    from autograsp.io.camera import Camera
+
+    cam = json.loads((out / "camera.json").read_text())
+    return cam, SimCamera(Camera(cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"], 0.001),
+                          np.array(cam["T_world_camera"]))
+
+
 def test_only_the_splits_named_draw_a_look_and_the_draws_are_the_seeds():
     off = small_config()
     assert pile_look(off, "train", "pile00") is None  # the default: the fixed look
@@ -116,11 +125,7 @@ def test_surroundings_stand_beyond_the_tray_still_and_in_their_own_colour(tmp_pa
         assert 0.05 <= bx <= 0.06 and 0.1 <= h <= 0.2
     out = tmp_path / "s"
     simulate_sequence(out, cfg, "train", "pile00", faults=False)
-    cam = json.loads((out / "camera.json").read_text())
-    from autograsp.io.camera import Camera
-
-    sc = SimCamera(Camera(cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"], 0.001),
-                   np.array(cam["T_world_camera"]))
+    cam, sc = _recorded_camera(out)
     seg0 = read_depth_raw(out / "truth/seg/0000.png", allow_8bit=False)
     d0, d1 = (read_depth(out / f"depth/000{i}.png", 0.001) for i in (0, 1))
     rgb = read_rgb(out / "rgb/0000.png")
@@ -162,11 +167,7 @@ def test_a_flared_tray_leans_its_walls_outward_by_the_drawn_slope(tmp_path):
         load_params(REPO / "params.yaml", ["sim.domain.tray_slope_deg=[10,70]"])
     out = tmp_path / "s"
     simulate_sequence(out, cfg, "train", "pile00", faults=False)
-    cam = json.loads((out / "camera.json").read_text())
-    from autograsp.io.camera import Camera
-
-    sc = SimCamera(Camera(cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"], 0.001),
-                   np.array(cam["T_world_camera"]))
+    cam, sc = _recorded_camera(out)
     seg0 = read_depth_raw(out / "truth/seg/0000.png", allow_8bit=False)
     d0 = read_depth(out / "depth/0000.png", 0.001)
     run = 0.6 * h * np.tan(np.radians(slope))  # the inner face 0.6 of the way up, beyond the floor's edge
