@@ -252,6 +252,7 @@ stages:
       - src/autograsp/height.py
       - src/autograsp/plane.py
       - src/autograsp/covered.py
+      - src/autograsp/workspace.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -290,6 +291,7 @@ stages:
       - src/autograsp/height.py
       - src/autograsp/plane.py
       - src/autograsp/covered.py
+      - src/autograsp/workspace.py
       - src/autograsp/exact.py
       - src/autograsp/reference.py
       - src/autograsp/config/__init__.py
@@ -361,6 +363,7 @@ stages:
       - src/autograsp/height.py
       - src/autograsp/plane.py
       - src/autograsp/covered.py
+      - src/autograsp/workspace.py
       - src/autograsp/exact.py
       - src/autograsp/reference.py
       - src/autograsp/augment.py

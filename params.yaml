@@ -361,6 +361,9 @@ evaluate:
   covered_end: fall    # fall: the object ends where the depth falls back 3 cm | support: also where its height above the
                        #   frame's support plane drops below half the centre's (a thin object's end: its scan no longer
                        #   runs on over the support to the next object; covered.py)
+  workspace: frame     # frame: grasps sought over the whole frame | support: over the support's footprint only (the
+                       #   fitted plane's readings, filled hull: a bin's floor, a table top; src/autograsp/workspace.py),
+                       #   in tiles over its bounding box at the scale of its median depth: none on a bin's rim or beside it
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
   max_frames: 1000     # test frames tried (one trial each of detector, oracle, naive), at most: every labelled one
@@ -373,6 +376,7 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   view: frame          # detector: the whole rendered frame in tiles at the trained metric scale | centre: its centre square
   covered_rise_m: 0.015  # detector: as evaluate.covered_rise_m (its top-1 is the best candidate nothing lies on)
   covered_end: fall    # detector: as evaluate.covered_end
+  workspace: frame     # detector: as evaluate.workspace
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

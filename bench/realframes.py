@@ -11,8 +11,9 @@ metric scale (``view: frame``), and, judged without labels:
 - ``stroke_ok``: the share of those grasps whose opening (``grasp3d``, metres) is within the gripper's
   stroke (``trials.gripper.max_opening_m``).
 
-The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``) is params.yaml's, with any
-``block.key=value`` overrides (e.g. ``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``).
+The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``) and the workspace
+(``evaluate.workspace``) are params.yaml's, with any ``block.key=value`` overrides (e.g.
+``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``, ``evaluate.workspace=support``).
 
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
 default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
@@ -79,7 +80,8 @@ def main(argv: list[str]) -> int:
     stroke = p.trials.gripper.max_opening_m
     det = Detector.load(model)
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
-          f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}")
+          f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
+          f"workspace {ev.workspace}")
     print("| frame | object px | grasps | top-10 on an object | opening within the stroke | best score | why empty |")
     print("|---|---|---|---|---|---|---|")
     worst = [np.inf, np.inf, np.inf]
@@ -89,7 +91,7 @@ def main(argv: list[str]) -> int:
         obj = object_mask(depth, bg)
         grasps, info = det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
                                              covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
-                                             covered_end=ev.covered_end)
+                                             covered_end=ev.covered_end, workspace=ev.workspace)
         on = [bool(obj[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
         g3 = [grasp_3d(np.array([g["x"], g["y"], g["theta"], g["w"], g["h"]]), depth, cam) for g in grasps]
         ok = [bool(g is not None and g["opening_m"] <= stroke) for g in g3]

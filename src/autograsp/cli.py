@@ -262,6 +262,9 @@ def predict(
     covered_end: str = typer.Option("fall", help="fall: the scan's object ends where the depth falls back 3 cm | "
                                                  "support: also where its height above the fitted support drops "
                                                  "below half the centre's (thin objects), as evaluate.covered_end"),
+    workspace: str = typer.Option("frame", help="frame: grasps anywhere in the frame | support: only over the "
+                                                "support's footprint (a bin's floor, a table top; with --depth and "
+                                                "--camera), as evaluate.workspace"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -290,9 +293,11 @@ def predict(
             raise BadInput(f"--view {view}: expected centre or frame")
         if covered_end not in ("fall", "support"):
             raise BadInput(f"--covered-end {covered_end}: expected fall or support")
+        if workspace not in ("frame", "support"):
+            raise BadInput(f"--workspace {workspace}: expected frame or support")
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
                                              top_k=top_k, view=view, covered_rise_m=covered_rise_m,
-                                             covered_end=covered_end)
+                                             covered_end=covered_end, workspace=workspace)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np

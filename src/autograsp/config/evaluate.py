@@ -22,4 +22,5 @@ class EvaluateParams(Block):
     covered_rise_m: float = 0.015     # drop a candidate whose object has something on it this much nearer (covered.py); 0: off
     covered_scan_m: float = 0.5       # ... looked for this far along the object from the grasp centre, m
     covered_end: Literal["fall", "support"] = "fall"  # the object ends where the depth falls 3 cm | also on its support
+    workspace: Literal["frame", "support"] = "frame"  # grasps sought over the whole frame | the support's footprint
 

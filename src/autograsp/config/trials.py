@@ -83,6 +83,7 @@ class TrialsParams(Block):
     view: Literal["frame", "centre"] = "frame"  # detector: the whole frame in tiles at the trained scale | centre
     covered_rise_m: float = 0.015     # detector: drop candidates something lies on (as evaluate.covered_rise_m); 0: off
     covered_end: Literal["fall", "support"] = "fall"  # detector: as evaluate.covered_end
+    workspace: Literal["frame", "support"] = "frame"  # detector: as evaluate.workspace
     naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
     naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
     naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke

@@ -21,6 +21,7 @@ from autograsp.model.data import image_tensor
 from autograsp.model import tiles as T
 from autograsp.model.detector import DetectorConfig, build_detector
 from autograsp.grasp3d import grasp_3d
+from autograsp.workspace import inside, support_footprint
 
 log = logging.getLogger("autograsp.predict")
 
@@ -208,7 +209,7 @@ class Detector:
         return R.from_axis_boxes(boxes, cls, self.cfg.angle_bins), out["scores"].cpu().numpy(), cls
 
     def views(self, width: int, height: int, depth: np.ndarray | None = None, camera: Camera | None = None,
-              view: str = "centre") -> tuple[list, dict]:
+              view: str = "centre", footprint: np.ndarray | None = None) -> tuple[list, dict]:
         """The network views of a frame and the scale they were chosen at.
 
         ``view="centre"``: one ``crop_px`` square at the centre (evaluate's and the trained crop; the default).
@@ -216,11 +217,22 @@ class Detector:
         training metres per pixel at the frame's scene depth (with ``depth``, ``camera`` and a checkpoint
         that records ``input_m_per_px``), else ``crop_px`` source pixels.
 
+        ``footprint`` ((H, W) bool, with ``view="frame"``: the workspace, :func:`autograsp.workspace.
+        support_footprint`): the tiles cover its bounding box instead of the frame, and the scene depth is the
+        median of its readings (where the objects lie, not the bin's walls).
+
         Returns (list of :class:`autograsp.augment.Transform`, info): ``view``, ``views`` (count), ``side_px``
         (source px per view side), ``scale_from`` (``metric`` | ``pixels``: why that side), ``scene_depth_m``,
-        ``frame_m_per_px`` (metres per network pixel of these views, None without depth and camera) and
-        ``trained_m_per_px`` (the checkpoint's, None when not recorded).
+        ``frame_m_per_px`` (metres per network pixel of these views, None without depth and camera),
+        ``trained_m_per_px`` (the checkpoint's, None when not recorded) and ``region`` (``x0, y0, x1, y1`` px
+        that the tiles cover, ends exclusive).
         """
+        region = (0, 0, width, height)
+        if footprint is not None and view == "frame" and footprint.any():
+            ys, xs = np.nonzero(footprint)
+            region = (int(xs.min()), int(ys.min()), int(xs.max()) + 1, int(ys.max()) + 1)
+            if depth is not None:
+                depth = np.where(footprint, depth, 0.0)
         z = T.scene_depth_m(depth) if camera is not None else None
         trained = self.cfg.input_m_per_px
         if view == "centre":
@@ -230,12 +242,12 @@ class Detector:
             metric = z is not None and trained is not None
             side = T.view_side_px(self.cfg.size, trained, z, camera.fx) if metric else float(self.cfg.crop_px)
             src = "metric" if metric else "pixels"
-            tfs = T.frame_views(width, height, self.cfg.size, side)
+            tfs = T.frame_views(width, height, self.cfg.size, side, region=region)
         else:
             raise ValueError(f"view {view!r}: expected centre or frame")
         frame_mpp = T.input_m_per_px(tfs[0], z, camera.fx) if z is not None else None
         return tfs, dict(view=view, views=len(tfs), side_px=side, scale_from=src, scene_depth_m=z,
-                         frame_m_per_px=frame_mpp, trained_m_per_px=trained)
+                         frame_m_per_px=frame_mpp, trained_m_per_px=trained, region=region)
 
     def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None) -> np.ndarray | None:
         """The full frame's third channel in the training units: depth for an rgd model, height above the
@@ -259,17 +271,40 @@ class Detector:
     def predict_with_info(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                           score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                           view: str = "centre", covered_rise_m: float = 0.015,
-                          covered_scan_m: float = 0.5, covered_end: str = "fall") -> tuple[list[dict], dict]:
+                          covered_scan_m: float = 0.5, covered_end: str = "fall",
+                          workspace: str = "frame") -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` plus ``candidates`` (raw detections
-        over all views), ``best_score`` (their highest, None without any), ``score_threshold`` and, when no
-        grasp is returned, ``why`` (:func:`why_empty`)."""
+        over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
+        ``workspace="support"`` ``workspace`` (``support``, or ``frame`` where no support plane was found) and
+        ``workspace_dropped`` (candidates whose centre lies off it), and, when no grasp is returned, ``why``
+        (:func:`why_empty`)."""
         check_frame(rgb, depth, camera)
         if camera is not None and depth is None:
             raise BadInput("a camera without depth: the 3-D fields need both")
+        if workspace not in ("frame", "support"):
+            raise ValueError(f"workspace {workspace!r}: frame or support")
         H, W = rgb.shape[:2]
-        tfs, info = self.views(W, H, depth, camera, view)
+        footprint = None
+        if workspace == "support":
+            if depth is None or camera is None:
+                raise BadInput("workspace support: the support's footprint needs depth and the camera")
+            footprint = support_footprint(np.nan_to_num(np.asarray(depth, np.float32), nan=0.0, posinf=0.0),
+                                          camera.fx, camera.fy, camera.cx, camera.cy)
+            if footprint is not None and not footprint.any():
+                footprint = None
+            if footprint is None:
+                log.warning("%s: no support plane in the frame: the whole frame is the workspace", self.source)
+        tfs, info = self.views(W, H, depth, camera, view, footprint=footprint)
         d_units = self._network_depth(depth, camera)
-        cells = T.frame_cells(W, H, info["side_px"]) if len(tfs) > 1 else None
+        net_rgb = rgb
+        if footprint is not None:  # the network sees the workspace's box only: outside, black and no reading
+            x0, y0, x1, y1 = info["region"]
+            box = np.zeros((H, W), bool)
+            box[y0:y1, x0:x1] = True
+            net_rgb = np.where(box[..., None], rgb, 0).astype(rgb.dtype)
+            d_units = None if d_units is None else np.where(box, d_units, 0).astype(d_units.dtype)
+        cells = T.frame_cells(W, H, info["side_px"], region=info["region"]) if len(tfs) > 1 else None
+        n_off = 0
         found, best, n, n_covered = [], None, 0, 0
         check = covered_rise_m > 0 and depth is not None
         if covered_end not in ("fall", "support"):
@@ -287,12 +322,16 @@ class Detector:
                 if zmed > 0:
                     scan_px = covered_scan_m * camera.fx / zmed
         for i, tf in enumerate(tfs):
-            small = warp_image(rgb, tf, self.cfg.size)
+            small = warp_image(net_rgb, tf, self.cfg.size)
             d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
             rects, scores, cls = self.predict_resized(small, d_small)
             if cells is not None:  # a tile's detections whose centre another tile owns are that one's
                 own = T.in_cell(unwarp_rects(rects, tf)[:, :2], cells[i])
                 rects, scores, cls = rects[own], scores[own], cls[own]
+            if footprint is not None:  # off the workspace: out before NMS, as the covered ones below
+                on = inside(footprint, unwarp_rects(rects, tf)[:, :2])
+                n_off += int((~on).sum())
+                rects, scores, cls = rects[on], scores[on], cls[on]
             # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
             n += len(scores)
             best = max(best or 0.0, float(scores.max())) if len(scores) else best
@@ -317,6 +356,8 @@ class Detector:
                 d.update(grasp_3d(g, depth, camera) or {})
             out.append(d)
         info.update(candidates=n, best_score=best, score_threshold=float(score_threshold))
+        if workspace == "support":
+            info.update(workspace="support" if footprint is not None else "frame", workspace_dropped=n_off)
         if check:
             info["covered_dropped"] = n_covered
         if not out:
@@ -327,7 +368,7 @@ class Detector:
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                 view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5,
-                covered_end: str = "fall") -> list[dict]:
+                covered_end: str = "fall", workspace: str = "frame") -> list[dict]:
         """Grasps on a full frame.
 
         Parameters
@@ -354,6 +395,14 @@ class Detector:
             Where the scan takes the object to end: ``fall`` (default) where the depth falls back by 3 cm;
             ``support`` also where the height above the frame's support plane drops below half the centre's
             (a thin object's end, :func:`autograsp.covered.ridge_rise`; needs ``camera``).
+        workspace : str
+            Where grasps are sought: ``frame`` (default) the whole frame; ``support`` the support's footprint
+            (:func:`autograsp.workspace.support_footprint`: a bin's floor, a table top; needs depth and
+            ``camera``). With ``view="frame"`` the tiles then cover its bounding box at the scale of its median
+            depth, the network sees nothing of the frame outside that box (black, no depth reading, as the
+            border of a training view), and a candidate whose centre lies off it (on a bin's wall or rim, beside the bin) is dropped
+            before the NMS; ``info["workspace_dropped"]`` counts them. A frame without a support plane keeps
+            the whole frame (a warning).
 
         Returns
         -------
@@ -369,7 +418,7 @@ class Detector:
             depth or without a known depth scale.
         """
         return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
-                                      covered_scan_m, covered_end)[0]
+                                      covered_scan_m, covered_end, workspace)[0]
 
 
 def why_empty(info: dict) -> str:
@@ -381,7 +430,9 @@ def why_empty(info: dict) -> str:
     ...                view="centre", frame_m_per_px=None, trained_m_per_px=None)).split(";")[0]
     'every candidate above the threshold 0.300 (2) has something lying on its object (the ridge scan, covered_rise_m)'
     """
-    if info.get("best_score") is None:
+    if info.get("best_score") is None and info.get("workspace_dropped"):
+        parts = [f"every candidate ({info['workspace_dropped']}) lies off the workspace (the support's footprint)"]
+    elif info.get("best_score") is None:
         parts = ["the network returned no candidate at all"]
     elif info.get("covered_dropped") and info["best_score"] >= info["score_threshold"]:
         parts = [f"every candidate above the threshold {info['score_threshold']:.3f} ({info['covered_dropped']}) has "

@@ -79,12 +79,21 @@ def tile_centres(length: int, side: float, overlap: float = 0.25) -> np.ndarray:
     return np.linspace((side - 1) / 2, length - 1 - (side - 1) / 2, n)
 
 
-def frame_views(width: int, height: int, size: int, side: float, overlap: float = 0.25) -> list[Transform]:
+def frame_views(width: int, height: int, size: int, side: float, overlap: float = 0.25,
+                region: tuple[int, int, int, int] | None = None) -> list[Transform]:
     """Transforms of the tiles of side ``side`` (source px) covering a ``width`` x ``height`` frame, row by
-    row from the top-left; each maps source px to its ``size`` x ``size`` view."""
+    row from the top-left; each maps source px to its ``size`` x ``size`` view. ``region``: ``(x0, y0, x1,
+    y1)`` px (ends exclusive), the part of the frame the tiles cover instead of the whole (the workspace,
+    :mod:`autograsp.workspace`).
+
+    >>> tf, = frame_views(640, 480, 100, 200.0, region=(100, 0, 300, 200))  # one view, on the region's centre
+    >>> ((49.5 - tf.M[:, 2]) / tf.scale).tolist()
+    [199.5, 99.5]
+    """
+    x0, y0, x1, y1 = (0, 0, width, height) if region is None else region
     views = []
-    for cy in tile_centres(height, side, overlap):
-        for cx in tile_centres(width, side, overlap):
+    for cy in y0 + tile_centres(y1 - y0, side, overlap):
+        for cx in x0 + tile_centres(x1 - x0, side, overlap):
             views.append(make_transform(width, height, size, side, 0.0,
                                         (cx - (width - 1) / 2, cy - (height - 1) / 2)))
     return views
@@ -96,13 +105,16 @@ def _cells_1d(length: int, side: float, overlap: float) -> list[tuple[float, flo
     return list(zip(edges[:-1], edges[1:]))
 
 
-def frame_cells(width: int, height: int, side: float, overlap: float = 0.25) -> np.ndarray:
+def frame_cells(width: int, height: int, side: float, overlap: float = 0.25,
+                region: tuple[int, int, int, int] | None = None) -> np.ndarray:
     """(n, 4) ``x0, x1, y0, y1`` (px) of the part of the frame each tile of :func:`frame_views` owns (same
-    order): the points nearer its centre than any other tile's, bounded by the frame's outer edges. A
-    detection counts for the tile owning its centre, so a log cut by one tile's edge is taken from the tile
-    that sees it whole (when it is shorter than the overlap band) and none lies outside the frame."""
-    return np.array([(x0, x1, y0, y1) for y0, y1 in _cells_1d(height, side, overlap)
-                     for x0, x1 in _cells_1d(width, side, overlap)])
+    order, the same ``region``): the points nearer its centre than any other tile's, bounded by the frame's
+    (the region's) outer edges. A detection counts for the tile owning its centre, so a log cut by one tile's
+    edge is taken from the tile that sees it whole (when it is shorter than the overlap band) and none lies
+    outside the frame."""
+    x0, y0, x1, y1 = (0, 0, width, height) if region is None else region
+    return np.array([(x0 + a, x0 + b, y0 + c, y0 + d) for c, d in _cells_1d(y1 - y0, side, overlap)
+                     for a, b in _cells_1d(x1 - x0, side, overlap)])
 
 
 def in_cell(xy: np.ndarray, cell) -> np.ndarray:
