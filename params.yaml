@@ -275,6 +275,9 @@ augment:
   max_shift_px: 60
   shard_size: 1000
   with_depth: true     # also warp the depth frames (needed for model.input: rgd)
+  workspace_share: 0.0 # share of train views blanked (black, no depth) outside a random box that holds their labels'
+                       #   centres: what the network sees with evaluate.workspace: support (a bin's floor box, black
+                       #   beyond); each side drawn between the labels and the view's edge (augment.py workspace_box)
 
 model:
   family: frcnn        # frcnn (Faster R-CNN, Chu et al.) | grconv (pixel-wise maps, GR-ConvNet style; model/grconv.py)

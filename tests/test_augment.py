@@ -83,3 +83,39 @@ def test_shards_deterministic_whatever_the_workers(tmp_path):
     assert files == ["shard-00000.parquet", "shard-00001.parquet", "shard-00002.parquet"]
     for f in files:
         assert filecmp.cmp(tmp_path / "a/train" / f, tmp_path / "b/train" / f, shallow=False)
+
+
+def test_workspace_share_blanks_a_box_around_the_labels_and_leaves_the_draws_as_they_were(tmp_path):
+    from autograsp.augment import augment_image
+    from autograsp.config import AugmentParams
+    from autograsp.io.images import decode_png, write_depth, write_rgb
+
+    rng = np.random.default_rng(3)
+    write_rgb(tmp_path / "rgb.png", (rng.integers(1, 256, (480, 640, 3))).astype(np.uint8))
+    write_depth(tmp_path / "d.png", np.full((480, 640), 1.0, np.float32), 0.001)
+    labels = np.array([[300.0, 220, 0, 10, 30], [350.0, 260, 40, 10, 30]])
+    job = dict(split="train", frame_key="train/s/0000", source_pair="train/s/0000", random=True, factor=40,
+               rgb_path=str(tmp_path / "rgb.png"), depth_path=str(tmp_path / "d.png"), auto=labels,
+               manual=np.zeros((0, 5)))
+    base = augment_image((job, AugmentParams(size=64, crop_px=200, max_shift_px=20), 0))
+    half = augment_image((job, AugmentParams(size=64, crop_px=200, max_shift_px=20, workspace_share=0.5), 0))
+    blanked = 0
+    for a, b in zip(base, half):
+        assert a["transform"] == b["transform"] and a["auto_rects"] == b["auto_rects"]  # the same draws
+        ia, ib = decode_png(a["rgb_png"]), decode_png(b["rgb_png"])
+        da, db = decode_png(a["depth_png"]), decode_png(b["depth_png"])
+        if np.array_equal(ia, ib):
+            continue
+        blanked += 1
+        kept = (ib > 0).any(axis=2)
+        ys, xs = np.nonzero(kept)
+        # what is left is the view itself inside one box; black and no depth reading outside it
+        assert np.array_equal(ib[kept], ia[kept]) and kept[ys.min():ys.max() + 1, xs.min():xs.max() + 1].all()
+        assert (db[~kept] == 0).all() and np.array_equal(db[kept], da[kept])
+        for x, y, *_ in b["auto_rects"]:  # every label's centre inside the box
+            assert xs.min() <= x <= xs.max() and ys.min() <= y <= ys.max()
+    assert 10 <= blanked <= 30  # about half of the 40 views
+    from autograsp.config.core import ParamsError
+
+    with pytest.raises(ParamsError, match="workspace_share"):
+        AugmentParams.from_dict({**AugmentParams().to_dict(), "workspace_share": 1.5})

@@ -94,9 +94,41 @@ def unwarp_rects(rects, tf: Transform) -> np.ndarray:
                      r[:, 4] / tf.scale], axis=1)
 
 
+def workspace_box(rng: np.random.Generator, rects: np.ndarray, size: int, pad_px: float = 10.0) -> tuple[int, int, int, int]:
+    """A random box ``(x0, y0, x1, y1)`` (view px, ends exclusive) that holds every centre of ``rects`` (N, 5)
+    with ``pad_px`` around it: each side drawn uniformly between the centres' extreme (padded) and the view's
+    edge. Without a rectangle, the whole view. The box of :func:`blank_outside` for ``augment.workspace_share``.
+
+    >>> box = workspace_box(np.random.default_rng(0), np.array([[50.0, 60.0, 0, 5, 5], [80.0, 70.0, 0, 5, 5]]), 227)
+    >>> box[0] <= 40 and box[1] <= 50 and box[2] >= 91 and box[3] >= 81 and box[2] <= 227 and box[3] <= 227
+    True
+    """
+    r = np.asarray(rects, float).reshape(-1, 5)
+    if not len(r):
+        return 0, 0, size, size
+    lo = np.clip(r[:, :2].min(0) - pad_px, 0, size)
+    hi = np.clip(r[:, :2].max(0) + pad_px + 1, 0, size)
+    x0, y0 = (int(np.floor(rng.uniform(0, v))) for v in lo)
+    x1, y1 = (int(np.ceil(rng.uniform(v, size))) for v in hi)
+    return x0, y0, x1, y1
+
+
+def blank_outside(img: np.ndarray, box: tuple[int, int, int, int]) -> np.ndarray:
+    """A copy of ``img`` (H, W[, C]) that is 0 (black, no depth reading) outside ``box`` (x0, y0, x1, y1).
+
+    >>> blank_outside(np.ones((3, 4), np.uint8), (1, 0, 3, 2)).tolist()
+    [[0, 1, 1, 0], [0, 1, 1, 0], [0, 0, 0, 0]]
+    """
+    x0, y0, x1, y1 = box
+    out = np.zeros_like(img)
+    out[y0:y1, x0:x1] = img[y0:y1, x0:x1]
+    return out
+
+
 def augment_image(args) -> list[dict]:
     """All variants of one source image. ``args`` = (job dict, AugmentParams, seed). A test image gets the
-    centre transform; train variants are random, seeded by (seed, frame key, variant)."""
+    centre transform; train variants are random, seeded by (seed, frame key, variant); with
+    ``workspace_share`` > 0 that share of them is blanked outside a :func:`workspace_box` (its own draws)."""
     job, cfg, seed = args
     rgb = read_rgb(job["rgb_path"])
     if job.get("channel", "depth") == "height":  # model.input rgh: the height above the support, not depth
@@ -115,12 +147,17 @@ def augment_image(args) -> list[dict]:
             tf = centre_transform(W, H, size, crop)
         img = warp_image(rgb, tf, size)
         dep = warp_image(depth, tf, size, nearest=True)
+        auto, manual = warp_rects(job["auto"], tf, size), warp_rects(job["manual"], tf, size)
+        if job["random"] and cfg.workspace_share > 0:
+            rng = rng_for(seed, "augment-workspace", job["frame_key"], v)
+            if rng.random() < cfg.workspace_share:
+                box = workspace_box(rng, np.vstack([auto.reshape(-1, 5), manual.reshape(-1, 5)]), size)
+                img, dep = blank_outside(img, box), blank_outside(dep, box)
         rows.append(dict(
             image_id=f"{job['frame_key']}#{v:03d}", split=job["split"], frame_key=job["frame_key"],
             source_pair=job["source_pair"], variant=v, rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
             depth_png=encode_png(dep) if cfg.with_depth else b"",
-            auto_rects=warp_rects(job["auto"], tf, size).tolist(),
-            manual_rects=warp_rects(job["manual"], tf, size).tolist(),
+            auto_rects=auto.tolist(), manual_rects=manual.tolist(),
             transform=tf.M.ravel().tolist(), angle_deg=tf.angle_deg, scale=tf.scale,
         ))
     return rows

@@ -17,4 +17,10 @@ class AugmentParams(Block):
     max_shift_px: float = 60.0
     shard_size: int = 1000
     with_depth: bool = True
+    workspace_share: float = 0.0      # train views blanked outside a random box around their labels (as predict's
+                                      #   workspace: support shows the network a bin's floor box and black beyond)
+
+    def validate(self) -> None:
+        if not 0.0 <= self.workspace_share <= 1.0:
+            raise ValueError(f"workspace_share: a share in [0, 1], got {self.workspace_share}")
 
