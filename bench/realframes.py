@@ -16,7 +16,8 @@ The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``
 ``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``, ``evaluate.workspace=support``).
 
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
-default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
+default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png: the frames
+side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
 worst stroke_ok=<r>``. Without ../shared/realdata it says so and exits 0.
 """
 
@@ -35,6 +36,7 @@ from autograsp.config import load_params  # noqa: E402
 from autograsp.grasp3d import grasp_3d  # noqa: E402
 from autograsp.io.camera import Camera  # noqa: E402
 from autograsp.model.predict import Detector  # noqa: E402
+from autograsp.workspace import support_footprint  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "realdata" / "arc-bin-pairs"
 DEPTH_SCALE_M = 1e-4  # the set's README: value / 10000 = metres
@@ -106,6 +108,11 @@ def main(argv: list[str]) -> int:
 
             im = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
             im[obj] = (0.6 * im[obj] + 0.4 * np.array([0, 160, 0])).astype(np.uint8)
+            if ev.workspace == "support":  # the workspace's outline: where grasps were sought
+                fp = support_footprint(depth, cam.fx, cam.fy, cam.cx, cam.cy)
+                if fp is not None:
+                    cnts, _ = cv2.findContours(fp.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+                    cv2.drawContours(im, cnts, -1, (255, 160, 0), 1)
             for g in grasps:
                 pts = R.to_corners(np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]]]))[0]
                 cv2.polylines(im, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], True, (0, 0, 255), 2)
