@@ -15,11 +15,11 @@ export PYTHONHASHSEED := 0
 
 .PHONY: venv demo test test-fast bench clean-data test-browser
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 	$(BIN)/pip install "torch==2.14.1" "torchvision==0.29.1"
-	$(BIN)/pip install -e ".[test]"
+	$(BIN)/pip install -c constraints.txt -e ".[test]"
 	touch $(STAMP)
 
 venv: $(STAMP)
