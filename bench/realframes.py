@@ -17,13 +17,15 @@ The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``
 
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
 default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png: the frames
-side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]. Prints a table; its last line ``worst grasps=<n> worst on_object=<r>
+side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]. Prints a table
+(``predict ms``: the median of 3 whole ``predict_with_info`` calls on the frame, torch threads as is); its last line ``worst grasps=<n> worst on_object=<r>
 worst stroke_ok=<r>``. Without ../shared/realdata it says so and exits 0.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import cv2
@@ -84,16 +86,22 @@ def main(argv: list[str]) -> int:
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
           f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
           f"workspace {ev.workspace}")
-    print("| frame | object px | grasps | top-10 on an object | opening within the stroke | best score | why empty |")
-    print("|---|---|---|---|---|---|---|")
+    print("| frame | object px | grasps | top-10 on an object | opening within the stroke | best score | predict ms | why empty |")
+    print("|---|---|---|---|---|---|---|---|")
     worst = [np.inf, np.inf, np.inf]
     panels = []
     for n in (0, 1):
         rgb, depth, bg, cam = read_frame(n)
         obj = object_mask(depth, bg)
-        grasps, info = det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
+        call = lambda: det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",  # noqa: E731
                                              covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
                                              covered_end=ev.covered_end, workspace=ev.workspace)
+        grasps, info = call()
+        ms = []
+        for _ in range(3):  # the whole call a robot makes on the frame: the plane, the views, the scan, the NMS
+            t = time.perf_counter()
+            call()
+            ms.append(1e3 * (time.perf_counter() - t))
         on = [bool(obj[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
         g3 = [grasp_3d(np.array([g["x"], g["y"], g["theta"], g["w"], g["h"]]), depth, cam) for g in grasps]
         ok = [bool(g is not None and g["opening_m"] <= stroke) for g in g3]
@@ -102,7 +110,7 @@ def main(argv: list[str]) -> int:
         worst = [min(worst[0], len(grasps)), min(worst[1], r_on), min(worst[2], r_ok)]
         best = info.get("best_score")
         print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_ok:.2f} | "
-              f"{best if best is None else round(best, 3)} | {info.get('why', '')} |")
+              f"{best if best is None else round(best, 3)} | {np.median(ms):.0f} | {info.get('why', '')} |")
         if fig:
             from autograsp import rect as R
 

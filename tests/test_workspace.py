@@ -142,3 +142,24 @@ def test_a_frame_without_a_support_plane_keeps_the_whole_frame(caplog):
     assert info["workspace"] == "frame" and len(g) == 2 and "no support plane" in caplog.text
     with pytest.raises(Exception, match="needs depth"):
         det.predict(rgb, None, None, view="frame", workspace="support")
+
+
+@pytest.mark.torch
+def test_one_plane_fit_per_frame_serves_the_height_channel_the_workspace_and_the_support_end(monkeypatch):
+    from test_predict import BlobStub, SIZE
+    import autograsp.height as heightmod
+    from autograsp.model.detector import DetectorConfig
+    from autograsp.model import predict as mpred
+
+    rgb, z, cam = _blob_frame()
+    fits = []
+    real_fit = heightmod.fit_plane
+    monkeypatch.setattr(heightmod, "fit_plane", lambda *a, **k: fits.append(1) or real_fit(*a, **k))
+    det = mpred.Detector(BlobStub(), DetectorConfig(size=SIZE, crop_px=100, input="rgh"))
+    g = det.predict(rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0.015,
+                    covered_end="support", workspace="support")
+    assert len(fits) == 1 and len(g) == 1 and g[0]["x"] == pytest.approx(214.5, abs=100 / SIZE)  # the object
+    # and the one fit gives what each part's own fit gives: the footprint and the network's height units
+    h = heightmod.height_map(z, cam.fx, cam.fy, cam.cx, cam.cy)
+    assert mpred.footprint_of_height(h).tolist() == support_footprint(z, cam.fx, cam.fy, cam.cx, cam.cy).tolist()
+    assert np.array_equal(mpred.units_of_height(h, z.shape), heightmod.height_units(z, cam.fx, cam.fy, cam.cx, cam.cy))

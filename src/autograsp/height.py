@@ -79,9 +79,18 @@ def height_units(depth_m: np.ndarray, fx: float, fy: float, cx: float, cy: float
     >>> int(u[60, 75]), int(u[10, 10]), int(u[0, 0])
     (501, 1, 0)
     """
-    h = height_map(depth_m, fx, fy, cx, cy)
+    return units_of_height(height_map(depth_m, fx, fy, cx, cy), np.shape(depth_m))
+
+
+def units_of_height(h: np.ndarray | None, shape: tuple[int, ...]) -> np.ndarray:
+    """:func:`height_units` of a height map already computed (:func:`height_map`'s result; None = no plane:
+    all 0, of ``shape``), so that a caller that needs the heights too fits the plane once.
+
+    >>> units_of_height(np.array([[0.0, 0.05, np.nan]], np.float32), (1, 3)).tolist(), units_of_height(None, (1, 2)).tolist()
+    ([[1, 501, 0]], [[0, 0]])
+    """
     if h is None:
-        return np.zeros(np.shape(depth_m), np.uint16)
+        return np.zeros(shape, np.uint16)
     out = 1 + np.round(np.clip(np.nan_to_num(h, nan=0.0), 0.0, HEIGHT_MAX_M) / HEIGHT_UNIT_M)
     return np.where(np.isnan(h), 0, out).astype(np.uint16)
 

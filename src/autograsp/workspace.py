@@ -51,7 +51,19 @@ def support_footprint(depth_m: np.ndarray, fx: float, fy: float, cx: float, cy: 
     >>> bool(fp[60, 75]), bool(fp[5, 5]), bool(fp[12, 12])
     (True, False, True)
     """
-    h = height_map(depth_m, fx, fy, cx, cy)
+    return footprint_of_height(height_map(depth_m, fx, fy, cx, cy), inlier_m, keep_share)
+
+
+def footprint_of_height(h: np.ndarray | None, inlier_m: float = INLIER_M,
+                        keep_share: float = KEEP_SHARE) -> np.ndarray | None:
+    """:func:`support_footprint` of a height map already computed (:func:`autograsp.height.height_map`'s result,
+    m, NaN = no reading; None = no plane: returns None), so that a caller that needs the heights too fits the
+    plane once.
+
+    >>> h = np.zeros((20, 30), np.float32); h[:, :5] = 0.1; h[8:12, 12:18] = 0.04
+    >>> fp = footprint_of_height(h); bool(fp[10, 15]), bool(fp[10, 2]), footprint_of_height(None) is None
+    (True, False, True)
+    """
     if h is None:
         return None
     on = (np.abs(np.nan_to_num(h, nan=np.inf)) < inlier_m).astype(np.uint8)

@@ -14,14 +14,14 @@ import torch
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
 from autograsp.covered import covered
-from autograsp.height import height_map, height_units
+from autograsp.height import height_map, units_of_height
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
 from autograsp.model import tiles as T
 from autograsp.model.detector import DetectorConfig, build_detector
 from autograsp.grasp3d import grasp_3d
-from autograsp.workspace import inside, support_footprint
+from autograsp.workspace import footprint_of_height, inside
 
 log = logging.getLogger("autograsp.predict")
 
@@ -249,15 +249,18 @@ class Detector:
         return tfs, dict(view=view, views=len(tfs), side_px=side, scale_from=src, scene_depth_m=z,
                          frame_m_per_px=frame_mpp, trained_m_per_px=trained, region=region)
 
-    def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None) -> np.ndarray | None:
+    def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None,
+                       heights=None) -> np.ndarray | None:
         """The full frame's third channel in the training units: depth for an rgd model, height above the
         support (:func:`autograsp.height.height_units`) for an rgh one; None for rgb. BadInput without what
-        it needs."""
+        it needs. ``heights``: a callable that returns the frame's :func:`autograsp.height.height_map` (fitted
+        once per frame by :meth:`predict_with_info`); without it, fitted here."""
         if self.cfg.input == "rgh":
             if depth is None or camera is None:
                 raise BadInput(f"{self.source}: an rgh detector (RGB + height above the support): pass depth and "
                                "the camera (its intrinsics give the support plane)")
-            return height_units(depth, camera.fx, camera.fy, camera.cx, camera.cy)
+            h = heights() if heights is not None else height_map(depth, camera.fx, camera.fy, camera.cx, camera.cy)
+            return units_of_height(h, np.shape(depth))
         if self.cfg.input != "rgd":
             return None
         if depth is None:
@@ -284,18 +287,24 @@ class Detector:
         if workspace not in ("frame", "support"):
             raise ValueError(f"workspace {workspace!r}: frame or support")
         H, W = rgb.shape[:2]
+        fitted: list = []
+
+        def heights():  # the frame's height above its support plane: one RANSAC fit, whoever asks first
+            if not fitted:
+                fitted.append(height_map(depth, camera.fx, camera.fy, camera.cx, camera.cy))
+            return fitted[0]
+
         footprint = None
         if workspace == "support":
             if depth is None or camera is None:
                 raise BadInput("workspace support: the support's footprint needs depth and the camera")
-            footprint = support_footprint(np.nan_to_num(np.asarray(depth, np.float32), nan=0.0, posinf=0.0),
-                                          camera.fx, camera.fy, camera.cx, camera.cy)
+            footprint = footprint_of_height(heights())
             if footprint is not None and not footprint.any():
                 footprint = None
             if footprint is None:
                 log.warning("%s: no support plane in the frame: the whole frame is the workspace", self.source)
         tfs, info = self.views(W, H, depth, camera, view, footprint=footprint)
-        d_units = self._network_depth(depth, camera)
+        d_units = self._network_depth(depth, camera, heights)
         net_rgb = rgb
         if footprint is not None:  # the network sees the workspace's box only: outside, black and no reading
             x0, y0, x1, y1 = info["region"]
@@ -313,7 +322,7 @@ class Detector:
         if check:
             z = np.nan_to_num(np.asarray(depth, float), nan=0.0)
             if covered_end == "support" and camera is not None:  # a thin object also ends on its support
-                above = height_map(z.astype(np.float32), camera.fx, camera.fy, camera.cx, camera.cy)
+                above = heights()
             scan_px = max(H, W) / 2
             if camera is not None:  # the median of the readings > 0: the views' scene depth unless some are inf
                 zmed = info["scene_depth_m"]
