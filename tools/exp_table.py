@@ -109,15 +109,25 @@ def cmd_table1(names):
 
 def cmd_seeds(groups):
     refs = exp_refs()
-    print("| row | seeds | valid rate, mean ± sd (min – max) | each seed | top-1 free, mean |")
-    print("|---|---|---|---|---|")
+    print("| row | seeds | valid rate, mean ± sd (min – max) | each seed | top-1 free, mean | top-1 lifts, mean ± sd |")
+    print("|---|---|---|---|---|---|")
     for g in groups:
         label, names = g.rsplit("=", 1)
         rs = [row(n, refs) for n in names.split(",")]
         v = np.array([r["valid_rate"] for r in rs]) * 100
         each = ", ".join(f"{x:.1f}" for x in v)
         print(f"| {label} | {len(rs)} | {v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0:.1f} "
-              f"({v.min():.1f} – {v.max():.1f}) | {each} | {np.mean([r['top1_free'] for r in rs]):.2f} |")
+              f"({v.min():.1f} – {v.max():.1f}) | {each} | {np.mean([r['top1_free'] for r in rs]):.2f} | "
+              f"{lifts(rs)} |")
+
+
+def lifts(rs) -> str:
+    """The trials' top-1 lift rate over the rows, mean ± sd, percent; '-' where a row has no trials."""
+    t = [r.get("trial") for r in rs]
+    if any(x is None or x != x for x in t):
+        return "-"
+    t = np.array(t, float) * 100
+    return f"{t.mean():.1f} ± {t.std(ddof=1) if len(t) > 1 else 0:.1f}"
 
 
 def cmd_finetune(args):
