@@ -367,6 +367,9 @@ evaluate:
   workspace: frame     # frame: grasps sought over the whole frame | support: over the support's footprint only (the
                        #   fitted plane's readings, filled hull: a bin's floor, a table top; src/autograsp/workspace.py),
                        #   in tiles over its bounding box at the scale of its median depth: none on a bin's rim or beside it
+  view_scales:         # view frame: the frame looked at with views at each of these multiples of the trained metres per
+  - 1.0                #   view pixel, candidates merged by NMS; e.g. [1.0, 0.6]: also a finer look, as the training's nearer
+                       #   cameras saw (tools/train_scales.py prints a run's training range; docs/results.md)
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
   max_frames: 1000     # test frames tried (one trial each of detector, oracle, naive), at most: every labelled one
@@ -380,6 +383,8 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   covered_rise_m: 0.015  # detector: as evaluate.covered_rise_m (its top-1 is the best candidate nothing lies on)
   covered_end: fall    # detector: as evaluate.covered_end
   workspace: frame     # detector: as evaluate.workspace
+  view_scales:         # detector: as evaluate.view_scales
+  - 1.0
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

@@ -8,18 +8,22 @@ metric scale (``view: frame``), and, judged without labels:
 - ``on_object``: the share of its top-10 centres on an object, an object pixel being at least 1 cm nearer
   the camera than the same camera's empty-bin frame (``background-N``): the recording's own support, bin
   walls included, rather than a fitted plane that the bin's walls would break;
+- ``on_object_rgbd``: the same share with an object pixel also where the colour changed from the empty bin
+  (:func:`colour_mask`): a dark or shiny object (a blue torch) or a transparent one gives the depth camera no
+  reading, so the depth rule alone calls a grasp on it off any object;
 - ``stroke_ok``: the share of those grasps whose opening (``grasp3d``, metres) is within the gripper's
   stroke (``trials.gripper.max_opening_m``).
 
 The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``) and the workspace
 (``evaluate.workspace``) are params.yaml's, with any ``block.key=value`` overrides (e.g.
-``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``, ``evaluate.workspace=support``).
+``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``, ``evaluate.workspace=support``,
+``evaluate.view_scales=[0.6,1]``).
 
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
 default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png: the frames
 side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]. Prints a table
 (``predict ms``: the median of 3 whole ``predict_with_info`` calls on the frame, torch threads as is); its last line ``worst grasps=<n> worst on_object=<r>
-worst stroke_ok=<r>``. Without ../shared/realdata it says so and exits 0.
+worst stroke_ok=<r> worst on_object_rgbd=<r>``. Without ../shared/realdata it says so and exits 0.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ from autograsp.workspace import support_footprint  # noqa: E402
 DATA = ROOT.parent / "shared" / "realdata" / "arc-bin-pairs"
 DEPTH_SCALE_M = 1e-4  # the set's README: value / 10000 = metres
 OBJECT_ABOVE_M = 0.01
+COLOUR_DELTA_E = 25.0  # CIELAB distance (after a 5x5 Gaussian) from the empty bin's colour that marks an object
 
 
 def read_frame(n: int):
@@ -59,6 +64,16 @@ def object_mask(depth: np.ndarray, bg: np.ndarray) -> np.ndarray:
     """Pixels at least ``OBJECT_ABOVE_M`` nearer than the empty bin (both read), slightly opened."""
     m = ((depth > 0) & (bg > 0) & (bg - depth >= OBJECT_ABOVE_M)).astype(np.uint8)
     return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
+
+
+def colour_mask(n: int) -> np.ndarray:
+    """Pixels of camera ``n`` whose colour differs from the empty bin's (``background-N.color.png``) by more than
+    ``COLOUR_DELTA_E`` in CIELAB, both blurred 5x5, opened 5x5: the objects whether the depth camera read them or
+    not (the bin and the camera do not move between the two frames)."""
+    lab = [cv2.cvtColor(cv2.GaussianBlur(cv2.imread(str(DATA / f"{k}-{n}.color.png")), (5, 5), 0),
+                        cv2.COLOR_BGR2LAB).astype(np.float32) for k in ("input", "background")]
+    m = (np.linalg.norm(lab[0] - lab[1], axis=2) > COLOUR_DELTA_E).astype(np.uint8)
+    return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)) > 0
 
 
 def main(argv: list[str]) -> int:
@@ -85,17 +100,20 @@ def main(argv: list[str]) -> int:
     det = Detector.load(model)
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
           f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
-          f"workspace {ev.workspace}")
-    print("| frame | object px | grasps | top-10 on an object | opening within the stroke | best score | predict ms | why empty |")
-    print("|---|---|---|---|---|---|---|---|")
-    worst = [np.inf, np.inf, np.inf]
+          f"workspace {ev.workspace}; view scales {list(ev.view_scales)}")
+    print("| frame | object px | grasps | top-10 on an object | on an object, depth or colour | opening within the stroke "
+          "| best score | predict ms | why empty |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    worst = [np.inf, np.inf, np.inf, np.inf]
     panels = []
     for n in (0, 1):
         rgb, depth, bg, cam = read_frame(n)
         obj = object_mask(depth, bg)
+        obj_rgbd = obj | colour_mask(n)
         call = lambda: det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",  # noqa: E731
                                              covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
-                                             covered_end=ev.covered_end, workspace=ev.workspace)
+                                             covered_end=ev.covered_end, workspace=ev.workspace,
+                                             view_scales=ev.view_scales)
         grasps, info = call()
         ms = []
         for _ in range(3):  # the whole call a robot makes on the frame: the plane, the views, the scan, the NMS
@@ -103,13 +121,15 @@ def main(argv: list[str]) -> int:
             call()
             ms.append(1e3 * (time.perf_counter() - t))
         on = [bool(obj[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
+        on_rgbd = [bool(obj_rgbd[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
         g3 = [grasp_3d(np.array([g["x"], g["y"], g["theta"], g["w"], g["h"]]), depth, cam) for g in grasps]
         ok = [bool(g is not None and g["opening_m"] <= stroke) for g in g3]
         r_on = float(np.mean(on)) if on else 0.0
         r_ok = float(np.mean(ok)) if ok else 0.0
-        worst = [min(worst[0], len(grasps)), min(worst[1], r_on), min(worst[2], r_ok)]
+        r_rgbd = float(np.mean(on_rgbd)) if on_rgbd else 0.0
+        worst = [min(worst[0], len(grasps)), min(worst[1], r_on), min(worst[2], r_ok), min(worst[3], r_rgbd)]
         best = info.get("best_score")
-        print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_ok:.2f} | "
+        print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_rgbd:.2f} | {r_ok:.2f} | "
               f"{best if best is None else round(best, 3)} | {np.median(ms):.0f} | {info.get('why', '')} |")
         if fig:
             from autograsp import rect as R
@@ -127,7 +147,8 @@ def main(argv: list[str]) -> int:
             panels.append(im)
     if fig and panels:
         cv2.imwrite(fig, np.hstack(panels))
-    print(f"worst grasps={worst[0]} worst on_object={worst[1]:.2f} worst stroke_ok={worst[2]:.2f}")
+    print(f"worst grasps={worst[0]} worst on_object={worst[1]:.2f} worst stroke_ok={worst[2]:.2f} "
+          f"worst on_object_rgbd={worst[3]:.2f}")
     return 0
 
 

@@ -207,6 +207,39 @@ def test_the_same_scene_at_two_resolutions_and_two_distances_gives_the_same_3d_g
     assert max(o for _, o in got) - min(o for _, o in got) <= mpp + 1e-9, [o for _, o in got]
 
 
+def test_a_finer_view_scale_finds_an_object_smaller_than_the_trained_size_and_each_object_once():
+    """``view_scales``: a network that knows one size (``ScaleBlobStub``: 3 cm at the trained 2.1 mm per view
+    pixel) and two discs on a plane 0.8 m away, 3 cm and 1.8 cm across. At the trained scale only the 3 cm one
+    is found; with (1.0, 0.6) the 1.8 cm disc too (at 0.6 x the trained metres per pixel it spans the trained
+    size's pixels: 1.8 / 0.6 = 3), each disc once and where it is, and the views of both scales are counted."""
+    mpp, z, fx, w, h = 0.0021, 0.8, 600.0, 640, 480
+    cam = camera(w, h, fx)
+    vv, uu = np.mgrid[0:h, 0:w]
+    X, Y = (uu - cam.cx) / fx * z, (vv - cam.cy) / fx * z
+    rgb = np.zeros((h, w, 3), np.uint8)
+    rgb[(X + 0.06) ** 2 + Y ** 2 <= 0.015 ** 2] = 255   # 3 cm, 6 cm left of the axis
+    rgb[(X - 0.06) ** 2 + Y ** 2 <= 0.009 ** 2] = 255   # 1.8 cm, 6 cm right of it
+    depth = np.full((h, w), z)
+    det = mpred.Detector(ScaleBlobStub(0.03 / mpp), mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb",
+                                                                        input_m_per_px=mpp))
+    one, info1 = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame")
+    assert len(one) == 1 and one[0]["x"] == pytest.approx(cam.cx - 0.06 * fx / z, abs=2), one
+    both, info = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame",
+                                       view_scales=(1.0, 0.6))
+    xs = sorted(g["x"] for g in both)
+    assert len(both) == 2, both
+    assert xs == pytest.approx([cam.cx - 0.06 * fx / z, cam.cx + 0.06 * fx / z], abs=2)
+    fine, _ = det.views(w, h, depth, cam, "frame", scale=0.6)
+    assert info["views"] == info1["views"] + len(fine) and info["view_scales"] == [1.0, 0.6]
+    assert info["side_px"] == info1["side_px"]  # the info's scale is the first one's
+    # the default is the trained scale alone: the same grasps as naming it
+    same, _ = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame",
+                                    view_scales=[1.0])
+    assert same == one
+    with pytest.raises(ValueError, match="view_scales"):
+        det.predict_with_info(rgb, depth, cam, view="frame", view_scales=(1.0, 0.0))
+
+
 def test_without_a_recorded_training_scale_or_a_camera_the_side_is_crop_px():
     det, _ = stub_detector()  # input_m_per_px None: an older checkpoint
     _, info = det.views(640, 480, np.full((480, 640), 1.0), camera(640, 480, 600.0), "frame")
@@ -281,6 +314,16 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
     bad = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
                                    "--view", "tiles", "--out", str(tmp_path / "g2.json")])
     assert bad.exit_code == 2 and "--view tiles: expected centre or frame" in bad.output
+    args = ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"), "--depth", str(tmp_path / "d.png"),
+            "--camera", str(tmp_path / "camera.json"), "--view", "frame"]
+    two = CliRunner().invoke(app, args + ["--view-scales", "1,0.5", "--out", str(tmp_path / "g3.json")])
+    assert two.exit_code == 0, two.output
+    info = json.loads((tmp_path / "g3.json").read_text())["info"]
+    assert info["view_scales"] == [1.0, 0.5] and info["views"] > 2  # the 256 px views of the second scale too
+    for v in ("0,1", "x"):
+        bad = CliRunner().invoke(app, args + ["--view-scales", v, "--out", str(tmp_path / "g4.json")])
+        assert bad.exit_code == 2 and f"--view-scales {v}: expected positive numbers" in bad.output
+    assert not (tmp_path / "g4.json").exists()
 
 
 def test_training_scale_from_the_shards(tmp_path):

@@ -265,6 +265,8 @@ def predict(
     workspace: str = typer.Option("frame", help="frame: grasps anywhere in the frame | support: only over the "
                                                 "support's footprint (a bin's floor, a table top; with --depth and "
                                                 "--camera), as evaluate.workspace"),
+    view_scales: str = typer.Option("1", help="with --view frame: comma-separated multiples of the trained metres "
+                                              "per view pixel to look at, e.g. 0.6,1 (as evaluate.view_scales)"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -295,9 +297,15 @@ def predict(
             raise BadInput(f"--covered-end {covered_end}: expected fall or support")
         if workspace not in ("frame", "support"):
             raise BadInput(f"--workspace {workspace}: expected frame or support")
+        try:
+            scales = tuple(float(v) for v in view_scales.split(","))
+        except ValueError:
+            scales = ()
+        if not scales or min(scales) <= 0:
+            raise BadInput(f"--view-scales {view_scales}: expected positive numbers separated by commas, e.g. 0.6,1")
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
                                              top_k=top_k, view=view, covered_rise_m=covered_rise_m,
-                                             covered_end=covered_end, workspace=workspace)
+                                             covered_end=covered_end, workspace=workspace, view_scales=scales)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np

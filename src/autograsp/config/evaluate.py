@@ -23,4 +23,9 @@ class EvaluateParams(Block):
     covered_scan_m: float = 0.5       # ... looked for this far along the object from the grasp centre, m
     covered_end: Literal["fall", "support"] = "fall"  # the object ends where the depth falls 3 cm | also on its support
     workspace: Literal["frame", "support"] = "frame"  # grasps sought over the whole frame | the support's footprint
+    view_scales: tuple[float, ...] = (1.0,)  # view: frame: multiples of the trained metres per view pixel looked at
+
+    def validate(self) -> None:
+        if not self.view_scales or min(self.view_scales) <= 0:
+            raise ValueError(f"view_scales: one or more positive factors, got {list(self.view_scales)}")
 

@@ -84,6 +84,7 @@ class TrialsParams(Block):
     covered_rise_m: float = 0.015     # detector: drop candidates something lies on (as evaluate.covered_rise_m); 0: off
     covered_end: Literal["fall", "support"] = "fall"  # detector: as evaluate.covered_end
     workspace: Literal["frame", "support"] = "frame"  # detector: as evaluate.workspace
+    view_scales: tuple[float, ...] = (1.0,)  # detector: as evaluate.view_scales
     naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
     naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
     naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke
@@ -98,6 +99,8 @@ class TrialsParams(Block):
                 or self.workers < 1:
             raise ValueError("max_frames, clearing_piles, figure_trials must be >= 0; max_failures, "
                              "naive_window_px, threads, workers >= 1; max_picks_per_log > 0")
+        if not self.view_scales or min(self.view_scales) <= 0:
+            raise ValueError(f"view_scales: one or more positive factors, got {list(self.view_scales)}")
         if not 0 < self.naive_open_frac <= 1 or self.naive_band_m <= 0:
             raise ValueError("naive_open_frac must lie in (0, 1] and naive_band_m be positive")
 

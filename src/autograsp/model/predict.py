@@ -209,7 +209,8 @@ class Detector:
         return R.from_axis_boxes(boxes, cls, self.cfg.angle_bins), out["scores"].cpu().numpy(), cls
 
     def views(self, width: int, height: int, depth: np.ndarray | None = None, camera: Camera | None = None,
-              view: str = "centre", footprint: np.ndarray | None = None) -> tuple[list, dict]:
+              view: str = "centre", footprint: np.ndarray | None = None,
+              scale: float = 1.0) -> tuple[list, dict]:
         """The network views of a frame and the scale they were chosen at.
 
         ``view="centre"``: one ``crop_px`` square at the centre (evaluate's and the trained crop; the default).
@@ -220,6 +221,10 @@ class Detector:
         ``footprint`` ((H, W) bool, with ``view="frame"``: the workspace, :func:`autograsp.workspace.
         support_footprint`): the tiles cover its bounding box instead of the frame, and the scene depth is the
         median of its readings (where the objects lie, not the bin's walls).
+
+        ``scale`` (``view="frame"``): the views' side times this, so that one view pixel spans ``scale`` x the
+        trained metres (0.6: a finer look, as the training's nearer cameras saw; :meth:`predict_with_info`'s
+        ``view_scales``).
 
         Returns (list of :class:`autograsp.augment.Transform`, info): ``view``, ``views`` (count), ``side_px``
         (source px per view side), ``scale_from`` (``metric`` | ``pixels``: why that side), ``scene_depth_m``,
@@ -241,6 +246,7 @@ class Detector:
         elif view == "frame":
             metric = z is not None and trained is not None
             side = T.view_side_px(self.cfg.size, trained, z, camera.fx) if metric else float(self.cfg.crop_px)
+            side *= scale
             src = "metric" if metric else "pixels"
             tfs = T.frame_views(width, height, self.cfg.size, side, region=region)
         else:
@@ -275,9 +281,10 @@ class Detector:
                           score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                           view: str = "centre", covered_rise_m: float = 0.015,
                           covered_scan_m: float = 0.5, covered_end: str = "fall",
-                          workspace: str = "frame") -> tuple[list[dict], dict]:
-        """:meth:`predict` and what it saw: the info of :meth:`views` plus ``candidates`` (raw detections
-        over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
+                          workspace: str = "frame", view_scales=(1.0,)) -> tuple[list[dict], dict]:
+        """:meth:`predict` and what it saw: the info of :meth:`views` (of the first of ``view_scales``; ``views``
+        counts those of every scale, and with more than one ``view_scales`` lists them) plus ``candidates`` (raw
+        detections over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
         ``workspace="support"`` ``workspace`` (``support``, or ``frame`` where no support plane was found) and
         ``workspace_dropped`` (candidates whose centre lies off it), and, when no grasp is returned, ``why``
         (:func:`why_empty`)."""
@@ -286,6 +293,9 @@ class Detector:
             raise BadInput("a camera without depth: the 3-D fields need both")
         if workspace not in ("frame", "support"):
             raise ValueError(f"workspace {workspace!r}: frame or support")
+        scales = tuple(float(s) for s in view_scales) if view == "frame" else (1.0,)
+        if not scales or min(scales) <= 0:
+            raise ValueError(f"view_scales {view_scales!r}: one or more positive factors")
         H, W = rgb.shape[:2]
         fitted: list = []
 
@@ -303,7 +313,14 @@ class Detector:
                 footprint = None
             if footprint is None:
                 log.warning("%s: no support plane in the frame: the whole frame is the workspace", self.source)
-        tfs, info = self.views(W, H, depth, camera, view, footprint=footprint)
+        passes = []  # per scale: its views and, when it has several, the part of the frame each owns
+        for k, scale in enumerate(scales):
+            tfs, info_k = self.views(W, H, depth, camera, view, footprint=footprint, scale=scale)
+            info = info_k if k == 0 else info
+            passes.append((tfs, T.frame_cells(W, H, info_k["side_px"], region=info_k["region"])
+                           if len(tfs) > 1 else None))
+        if len(scales) > 1:
+            info.update(views=sum(len(t) for t, _ in passes), view_scales=list(scales))
         d_units = self._network_depth(depth, camera, heights)
         net_rgb = rgb
         if footprint is not None:  # the network sees the workspace's box only: outside, black and no reading
@@ -312,7 +329,6 @@ class Detector:
             box[y0:y1, x0:x1] = True
             net_rgb = np.where(box[..., None], rgb, 0).astype(rgb.dtype)
             d_units = None if d_units is None else np.where(box, d_units, 0).astype(d_units.dtype)
-        cells = T.frame_cells(W, H, info["side_px"], region=info["region"]) if len(tfs) > 1 else None
         n_off = 0
         found, best, n, n_covered = [], None, 0, 0
         check = covered_rise_m > 0 and depth is not None
@@ -330,31 +346,33 @@ class Detector:
                     zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
                 if zmed > 0:
                     scan_px = covered_scan_m * camera.fx / zmed
-        for i, tf in enumerate(tfs):
-            small = warp_image(net_rgb, tf, self.cfg.size)
-            d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
-            rects, scores, cls = self.predict_resized(small, d_small)
-            if cells is not None:  # a tile's detections whose centre another tile owns are that one's
-                own = T.in_cell(unwarp_rects(rects, tf)[:, :2], cells[i])
-                rects, scores, cls = rects[own], scores[own], cls[own]
-            if footprint is not None:  # off the workspace: out before NMS, as the covered ones below
-                on = inside(footprint, unwarp_rects(rects, tf)[:, :2])
-                n_off += int((~on).sum())
-                rects, scores, cls = rects[on], scores[on], cls[on]
-            # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
-            n += len(scores)
-            best = max(best or 0.0, float(scores.max())) if len(scores) else best
-            if check:  # something lies on the object: out before NMS, so that the next one can take its place
-                cand = np.flatnonzero(scores >= score_threshold)
-                hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, covered_rise_m, height=above)]
-                n_covered += len(hit)
-                keep_mask = np.ones(len(scores), bool)
-                keep_mask[hit] = False
-                rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
-            keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
-            found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
+        for tfs, cells in passes:
+            for i, tf in enumerate(tfs):
+                small = warp_image(net_rgb, tf, self.cfg.size)
+                d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
+                rects, scores, cls = self.predict_resized(small, d_small)
+                if cells is not None:  # a tile's detections whose centre another tile owns are that one's
+                    own = T.in_cell(unwarp_rects(rects, tf)[:, :2], cells[i])
+                    rects, scores, cls = rects[own], scores[own], cls[own]
+                if footprint is not None:  # off the workspace: out before NMS, as the covered ones below
+                    on = inside(footprint, unwarp_rects(rects, tf)[:, :2])
+                    n_off += int((~on).sum())
+                    rects, scores, cls = rects[on], scores[on], cls[on]
+                # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
+                n += len(scores)
+                best = max(best or 0.0, float(scores.max())) if len(scores) else best
+                if check:  # something lies on the object: out before NMS, so that the next one can take its place
+                    cand = np.flatnonzero(scores >= score_threshold)
+                    hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, covered_rise_m, height=above)]
+                    n_covered += len(hit)
+                    keep_mask = np.ones(len(scores), bool)
+                    keep_mask[hit] = False
+                    rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
+                keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
+                found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
         full, scores, cls = (np.concatenate(a) for a in zip(*found))
-        if cells is not None:  # what neighbouring tiles still share: one grasp, the best top_k of all
+        if len(passes) > 1 or passes[0][1] is not None:  # what neighbouring tiles and scales still share: one
+            # grasp, the best top_k of all
             keep = R.select_candidates(full, scores, score_threshold, nms_iou, top_k)
             full, scores, cls = full[keep], scores[keep], cls[keep]
         out = []
@@ -377,7 +395,7 @@ class Detector:
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                 view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5,
-                covered_end: str = "fall", workspace: str = "frame") -> list[dict]:
+                covered_end: str = "fall", workspace: str = "frame", view_scales=(1.0,)) -> list[dict]:
         """Grasps on a full frame.
 
         Parameters
@@ -412,6 +430,12 @@ class Detector:
             border of a training view), and a candidate whose centre lies off it (on a bin's wall or rim, beside the bin) is dropped
             before the NMS; ``info["workspace_dropped"]`` counts them. A frame without a support plane keeps
             the whole frame (a warning).
+        view_scales : sequence of float
+            With ``view="frame"``: the frame is looked at with views at each of these multiples of the trained
+            metres per view pixel (:meth:`views`' ``scale``; default ``(1.0,)``: the trained scale only), and
+            rotated NMS merges their candidates. A detector trained over a range of camera heights has seen
+            objects at every scale of that range, so a factor below 1 lets it see small objects as nearer
+            cameras showed them (``tools/train_scales.py`` prints a run's training range).
 
         Returns
         -------
@@ -427,7 +451,7 @@ class Detector:
             depth or without a known depth scale.
         """
         return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
-                                      covered_scan_m, covered_end, workspace)[0]
+                                      covered_scan_m, covered_end, workspace, view_scales)[0]
 
 
 def why_empty(info: dict) -> str:
