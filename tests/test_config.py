@@ -47,6 +47,18 @@ def test_bad_enum_is_named():
         Params.from_dict(d)
 
 
+def test_view_scales_must_be_positive_factors():
+    for block in ("evaluate", "trials"):
+        for bad in ([], [1.0, 0.0], [-0.6]):
+            d = to_dict(Params())
+            d[block]["view_scales"] = bad
+            with pytest.raises(ParamsError, match=rf"{block}\.view_scales"):
+                Params.from_dict(d)
+        d = to_dict(Params())
+        d[block]["view_scales"] = [1.0, 0.6]
+        assert getattr(Params.from_dict(d), block).view_scales == (1.0, 0.6)
+
+
 def test_an_unquoted_off_in_yaml_is_the_choice_off(tmp_path):
     """PyYAML reads ``hollow: off`` as False (YAML 1.1); a choice named "off" takes it, a bool anywhere else is
     still refused by name."""
