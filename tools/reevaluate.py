@@ -23,11 +23,13 @@ sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "tools"))
 
 
-def model_path(name: str) -> Path:
-    """A checkpoint file, or ``models/final.pt`` of an experiment / git revision from the DVC cache."""
-    p = Path(name)
-    if p.is_file():
-        return p
+def cache_file(md5: str) -> Path:
+    """The DVC cache's file of an output's md5 (a directory's ``.dir`` listing included)."""
+    return ROOT / ".dvc" / "cache" / "files" / "md5" / md5[:2] / md5[2:]
+
+
+def revision_outs(name: str) -> dict[str, str]:
+    """{output path: md5} of the dvc.lock of a DVC experiment (by name) or git revision."""
     from exp_table import exp_refs
 
     ref = exp_refs().get(name, name)
@@ -36,15 +38,22 @@ def model_path(name: str) -> Path:
         raise SystemExit(f"{name}: not a checkpoint file, a DVC experiment or a git revision with a dvc.lock "
                          f"({got.stderr.strip()})")
     lock = yaml.safe_load(got.stdout)
-    for stage in lock["stages"].values():
-        for out in stage.get("outs", []):
-            if out["path"] == "models/final.pt":
-                md5 = out["md5"]
-                f = ROOT / ".dvc" / "cache" / "files" / "md5" / md5[:2] / md5[2:]
-                if not f.is_file():
-                    raise SystemExit(f"{name}: models/final.pt ({md5}) is not in the DVC cache (dvc pull?)")
-                return f
-    raise SystemExit(f"{name}: its dvc.lock has no models/final.pt")
+    return {out["path"]: out["md5"] for stage in lock["stages"].values() for out in stage.get("outs", [])}
+
+
+def model_path(name: str) -> Path:
+    """A checkpoint file, or ``models/final.pt`` of an experiment / git revision from the DVC cache."""
+    p = Path(name)
+    if p.is_file():
+        return p
+    outs = revision_outs(name)
+    if "models/final.pt" not in outs:
+        raise SystemExit(f"{name}: its dvc.lock has no models/final.pt")
+    md5 = outs["models/final.pt"]
+    f = cache_file(md5)
+    if not f.is_file():
+        raise SystemExit(f"{name}: models/final.pt ({md5}) is not in the DVC cache (dvc pull?)")
+    return f
 
 
 def main(names, overrides) -> None:

@@ -38,13 +38,9 @@ from autograsp.model import tiles as T  # noqa: E402
 PERCENTILES = (10, 25, 50, 75, 90)
 
 
-def _cache(md5: str) -> Path:
-    return ROOT / ".dvc" / "cache" / "files" / "md5" / md5[:2] / md5[2:]
-
-
 def sources(name: str):
-    """(frames table, raw-file reader: path relative to data/raw -> bytes path, checkpoint path, augment params)."""
-    from reevaluate import model_path
+    """(frames table, raw-file reader: path relative to data/raw -> file path, checkpoint path, augment params)."""
+    from reevaluate import cache_file, model_path, revision_outs
 
     if name == "workspace":
         p = load_params(ROOT / "params.yaml")
@@ -52,14 +48,13 @@ def sources(name: str):
                 ROOT / "models" / "final.pt", p.augment)
     from exp_table import exp_refs
 
+    outs = revision_outs(name)
+    listing = {e["relpath"]: e["md5"] for e in json.loads(cache_file(outs["data/raw"]).read_text())}
     ref = exp_refs().get(name, name)
-    lock = yaml.safe_load(subprocess.check_output(["git", "show", f"{ref}:dvc.lock"], cwd=ROOT, text=True))
-    outs = {o["path"]: o["md5"] for st in lock["stages"].values() for o in st.get("outs", [])}
-    listing = {e["relpath"]: e["md5"] for e in json.loads(_cache(outs["data/raw"]).read_text())}
     params = yaml.safe_load(subprocess.check_output(["git", "show", f"{ref}:params.yaml"], cwd=ROOT, text=True))
     aug = load_params(ROOT / "params.yaml", [f"augment.{k}={params['augment'][k]}" for k in ("size", "crop_px")]).augment
-    return (pd.read_parquet(_cache(outs["data/frames.parquet"])), lambda rel: _cache(listing[rel]), model_path(name),
-            aug)
+    return (pd.read_parquet(cache_file(outs["data/frames.parquet"])), lambda rel: cache_file(listing[rel]),
+            model_path(name), aug)
 
 
 def scales(name: str) -> tuple[np.ndarray, float | None]:
