@@ -21,9 +21,12 @@ The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``
 
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
 default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png: the frames
-side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]. Prints a table
+side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]
+[--scale-sweep 1,0.7,0.5,0.35: first a table of each view scale alone (grasps, shares, best score per frame), to see
+at which multiples of the trained scale the detector finds these objects]. Prints a table
 (``predict ms``: the median of 3 whole ``predict_with_info`` calls on the frame, torch threads as is); its last line ``worst grasps=<n> worst on_object=<r>
-worst stroke_ok=<r> worst on_object_rgbd=<r>``. Without ../shared/realdata it says so and exits 0.
+worst stroke_ok=<r> worst on_object_rgbd=<r>`` (over the frames with objects; the rows ``background-N`` are the same
+cameras' empty bin, where every grasp is a false one). Without ../shared/realdata it says so and exits 0.
 """
 
 from __future__ import annotations
@@ -82,6 +85,11 @@ def main(argv: list[str]) -> int:
         i = argv.index("--figure")
         fig = argv[i + 1]
         argv = argv[:i] + argv[i + 2:]
+    sweep = None
+    if "--scale-sweep" in argv:
+        i = argv.index("--scale-sweep")
+        sweep = [float(v) for v in argv[i + 1].split(",")]
+        argv = argv[:i] + argv[i + 2:]
     overrides = [a for a in argv if "=" in a]
     argv = [a for a in argv if "=" not in a]
     model = Path(argv[0]) if argv else ROOT / "models" / "detector.pt"
@@ -101,32 +109,50 @@ def main(argv: list[str]) -> int:
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
           f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
           f"workspace {ev.workspace}; view scales {list(ev.view_scales)}")
+    frames = []
+    for n in (0, 1):
+        rgb, depth, bg, cam = read_frame(n)
+        obj = object_mask(depth, bg)
+        frames.append((rgb, depth, cam, obj, obj | colour_mask(n)))
+
+    def run(n, scales):
+        rgb, depth, cam = frames[n][:3]
+        return det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
+                                     covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
+                                     covered_end=ev.covered_end, workspace=ev.workspace, view_scales=scales)
+
+    def share(mask, grasps):
+        on = [bool(mask[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
+        return float(np.mean(on)) if on else 0.0
+
+    if sweep:
+        print("| view scale alone | frame | grasps | top-10 on an object | depth or colour | best score |")
+        print("|---|---|---|---|---|---|")
+        for s in sweep:
+            for n in (0, 1):
+                grasps, info = run(n, [s])
+                best = info.get("best_score")
+                print(f"| {s:g} | input-{n} | {len(grasps)} | {share(frames[n][3], grasps):.2f} | "
+                      f"{share(frames[n][4], grasps):.2f} | {best if best is None else round(best, 3)} |")
+        print()
     print("| frame | object px | grasps | top-10 on an object | on an object, depth or colour | opening within the stroke "
           "| best score | predict ms | why empty |")
     print("|---|---|---|---|---|---|---|---|---|")
     worst = [np.inf, np.inf, np.inf, np.inf]
     panels = []
     for n in (0, 1):
-        rgb, depth, bg, cam = read_frame(n)
-        obj = object_mask(depth, bg)
-        obj_rgbd = obj | colour_mask(n)
-        call = lambda: det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",  # noqa: E731
-                                             covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
-                                             covered_end=ev.covered_end, workspace=ev.workspace,
-                                             view_scales=ev.view_scales)
+        rgb, depth, cam, obj, obj_rgbd = frames[n]
+        call = lambda: run(n, ev.view_scales)  # noqa: E731
         grasps, info = call()
         ms = []
         for _ in range(3):  # the whole call a robot makes on the frame: the plane, the views, the scan, the NMS
             t = time.perf_counter()
             call()
             ms.append(1e3 * (time.perf_counter() - t))
-        on = [bool(obj[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
-        on_rgbd = [bool(obj_rgbd[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
         g3 = [grasp_3d(np.array([g["x"], g["y"], g["theta"], g["w"], g["h"]]), depth, cam) for g in grasps]
         ok = [bool(g is not None and g["opening_m"] <= stroke) for g in g3]
-        r_on = float(np.mean(on)) if on else 0.0
+        r_on, r_rgbd = share(obj, grasps), share(obj_rgbd, grasps)
         r_ok = float(np.mean(ok)) if ok else 0.0
-        r_rgbd = float(np.mean(on_rgbd)) if on_rgbd else 0.0
         worst = [min(worst[0], len(grasps)), min(worst[1], r_on), min(worst[2], r_ok), min(worst[3], r_rgbd)]
         best = info.get("best_score")
         print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_rgbd:.2f} | {r_ok:.2f} | "
@@ -145,6 +171,16 @@ def main(argv: list[str]) -> int:
                 pts = R.to_corners(np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]]]))[0]
                 cv2.polylines(im, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], True, (0, 0, 255), 2)
             panels.append(im)
+    for n in (0, 1):  # the empty bin, same camera: whatever is returned there lies on no object
+        rgb = cv2.cvtColor(cv2.imread(str(DATA / f"background-{n}.color.png")), cv2.COLOR_BGR2RGB)
+        depth = cv2.imread(str(DATA / f"background-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32)
+        grasps, info = det.predict_with_info(rgb, depth * DEPTH_SCALE_M, frames[n][2], score_threshold=thr, top_k=10,
+                                             view="frame", covered_rise_m=ev.covered_rise_m,
+                                             covered_scan_m=ev.covered_scan_m, covered_end=ev.covered_end,
+                                             workspace=ev.workspace, view_scales=ev.view_scales)
+        best = info.get("best_score")
+        print(f"| background-{n} (empty) | 0 | {len(grasps)} | - | - | - | {best if best is None else round(best, 3)} "
+              f"| - | {info.get('why', '')} |")
     if fig and panels:
         cv2.imwrite(fig, np.hstack(panels))
     print(f"worst grasps={worst[0]} worst on_object={worst[1]:.2f} worst stroke_ok={worst[2]:.2f} "
