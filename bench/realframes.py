@@ -53,11 +53,17 @@ OBJECT_ABOVE_M = 0.01
 COLOUR_DELTA_E = 25.0  # CIELAB distance (after a 5x5 Gaussian) from the empty bin's colour that marks an object
 
 
+def read_rgbd(kind: str, n: int):
+    """(rgb, depth_m) of ``{kind}-{n}`` (kind ``input``: the bin with objects; ``background``: the empty bin)."""
+    rgb = cv2.cvtColor(cv2.imread(str(DATA / f"{kind}-{n}.color.png")), cv2.COLOR_BGR2RGB)
+    depth = cv2.imread(str(DATA / f"{kind}-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * DEPTH_SCALE_M
+    return rgb, depth
+
+
 def read_frame(n: int):
     """(rgb, depth_m, background depth_m, Camera) of camera ``n``."""
-    rgb = cv2.cvtColor(cv2.imread(str(DATA / f"input-{n}.color.png")), cv2.COLOR_BGR2RGB)
-    depth = cv2.imread(str(DATA / f"input-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * DEPTH_SCALE_M
-    bg = cv2.imread(str(DATA / f"background-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * DEPTH_SCALE_M
+    rgb, depth = read_rgbd("input", n)
+    bg = read_rgbd("background", n)[1]
     K = np.loadtxt(DATA / f"camera-{n}.intrinsics.txt")
     H, W = depth.shape
     return rgb, depth, bg, Camera(W, H, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), DEPTH_SCALE_M)
@@ -115,8 +121,9 @@ def main(argv: list[str]) -> int:
         obj = object_mask(depth, bg)
         frames.append((rgb, depth, cam, obj, obj | colour_mask(n)))
 
-    def run(n, scales):
-        rgb, depth, cam = frames[n][:3]
+    def run(n, scales, rgbd=None):  # camera n's frame with objects, or another frame of it (rgb, depth_m)
+        rgb, depth = rgbd or frames[n][:2]
+        cam = frames[n][2]
         return det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
                                      covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
                                      covered_end=ev.covered_end, workspace=ev.workspace, view_scales=scales)
@@ -172,12 +179,7 @@ def main(argv: list[str]) -> int:
                 cv2.polylines(im, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], True, (0, 0, 255), 2)
             panels.append(im)
     for n in (0, 1):  # the empty bin, same camera: whatever is returned there lies on no object
-        rgb = cv2.cvtColor(cv2.imread(str(DATA / f"background-{n}.color.png")), cv2.COLOR_BGR2RGB)
-        depth = cv2.imread(str(DATA / f"background-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32)
-        grasps, info = det.predict_with_info(rgb, depth * DEPTH_SCALE_M, frames[n][2], score_threshold=thr, top_k=10,
-                                             view="frame", covered_rise_m=ev.covered_rise_m,
-                                             covered_scan_m=ev.covered_scan_m, covered_end=ev.covered_end,
-                                             workspace=ev.workspace, view_scales=ev.view_scales)
+        grasps, info = run(n, ev.view_scales, read_rgbd("background", n))
         best = info.get("best_score")
         print(f"| background-{n} (empty) | 0 | {len(grasps)} | - | - | - | {best if best is None else round(best, 3)} "
               f"| - | {info.get('why', '')} |")
