@@ -60,13 +60,11 @@ def read_rgbd(kind: str, n: int):
     return rgb, depth
 
 
-def read_frame(n: int):
-    """(rgb, depth_m, background depth_m, Camera) of camera ``n``."""
-    rgb, depth = read_rgbd("input", n)
-    bg = read_rgbd("background", n)[1]
+def read_camera(n: int, shape: tuple[int, int]) -> Camera:
+    """Camera ``n`` for its (H, W) frames: intrinsics from ``camera-N.intrinsics.txt`` (px), the set's depth unit."""
     K = np.loadtxt(DATA / f"camera-{n}.intrinsics.txt")
-    H, W = depth.shape
-    return rgb, depth, bg, Camera(W, H, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), DEPTH_SCALE_M)
+    H, W = shape
+    return Camera(W, H, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), DEPTH_SCALE_M)
 
 
 def object_mask(depth: np.ndarray, bg: np.ndarray) -> np.ndarray:
@@ -75,12 +73,11 @@ def object_mask(depth: np.ndarray, bg: np.ndarray) -> np.ndarray:
     return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8)) > 0
 
 
-def colour_mask(n: int) -> np.ndarray:
-    """Pixels of camera ``n`` whose colour differs from the empty bin's (``background-N.color.png``) by more than
-    ``COLOUR_DELTA_E`` in CIELAB, both blurred 5x5, opened 5x5: the objects whether the depth camera read them or
-    not (the bin and the camera do not move between the two frames)."""
-    lab = [cv2.cvtColor(cv2.GaussianBlur(cv2.imread(str(DATA / f"{k}-{n}.color.png")), (5, 5), 0),
-                        cv2.COLOR_BGR2LAB).astype(np.float32) for k in ("input", "background")]
+def colour_mask(rgb: np.ndarray, bg_rgb: np.ndarray) -> np.ndarray:
+    """Pixels whose colour (``rgb``, (H, W, 3) uint8) differs from the empty bin's (``bg_rgb``, same camera) by more
+    than ``COLOUR_DELTA_E`` in CIELAB, both blurred 5x5, opened 5x5: the objects whether the depth camera read them
+    or not (the bin and the camera do not move between the two frames)."""
+    lab = [cv2.cvtColor(cv2.GaussianBlur(im, (5, 5), 0), cv2.COLOR_RGB2LAB).astype(np.float32) for im in (rgb, bg_rgb)]
     m = (np.linalg.norm(lab[0] - lab[1], axis=2) > COLOUR_DELTA_E).astype(np.uint8)
     return cv2.morphologyEx(m, cv2.MORPH_OPEN, np.ones((5, 5), np.uint8)) > 0
 
@@ -115,11 +112,12 @@ def main(argv: list[str]) -> int:
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
           f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
           f"workspace {ev.workspace}; view scales {list(ev.view_scales)}")
-    frames = []
+    frames, empty = [], []  # per camera: (rgb, depth_m, Camera, object mask, object mask by depth or colour)
     for n in (0, 1):
-        rgb, depth, bg, cam = read_frame(n)
+        (rgb, depth), (bg_rgb, bg) = read_rgbd("input", n), read_rgbd("background", n)
         obj = object_mask(depth, bg)
-        frames.append((rgb, depth, cam, obj, obj | colour_mask(n)))
+        frames.append((rgb, depth, read_camera(n, depth.shape), obj, obj | colour_mask(rgb, bg_rgb)))
+        empty.append((bg_rgb, bg))
 
     def run(n, scales, rgbd=None):  # camera n's frame with objects, or another frame of it (rgb, depth_m)
         rgb, depth = rgbd or frames[n][:2]
@@ -179,7 +177,7 @@ def main(argv: list[str]) -> int:
                 cv2.polylines(im, [np.round(pts).astype(np.int32).reshape(-1, 1, 2)], True, (0, 0, 255), 2)
             panels.append(im)
     for n in (0, 1):  # the empty bin, same camera: whatever is returned there lies on no object
-        grasps, info = run(n, ev.view_scales, read_rgbd("background", n))
+        grasps, info = run(n, ev.view_scales, empty[n])
         best = info.get("best_score")
         print(f"| background-{n} (empty) | 0 | {len(grasps)} | - | - | - | {best if best is None else round(best, 3)} "
               f"| - | {info.get('why', '')} |")
