@@ -370,6 +370,8 @@ evaluate:
   view_scales:         # view frame: the frame looked at with views at each of these multiples of the trained metres per
   - 1.0                #   view pixel, candidates merged by NMS; e.g. [1.0, 0.6]: also a finer look, as the training's nearer
                        #   cameras saw (tools/train_scales.py prints a run's training range; docs/results.md)
+  lead_scale: 0.0      # with several view_scales: the first grasp is the best of the looks at this scale or coarser when
+                       #   they found one, the rest by score (finer looks add grasps, not the first); 0: all by score
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
   max_frames: 1000     # test frames tried (one trial each of detector, oracle, naive), at most: every labelled one
@@ -385,6 +387,7 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   workspace: frame     # detector: as evaluate.workspace
   view_scales:         # detector: as evaluate.view_scales
   - 1.0
+  lead_scale: 0.0      # detector: as evaluate.lead_scale (its top-1)
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

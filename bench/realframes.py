@@ -111,7 +111,7 @@ def main(argv: list[str]) -> int:
     det = Detector.load(model)
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
           f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
-          f"workspace {ev.workspace}; view scales {list(ev.view_scales)}")
+          f"workspace {ev.workspace}; view scales {list(ev.view_scales)}, lead scale {ev.lead_scale:g}")
     frames, empty = [], []  # per camera: (rgb, depth_m, Camera, object mask, object mask by depth or colour)
     for n in (0, 1):
         (rgb, depth), (bg_rgb, bg) = read_rgbd("input", n), read_rgbd("background", n)
@@ -124,7 +124,8 @@ def main(argv: list[str]) -> int:
         cam = frames[n][2]
         return det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
                                      covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
-                                     covered_end=ev.covered_end, workspace=ev.workspace, view_scales=scales)
+                                     covered_end=ev.covered_end, workspace=ev.workspace, view_scales=scales,
+                                     lead_scale=ev.lead_scale)
 
     def share(mask, grasps):
         on = [bool(mask[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]
@@ -140,9 +141,9 @@ def main(argv: list[str]) -> int:
                 print(f"| {s:g} | input-{n} | {len(grasps)} | {share(frames[n][3], grasps):.2f} | "
                       f"{share(frames[n][4], grasps):.2f} | {best if best is None else round(best, 3)} |")
         print()
-    print("| frame | object px | grasps | top-10 on an object | on an object, depth or colour | opening within the stroke "
-          "| best score | predict ms | why empty |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("| frame | object px | grasps | top-10 on an object | on an object, depth or colour | first on an object "
+          "| opening within the stroke | best score | predict ms | why empty |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     worst = [np.inf, np.inf, np.inf, np.inf]
     panels = []
     for n in (0, 1):
@@ -160,7 +161,8 @@ def main(argv: list[str]) -> int:
         r_ok = float(np.mean(ok)) if ok else 0.0
         worst = [min(worst[0], len(grasps)), min(worst[1], r_on), min(worst[2], r_ok), min(worst[3], r_rgbd)]
         best = info.get("best_score")
-        print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_rgbd:.2f} | {r_ok:.2f} | "
+        first = ("yes" if share(obj, grasps[:1]) else "no") if grasps else "-"
+        print(f"| input-{n} | {int(obj.sum())} | {len(grasps)} | {r_on:.2f} | {r_rgbd:.2f} | {first} | {r_ok:.2f} | "
               f"{best if best is None else round(best, 3)} | {np.median(ms):.0f} | {info.get('why', '')} |")
         if fig:
             from autograsp import rect as R
@@ -179,7 +181,7 @@ def main(argv: list[str]) -> int:
     for n in (0, 1):  # the empty bin, same camera: whatever is returned there lies on no object
         grasps, info = run(n, ev.view_scales, empty[n])
         best = info.get("best_score")
-        print(f"| background-{n} (empty) | 0 | {len(grasps)} | - | - | - | {best if best is None else round(best, 3)} "
+        print(f"| background-{n} (empty) | 0 | {len(grasps)} | - | - | - | - | {best if best is None else round(best, 3)} "
               f"| - | {info.get('why', '')} |")
     if fig and panels:
         cv2.imwrite(fig, np.hstack(panels))

@@ -59,6 +59,17 @@ def test_view_scales_must_be_positive_factors():
         assert getattr(Params.from_dict(d), block).view_scales == (1.0, 0.6)
 
 
+def test_lead_scale_is_off_or_a_positive_view_scale():
+    for block in ("evaluate", "trials"):
+        d = to_dict(Params())
+        assert getattr(Params.from_dict(d), block).lead_scale == 0.0
+        d[block]["lead_scale"] = -0.5
+        with pytest.raises(ParamsError, match=rf"{block}\.lead_scale"):
+            Params.from_dict(d)
+        d[block]["lead_scale"] = 0.7
+        assert getattr(Params.from_dict(d), block).lead_scale == 0.7
+
+
 def test_an_unquoted_off_in_yaml_is_the_choice_off(tmp_path):
     """PyYAML reads ``hollow: off`` as False (YAML 1.1); a choice named "off" takes it, a bool anywhere else is
     still refused by name."""

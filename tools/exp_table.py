@@ -33,7 +33,7 @@ def exp_refs() -> dict[str, str]:
     """{experiment name: ref}; the newest of a name wins. ``HEAD`` is the current commit; any other git
     revision (a commit of main) is accepted too by :func:`read`."""
     out = {"HEAD": "HEAD"}
-    rows = _git("for-each-ref", "--sort=committerdate", "--format=%(refname)", "refs/exps").split()
+    rows = _git("for-each-ref", "--sort=committerdate", "--format=%(refname)", "refs/exps", "refs/rescore").split()
     for ref in rows:
         name = ref.rsplit("/", 1)[-1]
         if not any(f"/{x}/" in ref for x in ("exec", "celery", "apply", "temp")):

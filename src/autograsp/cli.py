@@ -267,6 +267,9 @@ def predict(
                                                 "--camera), as evaluate.workspace"),
     view_scales: str = typer.Option("1", help="with --view frame: comma-separated multiples of the trained metres "
                                               "per view pixel to look at, e.g. 0.6,1 (as evaluate.view_scales)"),
+    lead_scale: float = typer.Option(0.0, help="with several --view-scales: the first grasp is the best of the looks "
+                                               "at this scale or coarser when they found one (as "
+                                               "evaluate.lead_scale); 0: all by score"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -303,9 +306,12 @@ def predict(
             scales = ()
         if not scales or min(scales) <= 0:
             raise BadInput(f"--view-scales {view_scales}: expected positive numbers separated by commas, e.g. 0.6,1")
+        if not lead_scale >= 0:
+            raise BadInput(f"--lead-scale {lead_scale}: expected 0 (off) or a positive view scale")
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
                                              top_k=top_k, view=view, covered_rise_m=covered_rise_m,
-                                             covered_end=covered_end, workspace=workspace, view_scales=scales)
+                                             covered_end=covered_end, workspace=workspace, view_scales=scales,
+                                             lead_scale=lead_scale)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np

@@ -401,11 +401,12 @@ def kept_auto_rects(grasps: pd.DataFrame, qa: pd.DataFrame, split: str = "test")
 
 def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: float, covered_rise_m: float = 0.0,
                    covered_scan_m: float = 0.5, covered_end: str = "fall", workspace: str = "frame",
-                   view_scales=(1.0,)):
+                   view_scales=(1.0,), lead_scale: float = 0.0):
     """The detector on one whole source frame (``view="frame"``): (rects (N, 5) in frame px and degrees,
     scores, angle classes), every candidate above ``score_threshold`` after rotated NMS, best first; with
     ``covered_rise_m`` > 0 none whose object has something on it, with ``workspace="support"`` none off the
-    support's footprint, at each of ``view_scales`` (``Detector.predict``)."""
+    support's footprint, at each of ``view_scales``, the looks at ``lead_scale`` or coarser giving the first
+    (``Detector.predict``)."""
     from autograsp.io.camera import Camera
     from autograsp.io.images import read_depth, read_rgb
 
@@ -417,7 +418,8 @@ def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: f
                  float(frame_row["cx"]), float(frame_row["cy"]), float(frame_row["depth_scale_m"]))
     out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, nms_iou, view="frame",
                                         covered_rise_m=covered_rise_m, covered_scan_m=covered_scan_m,
-                                        covered_end=covered_end, workspace=workspace, view_scales=view_scales)
+                                        covered_end=covered_end, workspace=workspace, view_scales=view_scales,
+                                        lead_scale=lead_scale)
     rects = np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in out], float).reshape(-1, 5)
     return rects, np.array([g["score"] for g in out], float), np.array([g["angle_class"] for g in out], int)
 
@@ -455,7 +457,7 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
         lowest = min(THRESHOLDS.min(), ev.score_threshold)
         if ev.view == "frame":
             full, sc, cl = _predict_frame(detector, fi, root, lowest, ev.nms_iou, ev.covered_rise_m, ev.covered_scan_m,
-                                          ev.covered_end, ev.workspace, ev.view_scales)
+                                          ev.covered_end, ev.workspace, ev.view_scales, ev.lead_scale)
         else:
             rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
             dep = decode_png(row.depth_png) if detector.cfg.input in DEPTH_INPUTS else None

@@ -24,8 +24,11 @@ class EvaluateParams(Block):
     covered_end: Literal["fall", "support"] = "fall"  # the object ends where the depth falls 3 cm | also on its support
     workspace: Literal["frame", "support"] = "frame"  # grasps sought over the whole frame | the support's footprint
     view_scales: tuple[float, ...] = (1.0,)  # view: frame: multiples of the trained metres per view pixel looked at
+    lead_scale: float = 0.0           # the first grasp from the looks at this view scale or coarser when they have one; 0: by score
 
     def validate(self) -> None:
         if not self.view_scales or min(self.view_scales) <= 0:
             raise ValueError(f"view_scales: one or more positive factors, got {list(self.view_scales)}")
+        if not self.lead_scale >= 0:
+            raise ValueError(f"lead_scale: 0 (off) or a positive view scale, got {self.lead_scale!r}")
 

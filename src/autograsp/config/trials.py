@@ -85,6 +85,7 @@ class TrialsParams(Block):
     covered_end: Literal["fall", "support"] = "fall"  # detector: as evaluate.covered_end
     workspace: Literal["frame", "support"] = "frame"  # detector: as evaluate.workspace
     view_scales: tuple[float, ...] = (1.0,)  # detector: as evaluate.view_scales
+    lead_scale: float = 0.0           # detector: as evaluate.lead_scale
     naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
     naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
     naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke
@@ -101,6 +102,8 @@ class TrialsParams(Block):
                              "naive_window_px, threads, workers >= 1; max_picks_per_log > 0")
         if not self.view_scales or min(self.view_scales) <= 0:
             raise ValueError(f"view_scales: one or more positive factors, got {list(self.view_scales)}")
+        if not self.lead_scale >= 0:
+            raise ValueError(f"lead_scale: 0 (off) or a positive view scale, got {self.lead_scale!r}")
         if not 0 < self.naive_open_frac <= 1 or self.naive_band_m <= 0:
             raise ValueError("naive_open_frac must lie in (0, 1] and naive_band_m be positive")
 

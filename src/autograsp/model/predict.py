@@ -281,7 +281,8 @@ class Detector:
                           score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                           view: str = "centre", covered_rise_m: float = 0.015,
                           covered_scan_m: float = 0.5, covered_end: str = "fall",
-                          workspace: str = "frame", view_scales=(1.0,)) -> tuple[list[dict], dict]:
+                          workspace: str = "frame", view_scales=(1.0,),
+                          lead_scale: float = 0.0) -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` (of the first of ``view_scales``; ``views``
         counts those of every scale, and with more than one ``view_scales`` lists them) plus ``candidates`` (raw
         detections over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
@@ -296,6 +297,8 @@ class Detector:
         scales = tuple(float(s) for s in view_scales) if view == "frame" else (1.0,)
         if not scales or min(scales) <= 0:
             raise ValueError(f"view_scales {view_scales!r}: one or more positive factors")
+        if not lead_scale >= 0:
+            raise ValueError(f"lead_scale {lead_scale!r}: 0 (off) or a positive view scale")
         H, W = rgb.shape[:2]
         fitted: list = []
 
@@ -346,7 +349,7 @@ class Detector:
                     zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
                 if zmed > 0:
                     scan_px = covered_scan_m * camera.fx / zmed
-        for tfs, cells in passes:
+        for (tfs, cells), scale in zip(passes, scales):
             for i, tf in enumerate(tfs):
                 small = warp_image(net_rgb, tf, self.cfg.size)
                 d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
@@ -369,11 +372,12 @@ class Detector:
                     keep_mask[hit] = False
                     rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
                 keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
-                found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
-        full, scores, cls = (np.concatenate(a) for a in zip(*found))
+                found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep], np.full(len(keep), scale)))
+        full, scores, cls, seen_at = (np.concatenate(a) for a in zip(*found))
         if len(passes) > 1 or passes[0][1] is not None:  # what neighbouring tiles and scales still share: one
-            # grasp, the best top_k of all
-            keep = R.select_candidates(full, scores, score_threshold, nms_iou, top_k)
+            # grasp, the best top_k of all (the lead looks' best first)
+            keep = R.select_candidates(full, scores, score_threshold, nms_iou, 10 ** 9)
+            keep = lead_first(keep, seen_at[keep], lead_scale)[:top_k]
             full, scores, cls = full[keep], scores[keep], cls[keep]
         out = []
         for g, s, c in zip(full, scores, cls):
@@ -395,7 +399,8 @@ class Detector:
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
                 view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5,
-                covered_end: str = "fall", workspace: str = "frame", view_scales=(1.0,)) -> list[dict]:
+                covered_end: str = "fall", workspace: str = "frame", view_scales=(1.0,),
+                lead_scale: float = 0.0) -> list[dict]:
         """Grasps on a full frame.
 
         Parameters
@@ -436,6 +441,12 @@ class Detector:
             rotated NMS merges their candidates. A detector trained over a range of camera heights has seen
             objects at every scale of that range, so a factor below 1 lets it see small objects as nearer
             cameras showed them (``tools/train_scales.py`` prints a run's training range).
+        lead_scale : float
+            With several ``view_scales``: the looks at this scale or coarser lead. The first grasp is the best
+            candidate those looks found, whenever they found one at or above ``score_threshold``; the others
+            follow by score (:func:`lead_first`). So finer looks add grasps (small objects the trained scale
+            misses) without taking the first grasp from the trained range's looks, whose scores are the
+            calibrated ones. 0 (default): every grasp by score.
 
         Returns
         -------
@@ -451,7 +462,29 @@ class Detector:
             depth or without a known depth scale.
         """
         return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
-                                      covered_scan_m, covered_end, workspace, view_scales)[0]
+                                      covered_scan_m, covered_end, workspace, view_scales, lead_scale)[0]
+
+
+def lead_first(order: np.ndarray, seen_at: np.ndarray, lead_scale: float) -> np.ndarray:
+    """``order`` (indices, best score first) with its best lead candidate moved to the front.
+
+    ``seen_at`` (same length as ``order``): the view scale of the look that found each candidate. A lead
+    candidate is one seen at ``lead_scale`` or coarser (``seen_at >= lead_scale``). Only the first place
+    changes: the rest keep their score order, so a top-k differs from the top-k by score in one grasp at most.
+    ``lead_scale`` 0, or no lead candidate: ``order`` unchanged.
+
+    >>> lead_first(np.array([4, 2, 7]), np.array([0.35, 1.0, 0.7]), 0.7).tolist()
+    [2, 4, 7]
+    >>> lead_first(np.array([4, 2]), np.array([0.35, 0.5]), 0.7).tolist()
+    [4, 2]
+    """
+    order = np.asarray(order)
+    if lead_scale <= 0 or len(order) == 0:
+        return order
+    lead = np.flatnonzero(np.asarray(seen_at) >= lead_scale)
+    if len(lead) == 0 or lead[0] == 0:
+        return order
+    return np.concatenate([order[lead[:1]], np.delete(order, lead[0])])
 
 
 def why_empty(info: dict) -> str:
