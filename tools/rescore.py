@@ -41,19 +41,20 @@ def run(cmd, cwd) -> str:
     return got.stdout
 
 
-def set_key(params: dict, dotted: str, text: str) -> None:
-    """``params[a][b]... = yaml value of text`` for ``dotted`` = ``a.b...``; the key must exist already."""
+def set_key(params: dict, today: dict, dotted: str, text: str) -> None:
+    """``params[a][b]... = yaml value of text`` for ``dotted`` = ``a.b...``. The key must be one of today's
+    params.yaml (``today``); the experiment's may predate it (a new key: its default until now)."""
     keys = dotted.split(".")
     if keys[0] not in RESCORABLE:
         raise SystemExit(f"{dotted}: only {', '.join(b + '.*' for b in RESCORABLE)} can be re-scored (the rest "
                          "changes the data or the weights: run it with dvc exp run)")
-    node = params
+    node, ref = params, today
     for k in keys[:-1]:
-        if not isinstance(node.get(k), dict):
+        if not isinstance(ref.get(k), dict):
             raise SystemExit(f"{dotted}: params.yaml has no block {k!r} there")
-        node = node[k]
-    if keys[-1] not in node:
-        raise SystemExit(f"{dotted}: params.yaml has no such key (today's code may name it otherwise)")
+        node, ref = node.setdefault(k, {}), ref[k]
+    if keys[-1] not in ref:
+        raise SystemExit(f"{dotted}: today's params.yaml has no such key")
     node[keys[-1]] = yaml.safe_load(text)
 
 
@@ -83,10 +84,11 @@ def main(argv) -> int:
         run([*dvc, "config", "--local", "cache.dir", str(ROOT / ".dvc" / "cache")], work)
         run([*dvc, "checkout", "-q"], work)
         params = yaml.safe_load((work / "params.yaml").read_text())
+        today = yaml.safe_load((ROOT / "params.yaml").read_text())
         for o in overrides:
             if "=" not in o:
                 raise SystemExit(f"{o}: expected block.key=value")
-            set_key(params, *o.split("=", 1))
+            set_key(params, today, *o.split("=", 1))
         (work / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
         print(f"{name} ({ref}) -> {new}: {' '.join(overrides) or 'no override'}; dvc repro -f -s {' '.join(stages)}",
               flush=True)
