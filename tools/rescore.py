@@ -48,13 +48,16 @@ def set_key(params: dict, today: dict, dotted: str, text: str) -> None:
     if keys[0] not in RESCORABLE:
         raise SystemExit(f"{dotted}: only {', '.join(b + '.*' for b in RESCORABLE)} can be re-scored (the rest "
                          "changes the data or the weights: run it with dvc exp run)")
-    node, ref = params, today
+    ref = today
     for k in keys[:-1]:
         if not isinstance(ref.get(k), dict):
             raise SystemExit(f"{dotted}: params.yaml has no block {k!r} there")
-        node, ref = node.setdefault(k, {}), ref[k]
+        ref = ref[k]
     if keys[-1] not in ref:
         raise SystemExit(f"{dotted}: today's params.yaml has no such key")
+    node = params
+    for k in keys[:-1]:  # checked above: nothing is made before the key is known
+        node = node.setdefault(k, {})
     node[keys[-1]] = yaml.safe_load(text)
 
 
