@@ -4,7 +4,7 @@ experiment's own data and weights, without retraining it.
 ``dvc exp run`` reruns the train stage of every experiment (its reports are ``cache: false`` outputs, so
 the run-cache cannot restore it): re-scoring a run at another robot-time setting would cost its training
 again, about 10 minutes a run here, for the same weights. This tool instead makes a scratch clone of the
-repository at HEAD (today's code), puts in the experiment's ``params.yaml``, ``dvc.lock`` and git-tracked
+repository at HEAD (today's committed code), puts in the experiment's ``params.yaml``, ``dvc.lock`` and git-tracked
 reports, checks out the experiment's data and models from this repository's DVC cache, applies the
 overrides, and runs ``dvc repro --force --single-item`` of the stages named (default: evaluate and trials).
 The result is committed in the clone and fetched here as ``refs/rescore/NEW``, so that
@@ -12,7 +12,7 @@ The result is committed in the clone and fetched here as ``refs/rescore/NEW``, s
 experiment. The clone is removed afterwards (``--keep`` leaves it).
 
 Usage: python tools/rescore.py EXPERIMENT NEW [block.key=value ...] [--stages evaluate,trials] [--keep]
-  e.g. python tools/rescore.py dr-tilt50-pyr-s0 dr-tilt50-pyr-lead-s0 evaluate.lead_scale=0.7 trials.lead_scale=0.7
+  e.g. python tools/rescore.py dr-tilt50-pyr-s0 dr-tilt50-pyr-lead-s0 evaluate.lead_scale=0.6 trials.lead_scale=0.6
 
 A stage's upstream is not rerun: overrides of other blocks (``sim.*``, ``train.*``) are refused, since the
 data and weights would no longer be theirs.
