@@ -278,6 +278,9 @@ augment:
   workspace_share: 0.0 # share of train views blanked (black, no depth) outside a random box that holds their labels'
                        #   centres: what the network sees with evaluate.workspace: support (a bin's floor box, black
                        #   beyond); each side drawn between the labels and the view's edge (augment.py workspace_box)
+  zoom:                # train views cut as crop_px x a factor drawn log-uniformly in [min, max]: below 1 objects larger
+  - 1.0                #   than crop_px shows them (the scales a pyramid's finer looks need, trained; tools/train_scales.py
+  - 1.0                #   prints a run's range); [1, 1]: crop_px only (no draw: the views of before)
 
 model:
   family: frcnn        # frcnn (Faster R-CNN, Chu et al.) | grconv (pixel-wise maps, GR-ConvNet style; model/grconv.py)

@@ -44,6 +44,35 @@ def test_rectangles_move_exactly_with_the_image(seed):
     assert R.angle_diff(np.degrees(np.arctan2(long_edge[1], long_edge[0])), r[0, 2]) < 1.5
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_a_zoomed_view_moves_rectangles_exactly_at_its_own_scale(seed):
+    """augment.zoom below 1: a finer view (objects larger), rectangles still exact, scale in the drawn range."""
+    rng = np.random.default_rng(seed)
+    rect = np.array([rng.uniform(300, 340), rng.uniform(220, 260), rng.uniform(-90, 90), 30.0, 90.0])
+    tf = random_transform(rng, 640, 480, 227, 480, 20, zoom=(0.6, 0.8))
+    assert 227 / 480 / 0.8 <= tf.scale <= 227 / 480 / 0.6
+    r = warp_rects([rect], tf, 227)
+    c, (short, long), _ = _measured(warp_image(_drawn(rect), tf, 227))
+    assert len(r) == 1 and np.allclose(c, r[0, :2], atol=0.7)
+    assert short == pytest.approx(r[0, 3] + tf.scale, abs=1.2) and long == pytest.approx(r[0, 4] + tf.scale, abs=1.2)
+    assert r[0, 4] == pytest.approx(90.0 * tf.scale)
+
+
+def test_zoom_spreads_the_views_scales_log_uniformly_and_validates():
+    s = np.array([random_transform(np.random.default_rng(i), 640, 480, 227, 480, 60, (0.5, 1.0)).scale
+                  for i in range(400)])
+    f = np.log(227 / 480 / s)  # log of the crop factor: uniform in [log 0.5, 0]
+    assert f.min() >= np.log(0.5) - 1e-12 and f.max() <= 1e-12
+    assert np.median(f) == pytest.approx(np.log(0.5) / 2, abs=0.06)
+    assert abs(np.mean(f < np.log(0.5) / 2) - 0.5) < 0.08
+    from autograsp.config import AugmentParams
+
+    with pytest.raises(ValueError, match="zoom"):
+        AugmentParams(zoom=(1.0, 0.5)).validate()
+    with pytest.raises(ValueError, match="zoom"):
+        AugmentParams(zoom=(0.0, 1.0)).validate()
+
+
 def test_rect_leaving_the_image_is_dropped_alone():
     tf = make_transform(640, 480, 227, 480, angle_deg=0, shift_px=(0, 0))
     rects = [[320, 240, 0, 10, 30], [20, 20, 0, 10, 30]]  # the second is outside the centre crop

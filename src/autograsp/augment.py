@@ -2,7 +2,8 @@
 
 A transform is a 2x3 affine matrix M mapping source pixels (x right, y down, origin at the top-left pixel's
 centre) to output pixels: ``dst = s R(a) (src - c - t) + (size - 1) / 2``, with c the source centre, t the
-shift (px), a the rotation (degrees, from +x toward +y) and s = size / crop_px. A rectangle's theta becomes
+shift (px), a the rotation (degrees, from +x toward +y) and s = size / side, with side the crop's side in source
+px: ``augment.crop_px``, in training times a zoom factor drawn in ``augment.zoom``. A rectangle's theta becomes
 theta + a; w and h scale by s.
 
 Shard table ``data/augmented/<split>/shard-NNNNN.parquet``, one row per augmented image: the pyarrow
@@ -41,7 +42,7 @@ class Transform:
         return cv2.invertAffineTransform(self.M)
 
 
-def make_transform(width: int, height: int, size: int, crop_px: int, angle_deg: float = 0.0,
+def make_transform(width: int, height: int, size: int, crop_px: float, angle_deg: float = 0.0,
                    shift_px=(0.0, 0.0)) -> Transform:
     s = size / crop_px
     a = np.deg2rad(angle_deg)
@@ -58,9 +59,21 @@ def centre_transform(width: int, height: int, size: int, crop_px: int) -> Transf
 
 
 def random_transform(rng: np.random.Generator, width: int, height: int, size: int, crop_px: int,
-                     max_shift_px: float) -> Transform:
-    return make_transform(width, height, size, crop_px, rng.uniform(0, 360),
-                          rng.uniform(-max_shift_px, max_shift_px, 2))
+                     max_shift_px: float, zoom: tuple[float, float] = (1.0, 1.0)) -> Transform:
+    """A training view: rotation uniform over the full circle, shift (px) uniform in +-``max_shift_px`` per axis,
+    and a crop side of ``crop_px`` x a factor drawn log-uniformly in ``zoom`` (min, max): below 1 a finer pixel
+    scale than ``crop_px`` gives. The zoom is drawn after the rotation and shift, and only when ``zoom`` is not
+    (1, 1), so the default's views are the ones it drew before the zoom existed.
+
+    >>> rng = lambda: np.random.default_rng(3)
+    >>> a, b = random_transform(rng(), 640, 480, 227, 480, 60), random_transform(rng(), 640, 480, 227, 480, 60, (0.5, 1))
+    >>> a.angle_deg == b.angle_deg, round(a.scale, 4), bool(a.scale < b.scale <= a.scale / 0.5)
+    (True, 0.4729, True)
+    """
+    angle, shift = rng.uniform(0, 360), rng.uniform(-max_shift_px, max_shift_px, 2)
+    lo, hi = zoom
+    side = float(crop_px) if lo == hi == 1.0 else crop_px * float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+    return make_transform(width, height, size, side, angle, shift)
 
 
 def warp_image(img: np.ndarray, tf: Transform, size: int, nearest: bool = False) -> np.ndarray:
@@ -142,7 +155,7 @@ def augment_image(args) -> list[dict]:
     for v in range(job["factor"]):
         if job["random"]:
             tf = random_transform(rng_for(seed, "augment", job["frame_key"], v), W, H, size, crop,
-                                  cfg.max_shift_px)
+                                  cfg.max_shift_px, cfg.zoom)
         else:
             tf = centre_transform(W, H, size, crop)
         img = warp_image(rgb, tf, size)

@@ -19,8 +19,13 @@ class AugmentParams(Block):
     with_depth: bool = True
     workspace_share: float = 0.0      # train views blanked outside a random box around their labels (as predict's
                                       #   workspace: support shows the network a bin's floor box and black beyond)
+    zoom: tuple[float, float] = (1.0, 1.0)  # train views cut as crop_px x a factor drawn log-uniformly in this range:
+                                      #   below 1 a finer scale (objects larger in the view); (1, 1): crop_px only
 
     def validate(self) -> None:
         if not 0.0 <= self.workspace_share <= 1.0:
             raise ValueError(f"workspace_share: a share in [0, 1], got {self.workspace_share}")
+        lo, hi = self.zoom
+        if not 0.0 < lo <= hi:
+            raise ValueError(f"zoom: [min, max] crop factors with 0 < min <= max, got {list(self.zoom)}")
 
