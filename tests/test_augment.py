@@ -63,8 +63,9 @@ def test_zoom_spreads_the_views_scales_log_uniformly_and_validates():
                   for i in range(400)])
     f = np.log(227 / 480 / s)  # log of the crop factor: uniform in [log 0.5, 0]
     assert f.min() >= np.log(0.5) - 1e-12 and f.max() <= 1e-12
-    assert np.median(f) == pytest.approx(np.log(0.5) / 2, abs=0.06)
-    assert abs(np.mean(f < np.log(0.5) / 2) - 0.5) < 0.08
+    # log-uniform: median and halves at the log-midpoint (a uniform draw of the factor gives about -0.29 and 0.41)
+    assert np.median(f) == pytest.approx(np.log(0.5) / 2, abs=0.03)
+    assert abs(np.mean(f < np.log(0.5) / 2) - 0.5) < 0.05
     from autograsp.config import AugmentParams
 
     with pytest.raises(ValueError, match="zoom"):
