@@ -281,6 +281,8 @@ augment:
   zoom:                # train views cut as crop_px x a factor drawn log-uniformly in [min, max]: below 1 objects larger
   - 1.0                #   than crop_px shows them (the scales a pyramid's finer looks need, trained; tools/train_scales.py
   - 1.0                #   prints a run's range); [1, 1]: crop_px only (no draw: the views of before)
+  cleared_views: 0     # views of each train sequence's cleared frame (its last, the pile gone), trained as background
+                       #   (no grasp: the bare bin, walls, support); 0: none. Only for recordings that clear the pile
 
 model:
   family: frcnn        # frcnn (Faster R-CNN, Chu et al.) | grconv (pixel-wise maps, GR-ConvNet style; model/grconv.py)

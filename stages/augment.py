@@ -1,4 +1,5 @@
-"""DVC stage `augment`: factor x random rotation/shift/crop/resize of QA-kept images -> data/augmented/."""
+"""DVC stage `augment`: factor x random rotation/shift/crop/resize of QA-kept images -> data/augmented/ (train,
+test; with augment.cleared_views > 0 also background: the cleared frames, no grasp)."""
 
 import shutil
 
@@ -7,7 +8,7 @@ from tqdm import tqdm
 from _common import ROOT, logger, params, path
 
 from autograsp import paths as P
-from autograsp.augment import augment_jobs, write_shards
+from autograsp.augment import augment_jobs, cleared_jobs, write_shards
 from autograsp.io import schemas
 from autograsp.io.tables import read_table
 
@@ -15,10 +16,12 @@ from autograsp.io.tables import read_table
 def main() -> None:
     p = params()
     log = logger("augment")
-    jobs = augment_jobs(read_table(path(P.FRAMES), schemas.FRAMES), read_table(path(P.PAIRS), schemas.PAIRS),
+    frames = read_table(path(P.FRAMES), schemas.FRAMES)
+    channel = "height" if p.model.input == "rgh" else "depth"
+    jobs = augment_jobs(frames, read_table(path(P.PAIRS), schemas.PAIRS),
                         read_table(path(P.QA), schemas.QA), read_table(path(P.GRASPS), schemas.GRASPS),
-                        read_table(path(P.MANUAL), schemas.MANUAL), ROOT, p.augment.factor,
-                        channel="height" if p.model.input == "rgh" else "depth")
+                        read_table(path(P.MANUAL), schemas.MANUAL), ROOT, p.augment.factor, channel=channel)
+    jobs += cleared_jobs(frames, ROOT, p.augment.cleared_views, channel, log=log.warning)
     out = path(P.AUGMENTED)
     if out.exists():
         shutil.rmtree(out)

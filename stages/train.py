@@ -44,7 +44,8 @@ def main() -> None:
                     warmup_steps=tr.warmup_steps, device=tr.device,
                     out_path=path(P.MODEL), resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE),
                     checkpoint_every=tr.checkpoint_every, log=log.info, data=tr.data,
-                    shuffle_buffer=tr.shuffle_buffer, loader_workers=tr.loader_workers, dist=dist)
+                    shuffle_buffer=tr.shuffle_buffer, loader_workers=tr.loader_workers, dist=dist,
+                    background=path(P.AUGMENTED) / "background")
     if not dist.main:
         return
     timing = summary.pop("timing")

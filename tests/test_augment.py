@@ -149,3 +149,49 @@ def test_workspace_share_blanks_a_box_around_the_labels_and_leaves_the_draws_as_
 
     with pytest.raises(ParamsError, match="workspace_share"):
         AugmentParams.from_dict({**AugmentParams().to_dict(), "workspace_share": 1.5})
+
+
+def test_cleared_frames_give_background_views_with_no_rectangle(tmp_path):
+    """``augment.cleared_views``: each train sequence's last frame, unless its truth still shows an object; views
+    drawn as a train frame's, split ``background``, no rectangle; test sequences give none."""
+    import pandas as pd
+
+    from autograsp.augment import augment_image, cleared_jobs
+    from autograsp.config import AugmentParams
+    from autograsp.io.images import decode_png, write_depth, write_rgb
+
+    rng = np.random.default_rng(0)
+    rows = []
+    for split, seq, left in (("train", "a", 0), ("train", "b", 7), ("test", "c", 0)):
+        for fno in range(3):
+            base = f"{split}/{seq}/{fno}"
+            write_rgb(tmp_path / f"{base}.png", rng.integers(1, 256, (120, 160, 3)).astype(np.uint8))
+            write_depth(tmp_path / f"{base}.d.png", np.full((120, 160), 1.0, np.float32), 0.001)
+            seg = np.zeros((120, 160), np.uint16)
+            if fno < 2 or left:
+                seg[40:60, 50:90] = left or 3
+            cv2.imwrite(str(tmp_path / f"{base}.seg.png"), seg)
+            rows.append(dict(split=split, sequence=seq, frame=fno, rgb_path=f"{base}.png", depth_path=f"{base}.d.png",
+                             seg_path=f"{base}.seg.png"))
+    frames = pd.DataFrame(rows)
+    said = []
+    jobs = cleared_jobs(frames, tmp_path, 20, log=said.append)
+    assert [(j["split"], j["frame_key"], j["factor"]) for j in jobs] == [("background", "train/a/0002", 20)]
+    assert len(said) == 1 and "train/b/2.seg.png" in said[0] and "[7]" in said[0]  # b's last frame: not cleared
+    assert cleared_jobs(frames, tmp_path, 0) == []
+    cfg = AugmentParams(size=64, crop_px=100, max_shift_px=10, workspace_share=0.5)
+    views = augment_image((jobs[0], cfg, 0))
+    assert len(views) == 20 and {v["split"] for v in views} == {"background"}
+    assert all(v["auto_rects"] == [] and v["manual_rects"] == [] for v in views)
+    plain = augment_image((jobs[0], AugmentParams(size=64, crop_px=100, max_shift_px=10), 0))
+    blanked = 0
+    for v, p in zip(views, plain):  # the same draws; a blanked view keeps a box around its centre
+        a, b = decode_png(p["rgb_png"]), decode_png(v["rgb_png"])
+        assert v["transform"] == p["transform"]
+        if np.array_equal(a, b):
+            continue
+        blanked += 1
+        assert np.array_equal(a[31:33, 31:33], b[31:33, 31:33]) and (b[31:33, 31:33] > 0).all()
+    assert 4 <= blanked <= 16
+    with pytest.raises(Exception, match="cleared_views"):
+        AugmentParams.from_dict({**AugmentParams().to_dict(), "cleared_views": -1})

@@ -201,3 +201,43 @@ def test_rgd_training_refuses_shards_without_depth():
     with pytest.raises(ValueError, match="augment.with_depth"):
         ShardDataset(t, "auto", 19, mode="rgd")
     assert len(ShardDataset(t, "auto", 19, mode="rgb")) == 3   # colour-only training does not need it
+
+
+@pytest.mark.slow
+def test_background_images_train_with_no_rectangle_and_lower_the_scores_on_bare_ground(tmp_path):
+    """The cleared frames' views (``augment.cleared_views``): rows of split ``background`` are trained on with no
+    rectangle; a detector that saw bare ground as background scores it lower than one that did not."""
+    import cv2
+
+    torch.set_num_threads(2)
+    cfg = mdet.DetectorConfig(**SMALL)
+    rng = np.random.default_rng(5)
+    ground = []
+    for _ in range(6):  # the bare ground: dark with bright specks, no bar
+        img = np.full((96, 96, 3), 30, np.uint8)
+        for y, x in rng.integers(5, 90, (6, 2)):
+            img[y - 3:y + 3, x - 10:x + 10] = (200, 150, 90)
+        ground.append(img)
+    bg = pd.DataFrame([dict(rgb_png=encode_png(cv2.cvtColor(im, cv2.COLOR_RGB2BGR)),
+                            depth_png=encode_png(np.full((96, 96), 1000, np.uint16)), auto_rects=[], manual_rects=[],
+                            split="background") for im in ground])
+    fg = _tiny_table().assign(split="train")
+    kw = dict(iterations=40, batch_size=2, lr=1e-4, seed=0, schedule="constant", warmup_steps=0, progress=False,
+              log=lambda *_: None)
+    with_bg = mtrain.train(pd.concat([fg, bg], ignore_index=True), cfg, "auto", out_path=tmp_path / "b.pt", **kw)
+    without = mtrain.train(fg, cfg, "auto", out_path=tmp_path / "a.pt", **kw)
+    assert with_bg["images"] == 12 and without["images"] == 6
+    ck = torch.load(tmp_path / "b.pt", weights_only=True)
+    assert np.isfinite(ck["losses"]).all()
+
+    def best_on_ground(path):
+        net = mdet.build_detector(cfg, pretrained=False)
+        net.load_state_dict(torch.load(path, weights_only=True)["state_dict"])
+        net.eval()
+        x = [torch.from_numpy(im).permute(2, 0, 1).float() / 255 for im in ground]
+        with torch.no_grad():
+            out = net(x)
+        return float(np.mean([o["scores"].max().item() if len(o["scores"]) else 0.0 for o in out]))
+
+    b, a = best_on_ground(tmp_path / "b.pt"), best_on_ground(tmp_path / "a.pt")
+    assert b < 0.8 * a  # seed 0: 0.070 against 0.116

@@ -8,6 +8,7 @@ import itertools
 
 import cv2
 import numpy as np
+import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
@@ -177,3 +178,34 @@ def test_training_on_the_stream_resumes_as_an_uninterrupted_run(shards, tmp_path
     assert all(torch.equal(v, b["state_dict"][k]) for k, v in a["state_dict"].items())
     with pytest.raises(ValueError, match="shard folder"):
         T.train(read_shards(shards), cfg, "auto", out_path=tmp_path / "x.pt", **kw)
+
+
+def _background_shards(folder, n=5):
+    """``n`` rows of split ``background`` (a cleared frame's views): no rectangle of either set."""
+    rng = np.random.default_rng(1)
+    folder.mkdir(parents=True, exist_ok=True)
+    rows = [{**_row(100 + k, rng, rects=False), "split": "background", "image_id": f"train/s/9999#{k:03d}"}
+            for k in range(n)]
+    pq.write_table(pa.Table.from_pylist(rows, schema=SHARD), folder / "shard-00000.parquet", row_group_size=4,
+                   compression="none")
+    return folder
+
+
+def test_background_rows_are_all_kept_with_no_rectangle_in_memory_and_streamed(tmp_path):
+    fg = write_shards(tmp_path / "train")
+    bg = _background_shards(tmp_path / "background")
+    index = mstream.ShardIndex.build(fg, "auto", bg)
+    table = pd.concat([read_shards(fg), read_shards(bg)], ignore_index=True)
+    ds = mdata.ShardDataset(table, "auto", 19, "rgd")
+    # 17 rows with a rectangle (every fourth train row has none and stays out), then all 5 background rows
+    assert index.n == 17 + 5 == len(ds) == mstream.ShardIndex.build(fg, "manual", bg).n + 17
+    assert mstream.stream_fingerprint(index) == mtrain.data_fingerprint(ds.t, "auto_rects")
+    assert mstream.ShardIndex.build(fg, "auto").n == 17  # without the folder: as before
+    _, target = ds[len(ds) - 1]
+    assert target["boxes"].shape == (0, 4) and target["labels"].shape == (0,)
+    streamed = [tg for _, tgs, _ in _stream_with(index) for tg in tgs]
+    assert len(streamed) == 22 and sum(len(t["boxes"]) == 0 for t in streamed) == 5
+
+
+def _stream_with(index):
+    return mstream.ShardStream(index, batch_size=3, seed=0, bins=19, mode="rgd", shuffle_buffer=5, epochs=1)

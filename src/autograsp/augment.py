@@ -7,7 +7,8 @@ px: ``augment.crop_px``, in training times a zoom factor drawn in ``augment.zoom
 theta + a; w and h scale by s.
 
 Shard table ``data/augmented/<split>/shard-NNNNN.parquet``, one row per augmented image: the pyarrow
-schema :data:`autograsp.io.schemas.SHARD`.
+schema :data:`autograsp.io.schemas.SHARD`. Splits: ``train``, ``test`` and, with ``augment.cleared_views`` > 0,
+``background`` (views of the cleared frames, no rectangle: :func:`cleared_jobs`).
 """
 
 from __future__ import annotations
@@ -164,7 +165,10 @@ def augment_image(args) -> list[dict]:
         if job["random"] and cfg.workspace_share > 0:
             rng = rng_for(seed, "augment-workspace", job["frame_key"], v)
             if rng.random() < cfg.workspace_share:
-                box = workspace_box(rng, np.vstack([auto.reshape(-1, 5), manual.reshape(-1, 5)]), size)
+                held = np.vstack([auto.reshape(-1, 5), manual.reshape(-1, 5)])
+                if job["split"] == "background":  # no label to hold: a workspace around the view's centre
+                    held = np.array([[(size - 1) / 2, (size - 1) / 2, 0.0, 0.0, 0.0]])
+                box = workspace_box(rng, held, size)
                 img, dep = blank_outside(img, box), blank_outside(dep, box)
         rows.append(dict(
             image_id=f"{job['frame_key']}#{v:03d}", split=job["split"], frame_key=job["frame_key"],
@@ -229,6 +233,43 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
         jobs.append(dict(split="test", frame_key=k, source_pair=k, random=False, factor=1,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
                          auto=auto_all.get(k, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5))), **look(f)))
+    return jobs
+
+
+def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth",
+                 log=None) -> list[dict]:
+    """Jobs of split ``background``: ``views`` random views of each train sequence's cleared frame, its last one
+    (the protocol takes the pile away, one object at a time), with no rectangle. Trained as background
+    (:class:`autograsp.model.data.ShardDataset`): the bare bin, its walls and the support, where a detector must
+    find no grasp. A last frame whose truth segmentation (``seg_path``, the simulator's) still shows an object is
+    left out (a pile not cleared), with a line to ``log``. A recording that stops before the pile is gone has no
+    cleared frame: keep ``augment.cleared_views: 0`` for it (nothing here can tell without a truth).
+
+    The job's views are drawn as a train frame's (:func:`random_transform`, seeded by the frame key), and with
+    ``augment.workspace_share`` that share is blanked outside a box around the view's centre."""
+    if views <= 0 or not len(frames):
+        return []
+    root = Path(root)
+    if channel not in ("depth", "height"):
+        raise ValueError(f"augment channel {channel!r}: expected depth or height")
+    jobs = []
+    train = frames[frames["split"] == "train"]
+    for (split, seq), g in train.groupby(["split", "sequence"], sort=True):
+        f = g.sort_values("frame").iloc[-1]
+        k = frame_key(split, seq, int(f["frame"]))
+        seg = f.get("seg_path")
+        if isinstance(seg, str) and seg and (root / seg).is_file():
+            ids = cv2.imread(str(root / seg), cv2.IMREAD_UNCHANGED)
+            if ids is not None and (ids > 0).any():
+                if log:
+                    log(f"{seg}: the last frame of {split}/{seq} still shows an object (truth ids "
+                        f"{sorted(int(i) for i in np.unique(ids[ids > 0]))}): not a cleared frame, left out")
+                continue
+        extra = {} if channel == "depth" else dict(channel=channel, camera=tuple(
+            float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m", "depth_offset_m")))
+        jobs.append(dict(split="background", frame_key=k, source_pair="", random=True, factor=int(views),
+                         rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
+                         auto=np.zeros((0, 5)), manual=np.zeros((0, 5)), **extra))
     return jobs
 
 

@@ -52,11 +52,14 @@ def targets(rects, bins: int, family: str = "frcnn", size: int | None = None) ->
 
 class ShardDataset(torch.utils.data.Dataset):
     """Rows of the augmentation shards with the chosen label set (``auto`` or ``manual``); images without a
-    rectangle of that set are left out."""
+    rectangle of that set are left out, but for the rows of split ``background`` (the cleared frames'
+    views, ``augment.cleared_views``): those are kept, with no rectangle, and trained as background."""
 
     def __init__(self, table, labels: str, bins: int, mode: str = "rgb", family: str = "frcnn"):
         col = f"{labels}_rects"
         keep = table[col].apply(len) > 0
+        if "split" in table and len(table):
+            keep |= table["split"] == "background"
         self.t = table[keep].reset_index(drop=True)
         if mode in DEPTH_INPUTS and len(self.t) and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any():
             raise ValueError(f"model.input={mode} needs depth, and augmentation images without it were found: run "

@@ -61,11 +61,16 @@ class ShardIndex:
     label_col: str
 
     @classmethod
-    def build(cls, folder, labels: str) -> "ShardIndex":
-        """Read the ``<labels>_rects`` column of every row group of ``folder/shard-*.parquet``."""
+    def build(cls, folder, labels: str, background=None) -> "ShardIndex":
+        """Read the ``<labels>_rects`` column of every row group of ``folder/shard-*.parquet``; with
+        ``background`` (a folder of the cleared frames' shards, ``data/augmented/background``), its rows follow,
+        every one kept (no rectangle: trained as background)."""
         files = tuple(str(f) for f in sorted(Path(folder).glob("shard-*.parquet")))
         if not files:
             raise FileNotFoundError(f"{folder}: no shard-*.parquet")
+        n_fg = len(files)
+        if background is not None:
+            files += tuple(str(f) for f in sorted(Path(background).glob("shard-*.parquet")))
         col = f"{labels}_rects"
         rg_file, rg_no, keep = [], [], []
         for i, f in enumerate(files):
@@ -74,7 +79,8 @@ class ShardIndex:
                 raise ValueError(f"{f}: no column {col!r} (an augmentation shard has auto_rects and manual_rects)")
             for j in range(pf.metadata.num_row_groups):
                 n = pf.read_row_group(j, columns=[col]).column(0).combine_chunks().value_lengths()
-                keep.append(np.flatnonzero(np.asarray(n.fill_null(0)) > 0).astype(np.int32))
+                n = np.asarray(n.fill_null(0))
+                keep.append((np.flatnonzero(n > 0) if i < n_fg else np.arange(len(n))).astype(np.int32))
                 rg_file.append(i)
                 rg_no.append(j)
         first = np.concatenate([[0], np.cumsum([len(k) for k in keep])]).astype(np.int64)

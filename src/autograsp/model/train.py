@@ -111,11 +111,14 @@ def _as_is(batch):
 
 
 def _memory_data(table, labels: str, cfg: DetectorConfig, iterations: int, batch_size: int, seed: int,
-                 d: D.Dist, workers: int, pin: bool) -> _Data:
+                 d: D.Dist, workers: int, pin: bool, background=None) -> _Data:
     """The table in memory; step ``s`` takes images ``s * B .. (s + 1) * B - 1`` of a seeded order of
-    permutations (B = ``batch_size``, the global batch), rank ``r`` the ``r``-th ``B / world`` of them."""
+    permutations (B = ``batch_size``, the global batch), rank ``r`` the ``r``-th ``B / world`` of them.
+    ``background``: the cleared frames' shards, appended (kept without a rectangle by ShardDataset)."""
     if not isinstance(table, pd.DataFrame):
         table = read_shards(table)
+    if background is not None:
+        table = pd.concat([table, read_shards(background)], ignore_index=True)
     ds = ShardDataset(table, labels, cfg.angle_bins, cfg.input, cfg.family)
     if len(ds) == 0:
         raise ValueError(f"no training image has {labels} rectangles")
@@ -132,13 +135,13 @@ def _memory_data(table, labels: str, cfg: DetectorConfig, iterations: int, batch
 
 
 def _stream_data(folder, labels: str, cfg: DetectorConfig, batch_size: int, seed: int, d: D.Dist, workers: int,
-                 pin: bool, shuffle_buffer: int) -> _Data:
+                 pin: bool, shuffle_buffer: int, background=None) -> _Data:
     """The shards of ``folder`` streamed (:class:`autograsp.model.stream.ShardStream`), ``batch_size / world``
     images per rank and step."""
     if isinstance(table := folder, pd.DataFrame):
         raise ValueError(f"train.data stream reads a shard folder (data/augmented/train), not a table of "
                          f"{len(table)} rows in memory")
-    index = ShardIndex.build(folder, labels)
+    index = ShardIndex.build(folder, labels, background)
     if index.n == 0:
         raise ValueError(f"no training image has {labels} rectangles ({folder})")
 
@@ -187,7 +190,7 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
           schedule: str, warmup_steps: int, device: str = "auto", out_path="models/detector.pt", resume_path=None,
           live_dir=None, checkpoint_every: int = 250, log=print, progress: bool = True,
           init_state: dict | None = None, data: str = "memory", shuffle_buffer: int = 1000,
-          loader_workers: int = 0, dist: D.Dist | None = None) -> dict:
+          loader_workers: int = 0, dist: D.Dist | None = None, background=None) -> dict:
     """Train on the shard rows with ``labels`` rectangles. Returns a summary dict (``timing`` varies run to run).
 
     With ``resume_path`` holding a checkpoint of the same config, labels, seed and data, training goes on
@@ -235,6 +238,9 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         decoding the PNGs (``train.loader_workers``; 0: this process).
     dist : Dist, optional
         This process's rank and world (:mod:`autograsp.model.distributed`); None: torchrun's variables.
+    background : str or Path, optional
+        A folder of shards of the cleared frames (``data/augmented/background``, ``augment.cleared_views``):
+        every row is trained on, with no rectangle (background: no grasp there). None or a missing folder: none.
 
     Returns
     -------
@@ -258,9 +264,10 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
                          f"{d.world} processes")
     created = D.init(d, dev)
     try:
+        bg = background if background is not None and any(Path(background).glob("shard-*.parquet")) else None
         return _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_steps, dev, out_path,
                     resume_path, live_dir, checkpoint_every, log if d.main else _quiet, progress and d.main,
-                    init_state, data, shuffle_buffer, loader_workers, d)
+                    init_state, data, shuffle_buffer, loader_workers, d, bg)
     finally:
         D.close(created)
 
@@ -270,14 +277,15 @@ def _quiet(*_):
 
 
 def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_steps, dev, out_path, resume_path,
-         live_dir, checkpoint_every, log, progress, init_state, data, shuffle_buffer, workers, d) -> dict:
+         live_dir, checkpoint_every, log, progress, init_state, data, shuffle_buffer, workers, d,
+         background=None) -> dict:
     """:func:`train`'s body, in the process group when there is one."""
     torch.manual_seed(seed)
     pin = dev.type == "cuda"
     if data == "stream":
-        src = _stream_data(table, labels, cfg, batch_size, seed, d, workers, pin, shuffle_buffer)
+        src = _stream_data(table, labels, cfg, batch_size, seed, d, workers, pin, shuffle_buffer, background)
     else:
-        src = _memory_data(table, labels, cfg, iterations, batch_size, seed, d, workers, pin)
+        src = _memory_data(table, labels, cfg, iterations, batch_size, seed, d, workers, pin, background)
     train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed,
                      schedule=schedule, warmup_steps=warmup_steps, data=src.fingerprint)
     if src.stream is not None:
