@@ -180,6 +180,15 @@ def augment_image(args) -> list[dict]:
     return rows
 
 
+def _look(f, channel: str) -> dict:
+    """What a job's depth channel needs beyond the files: nothing for ``depth``; for ``height`` the frame's
+    camera (fx, fy, cx, cy, depth scale and offset)."""
+    if channel == "depth":
+        return {}
+    return dict(channel=channel, camera=tuple(float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m",
+                                                                      "depth_offset_m")))
+
+
 def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, grasps: pd.DataFrame,
                  manual: pd.DataFrame, root, factor: int, channel: str = "depth") -> list[dict]:
     """One job per source image: each train frame with at least one auto label of a QA-kept pair, and the
@@ -213,11 +222,8 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     fr = frames.set_index(by_frame)
     jobs = []
 
-    def look(f) -> dict:  # what the depth channel needs beyond the files
-        if channel == "depth":
-            return {}
-        return dict(channel=channel, camera=tuple(float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m",
-                                                                          "depth_offset_m")))
+    def look(f) -> dict:
+        return _look(f, channel)
 
     for (split, seq, fno), x in kept_rows.groupby(by_frame, sort=True) if len(kept_rows) else []:
         k = key(split, seq, fno)
@@ -265,11 +271,9 @@ def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth",
                     log(f"{seg}: the last frame of {split}/{seq} still shows an object (truth ids "
                         f"{sorted(int(i) for i in np.unique(ids[ids > 0]))}): not a cleared frame, left out")
                 continue
-        extra = {} if channel == "depth" else dict(channel=channel, camera=tuple(
-            float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m", "depth_offset_m")))
         jobs.append(dict(split="background", frame_key=k, source_pair="", random=True, factor=int(views),
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=np.zeros((0, 5)), manual=np.zeros((0, 5)), **extra))
+                         auto=np.zeros((0, 5)), manual=np.zeros((0, 5)), **_look(f, channel)))
     return jobs
 
 
