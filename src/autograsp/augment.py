@@ -222,15 +222,12 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     fr = frames.set_index(by_frame)
     jobs = []
 
-    def look(f) -> dict:
-        return _look(f, channel)
-
     for (split, seq, fno), x in kept_rows.groupby(by_frame, sort=True) if len(kept_rows) else []:
         k = key(split, seq, fno)
         f = fr.loc[(split, seq, fno)]
         jobs.append(dict(split="train", frame_key=k, source_pair=k, random=True, factor=factor,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=R.from_frame(x), manual=man.get(k, np.zeros((0, 5))), **look(f)))
+                         auto=R.from_frame(x), manual=man.get(k, np.zeros((0, 5))), **_look(f, channel)))
     labelled_seqs = {k.rsplit("/", 1)[0] for k in man}
     for (s, q, fno), f in fr.loc["test":"test"].iterrows() if "test" in fr.index.get_level_values(0) else []:
         k = key(s, q, fno)
@@ -238,7 +235,7 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
             continue
         jobs.append(dict(split="test", frame_key=k, source_pair=k, random=False, factor=1,
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=auto_all.get(k, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5))), **look(f)))
+                         auto=auto_all.get(k, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5))), **_look(f, channel)))
     return jobs
 
 
