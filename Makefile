@@ -13,7 +13,7 @@ STAMP := $(VENV)/.installed
 export DVC_NO_ANALYTICS := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo test test-fast bench clean-data test-browser
+.PHONY: venv demo demo-mixed test test-fast bench clean-data test-browser
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
@@ -26,6 +26,16 @@ venv: $(STAMP)
 
 demo: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
+
+# The mixed-pile detector for real cameras: recipes/mixed-real.txt's overrides as a DVC experiment (`mixed-real`,
+# in a temporary workspace: main's outputs stay the default's), its simulated rates, then zero-shot on the real
+# frames of ../shared/realdata (the bench says so and exits 0 where they are absent). About 25 minutes on 2 cores;
+# a second run needs `dvc exp remove mixed-real` first (DVC keeps one experiment of a name).
+RECIPE := $(shell grep -v '^[[:space:]]*\(#\|$$\)' recipes/mixed-real.txt)
+demo-mixed: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc exp run --temp -n mixed-real $(foreach o,$(RECIPE),-S '$(o)')
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python tools/exp_table.py rows mixed-real
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python bench/realframes.py mixed-real 0 $(foreach o,$(filter evaluate.%,$(RECIPE)),'$(o)')
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -1,0 +1,50 @@
+"""The recipes (recipes/*.txt: ``dvc exp run -S`` overrides, one per line) are valid params and each line matters."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+from autograsp.config import load_params, to_dict
+from conftest import REPO as ROOT
+
+RECIPES = sorted((ROOT / "recipes").glob("*.txt"))
+
+
+def read_recipe(path: Path) -> list[str]:
+    """The overrides of a recipe file: its lines without comments and blank lines (the Makefile's reading)."""
+    return [s for s in (ln.strip() for ln in path.read_text().splitlines()) if s and not s.startswith("#")]
+
+
+def _get(d: dict, key: str):
+    for k in key.split("."):
+        d = d[k]
+    return d
+
+
+def test_there_is_the_mixed_recipe():
+    assert ROOT / "recipes" / "mixed-real.txt" in RECIPES
+
+
+@pytest.mark.parametrize("path", RECIPES, ids=lambda p: p.name)
+def test_recipe_lines_are_params_that_change_a_default(path):
+    lines = read_recipe(path)
+    assert lines, f"{path.name}: no override"
+    for ln in lines:
+        # the Makefile passes each line as one shell word in single quotes
+        assert re.fullmatch(r"[a-z_.]+=[^\s']+", ln), f"{path.name}: {ln!r} is not block.key=value without spaces"
+    keys = [ln.partition("=")[0] for ln in lines]
+    assert len(keys) == len(set(keys)), f"{path.name}: a key set twice"
+    default = to_dict(load_params(ROOT / "params.yaml"))
+    p = to_dict(load_params(ROOT / "params.yaml", lines))  # raises ParamsError on an unknown key or a bad value
+    for key in keys:
+        assert _get(p, key) != _get(default, key), f"{path.name}: {key} sets params.yaml's default"
+
+
+def test_mixed_recipe_is_the_measured_one():
+    """The run docs/results.md reports as the cleared-frame recipe (``dr-tilt50-zoom-clr3-sK``)."""
+    p = load_params(ROOT / "params.yaml", read_recipe(ROOT / "recipes" / "mixed-real.txt"))
+    assert p.sim.objects == "mixed" and p.sim.domain.randomise and p.model.input == "rgh"
+    assert p.augment.cleared_views == 300 and list(p.augment.zoom) == [0.5, 1.0]
+    assert list(p.evaluate.view_scales) == list(p.trials.view_scales) == [1.4, 1.0, 0.7, 0.5]
+    assert p.evaluate.workspace == p.trials.workspace == "support"
