@@ -179,6 +179,10 @@ def test_cleared_frames_give_background_views_with_no_rectangle(tmp_path):
     assert [(j["split"], j["frame_key"], j["factor"]) for j in jobs] == [("background", "train/a/0002", 20)]
     assert len(said) == 1 and "train/b/2.seg.png" in said[0] and "[7]" in said[0]  # b's last frame: not cleared
     assert cleared_jobs(frames, tmp_path, 0) == []
+    said = []  # a real recording (no truth): kept, and the log says it was not checked
+    real = cleared_jobs(frames.assign(seg_path=None), tmp_path, 5, log=said.append)
+    assert [j["frame_key"] for j in real] == ["train/a/0002", "train/b/0002"]
+    assert len(said) == 2 and "train/b/2.d.png" in said[1] and "no truth segmentation" in said[1]
     cfg = AugmentParams(size=64, crop_px=100, max_shift_px=10, workspace_share=0.5)
     views = augment_image((jobs[0], cfg, 0))
     assert len(views) == 20 and {v["split"] for v in views} == {"background"}

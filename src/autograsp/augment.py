@@ -245,8 +245,9 @@ def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth",
     (the protocol takes the pile away, one object at a time), with no rectangle. Trained as background
     (:class:`autograsp.model.data.ShardDataset`): the bare bin, its walls and the support, where a detector must
     find no grasp. A last frame whose truth segmentation (``seg_path``, the simulator's) still shows an object is
-    left out (a pile not cleared), with a line to ``log``. A recording that stops before the pile is gone has no
-    cleared frame: keep ``augment.cleared_views: 0`` for it (nothing here can tell without a truth).
+    left out (a pile not cleared), with a line to ``log``. A last frame without a truth (a real recording) is taken
+    as cleared, with a line to ``log`` saying it was not checked: a recording that stops before the pile is gone
+    has no cleared frame, so keep ``augment.cleared_views: 0`` for it.
 
     The job's views are drawn as a train frame's (:func:`random_transform`, seeded by the frame key), and with
     ``augment.workspace_share`` that share is blanked outside a box around the view's centre."""
@@ -268,6 +269,9 @@ def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth",
                     log(f"{seg}: the last frame of {split}/{seq} still shows an object (truth ids "
                         f"{sorted(int(i) for i in np.unique(ids[ids > 0]))}): not a cleared frame, left out")
                 continue
+        elif log:  # a real recording: nothing to check it against
+            log(f"{f['depth_path']}: the last frame of {split}/{seq} has no truth segmentation; trained as a cleared "
+                f"frame (augment.cleared_views > 0 says the recording ends with the pile gone)")
         jobs.append(dict(split="background", frame_key=k, source_pair="", random=True, factor=int(views),
                          rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
                          auto=np.zeros((0, 5)), manual=np.zeros((0, 5)), **_look(f, channel)))
