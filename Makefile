@@ -29,7 +29,7 @@ demo: $(STAMP)
 
 # The mixed-pile detector for real cameras: recipes/mixed-real.txt's overrides as a DVC experiment (`mixed-real`,
 # in a temporary workspace: main's outputs stay the default's), its simulated rates, then zero-shot on the real
-# frames of ../shared/realdata (the bench says so and exits 0 where they are absent). About 25 minutes on 2 cores;
+# frames of ../shared/realdata (the bench says so and exits 0 where they are absent). Train 12 min, evaluate 4, trials 5 on 2 cores;
 # a second run needs `dvc exp remove mixed-real` first (DVC keeps one experiment of a name).
 RECIPE := $(shell grep -v '^[[:space:]]*\(#\|$$\)' recipes/mixed-real.txt)
 demo-mixed: $(STAMP)
