@@ -93,7 +93,7 @@ def _worker(out: Path) -> None:
     s = T.train(_table(), mdet.DetectorConfig(**CFG), out_path=out / "d.pt", resume_path=out / "last.pt",
                 live_dir=out / "live", **RUN)
     rank = int(os.environ["RANK"])
-    (out / f"rank{rank}.json").write_text(json.dumps(dict(calls=calls, steps=s["steps"], weights=weights)))
+    (out / f"rank{rank}.json").write_text(json.dumps(dict(calls=calls, steps=s["steps"], steps_run=s["timing"]["steps_run"], weights=weights)))
 
 
 @pytest.mark.slow  # two torchrun launches of 2 processes each: about a minute of CPU
@@ -117,7 +117,7 @@ def test_two_gloo_processes_follow_one_and_resume(tmp_path):
     b.mkdir()
     shutil.copy(a / "last.pt.3", b / "last.pt")
     s0, _ = _torchrun(b)
-    assert s0["steps"] == 3
+    assert (s0["steps"], s0["steps_run"]) == (6, 3)
     ka, kb = (torch.load(p / "d.pt", weights_only=True) for p in (a, b))
     assert kb["losses"] == ka["losses"]
     assert all(torch.equal(v, kb["state_dict"][k]) for k, v in ka["state_dict"].items())

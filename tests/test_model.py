@@ -1,3 +1,5 @@
+import shutil
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -81,7 +83,8 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
     cfg = mdet.DetectorConfig(**SMALL)
     kw = dict(iterations=6, batch_size=2, lr=3e-4, seed=0, schedule="cosine", warmup_steps=2, progress=False,
               log=lambda *_: None, checkpoint_every=3)
-    full = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt", **kw)
+    full = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt",
+                        live_dir=tmp_path / "live_full", **kw)
     real_save = T.save_checkpoint
 
     def save_then_stop(path, model, optimizer, step, *a):
@@ -91,11 +94,20 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
 
     monkeypatch.setattr(T, "save_checkpoint", save_then_stop)
     with pytest.raises(KeyboardInterrupt):
-        mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
+        mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
+                     live_dir=tmp_path / "live", **kw)
     monkeypatch.setattr(T, "save_checkpoint", real_save)
     assert not (tmp_path / "d.pt").exists() and torch.load(tmp_path / "last.pt", weights_only=True)["step"] == 3
-    s = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
-    assert (full["steps"], s["steps"]) == (6, 3)
+    shutil.rmtree(tmp_path / "live")  # as DVC deletes a stage's outputs before it runs the stage again
+    s = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
+                     live_dir=tmp_path / "live", **kw)
+    assert (full["steps"], s["steps"], s["timing"]["steps_run"]) == (6, 6, 3)
+    # the dvclive logs (per-step loss terms, the last step's metrics) are an uninterrupted run's, byte for byte
+    files = sorted(p.relative_to(tmp_path / "live_full") for p in (tmp_path / "live_full").rglob("*") if p.is_file())
+    assert any(f.suffix == ".tsv" for f in files)
+    assert files == sorted(p.relative_to(tmp_path / "live") for p in (tmp_path / "live").rglob("*") if p.is_file())
+    for f in files:
+        assert (tmp_path / "live" / f).read_bytes() == (tmp_path / "live_full" / f).read_bytes(), f
     a, b = (torch.load(tmp_path / n, weights_only=True) for n in ("full.pt", "d.pt"))
     assert len(b["losses"]) == 6 and b["losses"] == a["losses"]
     diff = {k: float((a["state_dict"][k].float() - v.float()).abs().max()) for k, v in b["state_dict"].items()}

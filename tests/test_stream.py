@@ -173,7 +173,7 @@ def test_training_on_the_stream_resumes_as_an_uninterrupted_run(shards, tmp_path
     monkeypatch.setattr(T, "save_checkpoint", real_save)
     s = T.train(shards, cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
     a, b = (torch.load(tmp_path / n, weights_only=True) for n in ("full.pt", "d.pt"))
-    assert (full["steps"], s["steps"], full["images"]) == (6, 3, 17)
+    assert (full["steps"], s["steps"], s["timing"]["steps_run"], full["images"]) == (6, 6, 3, 17)
     assert b["train"]["stream"] == {"shuffle_buffer": 4, "world": 1} and b["losses"] == a["losses"]
     assert all(torch.equal(v, b["state_dict"][k]) for k, v in a["state_dict"].items())
     with pytest.raises(ValueError, match="shard folder"):

@@ -32,7 +32,7 @@ def pick_device(name: str) -> torch.device:
 
 
 def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, train_cfg: dict, losses: list,
-                    rng: list | None = None) -> None:
+                    rng: list | None = None, records: dict | None = None) -> None:
     """Atomic write of {state_dict, optimizer, step, config, train, losses} (no pickled model).
 
     Parameters
@@ -54,6 +54,9 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
     rng : list, optional
         Every rank's torch generator states (:func:`autograsp.model.distributed.gather_rng`), so a resumed
         run continues the RPN / RoI sampling; left out of the final model file (None).
+    records : dict, optional
+        Every logged loss term's value at every step so far (``{term: [float, ...]}``), so that a resumed run
+        writes the dvclive logs of an uninterrupted one; left out of the final model file (None).
 
     Everything saved is tensors and plain Python values, so it loads with torch's safe loader
     (``weights_only=True``).
@@ -62,6 +65,8 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
              "step": step, "config": cfg.to_dict(), "train": train_cfg, "losses": losses}
     if rng is not None:
         state["rng"] = rng
+    if records is not None:
+        state["records"] = records
     with atomic_named_path(path) as tmp:  # torch.save names the zip's root folder after the file's stem
         torch.save(state, tmp)
 
@@ -155,19 +160,20 @@ def _stream_data(folder, labels: str, cfg: DetectorConfig, batch_size: int, seed
 
 
 def _resume(resume_path, cfg: DetectorConfig, train_cfg: dict, iterations: int, model, opt, dev, log):
-    """(first step, losses so far, generator states): those of ``resume_path`` when it holds a checkpoint of
-    this very run (:data:`RESUME_KEYS`) short of ``iterations``, with its weights and optimiser state
-    loaded; else (0, [], None)."""
+    """(first step, losses so far, generator states, logged loss terms so far): those of ``resume_path`` when it
+    holds a checkpoint of this very run (:data:`RESUME_KEYS`) short of ``iterations``, with its weights and
+    optimiser state loaded; else (0, [], None, {}). The terms are None for a checkpoint written before they
+    were kept."""
     if not (resume_path and Path(resume_path).is_file()):
-        return 0, [], None
+        return 0, [], None, {}
     ck = torch.load(resume_path, map_location="cpu", weights_only=True)
     same = ck.get("config") == cfg.to_dict() and all(ck["train"].get(k) == train_cfg.get(k) for k in RESUME_KEYS)
     if not (same and ck["step"] < iterations):
-        return 0, [], None
+        return 0, [], None, {}
     model.load_state_dict(ck["state_dict"])
     opt.load_state_dict(ck["optimizer"])
     log(f"resuming from step {ck['step']} of {iterations} ({resume_path})")
-    return ck["step"], ck.get("losses", []), ck.get("rng")
+    return ck["step"], ck.get("losses", []), ck.get("rng"), ck.get("records")
 
 
 def _step(net, opt, images, tg, dev, lr: float) -> dict:
@@ -245,10 +251,11 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
     Returns
     -------
     dict
-        ``images`` (int, training images with ``labels`` rectangles), ``steps`` (int, run this call),
+        ``images`` (int, training images with ``labels`` rectangles), ``steps`` (int, the run's, resumed ones
+        counted: what a resumed run writes is an uninterrupted one's),
         ``loss_first_10pct`` and ``loss_last_10pct`` (float, mean total loss), ``device`` (str), and
-        ``timing``: ``{"seconds", "images_per_s", "processes"}`` (wall clock, images/s over all
-        processes: keep out of hashed outputs).
+        ``timing``: ``{"seconds", "images_per_s", "processes", "steps_run"}`` (wall clock, images/s over all
+        processes, steps run by this call: keep out of hashed outputs).
 
     Raises
     ------
@@ -294,7 +301,7 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
     if init_state is not None:
         model.load_state_dict(init_state)
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
-    start, losses, rng = _resume(resume_path, cfg, train_cfg, iterations, model, opt, dev, log)
+    start, losses, rng, records = _resume(resume_path, cfg, train_cfg, iterations, model, opt, dev, log)
     if d.rank:  # another RPN / RoI sampling stream per rank; rank 0 keeps the one-process stream
         torch.manual_seed(int(rng_for(seed, "train", "rank", d.rank).integers(2 ** 62)))
     if start and not D.set_rng(rng, d, dev):
@@ -302,10 +309,23 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
     net = D.wrap(model, d, dev)
     model = D.unwrap(net)
     live = None
+    # the logs of the steps before a resume come from the checkpoint, not from live_dir (DVC deletes a stage's
+    # outputs before it runs it): a resumed run writes the files of an uninterrupted one
+    replay = start > 0 and records is not None and all(len(v) == start for v in records.values())
     if live_dir is not None and d.main:
         from dvclive import Live
 
-        live = Live(str(live_dir), resume=start > 0, report=None, save_dvc_exp=False, dvcyaml=None)
+        live = Live(str(live_dir), resume=start > 0 and not replay, report=None, save_dvc_exp=False, dvcyaml=None)
+        if replay:
+            for i in range(start):
+                for k, v in records.items():
+                    live.log_metric(f"train/{k}", v[i])
+                live.next_step()
+        elif start:
+            log(f"{resume_path}: no per-step loss terms (an older checkpoint): the dvclive logs go on from what "
+                f"{live_dir} holds")
+    if not replay:
+        records = {}  # from here on: only a run's own steps, complete from step 0, are replayed
     net.train()
     t0, seen = time.perf_counter(), 0
     bar = tqdm(range(start, iterations), desc=f"train ({labels}, {cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})", unit="step",
@@ -317,6 +337,8 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
         rec = dict(zip(rec, D.mean_over_ranks(list(rec.values()), d, dev)))
         seen += len(images)
         losses.append(rec["loss"])
+        for k, v in rec.items():
+            records.setdefault(k, []).append(v)
         if live is not None:
             for k, v in rec.items():
                 live.log_metric(f"train/{k}", v)
@@ -325,18 +347,20 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
         if (step + 1) % checkpoint_every == 0 and resume_path:
             rng = D.gather_rng(d, dev)  # every rank takes part
             if d.main:
-                save_checkpoint(resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng)
+                save_checkpoint(resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng,
+                                records if start == 0 or replay else None)
     del batches
     dt = time.perf_counter() - t0
     rng = D.gather_rng(d, dev) if resume_path else None
     if d.main:
         save_checkpoint(out_path, model, None, iterations, cfg, train_cfg, losses)
         if resume_path:
-            save_checkpoint(resume_path, model, opt, iterations, cfg, train_cfg, losses, rng)
+            save_checkpoint(resume_path, model, opt, iterations, cfg, train_cfg, losses, rng,
+                            records if start == 0 or replay else None)
     if live is not None:
         live.end()
     first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
     last = float(np.mean(losses[-max(len(losses) // 10, 1):])) if losses else float("nan")
-    return dict(images=src.images, steps=iterations - start, loss_first_10pct=first, loss_last_10pct=last,
+    return dict(images=src.images, steps=iterations, loss_first_10pct=first, loss_last_10pct=last,
                 device=dev.type, timing=dict(seconds=dt, images_per_s=seen * d.world / dt if dt else 0.0,
-                                             processes=d.world))
+                                             processes=d.world, steps_run=iterations - start))
