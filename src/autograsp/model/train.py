@@ -324,8 +324,9 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
         elif start:
             log(f"{resume_path}: no per-step loss terms (an older checkpoint): the dvclive logs go on from what "
                 f"{live_dir} holds")
+    complete = start == 0 or replay  # the terms from step 0: kept in the checkpoint for a later resume
     if not replay:
-        records = {}  # from here on: only a run's own steps, complete from step 0, are replayed
+        records = {}
     net.train()
     t0, seen = time.perf_counter(), 0
     bar = tqdm(range(start, iterations), desc=f"train ({labels}, {cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})", unit="step",
@@ -348,7 +349,7 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
             rng = D.gather_rng(d, dev)  # every rank takes part
             if d.main:
                 save_checkpoint(resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng,
-                                records if start == 0 or replay else None)
+                                records if complete else None)
     del batches
     dt = time.perf_counter() - t0
     rng = D.gather_rng(d, dev) if resume_path else None
@@ -356,7 +357,7 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
         save_checkpoint(out_path, model, None, iterations, cfg, train_cfg, losses)
         if resume_path:
             save_checkpoint(resume_path, model, opt, iterations, cfg, train_cfg, losses, rng,
-                            records if start == 0 or replay else None)
+                            records if complete else None)
     if live is not None:
         live.end()
     first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
