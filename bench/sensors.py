@@ -4,7 +4,9 @@ For each profile (d435, tof, normalised8, ideal) simulate fresh train piles (ano
 data) with every fault rate at ``rate``, label them with params.yaml as it is (only ``sim.sensor`` and the
 fault rates change) with the pipeline's labelling chain (label/chain.py: masks, grasps, propagation, QA),
 and print one table row: pairs, mask IoU median / 10th percentile, QA fault recall,
-false rejects of clean pairs, label valid rate, free-log label recall (label_quality.free_log_recall); then, per QA rule, what it catches that no other rule does
+false rejects of clean pairs, label valid rate, free-log label recall (label_quality.free_log_recall); on a mixed pile
+a line of the clean pairs QA keeps per kind of the object taken (``kept by kind``: bowls and cups are the hollow
+ones, labelled by their rim); then, per QA rule, what it catches that no other rule does
 (on faulty pairs) and which clean pairs it alone rejects. Last line:
 ``worst recall=<r> worst false_rejects=<f> worst iou_median=<m> worst label_valid=<v>``.
 
@@ -60,6 +62,9 @@ def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path, split: str =
     pairs, grasps, qa = labels.pairs, labels.grasps, labels.qa
     m = labels_metrics(pairs, qa, grasps, res.manual, frames, raw, p.validity, p.qa.bad_iou)
     df = pairs.merge(qa, on="pair_id")
+    df["kind"] = removed_kind(pairs, frames, raw)
+    if by := kept_by_kind(df, p.qa.bad_iou):
+        print(f"  {sensor}: clean pairs kept by kind: {by}", flush=True)
     unique_catch, unique_false = Counter(), Counter()
     clean_rejected = df[(df["truth_fault"] == "none") & (df["truth_iou"] >= p.qa.bad_iou) & ~df["keep"]]
     for r in clean_rejected.itertuples():
@@ -73,6 +78,32 @@ def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path, split: str =
         elif r.truth_fault == "none" and r.truth_iou >= p.qa.bad_iou:
             unique_false[why[0]] += 1
     return m, unique_catch, unique_false
+
+
+def removed_kind(pairs, frames, root) -> list[str]:
+    """The kind (truth/objects.parquet ``kind``: log, box, cylinder, bowl, blob) of the object each pair's
+    removal took, '+'-joined when several were, '' without truth or kinds; in the order of ``pairs``."""
+    from autograsp.io.truth import TruthCache
+
+    truth, out = TruthCache(root), []
+    fr = frames.set_index(["split", "sequence", "frame"])
+    for r in pairs.itertuples(index=False):
+        row = fr.loc[(r.split, r.sequence, r.frame_before)]
+        objs = truth.all_objects(row) if row["objects_path"] else None
+        if objs is None or "kind" not in objs:
+            out.append("")
+            continue
+        took = objs[(objs["frame"] == r.frame_before) & (objs["removal_frame"] == r.frame_before + 1)]
+        out.append("+".join(sorted(took["kind"].astype(str))))
+    return out
+
+
+def kept_by_kind(df, bad_iou: float) -> str:
+    """'kind kept/clean' of the clean pairs (no fault, mask IoU >= ``bad_iou``) per kind taken, '' for one kind."""
+    clean = df[(df["truth_fault"] == "none") & (df["truth_iou"] >= bad_iou) & (df["kind"] != "")]
+    if clean["kind"].nunique() < 2:
+        return ""
+    return ", ".join(f"{k} {int(g['keep'].sum())}/{len(g)}" for k, g in clean.groupby("kind"))
 
 
 def _f(v, fmt: str) -> str:
