@@ -164,3 +164,39 @@ def staged_dir(out, force: bool) -> Iterator[Path]:
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def write_files_atomic(files: dict) -> None:
+    """Write several text files (``{path: text}``, UTF-8) all or none.
+
+    Every file is first written to a temporary beside its target (as :func:`atomic_path`); only when all
+    are written are they renamed onto their targets. A failure before the renames leaves every target as
+    it was; a rename that fails midway puts back the targets already replaced (their old bytes, or absent).
+    Creates the parent folders.
+    """
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, text in files.items():
+            path = Path(path)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+            with os.fdopen(fd, "wb") as f:
+                f.write(text.encode("utf-8"))
+            os.chmod(name, FILE_MODE)
+            staged.append((Path(name), path))
+        done: list[tuple[Path, bytes | None]] = []
+        try:
+            for tmp, path in staged:
+                old = path.read_bytes() if path.is_file() else None
+                os.replace(tmp, path)
+                done.append((path, old))
+        except BaseException:
+            for path, old in reversed(done):
+                if old is None:
+                    path.unlink(missing_ok=True)
+                else:
+                    write_bytes_atomic(path, old)
+            raise
+    finally:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)

@@ -93,10 +93,9 @@ def read_camera(path) -> Camera:
         raise BadInput(f"{path}: cannot read ({e.strerror or e})") from e
     except UnicodeDecodeError as e:
         raise BadInput(f"{path}: not UTF-8 text (byte {e.start}: {e.reason})") from e
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise BadInput(f"{path}: not valid JSON ({e})") from e
+    from autograsp.io.jsonsafe import loads
+
+    d = loads(text, path)  # BadInput: not JSON, nested too deep, a number of too many digits
     if not isinstance(d, dict):
         raise BadInput(f"{path}: not a JSON object (found a JSON {_json_kind(d)})")
     missing = [k for k in REQUIRED if k not in d]

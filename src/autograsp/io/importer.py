@@ -17,6 +17,7 @@ import numpy as np
 from autograsp.io.atomic import staged_dir
 from autograsp.io.camera import Camera, write_camera
 from autograsp.io.images import BadInput, read_depth_raw, read_rgb, write_png, write_rgb
+from autograsp.io.outguard import check_out
 
 SORTS = ("name", "mtime")
 
@@ -154,7 +155,9 @@ def import_frames(rgb_files: list[Path], depth_files: list[Path], out_seq_dir, c
     Notes
     -----
     Everything is checked and written into a temporary sibling folder that replaces ``out_seq_dir``
-    only at the end: a bad frame midway leaves no partial folder and keeps the old one.
+    only at the end: a bad frame midway leaves no partial folder and keeps the old one. An OUT that holds
+    an input frame or another recording, or lies inside one, is refused first
+    (:func:`autograsp.io.outguard.check_out`).
     """
     scale = check_depth_scale(depth_scale_m)
     fx, fy, cx, cy = check_intrinsics(camera.fx, camera.fy, camera.cx, camera.cy, "camera intrinsics")
@@ -162,6 +165,7 @@ def import_frames(rgb_files: list[Path], depth_files: list[Path], out_seq_dir, c
         raise BadInput("no RGB frame matched")
     if len(rgb_files) != len(depth_files):
         raise BadInput(f"{len(rgb_files)} RGB frames but {len(depth_files)} depth frames")
+    check_out(out_seq_dir, inputs=[*rgb_files, *depth_files], may_be_recording=True)
     size = None
     with staged_dir(out_seq_dir, force) as out:
         for k, (rp, dp) in enumerate(zip(rgb_files, depth_files)):

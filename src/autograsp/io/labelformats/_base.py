@@ -127,6 +127,21 @@ def number(tok, where: str, allow_nan: bool = False) -> float:
     return v
 
 
+def json_number(v, where: str) -> float:
+    """A parsed JSON value as a finite float: BadInput ``<where>: ...`` for a string (``"45"``), a boolean
+    (``true``), null, NaN or infinity, which :func:`number` would take (``float("45")``, ``float(True)``)."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        kind = {str: "string", bool: "boolean", type(None): "null", list: "array", dict: "object"}.get(type(v), "value")
+        raise BadInput(f"{where}: not a number: a JSON {kind} {v!r}")
+    try:
+        f = float(v)
+    except OverflowError as e:  # an int of hundreds of digits
+        raise BadInput(f"{where}: value must be finite, got a number of {len(str(v))} digits") from e
+    if not math.isfinite(f):
+        raise BadInput(f"{where}: value must be finite, got {v!r}")
+    return f
+
+
 def finite_rects(rects, what: str) -> np.ndarray:
     """Rectangles (N, 5) checked for a writer: ValueError on NaN/Inf or a side <= 0."""
     r = R.as_rects(rects)

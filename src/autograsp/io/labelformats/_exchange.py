@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import replace
 from pathlib import Path, PurePosixPath
@@ -11,12 +12,12 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
-from autograsp.io.atomic import staged_dir, write_text_atomic
+from autograsp.io.atomic import staged_dir, write_files_atomic, write_text_atomic
 from autograsp.io.images import BadInput
 from autograsp.io.importer import natural_key
 from autograsp.io.labelformats import _registry
+from autograsp.io.outguard import check_out
 from autograsp.io.labelformats._base import DatasetFormat, FrameLabels
-from autograsp.io.labelformats.cornell import write_cornell
 
 GRASP_COLUMNS = ("pair_id", "split", "sequence", "frame", "rgb_path") + R.COLUMNS
 QA_COLUMNS = ("pair_id", "keep")
@@ -106,7 +107,10 @@ def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: st
         the image sizes from there.
     force : bool
         Replace a non-empty ``out_dir`` (per-frame) or overwrite the one file (whole-export); otherwise
-        those cases raise BadInput before anything is written.
+        those cases raise BadInput before anything is written. A per-frame ``out_dir`` that is, holds or
+        lies in a recording (the exported ones included), the current folder, its ``data/`` or ``.git`` is
+        refused even so (:func:`autograsp.io.outguard.check_out`); the new folder is built beside it and
+        swapped in when complete.
 
     Returns
     -------
@@ -117,14 +121,19 @@ def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: st
     frames = kept_frames(grasps_df, qa_df)
     n_rects = sum(len(fr.rects) for fr in frames)
     out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise BadInput(f"{out}: exists and is not a folder (--out names the folder to write into)")
     if isinstance(f, DatasetFormat):
         target = out / f.filename
+        if target.is_dir() or target.is_symlink():
+            raise BadInput(f"{target}: is a folder or a symlink, not a {f.name} file to overwrite")
         if target.exists() and not force:
             raise BadInput(f"{target}: exists; use --force (force=True) to overwrite it")
         sized = [replace(fr, width=s[0], height=s[1])
                  for fr, s in ((fr, _image_size(Path(root) / fr.rgb_path)) for fr in frames)]
         write_text_atomic(target, f.dumps(sized))
         return {"frames": len(frames), "rectangles": n_rects, "path": str(target)}
+    check_out(out, recordings=sorted({str((Path(root) / fr.rgb_path).parent.parent) for fr in frames}))
     with staged_dir(out, force) as tmp:
         for fr in frames:
             p = tmp / fr.split / fr.sequence / f"{fr.frame:04d}{f.suffix}"
@@ -229,6 +238,70 @@ def _dataset_frames(f: DatasetFormat, src, seq: Path, cam) -> dict[int, tuple[st
     return by_frame
 
 
+#: a rectangle side (opening or jaws) longer than this many image diagonals is refused on import: no grasp
+#: that long can be seen in the image, and a side of 1e308 px would write corners the Cornell reader refuses
+MAX_SIDE_DIAGONALS = 2.0
+
+
+def _checked_texts(by_frame: dict, cam, seq: Path) -> dict[int, str]:
+    """Each frame's Cornell text, after checking every rectangle: finite, centre in the image, sides > 0 and
+    at most :data:`MAX_SIDE_DIAGONALS` image diagonals, and the text read back as the same count."""
+    import tempfile
+
+    from autograsp.io.labelformats.cornell import format_cornell, read_cornell
+
+    diag = float(np.hypot(cam.width, cam.height))
+    texts = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, (where, rects) in by_frame.items():
+            rects = np.asarray(rects, dtype=np.float64).reshape(-1, 5)
+            bad = ~np.isfinite(rects).all(axis=1)
+            if bad.any():
+                raise BadInput(f"{where}: rectangle {int(np.argmax(bad)) + 1} has NaN or infinite values "
+                               "(a coordinate beyond the float range?)")
+            outside = (rects[:, 0] < -0.5) | (rects[:, 0] > cam.width - 0.5) | \
+                      (rects[:, 1] < -0.5) | (rects[:, 1] > cam.height - 0.5)
+            if outside.any():
+                x, y = rects[int(np.argmax(outside)), :2]
+                raise BadInput(f"{where}: rectangle centre ({x:.1f}, {y:.1f}) lies outside the "
+                               f"{cam.width}x{cam.height} image of {seq}")
+            sides = rects[:, 3:5]
+            big = ((sides <= 0) | (sides > MAX_SIDE_DIAGONALS * diag)).any(axis=1)
+            if big.any():
+                w, h = sides[int(np.argmax(big))]
+                raise BadInput(f"{where}: rectangle {int(np.argmax(big)) + 1} has sides {w:.4g} x {h:.4g} px; "
+                               f"expected > 0 and at most {MAX_SIDE_DIAGONALS:g} x the image's {diag:.0f} px "
+                               "diagonal")
+            text = format_cornell(rects)
+            probe = Path(tmp) / f"{k:04d}.txt"
+            probe.write_text(text, encoding="utf-8")
+            try:
+                again = read_cornell(probe)
+            except BadInput as e:
+                raise BadInput(f"{where}: its rectangles do not survive the Cornell format ({e})") from e
+            if len(again) != len(rects):
+                raise BadInput(f"{where}: {len(rects)} rectangle(s) became {len(again)} in the Cornell format")
+            texts[k] = text
+    return texts
+
+
+def _targets(seq: Path, frames) -> dict[int, Path]:
+    """``seq/labels_manual/NNNN.txt`` per frame; BadInput when labels_manual or a target is a symlink (it
+    would be written through, out of the recording) or not a folder / a file."""
+    d = seq / "labels_manual"
+    if d.is_symlink():
+        raise BadInput(f"{d}: is a symlink (to {os.readlink(d)}); labels are written inside the recording only")
+    if d.exists() and not d.is_dir():
+        raise BadInput(f"{d}: exists and is not a folder")
+    targets = {k: d / f"{k:04d}.txt" for k in frames}
+    for t in targets.values():
+        if t.is_symlink():
+            raise BadInput(f"{t}: is a symlink (to {os.readlink(t)}); labels are written inside the recording only")
+        if t.exists() and not t.is_file():
+            raise BadInput(f"{t}: exists and is not a file")
+    return targets
+
+
 def import_labels(src_files_or_dir, seq_dir, fmt: str, force: bool = False) -> list[Path]:
     """Convert a tool's labels into ``<seq_dir>/labels_manual/NNNN.txt`` (Cornell, our manual labels).
 
@@ -256,9 +329,11 @@ def import_labels(src_files_or_dir, seq_dir, fmt: str, force: bool = False) -> l
     ------
     BadInput
         Before anything is written, when a file does not parse, two files or images name the same frame,
-        the frame is not in the recording, an image's size is not the recording's, a rectangle centre
-        lies outside the image, a whole-export file has no image of the recording, or a target exists
-        and ``force`` is False. The message names the file (and the image).
+        the frame is not in the recording, an image's size is not the recording's, a rectangle is not
+        finite, its centre lies outside the image or a side is not in (0, :data:`MAX_SIDE_DIAGONALS`
+        diagonals], a whole-export file has no image of the recording, ``labels_manual`` or a target is a
+        symlink, or a target exists and ``force`` is False. The message names the file (and the image).
+        All files are then written or none (:func:`autograsp.io.atomic.write_files_atomic`).
     """
     from autograsp.io.camera import read_camera
 
@@ -269,17 +344,10 @@ def import_labels(src_files_or_dir, seq_dir, fmt: str, force: bool = False) -> l
         by_frame = _dataset_frames(f, src_files_or_dir, seq, cam)
     else:
         by_frame = _file_frames(f, src_files_or_dir, seq)
-    for where, rects in by_frame.values():
-        outside = (rects[:, 0] < -0.5) | (rects[:, 0] > cam.width - 0.5) | \
-                  (rects[:, 1] < -0.5) | (rects[:, 1] > cam.height - 0.5)
-        if outside.any():
-            x, y = rects[int(np.argmax(outside)), :2]
-            raise BadInput(f"{where}: rectangle centre ({x:.1f}, {y:.1f}) lies outside the "
-                           f"{cam.width}x{cam.height} image of {seq}")
-    targets = {k: seq / "labels_manual" / f"{k:04d}.txt" for k in sorted(by_frame)}
+    texts = _checked_texts(by_frame, cam, seq)
+    targets = _targets(seq, sorted(by_frame))
     existing = [t for t in targets.values() if t.exists()]
     if existing and not force:
         raise BadInput(f"{existing[0]}: labels exist ({len(existing)} file(s)); use --force to overwrite")
-    for k, t in targets.items():
-        write_cornell(t, by_frame[k][1])
+    write_files_atomic({t: texts[k] for k, t in targets.items()})  # all files or none
     return list(targets.values())

@@ -61,8 +61,9 @@ from urllib.parse import parse_qs, quote, unquote, urlparse
 import numpy as np
 
 from autograsp.io.images import BadInput
+from autograsp.io.jsonsafe import loads
 from autograsp.io.labelformats._base import (DatasetFormat, FrameLabels, ImageLabels, from_tool_boxes,
-                                             number, read_text, to_tool_boxes)
+                                             json_number, read_text, to_tool_boxes)
 
 LABEL = "grasp"
 FROM_NAME, TO_NAME = "label", "image"
@@ -97,8 +98,14 @@ def _image_name(data, where: str) -> str:
     if not isinstance(data, dict):
         raise BadInput(f"{where}: no 'data' object")
     keys = ("split", "sequence", "frame")
-    if all(k in data for k in keys) and isinstance(data["frame"], int):
-        return f"{data['split']}/{data['sequence']}/rgb/{data['frame']:04d}.png"
+    if all(k in data for k in keys):
+        k = data["frame"]
+        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+            raise BadInput(f"{where}: data.frame must be a whole number >= 0, got {json.dumps(k)}")
+        for part in ("split", "sequence"):
+            if not isinstance(data[part], str) or not data[part] or "/" in data[part] or "\\" in data[part]:
+                raise BadInput(f"{where}: data.{part} must be a folder name, got {json.dumps(data[part])}")
+        return f"{data['split']}/{data['sequence']}/rgb/{k:04d}.png"
     url = data.get(TO_NAME)
     if not isinstance(url, str) or not url:
         raise BadInput(f"{where}: data has neither split/sequence/frame nor an {TO_NAME!r} URL")
@@ -122,11 +129,11 @@ def _box(r, where: str) -> tuple[list[float], tuple[int, int]]:
     size = []
     for k in ("original_width", "original_height"):
         n = r.get(k)
-        if not isinstance(n, int) or n <= 0:
+        if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
             raise BadInput(f"{where}: {k} must be a positive whole number of px, got {n!r}")
         size.append(n)
-    x, y, w, h = (number(v.get(k), f"{where}: value.{k}") for k in ("x", "y", "width", "height"))
-    rot = number(v.get("rotation", 0), f"{where}: value.rotation")
+    x, y, w, h = (json_number(v.get(k), f"{where}: value.{k}") for k in ("x", "y", "width", "height"))
+    rot = json_number(v.get("rotation", 0), f"{where}: value.rotation")
     if w <= 0 or h <= 0:
         raise BadInput(f"{where}: width and height must be > 0, got {w:g} and {h:g}")
     X, Y = size
@@ -142,7 +149,12 @@ def _task(task, i: int, path: Path) -> ImageLabels:
         raise BadInput(f"{where}: not a JSON object")
     name = _image_name(task.get("data"), where)
     where = f"{where} (image {name!r})"
-    anns = [a for a in task.get("annotations") or [] if isinstance(a, dict) and not a.get("was_cancelled")]
+    anns = task.get("annotations", [])
+    if anns is None:
+        anns = []
+    if not isinstance(anns, list):
+        raise BadInput(f"{where}: 'annotations' must be a list, got {json.dumps(anns)[:40]}")
+    anns = [a for a in anns if isinstance(a, dict) and not a.get("was_cancelled")]
     if not anns:
         return ImageLabels(name, np.zeros((0, 5)), None, None, where)
     results = anns[-1].get("result") or []
@@ -159,10 +171,7 @@ def _task(task, i: int, path: Path) -> ImageLabels:
 def read_labelstudio(path) -> list[ImageLabels]:
     """Read a Label Studio JSON export into the labels of each task's image (see the module doc)."""
     path = Path(path)
-    try:
-        tasks = json.loads(read_text(path))
-    except json.JSONDecodeError as e:
-        raise BadInput(f"{path}: not JSON ({e.msg} at line {e.lineno} column {e.colno})") from e
+    tasks = loads(read_text(path), path)  # BadInput: not JSON, nested too deep, a number of too many digits
     if not isinstance(tasks, list):
         raise BadInput(f"{path}: expected Label Studio's JSON export, a list of tasks, got a "
                        f"{type(tasks).__name__}")
