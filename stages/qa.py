@@ -1,6 +1,8 @@
 """DVC stage `qa`: checks with named reasons -> data/qa.parquet, reports/qa/, reports/labels.json, figures.
 
-The verdicts are the labelling chain's step 3 (label/chain.py ``label_qa``, which ``autograsp label`` runs too)."""
+The verdicts are the labelling chain's step 3 (label/chain.py ``label_qa``, which ``autograsp label`` runs too).
+Every output is written whatever QA keeps: with no train pair kept, reports/figures/labels/ is an empty folder,
+and the log, labels.json (``train_kept``, ``train_reasons``) and the QA page's headline say so."""
 
 import shutil
 
@@ -13,6 +15,7 @@ from autograsp.label.chain import label_qa
 from autograsp.label_quality import labels_metrics, summary_line
 from autograsp.io.rejects import check_rejects, read_rejects
 from autograsp.label_figures import pipeline_figures, qa_items
+from autograsp.qa import kept_line, kept_summary
 from autograsp.viz import write_qa_page
 
 
@@ -31,13 +34,16 @@ def main() -> None:
     if p.grasps.ablate == "qa":
         log.info("grasps.ablate qa: the kept set is the true one (%d of %d)", qa["keep"].sum(), len(qa))
     write_table(path(P.QA), qa, schemas.QA)
+    kept = kept_summary(pairs, qa, "train")
     metrics = labels_metrics(pairs, qa, grasps, manual, frames, ROOT, p.validity, p.qa.bad_iou)
-    write_json(path(P.LABELS_REPORT), metrics)
+    write_json(path(P.LABELS_REPORT), {**metrics, **kept})
     for d in (P.QA_PAGE, P.LABEL_FIGURES):
         if path(d).exists():
             shutil.rmtree(path(d))
-    write_qa_page(path(P.QA_PAGE), qa_items(pairs, qa, grasps, ROOT))
+    write_qa_page(path(P.QA_PAGE), qa_items(pairs, qa, grasps, ROOT), note=kept_line(kept))
+    path(P.LABEL_FIGURES).mkdir(parents=True, exist_ok=True)  # the DVC output exists with no kept train pair
     pipeline_figures(pairs, qa, p.diff, p.refine, p.grasps, frames, ROOT, path(P.LABEL_FIGURES))
+    (log.warning if kept["train_kept"] == 0 else log.info)("%s", kept_line(kept))
     log.info("%s", summary_line(metrics))
 
 

@@ -2,7 +2,11 @@
 
 ``torchrun --nproc_per_node N stages/train.py`` trains data-parallel on N processes (GPUs, or CPU with
 gloo); rank 0 alone writes the outputs. ``train.processes: N`` makes a plain run (``dvc repro``) start
-itself that way."""
+itself that way.
+
+With no train image holding a label (QA kept no train pair: reports/labels.json ``train_kept`` 0) it trains
+nothing and says so: models/detector.pt is the network as built (backbone weights, seeded heads, 0 steps),
+reports/train/plots an empty folder, metrics.json and summary.json null losses with a ``<key>_reason``."""
 
 import subprocess
 import sys
@@ -14,11 +18,31 @@ from _common import ROOT, logger, params, path
 from autograsp import paths as P
 from autograsp.io import schemas
 from autograsp.io.tables import read_table, write_json
-from autograsp.model.anchors import with_fitted_anchors
+from autograsp.model.anchors import shard_rects, with_fitted_anchors
 from autograsp.model.detector import DetectorConfig
 from autograsp.model.distributed import from_env
 from autograsp.model.tiles import training_input_m_per_px_of_shards
-from autograsp.model.train import train
+from autograsp.model.train import save_checkpoint, train
+
+NO_IMAGES = ("no train image has a {labels} label: QA kept no train pair (reports/labels.json train_kept, "
+             "train_reasons; reports/qa/index.html), or no train frame has manual labels")
+
+
+def write_untrained(cfg: DetectorConfig, labels: str, seed: int, log) -> None:
+    """The train stage's outputs when nothing can be trained: the detector as built (seeded, 0 steps),
+    an empty plots folder, and metrics / summary with null losses and their reason (strict JSON)."""
+    from autograsp.model.detector import build_detector
+
+    why = NO_IMAGES.format(labels=labels)
+    torch.manual_seed(seed)
+    save_checkpoint(path(P.MODEL), build_detector(cfg, log=log.info), None, 0, cfg,
+                    dict(labels=labels, iterations=0, seed=seed, data=""), [])
+    path(P.TRAIN_PLOTS).mkdir(parents=True, exist_ok=True)
+    write_json(path(P.TRAIN_METRICS), {"step": 0, "loss": None, "loss_reason": why})
+    write_json(path(P.TRAIN_SUMMARY), {"images": 0, "steps": 0, "labels": labels, "trained": False,
+                                       "loss_first_10pct": None, "loss_first_10pct_reason": why,
+                                       "loss_last_10pct": None, "loss_last_10pct_reason": why})
+    log.warning("nothing to train: %s; %s is the untrained network (evaluate and trials run it)", why, P.MODEL)
 
 
 def main() -> None:
@@ -39,6 +63,10 @@ def main() -> None:
                                      training_input_m_per_px_of_shards(
                                          path(P.AUGMENTED) / "train", frames,
                                          root=ROOT if model_p.input == "rgh" else None))
+    if not len(shard_rects(path(P.AUGMENTED) / "train", tr.labels)):
+        if dist.main:
+            write_untrained(cfg, tr.labels, p.seed + tr.seed, log)
+        return
     cfg = with_fitted_anchors(cfg, path(P.AUGMENTED) / "train", tr.labels, log=log.info)
     summary = train(path(P.AUGMENTED) / "train", cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed + tr.seed, schedule=tr.schedule,
                     warmup_steps=tr.warmup_steps, device=tr.device,

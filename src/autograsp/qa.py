@@ -24,8 +24,11 @@ table, :data:`RULES` (name, the ``qa.*`` params it reads, its check); :data:`REA
 - ``skeleton_short``: spine shorter than ``min_spine_cm``
 - ``not_elongated``: with ``objects: logs`` only, spine length over median opening below ``min_elongation``
   (a shape prior of logs; ``objects: any``, the default, keeps boxes and bowls)
-- ``opening_outlier``: the pair's median opening h more than ``max_opening_dev`` (relative) from its
-  sequence's median
+- ``opening_outlier``: with ``objects: logs`` only, the pair's median opening h more than ``max_opening_dev``
+  (relative) from the median of the other pairs of its sequence whose grasps are of the same kind (rim grasps of
+  a hollow mask, or grasps across a body: SPINES ``rim``), when there are at least :data:`MIN_OTHER_PAIRS` of
+  them (a prior of a pile of one kind of object: logs of similar widths; in a sequence of different things a
+  bowl's rim grasps and a box's are both "outliers")
 - ``no_grasps``: no rectangle could be placed (not counted where the only centres ran off the frame:
   the pair is right, the object is just cut by the image border, ``grasps.border``)
 - ``manual: <text>``: listed in qa/rejects.csv by a person (:mod:`autograsp.io.rejects`, ``autograsp review``)
@@ -47,8 +50,9 @@ class Rule:
     """One named QA reason: ``check(row, cfg)`` is True when it applies to a pair.
 
     ``row`` is one pair's PAIRS row merged with its SPINES row, a pair without a spine reading 0 for
-    ``n_rects``, ``spine_length_cm``, ``elongation`` and ``border_dropped``, plus ``seq_h_median_px`` (the median opening of its
-    sequence); ``cfg`` the :class:`~autograsp.config.QAParams`. ``params`` names the ``qa.*`` keys it reads;
+    ``n_rects``, ``spine_length_cm``, ``elongation`` and ``border_dropped`` and False for ``rim``, plus
+    ``seq_h_median_px`` (the median opening of the other pairs of its sequence with grasps of its kind,
+    :func:`others_median`; NaN with fewer than :data:`MIN_OTHER_PAIRS`); ``cfg`` the :class:`~autograsp.config.QAParams`. ``params`` names the ``qa.*`` keys it reads;
     ``alone`` rules, when they apply, are the only reason (no other rule is looked at).
     """
 
@@ -68,9 +72,35 @@ def _moved(r, c) -> bool:  # the fit is from the colour frames: it does not move
                                        or bool(np.isfinite(fit) and fit > c.max_motion_fit_px))
 
 
+#: The fewest other pairs of a sequence, with grasps of the pair's kind, that ``opening_outlier`` compares a pair
+#: with. Their median is the reference: of 3 or more it is one of their own openings, and one of them
+#: being off itself (a second faulty pair) cannot move it outside the others' range; the median of 2 is their
+#: mean, which one wrong pair moves anywhere, and with 1 the rule would only say the two differ, not which is off.
+MIN_OTHER_PAIRS = 3
+
+
 def _outlier(r, c) -> bool:
-    m = r.seq_h_median_px
-    return bool(m and np.isfinite(m) and abs(r.h_median_px / m - 1) > c.max_opening_dev)
+    m = r.seq_h_median_px  # the median opening of the sequence's other pairs of the same grasp kind (NaN: too few)
+    return bool(c.objects == "logs" and m and np.isfinite(m) and abs(r.h_median_px / m - 1) > c.max_opening_dev)
+
+
+def others_median(df: pd.DataFrame, value: str, by: list[str], min_others: int = MIN_OTHER_PAIRS) -> pd.Series:
+    """Per row of ``df``, the median of ``value`` over the OTHER rows of its ``by`` group with a finite value
+    (leave-one-out), NaN where fewer than ``min_others`` such rows are left. Pure; index of ``df``.
+
+    >>> d = pd.DataFrame(dict(s=["a"] * 4 + ["b"] * 2, h=[10.0, 11.0, 12.0, 40.0, 9.6, 123.0]))
+    >>> others_median(d, "h", ["s"]).round(1).tolist()
+    [12.0, 12.0, 11.0, 11.0, nan, nan]
+    """
+    out = pd.Series(np.nan, index=df.index)
+    for _, g in df.groupby(by, sort=False):
+        v = g[value].to_numpy(float)
+        ok = np.isfinite(v)
+        for i, idx in enumerate(g.index):
+            rest = v[ok & (np.arange(len(v)) != i)]
+            if len(rest) >= min_others:
+                out[idx] = float(np.median(rest))
+    return out
 
 
 #: The QA rules, in the order their names are reported. A new rule is a row here, its threshold in
@@ -89,7 +119,8 @@ RULES = (
     Rule("not_elongated", ("objects", "min_elongation"),
          lambda r, c: _big(r, c) and r.spine_length_cm >= c.min_spine_cm and c.objects == "logs"
          and r.elongation < c.min_elongation),
-    Rule("opening_outlier", ("max_opening_dev",), lambda r, c: _big(r, c) and r.n_rects > 0 and _outlier(r, c)),
+    Rule("opening_outlier", ("objects", "max_opening_dev"),
+         lambda r, c: _big(r, c) and r.n_rects > 0 and _outlier(r, c)),
     Rule("no_grasps", (), lambda r, c: _big(r, c) and r.n_rects == 0 and not r.border_dropped),
 )
 REASONS = tuple(rule.name for rule in RULES)
@@ -137,8 +168,11 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects
     rejects = rejects or {}
     df = pairs.merge(spines, on="pair_id", how="left")
     df["h_median_px"] = df["h_median_px"].astype(float)
-    df["seq_h_median_px"] = df.groupby(["split", "sequence"])["h_median_px"].transform("median")
     df["n_rects"] = df["n_rects"].fillna(0).astype(int)
+    # a spines table from before the column (or a hand-made one) has no rim: every grasp went across a body
+    df["rim"] = df["rim"].fillna(False).astype(bool) if "rim" in df else False
+    df["seq_h_median_px"] = others_median(df.assign(h_median_px=df["h_median_px"].where(df["n_rects"] > 0)),
+                                          "h_median_px", ["split", "sequence", "rim"])
     # a spines table from before grasps.border (or a hand-made one) has no border_dropped: nothing was dropped
     df["border_dropped"] = df["border_dropped"].fillna(0).astype(int) if "border_dropped" in df else 0
     for col in ("spine_length_cm", "elongation"):
@@ -204,3 +238,34 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
         qa_bad_mask_pairs=int(len(natural)),
         qa_bad_mask_rejected=int((~natural["keep"]).sum()),
     )
+
+
+def kept_summary(pairs: pd.DataFrame, qa: pd.DataFrame, split: str = "train") -> dict:
+    """What QA kept of one split: ``{"<split>_pairs": n, "<split>_kept": k, "<split>_reasons": {name: pairs}}``,
+    the reasons counted over the split's rejected pairs (a pair counts once under each reason it has; a manual
+    reject as ``manual``), sorted by name. Pure; for reports/labels.json and the stage log."""
+    df = pairs[["pair_id", "split"]].merge(qa, on="pair_id")
+    df = df[df["split"] == split]
+    why: dict[str, int] = {}
+    for reasons in df.loc[~df["keep"].astype(bool), "reasons"]:
+        for name in {w.split(":")[0] for w in str(reasons).split(";") if w}:
+            why[name] = why.get(name, 0) + 1
+    return {f"{split}_pairs": int(len(df)), f"{split}_kept": int(df["keep"].astype(bool).sum()),
+            f"{split}_reasons": dict(sorted(why.items()))}
+
+
+def kept_line(summary: dict, split: str = "train") -> str:
+    """One plain line of :func:`kept_summary`, e.g. 'QA kept 0 of 2 train pairs: reasons multiple_objects 1,
+    opening_outlier 1'; with none kept it says what that means for the stages after QA.
+
+    >>> kept_line({"train_pairs": 2, "train_kept": 0, "train_reasons": {"multiple_objects": 1, "no_grasps": 1}})
+    'QA kept 0 of 2 train pairs: reasons multiple_objects 1, no_grasps 1 (no auto label to train on: the label figures are empty, train writes an untrained detector; see reports/qa/index.html or `autograsp label`)'
+    """
+    n, k, why = summary[f"{split}_pairs"], summary[f"{split}_kept"], summary[f"{split}_reasons"]
+    line = f"QA kept {k} of {n} {split} pairs"
+    if why:
+        line += ": reasons " + ", ".join(f"{name} {c}" for name, c in why.items())
+    if k == 0 and split == "train":
+        line += (" (no auto label to train on: the label figures are empty, train writes an untrained detector; "
+                 "see reports/qa/index.html or `autograsp label`)")
+    return line

@@ -89,10 +89,11 @@ def thumbnail(rgb: np.ndarray, mask: np.ndarray | None, rects, width: int = 240)
     return cv2.resize(img, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
 
 
-def write_qa_page(out_dir, items: list[dict]) -> None:
+def write_qa_page(out_dir, items: list[dict], note: str = "") -> None:
     """An offline HTML page of thumbnails, rejected pairs first with their reasons.
 
-    ``items``: dicts with pair_id, keep, reasons, thumb (RGB uint8 array), and info (short text).
+    ``items``: dicts with pair_id, keep, reasons, thumb (RGB uint8 array), and info (short text); ``note``: a
+    line shown under the headline (the stage's 'QA kept k of n train pairs: reasons ...'), '' none.
     """
     import html
 
@@ -116,6 +117,7 @@ def write_qa_page(out_dir, items: list[dict]) -> None:
 width:244px;vertical-align:top;font-size:12px}} .reject{{background:#fdd}} .keep{{background:#dfd}}
 img{{width:240px}}</style>
 <h1>QA: {n_rej} rejected of {len(items)} pairs</h1>
+{f'<p class="note"><b>{html.escape(note)}</b></p>' if note else ""}
 <p>Rejected pairs first, with their reasons. Mask in cyan, auto rectangles in red. To keep or reject pairs
 by hand, open this page with <code>autograsp review</code> (or add <code>pair_id,reason</code> to
 <code>qa/rejects.csv</code>), then run <code>dvc repro</code>.</p>

@@ -100,6 +100,7 @@ SPINES: Schema = {
     "elongation": ("float", "spine length / median opening"),
     "compact": ("bool", "compact mask: spine = long axis of its minimum-area rectangle"),
     "border_dropped": ("int", "centres without a rectangle: their chord ran off the frame (grasps.border)"),
+    "rim": ("bool", "rim grasps of a hollow mask (a bowl, a cup: grasps.hollow rim), not grasps across a body"),
 }
 
 #: data/qa.parquet (qa): one row per pair.

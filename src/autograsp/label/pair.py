@@ -590,7 +590,7 @@ def _grasp_one(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     sp = fit_spine(mask, bbox, scale=grasps.skeleton_scale)
     empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
                  spine_length_cm=0.0, skeleton_px=0, n_rects=0, h_median_px=np.nan, elongation=0.0,
-                 compact=False, border_dropped=0)
+                 compact=False, border_dropped=0, rim=False)
     if sp is None:
         return np.zeros((0, 5)), empty
     sp, compact = compact_spine(mask, sp)
@@ -615,7 +615,7 @@ def _grasp_one(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
                        spine_length_px=sp.length, spine_length_cm=length_cm, skeleton_px=sp.skeleton_px,
                        n_rects=len(rects), h_median_px=hmed,
                        elongation=sp.length / hmed if hmed and hmed > 0 else 0.0, compact=compact,
-                       border_dropped=dropped)
+                       border_dropped=dropped, rim=hole is not None)
 
 
 COMPACT_ASPECT = 1.5  # a mask whose minimum-area rectangle is less elongated than this is compact
