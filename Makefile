@@ -35,7 +35,7 @@ RECIPE := $(shell grep -v '^[[:space:]]*\(#\|$$\)' recipes/mixed-real.txt)
 demo-mixed: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc exp run --temp -n mixed-real $(foreach o,$(RECIPE),-S '$(o)')
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python tools/exp_table.py rows mixed-real
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python bench/realframes.py mixed-real 0 $(foreach o,$(filter evaluate.%,$(RECIPE)),'$(o)')
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python bench/realframes.py mixed-real 0 $(foreach o,$(filter inference.%,$(RECIPE)),'$(o)')
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

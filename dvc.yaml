@@ -256,6 +256,7 @@ stages:
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/inference.py
       - src/autograsp/config/finetune.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
@@ -273,6 +274,7 @@ stages:
     params:
       - seed
       - finetune
+      - inference
       - model
       - train
       - profiles
@@ -297,6 +299,7 @@ stages:
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/inference.py
       - src/autograsp/config/domain.py
       - src/autograsp/config/evaluate.py
       - src/autograsp/config/finetune.py
@@ -372,6 +375,7 @@ stages:
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
+      - src/autograsp/config/inference.py
       - src/autograsp/config/domain.py
       - src/autograsp/config/heap.py
       - src/autograsp/config/model.py

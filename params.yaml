@@ -355,16 +355,16 @@ finetune:              # the seed's proposal: pre-train on the auto labels, fine
   schedule: cosine     # constant | cosine
   warmup_steps: 0
 
-evaluate:
-  score_threshold: 0.3
-  nms_iou: 0.3
-  top_k: 10
-  rect_iou: 0.25
-  rect_angle_deg: 30
-  bootstrap: 1000      # resamples of the test images for the 95 % intervals in metrics.json (seeded by seed)
-  free_rects_per_log: 5    # true rectangles per free log for rect_*_free (as the simulated manual labels)
-  view: frame          # frame: each whole test frame in tiles at the trained metric scale, as a robot runs it
-                       #   (Detector.predict view=frame) | centre: the augment.crop_px square at its centre only
+inference:             # how the detector runs on a frame: stamped into models/final.pt by finetune (and into the ONNX
+                       #   file by `autograsp export model`); evaluate, the trials and `autograsp predict` run the
+                       #   model with it (an argument or flag overrides one; `autograsp predict --show-settings`)
+  view: frame          # frame: each whole frame in tiles at the trained metric scale, as a robot runs it
+                       #   | centre: the augment.crop_px square at its centre only
+  view_scales:         # view frame: the frame looked at with views at each of these multiples of the trained metres per
+  - 1.0                #   view pixel, candidates merged by NMS; e.g. [1.0, 0.6]: also a finer look, as the training's nearer
+                       #   cameras saw (tools/train_scales.py prints a run's training range; docs/results.md)
+  lead_scale: 0.0      # with several view_scales: the first grasp is the best of the looks at this scale or coarser when
+                       #   they found one, the rest by score (finer looks add grasps, not the first); 0: all by score
   covered_rise_m: 0.015  # drop a candidate when, along its object from the grasp centre, the depth comes this much
                        #   nearer before the object ends: something lies on it (src/autograsp/covered.py; view frame;
                        #   bench/covered.py on every profile: 1 cm drops 23 % of free-log grasps on 8-bit depth); 0: off
@@ -375,11 +375,15 @@ evaluate:
   workspace: frame     # frame: grasps sought over the whole frame | support: over the support's footprint only (the
                        #   fitted plane's readings, filled hull: a bin's floor, a table top; src/autograsp/workspace.py),
                        #   in tiles over its bounding box at the scale of its median depth: none on a bin's rim or beside it
-  view_scales:         # view frame: the frame looked at with views at each of these multiples of the trained metres per
-  - 1.0                #   view pixel, candidates merged by NMS; e.g. [1.0, 0.6]: also a finer look, as the training's nearer
-                       #   cameras saw (tools/train_scales.py prints a run's training range; docs/results.md)
-  lead_scale: 0.0      # with several view_scales: the first grasp is the best of the looks at this scale or coarser when
-                       #   they found one, the rest by score (finer looks add grasps, not the first); 0: all by score
+  score_threshold: 0.3 # grasps at or above this score (evaluate's metrics at this threshold; its curve at others)
+  nms_iou: 0.3         # rotated NMS: a candidate overlapping a better one by more than this IoU is dropped
+  top_k: 10            # at most this many grasps a frame, best first
+
+evaluate:              # detection metrics on the test split; how the detector runs is the model's inference block
+  rect_iou: 0.25
+  rect_angle_deg: 30
+  bootstrap: 1000      # resamples of the test images for the 95 % intervals in metrics.json (seeded by seed)
+  free_rects_per_log: 5    # true rectangles per free log for rect_*_free (as the simulated manual labels)
 
 trials:                # simulated grasp trials on test scenes rebuilt from the truth (src/autograsp/trials.py)
   max_frames: 1000     # test frames tried (one trial each of detector, oracle, naive), at most: every labelled one
@@ -387,15 +391,7 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
   clear_naive: true    # the naive baseline clears them too (the oracle has no labels after a pick)
   max_failures: 3      # a clearing run stops after this many failed picks in a row
   max_picks_per_log: 1.5   # ... or after ceil(this x logs) picks
-  score_threshold: 0.0 # detector: its top-1 candidate at or above this score
-  nms_iou: 0.3
-  view: frame          # detector: the whole rendered frame in tiles at the trained metric scale | centre: its centre square
-  covered_rise_m: 0.015  # detector: as evaluate.covered_rise_m (its top-1 is the best candidate nothing lies on)
-  covered_end: fall    # detector: as evaluate.covered_end
-  workspace: frame     # detector: as evaluate.workspace
-  view_scales:         # detector: as evaluate.view_scales
-  - 1.0
-  lead_scale: 0.0      # detector: as evaluate.lead_scale (its top-1)
+  score_threshold: 0.0 # detector: its top-1 candidate at or above this score (the rest: the model's inference)
   naive_window_px: 20  # naive: neighbourhood radius of the highest point
   naive_band_m: 0.01   # naive: its region = connected pixels within this below the highest point
   naive_open_frac: 0.9 # naive: opening = this x gripper.max_opening_m

@@ -48,7 +48,7 @@ def main() -> None:
         curve.to_csv(tmp, index=False, float_format="%.6g")
     predictions_figure(path(P.PREDICTIONS_FIGURE), chosen, test, frames, ROOT)
     loss_curves_figure(path(P.LOSS_FIGURE), read_dvclive_tsvs(path(P.TRAIN_PLOTS)))
-    valid_curve_figure(path(P.VALID_CURVE_FIGURE), curve, p.evaluate.score_threshold)
+    valid_curve_figure(path(P.VALID_CURVE_FIGURE), curve, det.settings.score_threshold)
     m = metrics
     log.info("%d candidates on %d test images (%s per image, median score %s)", m["n_candidates"],
              m["n_test_images"], _num(m["candidates_per_image"]), _num(m["score_p50"]))

@@ -48,7 +48,7 @@ def test_bad_enum_is_named():
 
 
 def test_view_scales_must_be_positive_factors():
-    for block in ("evaluate", "trials"):
+    for block in ("inference",):
         for bad in ([], [1.0, 0.0], [-0.6]):
             d = to_dict(Params())
             d[block]["view_scales"] = bad
@@ -60,7 +60,7 @@ def test_view_scales_must_be_positive_factors():
 
 
 def test_lead_scale_is_off_or_a_positive_view_scale():
-    for block in ("evaluate", "trials"):
+    for block in ("inference",):
         d = to_dict(Params())
         assert getattr(Params.from_dict(d), block).lead_scale == 0.0
         d[block]["lead_scale"] = -0.5
@@ -68,6 +68,28 @@ def test_lead_scale_is_off_or_a_positive_view_scale():
             Params.from_dict(d)
         d[block]["lead_scale"] = 0.7
         assert getattr(Params.from_dict(d), block).lead_scale == 0.7
+
+
+def test_inference_settings_refuse_what_no_caller_could_run():
+    """Every bad inference value is refused by name: from params.yaml, from a model file, from an argument."""
+    from autograsp.config.inference import LEGACY, InferenceParams, settings_from
+
+    for key, bad in (("score_threshold", float("nan")), ("score_threshold", 1.5), ("top_k", 0), ("nms_iou", 0.0),
+                     ("covered_rise_m", -0.01), ("covered_scan_m", float("inf")), ("view", "tiles"),
+                     ("view_scales", [1.0, float("nan")]), ("lead_scale", float("nan"))):
+        d = to_dict(Params())
+        d["inference"][key] = bad
+        with pytest.raises(ParamsError, match=rf"inference\.{key}"):
+            Params.from_dict(d)
+        with pytest.raises(ParamsError, match=rf"model\.pt: inference\.{key}"):
+            settings_from({**InferenceParams().to_dict(), key: bad}, "model.pt")
+        with pytest.raises(ParamsError, match=rf"inference\.{key}"):
+            InferenceParams().overridden(**{key: bad})
+    assert settings_from(None, "old.pt") is LEGACY and LEGACY.view == "centre"
+    with pytest.raises(ParamsError, match=r"old\.pt: inference settings must be a mapping"):
+        settings_from([1, 2], "old.pt")
+    s = InferenceParams().overridden(view_scales=(1.4, 0.5), workspace="support", top_k=None)
+    assert s.view_scales == (1.4, 0.5) and s.workspace == "support" and s.top_k == 10
 
 
 def test_an_unquoted_off_in_yaml_is_the_choice_off(tmp_path):

@@ -236,10 +236,15 @@ def test_plots_are_written_and_deterministic(tmp_path):
 
 
 class _Oracle:
-    """A detector stand-in that answers, image after image, given rectangles (output pixels)."""
+    """A detector stand-in that answers, image after image, given rectangles (output pixels); run on the centre
+    square (its settings, as a model file's)."""
 
     class cfg:
         input = "rgb"
+
+    from autograsp.config.inference import InferenceParams
+    settings = InferenceParams(view="centre")
+    del InferenceParams
 
     def __init__(self, answers):
         self.answers = iter(answers)
@@ -279,7 +284,7 @@ def test_evaluate_counts_a_grasp_on_another_free_log(sim_raw, tmp_path):
             only_taken += 1
         tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
         answers.append(warp_rects(r, tf))
-    args = (test, frames, manual, sim_raw, EvaluateParams(view="centre"), ValidityParams(), "auto", 0.04, 1.3, 0)
+    args = (test, frames, manual, sim_raw, EvaluateParams(), ValidityParams(), "auto", 0.04, 1.3, 0)
     m, chosen, curve = evaluate(_Oracle(answers), *args)
     n = len(test)
     assert m["n_test_images"] == n and m["n_truth_images"] == n and n >= 5
@@ -303,12 +308,16 @@ class _FrameOracle:
         input = "rgb"
 
     def __init__(self, answers):
+        from autograsp.config.inference import InferenceParams
+
         self.answers = iter(answers)
         self.calls = []
+        self.settings = InferenceParams()  # the default block: view frame
 
-    def predict_with_info(self, rgb, depth, camera, score_threshold, top_k, nms_iou, view, **covered):
+    def predict_with_info(self, rgb, depth, camera, score_threshold=None, top_k=None, nms_iou=None, view=None,
+                          **rest):
         self.calls.append((rgb.shape, view, camera.width, camera.height, depth.shape))
-        self.covered = covered  # evaluate passes the ridge scan's params on (evaluate.covered_rise_m)
+        self.rest = rest  # evaluate leaves the ridge scan, workspace and scales to the model's own settings
         r = next(self.answers)
         return [dict(x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=s, angle_class=0)
                 for g, s in zip(r, np.linspace(0.9, 0.5, len(r)))], {}
@@ -350,11 +359,11 @@ def test_evaluate_frame_view_reads_the_whole_frame_and_counts_logs_outside_the_c
     assert outside > 0  # some true grasps lie outside the centre square: the centre view could not see them
     det = _FrameOracle(answers)
     args = (test, frames, manual, sim_raw, EvaluateParams(), ValidityParams(), "auto", 0.04, 1.3, 0)
-    assert args[4].view == "frame"  # the default
+    assert det.settings.view == "frame"  # the default
     m, chosen, _ = evaluate(det, *args)
     assert len(det.calls) == len(test) and all(v == "frame" for _, v, *_ in det.calls)
     assert all(shape[:2] == (h, w) == d for shape, _, w, h, d in det.calls)  # whole frames, with their depth
-    assert det.covered["covered_rise_m"] == EvaluateParams().covered_rise_m > 0  # the ridge scan's params passed on
+    assert all(v is None for v in det.rest.values())  # the ridge scan's params: the model's own
     assert m["rect_top1_accuracy_free"] == 1.0 and m["valid_rate"] > 0.9
     off = (np.abs(chosen["x"] - 159.5) > crop / 2) | (np.abs(chosen["y"] - 119.5) > crop / 2)
     assert off.any() and chosen.loc[off, "valid"].mean() > 0.9  # outside the centre square: scored, and valid

@@ -356,7 +356,7 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
     assert "the network returned no candidate at all" in res.output and "vs trained 8.00 mm/px" in res.output
     bad = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
                                    "--view", "tiles", "--out", str(tmp_path / "g2.json")])
-    assert bad.exit_code == 2 and "--view tiles: expected centre or frame" in bad.output
+    assert bad.exit_code == 2 and "--view: 'tiles' is not one of 'frame', 'centre'" in bad.output
     args = ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"), "--depth", str(tmp_path / "d.png"),
             "--camera", str(tmp_path / "camera.json"), "--view", "frame"]
     two = CliRunner().invoke(app, args + ["--view-scales", "1,0.5", "--out", str(tmp_path / "g3.json")])

@@ -46,5 +46,5 @@ def test_mixed_recipe_is_the_measured_one():
     p = load_params(ROOT / "params.yaml", read_recipe(ROOT / "recipes" / "mixed-real.txt"))
     assert p.sim.objects == "mixed" and p.sim.domain.randomise and p.model.input == "rgh"
     assert p.augment.cleared_views == 300 and list(p.augment.zoom) == [0.5, 1.0]
-    assert list(p.evaluate.view_scales) == list(p.trials.view_scales) == [1.4, 1.0, 0.7, 0.5]
-    assert p.evaluate.workspace == p.trials.workspace == "support"
+    assert list(p.inference.view_scales) == [1.4, 1.0, 0.7, 0.5]
+    assert p.inference.workspace == p.inference.covered_end == "support"

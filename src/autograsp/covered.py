@@ -13,7 +13,7 @@ degrees (theta: the closing axis, from +x toward +y), so the object's axis is th
 every pixel, nearest neighbour. The reference surface at a sample is the median of the readings of the
 ``window`` samples before it (the ridge may slope: a tilted or tapered log, an oblique camera).
 
-**A thin object** (``height``, the ``evaluate.covered_end: support`` param): an object thinner than ``fall_m`` never
+**A thin object** (``height``, the ``inference.covered_end: support`` param): an object thinner than ``fall_m`` never
 falls back by that much, so its scan runs on over the support to whatever lies next along the line (another
 object, a bin's wall) and meets a rise that is not on it. Given the height of every reading above the support
 plane (:func:`autograsp.height.height_map`), the object also ends where its height drops below ``end_share`` of

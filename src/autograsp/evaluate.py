@@ -13,12 +13,12 @@
   QA-kept auto labels (:func:`kept_auto_rects`; labels the detector never trained on): a number a real
   recording gives without labelling anything. Only test images with such labels count.
 - ``candidates_per_image``, ``score_p10`` / ``score_p50`` / ``score_p90``, ``top1_score_p50``: what the
-  detector proposes at ``evaluate.score_threshold``, with or without any reference.
+  detector proposes at ``inference.score_threshold``, with or without any reference.
 - ``<rate>_ci``: per-image bootstrap 95 % interval of each rate of :data:`RATES`: the test images resampled
   with replacement ``evaluate.bootstrap`` times (a Generator seeded by the top-level ``seed``), each rate
   recomputed as a ratio of summed per-image counts (:func:`image_counts`, :func:`bootstrap_intervals`).
 
-How: with ``evaluate.view: frame`` (the default) each test frame of the augmentation shards'
+How: with ``inference.view: frame`` (the default) each test frame of the augmentation shards'
 ``data/augmented/test`` is read whole from the recording and goes through the detector as a robot runs it
 (:meth:`autograsp.model.predict.Detector.predict_with_info`, ``view="frame"``: tiles whose side in metres
 matches the training crop's, merged by rotated NMS); with ``view: centre`` its augmented image (the centre
@@ -29,7 +29,7 @@ params, the same block the qa stage's label metrics use. A real recording has no
 ``fail = "no_truth"`` and count only in the rectangle metric. :func:`summarise` turns a scored table into
 ``reports/metrics.json`` (also ``fail_<rule>``: share of judged candidates breaking each rule of
 :data:`autograsp.validity.RULES`, and ``images_without_candidates``); :func:`evaluate` returns it with the
-per-candidate table at ``evaluate.score_threshold`` (:data:`autograsp.io.schemas.CANDIDATES`, rectangles
+per-candidate table at ``inference.score_threshold`` (:data:`autograsp.io.schemas.CANDIDATES`, rectangles
 in source px and degrees) and the valid-rate-vs-threshold curve. Units and conventions: docs/design.md.
 
 A rate that cannot be measured (no truth, no manual label, no candidate) is ``None`` in metrics.json with
@@ -345,9 +345,9 @@ def _why_null(key: str, m: dict) -> str:
                   "auto_image": "n_auto_label_images"}[_NEEDS[rate][0]]
         if m.get(images, 0) == 0:
             return _NEEDS[rate][1]
-        return "no candidate at evaluate.score_threshold on the test images it is measured on"
+        return "no candidate at inference.score_threshold on the test images it is measured on"
     if m.get("n_candidates", 0) == 0:
-        return "no candidate at evaluate.score_threshold"
+        return "no candidate at inference.score_threshold"
     return "not measurable on these test images"
 
 
@@ -399,14 +399,11 @@ def kept_auto_rects(grasps: pd.DataFrame, qa: pd.DataFrame, split: str = "test")
     return {frame_key(*t): R.from_frame(x) for t, x in g.groupby(["split", "sequence", "frame"], sort=True)}
 
 
-def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: float, covered_rise_m: float = 0.0,
-                   covered_scan_m: float = 0.5, covered_end: str = "fall", workspace: str = "frame",
-                   view_scales=(1.0,), lead_scale: float = 0.0):
-    """The detector on one whole source frame (``view="frame"``): (rects (N, 5) in frame px and degrees,
-    scores, angle classes), every candidate above ``score_threshold`` after rotated NMS, best first; with
-    ``covered_rise_m`` > 0 none whose object has something on it, with ``workspace="support"`` none off the
-    support's footprint, at each of ``view_scales``, the looks at ``lead_scale`` or coarser giving the first
-    (``Detector.predict``)."""
+def _predict_frame(detector, frame_row, root, score_threshold: float):
+    """The detector on one whole source frame (``view="frame"``) with its own settings (``detector.settings``:
+    the ridge scan, the workspace, the view scales, the lead) but ``score_threshold`` and no top-k: (rects
+    (N, 5) in frame px and degrees, scores, angle classes), every candidate above ``score_threshold`` after
+    rotated NMS, best first (``Detector.predict``)."""
     from autograsp.io.camera import Camera
     from autograsp.io.images import read_depth, read_rgb
 
@@ -416,10 +413,7 @@ def _predict_frame(detector, frame_row, root, score_threshold: float, nms_iou: f
                        float(frame_row["depth_offset_m"]))
     cam = Camera(int(frame_row["width"]), int(frame_row["height"]), float(frame_row["fx"]), float(frame_row["fy"]),
                  float(frame_row["cx"]), float(frame_row["cy"]), float(frame_row["depth_scale_m"]))
-    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, nms_iou, view="frame",
-                                        covered_rise_m=covered_rise_m, covered_scan_m=covered_scan_m,
-                                        covered_end=covered_end, workspace=workspace, view_scales=view_scales,
-                                        lead_scale=lead_scale)
+    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, view="frame")
     rects = np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in out], float).reshape(-1, 5)
     return rects, np.array([g["score"] for g in out], float), np.array([g["angle_class"] for g in out], int)
 
@@ -428,7 +422,8 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
              ev: EvaluateParams, validity: ValidityParams, label_source: str, jaw_width_m: float,
              open_factor: float, seed: int, auto: dict | None = None) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
     """Run the detector on every test frame of the augmentation shards (the whole frame or its augmented centre
-    image, ``ev.view``) and score it.
+    image, as ``detector.settings.view`` says) and score it, run with the detector's own settings (the
+    ``inference`` block its file carries: threshold, NMS, top-k, view, ridge scan, workspace, view scales).
 
     ``jaw_width_m``, ``open_factor``: how the simulator made its manual labels (``sim.jaw_width_m``,
     ``sim.manual_open_factor``), for the free logs' true rectangles; ``seed``: the bootstrap's seed;
@@ -439,6 +434,7 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
     image: metrics with every rate null and its reason, empty tables.
     """
     auto = auto or {}
+    st = detector.settings
     fr = frames.set_index(["split", "sequence", "frame"])
     man_by_key = dict(list(manual.groupby(np.array(keys_of(manual), dtype=object)))) if len(manual) else {}
     truth = TruthCache(root)
@@ -454,16 +450,15 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
                                    auto=auto.get(row.frame_key, np.zeros((0, 5))))
         if truth.has_truth(fi):
             truth_keys.add(row.frame_key)
-        lowest = min(THRESHOLDS.min(), ev.score_threshold)
-        if ev.view == "frame":
-            full, sc, cl = _predict_frame(detector, fi, root, lowest, ev.nms_iou, ev.covered_rise_m, ev.covered_scan_m,
-                                          ev.covered_end, ev.workspace, ev.view_scales, ev.lead_scale)
+        lowest = min(THRESHOLDS.min(), st.score_threshold)
+        if st.view == "frame":
+            full, sc, cl = _predict_frame(detector, fi, root, lowest)
         else:
             rgb = cv2.cvtColor(decode_png(row.rgb_png), cv2.COLOR_BGR2RGB)
             dep = decode_png(row.depth_png) if detector.cfg.input in DEPTH_INPUTS else None
             rects, scores, cls = detector.predict_resized(rgb, dep)
             tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
-            keep = select(rects, scores, lowest, ev.nms_iou, 10 ** 6)
+            keep = select(rects, scores, lowest, st.nms_iou, 10 ** 6)
             full, sc, cl = unwarp_rects(rects[keep], tf), scores[keep], cls[keep]
         for k, (g, s, c) in enumerate(zip(full, sc, cl)):
             raw.append(dict(frame_key=row.frame_key, x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=float(s),
@@ -479,10 +474,10 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
     def at(th):
         s = scored_all[scored_all["score"] >= th].copy()
         s["rank"] = s.groupby("frame_key").cumcount()
-        return s[s["rank"] < ev.top_k]
+        return s[s["rank"] < st.top_k]
 
     sets = (truth_keys, manual_keys, auto_keys)
-    chosen = at(ev.score_threshold)
+    chosen = at(st.score_threshold)
     metrics = summarise(chosen, keys, truth_keys, label_source, manual_keys, auto_keys)
     metrics.update(bootstrap_intervals(image_counts(chosen, keys, *sets), ev.bootstrap,
                                        rng_for(seed, "evaluate", "bootstrap")))

@@ -105,7 +105,7 @@ def valid_curve_figure(out_png, curve: pd.DataFrame, score_threshold: float) -> 
     for col, colour in (("rect_precision", "C0"), ("rect_precision_free", "C1")):
         if col in curve.columns:
             a.plot(curve["threshold"], curve[col], "s-", color=colour, ms=3, label=col.replace("_", " "))
-    a.axvline(score_threshold, color="0.5", ls=":", label=f"evaluate.score_threshold = {score_threshold:g}")
+    a.axvline(score_threshold, color="0.5", ls=":", label=f"inference.score_threshold = {score_threshold:g}")
     a.set_ylim(0, 1)
     a.set_xlabel("score threshold")
     a.set_ylabel("share of candidates")

@@ -463,7 +463,7 @@ def rotated_nms(rects, scores, iou_thresh: float = 0.3) -> np.ndarray:
     scores : array_like, (N,)
         Higher is better; ties keep the earlier row.
     iou_thresh : float
-        A rectangle whose IoU with a kept one exceeds this is suppressed (``evaluate.nms_iou``).
+        A rectangle whose IoU with a kept one exceeds this is suppressed (``inference.nms_iou``).
 
     Returns
     -------
@@ -488,8 +488,8 @@ def rotated_nms(rects, scores, iou_thresh: float = 0.3) -> np.ndarray:
 def select_candidates(rects, scores, score_threshold: float, nms_iou: float, top_k: int) -> np.ndarray:
     """Indices of the detections kept: score >= ``score_threshold``, rotated NMS at ``nms_iou``, the best ``top_k``.
 
-    The one selection rule of ``Detector.predict``, evaluate and the trials (``evaluate.score_threshold``,
-    ``evaluate.nms_iou``, ``evaluate.top_k`` or the trials' own). Returns (K,) int64 row indices into
+    The one selection rule of ``Detector.predict``, evaluate and the trials (``inference.score_threshold``,
+    ``inference.nms_iou``, ``inference.top_k`` or the trials' own). Returns (K,) int64 row indices into
     ``rects``, best score first.
 
     >>> select_candidates([[0, 0, 0, 10, 20], [1, 0, 0, 10, 20], [50, 0, 0, 10, 20]], [0.5, 0.9, 0.1], 0.3, 0.3, 10)

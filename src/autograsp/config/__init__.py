@@ -36,6 +36,7 @@ EXPORTS = {
     "augment": ("AugmentParams",),
     "model": ("ModelParams", "TrainParams", "default_profiles"),
     "finetune": ("FinetuneParams",),
+    "inference": ("InferenceParams",),
     "evaluate": ("EvaluateParams",),
     "trials": ("GripperParams", "TrialsParams"),
 }

@@ -18,6 +18,7 @@ from autograsp.config.augment import AugmentParams
 from autograsp.config.core import Block, ParamsError
 from autograsp.config.evaluate import EvaluateParams
 from autograsp.config.finetune import FinetuneParams
+from autograsp.config.inference import InferenceParams
 from autograsp.config.ingest import IngestParams
 from autograsp.config.label import DiffParams, GraspParams, MotionParams, RefineParams
 from autograsp.config.model import ModelParams, TrainParams, default_profiles
@@ -46,6 +47,7 @@ class Params(Block):
     train: TrainParams = field(default_factory=TrainParams)
     profiles: dict[str, dict] = field(default_factory=default_profiles)
     finetune: FinetuneParams = field(default_factory=FinetuneParams)
+    inference: InferenceParams = field(default_factory=InferenceParams)
     evaluate: EvaluateParams = field(default_factory=EvaluateParams)
     trials: TrialsParams = field(default_factory=TrialsParams)
 

@@ -78,14 +78,8 @@ class TrialsParams(Block):
     clear_naive: bool = True          # the naive baseline clears them too (the oracle has no labels after a pick)
     max_failures: int = 3             # clearing stops after this many failed picks in a row
     max_picks_per_log: float = 1.5    # ... or after ceil(this x logs in the pile) picks
-    score_threshold: float = 0.0      # detector: its top-1 candidate at or above this score
-    nms_iou: float = 0.3              # detector: rotated NMS before taking the top one
-    view: Literal["frame", "centre"] = "frame"  # detector: the whole frame in tiles at the trained scale | centre
-    covered_rise_m: float = 0.015     # detector: drop candidates something lies on (as evaluate.covered_rise_m); 0: off
-    covered_end: Literal["fall", "support"] = "fall"  # detector: as evaluate.covered_end
-    workspace: Literal["frame", "support"] = "frame"  # detector: as evaluate.workspace
-    view_scales: tuple[float, ...] = (1.0,)  # detector: as evaluate.view_scales
-    lead_scale: float = 0.0           # detector: as evaluate.lead_scale
+    score_threshold: float = 0.0      # detector: its top-1 candidate at or above this score (the rest of how it
+                                      #   runs: the model's inference settings)
     naive_window_px: int = 20         # naive: radius of the neighbourhood of the highest point
     naive_band_m: float = 0.01        # naive: pixels within this of the highest point's height form its region
     naive_open_frac: float = 0.9      # naive: opening = this x the gripper's stroke
@@ -100,10 +94,8 @@ class TrialsParams(Block):
                 or self.workers < 1:
             raise ValueError("max_frames, clearing_piles, figure_trials must be >= 0; max_failures, "
                              "naive_window_px, threads, workers >= 1; max_picks_per_log > 0")
-        if not self.view_scales or min(self.view_scales) <= 0:
-            raise ValueError(f"view_scales: one or more positive factors, got {list(self.view_scales)}")
-        if not self.lead_scale >= 0:
-            raise ValueError(f"lead_scale: 0 (off) or a positive view scale, got {self.lead_scale!r}")
+        if not 0 <= self.score_threshold <= 1:
+            raise ValueError(f"score_threshold: a score in [0, 1], got {self.score_threshold!r}")
         if not 0 < self.naive_open_frac <= 1 or self.naive_band_m <= 0:
             raise ValueError("naive_open_frac must lie in (0, 1] and naive_band_m be positive")
 

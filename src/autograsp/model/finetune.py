@@ -3,19 +3,34 @@ fine-tune on N human-labelled frames), stage ``finetune``.
 
 The fine-tuned network starts from the pre-trained model's weights (``models/detector.pt``), learns the
 ``manual`` rectangles of every augmented variant of N train frames, and is written as the final model
-(``models/final.pt``) that evaluate and trials use. N = 0 makes the final model a byte copy of the
-pre-trained one, so the default pipeline is unchanged.
+(``models/final.pt``) that evaluate and trials use. N = 0 makes the final model the pre-trained one's
+weights. Either way the final model carries the inference settings it is run with (:func:`release_checkpoint`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import torch
+
+from autograsp.config.inference import CHECKPOINT_KEY
+from autograsp.io.atomic import atomic_named_path
 
 from autograsp.model.detector import DetectorConfig
 from autograsp.model.predict import read_checkpoint
 from autograsp.model.train import train
 from autograsp.seeding import rng_for
+
+
+def release_checkpoint(src, dst, settings) -> None:
+    """Write ``src`` (a checkpoint of :func:`save_checkpoint`) to ``dst`` with the inference settings it is
+    to be run with (``settings``: :class:`autograsp.config.inference.InferenceParams`, stored as a plain dict
+    under :data:`autograsp.config.inference.CHECKPOINT_KEY`), atomically. The tensors and every other entry
+    are ``src``'s; the same ``src`` and settings give the same bytes."""
+    state = read_checkpoint(src)
+    state[CHECKPOINT_KEY] = settings.to_dict()
+    with atomic_named_path(dst) as tmp:
+        torch.save(state, tmp)
 
 
 def pick_frames(table: pd.DataFrame, n: int, seed: int) -> list[str]:

@@ -20,7 +20,8 @@ Known export problems, and what is done about them:
   the same set (NMS is per class, a lower score never suppresses a higher one, the top 100 come first).
 
 The checkpoint's config (``DetectorConfig`` as JSON) is stored in the file's metadata
-(:data:`META_KEY`), so ``Detector.load("x.onnx")`` needs nothing else.
+(:data:`META_KEY`), and its inference settings beside it (:data:`autograsp.config.inference.ONNX_KEY`), so
+``Detector.load("x.onnx")`` needs nothing else and runs as the checkpoint was evaluated.
 
 8-bit convolutions (``autograsp export model --int8``, :func:`quantize_int8`): ONNX Runtime's static
 quantisation, QDQ format, the convolutions only (per-channel int8 weights, uint8 activations whose ranges are
@@ -124,8 +125,18 @@ def export_onnx(det, out_path, opset: int = OPSET, calibration=None) -> Path:
         m = onnx.load(str(tmp))
         cfg = {**det.cfg.to_dict(), "box_score_thresh": float(keep)}
         m.metadata_props.add(key=META_KEY, value=json.dumps(cfg, sort_keys=True))
+        _add_settings(m, det)
         onnx.save(m, str(tmp))
     return out_path
+
+
+def _add_settings(m, det) -> None:
+    """The detector's inference settings into the ONNX model's metadata (:data:`autograsp.config.inference.
+    ONNX_KEY`, JSON), where its file carried them: an ONNX file runs as its checkpoint was evaluated."""
+    from autograsp.config.inference import ONNX_KEY
+
+    if det.settings_from_file:
+        m.metadata_props.add(key=ONNX_KEY, value=json.dumps(det.settings.to_dict(), sort_keys=True))
 
 
 def _export_maps(det, out_path: Path, opset: int) -> Path:
@@ -144,6 +155,7 @@ def _export_maps(det, out_path: Path, opset: int) -> Path:
             model.to(det.device)
         m = onnx.load(str(tmp))
         m.metadata_props.add(key=META_KEY, value=json.dumps(det.cfg.to_dict(), sort_keys=True))
+        _add_settings(m, det)
         onnx.save(m, str(tmp))
     return out_path
 
@@ -312,8 +324,25 @@ def load_onnx(path, threads: int | None = None) -> tuple[OrtNet | OrtMaps, dict]
     if META_KEY not in meta:
         raise BadInput(f"{path}: an ONNX model without autograsp's detector config (metadata {META_KEY}): "
                        "write it with `autograsp export model --format onnx`")
-    conf = json.loads(meta[META_KEY])
+    conf, size = _meta_config(path, meta[META_KEY])
     if conf.get("family") == "grconv":
-        return OrtMaps(sess, int(conf["size"]), str(path)), conf
-    thresh = float(conf.pop("box_score_thresh", 0.01))
-    return OrtNet(sess, int(conf["size"]), thresh, str(path)), conf
+        return OrtMaps(sess, size, str(path)), conf
+    thresh = conf.pop("box_score_thresh", 0.01)
+    if isinstance(thresh, bool) or not isinstance(thresh, (int, float)) or not 0 <= thresh <= 1:
+        raise BadInput(f"{path}: metadata {META_KEY}: box_score_thresh must be a number in [0, 1], got {thresh!r}")
+    return OrtNet(sess, size, float(thresh), str(path)), conf
+
+
+def _meta_config(path: Path, text: str) -> tuple[dict, int]:
+    """The ONNX file's config metadata as a dict and its input side (px); BadInput naming the file when it
+    is not what :func:`export_onnx` writes (not JSON, not an object, no positive whole ``size``)."""
+    from autograsp.io.jsonsafe import loads
+
+    conf = loads(text, f"{path}: metadata {META_KEY}")
+    if not isinstance(conf, dict):
+        raise BadInput(f"{path}: metadata {META_KEY} is not a JSON object; write the file with "
+                       "`autograsp export model --format onnx`")
+    size = conf.get("size")
+    if isinstance(size, bool) or not isinstance(size, int) or size <= 0:
+        raise BadInput(f"{path}: metadata {META_KEY}: size must be a positive whole number of px, got {size!r}")
+    return conf, size

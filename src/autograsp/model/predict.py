@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import logging
 import pickle
 import warnings
@@ -13,6 +14,8 @@ import torch
 
 from autograsp import rect as R
 from autograsp.augment import centre_transform, unwarp_rects, warp_image
+from autograsp.config.core import ParamsError
+from autograsp.config.inference import CHECKPOINT_KEY, LEGACY, ONNX_KEY, InferenceParams, settings_from
 from autograsp.covered import covered
 from autograsp.height import height_map, units_of_height
 from autograsp.io.camera import Camera
@@ -150,14 +153,52 @@ def _config(path: Path, conf: dict) -> DetectorConfig:
     return cfg
 
 
+_SAID_LEGACY: set[str] = set()  # model files already said to carry no settings (said once per process)
+
+
+def _settings(path: Path, stored) -> InferenceParams:
+    """A model file's stored inference settings (dict or None) -> InferenceParams, :data:`LEGACY` where it
+    has none (said once per file). BadInput naming the file for settings that are not a valid block."""
+    try:
+        settings = settings_from(stored, str(path))
+    except ParamsError as e:
+        raise BadInput(str(e)) from e
+    if stored is None and str(path) not in _SAID_LEGACY:
+        _SAID_LEGACY.add(str(path))
+        log.warning("%s carries no inference settings (written before they travelled with the model, or the "
+                    "training stage's weights): the defaults (view %s, covered_end %s, workspace %s, "
+                    "view_scales %s, threshold %g)", path, LEGACY.view, LEGACY.covered_end, LEGACY.workspace,
+                    list(LEGACY.view_scales), LEGACY.score_threshold)
+    return settings
+
+
+def onnx_settings(session) -> dict | None:
+    """The inference settings stored in an ONNX Runtime session's model metadata (:data:`ONNX_KEY`), None
+    without them. Raises ParamsError for metadata that is not a JSON mapping."""
+    raw = session.get_modelmeta().custom_metadata_map.get(ONNX_KEY)
+    if raw is None:
+        return None
+    try:
+        value = json.loads(raw)
+    except (ValueError, RecursionError) as e:
+        raise ParamsError(f"metadata {ONNX_KEY} is not JSON ({type(e).__name__})") from e
+    return value
+
+
 class Detector:
     """A trained detector. ``cfg.depth_scale_m``: metres per unit of the depth it was trained on; rgd models
     need it to convert the metres ``predict`` takes. ``load`` sets it to None for a checkpoint that does not
-    record it (older files), and rgd prediction is then refused rather than guessed."""
+    record it (older files), and rgd prediction is then refused rather than guessed.
 
-    def __init__(self, model, cfg: DetectorConfig, device="cpu", source: str = "this detector"):
+    ``settings``: how it runs (:class:`autograsp.config.inference.InferenceParams`), the model file's own
+    (the ``inference`` block it was evaluated with) or, for a file without them, :data:`~autograsp.config.
+    inference.LEGACY`; ``settings_from_file`` says which."""
+
+    def __init__(self, model, cfg: DetectorConfig, device="cpu", source: str = "this detector",
+                 settings: InferenceParams = LEGACY, settings_from_file: bool = False):
         self.model, self.cfg, self.device = model.eval(), cfg, torch.device(device)
         self.source = source  # the checkpoint file, for messages
+        self.settings, self.settings_from_file = settings, settings_from_file
 
     @property
     def depth_scale_m(self) -> float | None:
@@ -173,9 +214,16 @@ class Detector:
             from autograsp.model.onnx import load_onnx
 
             net, conf = load_onnx(path)
-            return cls(net, _config(path, conf), "cpu", source=str(path))
+            try:
+                stored = onnx_settings(net.session)
+            except ParamsError as e:
+                raise BadInput(f"{path}: {e}") from e
+            settings = _settings(path, stored)
+            return cls(net, _config(path, conf), "cpu", source=str(path), settings=settings,
+                       settings_from_file=settings is not LEGACY)
         ck = read_checkpoint(path)
         cfg = _config(path, ck["config"])
+        settings = _settings(path, ck.get(CHECKPOINT_KEY))
         try:
             # built on the meta device: no random initialisation of weights the checkpoint replaces
             # (ResNet-50: 1.1 s of CPU), then the checkpoint's tensors assigned in place of the empty ones
@@ -193,7 +241,8 @@ class Detector:
             raise BadInput(f"{path}: weights do not fit the config it names ({' '.join(first)[:300]})") from e
         if cfg.family == "frcnn":  # see INFERENCE_PAD: the C4 features need a multiple of 16, not FPN's 32
             model.transform.size_divisible = INFERENCE_PAD
-        return cls(model.to(device), cfg, device, source=str(path))
+        return cls(model.to(device), cfg, device, source=str(path), settings=settings,
+                   settings_from_file=settings is not LEGACY)
 
     @torch.no_grad()
     def predict_resized(self, rgb: np.ndarray, depth_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -278,27 +327,28 @@ class Detector:
         return depth_units(depth, self.depth_scale_m)
 
     def predict_with_info(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
-                          score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                          view: str = "centre", covered_rise_m: float = 0.015,
-                          covered_scan_m: float = 0.5, covered_end: str = "fall",
-                          workspace: str = "frame", view_scales=(1.0,),
-                          lead_scale: float = 0.0) -> tuple[list[dict], dict]:
+                          score_threshold: float | None = None, top_k: int | None = None,
+                          nms_iou: float | None = None, view: str | None = None,
+                          covered_rise_m: float | None = None, covered_scan_m: float | None = None,
+                          covered_end: str | None = None, workspace: str | None = None, view_scales=None,
+                          lead_scale: float | None = None) -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` (of the first of ``view_scales``; ``views``
         counts those of every scale, and with more than one ``view_scales`` lists them) plus ``candidates`` (raw
         detections over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
         ``workspace="support"`` ``workspace`` (``support``, or ``frame`` where no support plane was found) and
         ``workspace_dropped`` (candidates whose centre lies off it), and, when no grasp is returned, ``why``
-        (:func:`why_empty`)."""
+        (:func:`why_empty`). A setting left None is the model's own (:attr:`settings`)."""
         check_frame(rgb, depth, camera)
         if camera is not None and depth is None:
             raise BadInput("a camera without depth: the 3-D fields need both")
-        if workspace not in ("frame", "support"):
-            raise ValueError(f"workspace {workspace!r}: frame or support")
-        scales = tuple(float(s) for s in view_scales) if view == "frame" else (1.0,)
-        if not scales or min(scales) <= 0:
-            raise ValueError(f"view_scales {view_scales!r}: one or more positive factors")
-        if not lead_scale >= 0:
-            raise ValueError(f"lead_scale {lead_scale!r}: 0 (off) or a positive view scale")
+        st = self.settings.overridden(
+            score_threshold=score_threshold, top_k=top_k, nms_iou=nms_iou, view=view, covered_rise_m=covered_rise_m,
+            covered_scan_m=covered_scan_m, covered_end=covered_end, workspace=workspace, view_scales=view_scales,
+            lead_scale=lead_scale)
+        score_threshold, top_k, nms_iou, view = st.score_threshold, st.top_k, st.nms_iou, st.view
+        covered_rise_m, covered_scan_m, covered_end = st.covered_rise_m, st.covered_scan_m, st.covered_end
+        workspace, lead_scale = st.workspace, st.lead_scale
+        scales = st.view_scales if view == "frame" else (1.0,)
         H, W = rgb.shape[:2]
         fitted: list = []
 
@@ -335,8 +385,6 @@ class Detector:
         n_off = 0
         found, best, n, n_covered = [], None, 0, 0
         check = covered_rise_m > 0 and depth is not None
-        if covered_end not in ("fall", "support"):
-            raise ValueError(f"covered_end {covered_end!r}: fall or support")
         above = None
         if check:
             z = np.nan_to_num(np.asarray(depth, float), nan=0.0)
@@ -397,11 +445,12 @@ class Detector:
         return out, info
 
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
-                score_threshold: float = 0.3, top_k: int = 10, nms_iou: float = 0.3,
-                view: str = "centre", covered_rise_m: float = 0.015, covered_scan_m: float = 0.5,
-                covered_end: str = "fall", workspace: str = "frame", view_scales=(1.0,),
-                lead_scale: float = 0.0) -> list[dict]:
-        """Grasps on a full frame.
+                score_threshold: float | None = None, top_k: int | None = None, nms_iou: float | None = None,
+                view: str | None = None, covered_rise_m: float | None = None, covered_scan_m: float | None = None,
+                covered_end: str | None = None, workspace: str | None = None, view_scales=None,
+                lead_scale: float | None = None) -> list[dict]:
+        """Grasps on a full frame, run with the model's own settings (:attr:`settings`, the ``inference``
+        block it was evaluated with) unless an argument overrides one (None: the model's).
 
         Parameters
         ----------
@@ -416,7 +465,7 @@ class Detector:
         score_threshold, top_k, nms_iou
             The selection of :func:`autograsp.rect.select_candidates` (per view, then across views).
         view : str
-            ``centre`` (default: the centre ``crop_px`` square, as evaluate) | ``frame`` (the whole frame in
+            ``centre`` (the centre ``crop_px`` square, as training saw it) | ``frame`` (the whole frame in
             tiles at the trained metric scale, :meth:`views`).
         covered_rise_m, covered_scan_m : float
             With ``depth`` and ``covered_rise_m`` > 0, a candidate above the threshold whose object has
@@ -424,11 +473,11 @@ class Detector:
             (at the frame's median depth; without a camera half the frame's longer side), is dropped before the
             NMS (:func:`autograsp.covered.covered`); ``info["covered_dropped"]`` counts them. 0: off.
         covered_end : str
-            Where the scan takes the object to end: ``fall`` (default) where the depth falls back by 3 cm;
+            Where the scan takes the object to end: ``fall`` where the depth falls back by 3 cm;
             ``support`` also where the height above the frame's support plane drops below half the centre's
             (a thin object's end, :func:`autograsp.covered.ridge_rise`; needs ``camera``).
         workspace : str
-            Where grasps are sought: ``frame`` (default) the whole frame; ``support`` the support's footprint
+            Where grasps are sought: ``frame`` the whole frame; ``support`` the support's footprint
             (:func:`autograsp.workspace.support_footprint`: a bin's floor, a table top; needs depth and
             ``camera``). With ``view="frame"`` the tiles then cover its bounding box at the scale of its median
             depth, the network sees nothing of the frame outside that box (black, no depth reading, as the
@@ -437,7 +486,7 @@ class Detector:
             the whole frame (a warning).
         view_scales : sequence of float
             With ``view="frame"``: the frame is looked at with views at each of these multiples of the trained
-            metres per view pixel (:meth:`views`' ``scale``; default ``(1.0,)``: the trained scale only), and
+            metres per view pixel (:meth:`views`' ``scale``; ``(1.0,)``: the trained scale only), and
             rotated NMS merges their candidates. A detector trained over a range of camera heights has seen
             objects at every scale of that range, so a factor below 1 lets it see small objects as nearer
             cameras showed them (``tools/train_scales.py`` prints a run's training range).
@@ -446,7 +495,7 @@ class Detector:
             candidate those looks found, whenever they found one at or above ``score_threshold``; the others
             follow by score (:func:`lead_first`). So finer looks add grasps (small objects the trained scale
             misses) without taking the first grasp from the trained range's looks, whose scores are the
-            calibrated ones. 0 (default): every grasp by score.
+            calibrated ones. 0: every grasp by score.
 
         Returns
         -------
@@ -460,6 +509,8 @@ class Detector:
         BadInput
             Sizes that differ (depth vs RGB, camera vs RGB), a camera without depth, an rgd model without
             depth or without a known depth scale.
+        autograsp.config.core.ParamsError
+            A setting that is not valid (named as ``inference.<key>``).
         """
         return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
                                       covered_scan_m, covered_end, workspace, view_scales, lead_scale)[0]

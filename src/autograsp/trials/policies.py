@@ -132,20 +132,18 @@ def naive_grasp(depth_m: np.ndarray, camera: Camera, T_world_camera: np.ndarray,
     return np.array([float(ix), float(iy), float(R.normal_angle(axis_deg)), jaw_m * f, opening_m * f])
 
 
-def detector_policy(detector, score_threshold: float, nms_iou: float, view_mode: str = "frame",
-                    covered_rise_m: float = 0.0, covered_end: str = "fall", workspace: str = "frame",
-                    view_scales=(1.0,), lead_scale: float = 0.0) -> Policy:
-    """The detector's top-1 candidate (``Detector.predict`` with ``top_k=1``, over the whole frame at the
-    trained metric scale with ``view_mode`` frame, the rendered camera's intrinsics giving the scale, or its
-    centre square with ``centre``; ``workspace``, ``view_scales`` and ``lead_scale`` as ``Detector.predict``'s); (None, NaN) without
-    one."""
+def detector_policy(detector, score_threshold: float) -> Policy:
+    """The detector's top-1 candidate at or above ``score_threshold`` (``Detector.predict`` with ``top_k=1``),
+    run with the detector's own settings (``detector.settings``: over the whole frame at the trained metric
+    scale with view ``frame``, the rendered camera's intrinsics giving the scale, or its centre square with
+    ``centre``; the ridge scan, workspace, view scales and lead as :meth:`Detector.predict`'s); (None, NaN)
+    without one."""
+    frame = detector.settings.view == "frame"
 
     def policy(view: View):
-        cam = view.camera if view_mode == "frame" else None
+        cam = view.camera if frame else None
         dets = detector.predict(view.rgb, view.depth_m, cam, score_threshold=score_threshold, top_k=1,
-                                nms_iou=nms_iou, view=view_mode, covered_rise_m=covered_rise_m,
-                                covered_end=covered_end, workspace=workspace if view_mode == "frame" else "frame",
-                                view_scales=view_scales, lead_scale=lead_scale)
+                                workspace=None if frame else "frame")
         if not dets:
             return None, float("nan")
         g = dets[0]
@@ -162,8 +160,7 @@ def make_policies(names, tp: TrialsParams, detector=None) -> dict[str, Policy]:
         if name == "detector":
             if detector is None:
                 raise ValueError("policy 'detector' needs a detector")
-            out[name] = detector_policy(detector, tp.score_threshold, tp.nms_iou, tp.view, tp.covered_rise_m,
-                                        tp.covered_end, tp.workspace, tp.view_scales, tp.lead_scale)
+            out[name] = detector_policy(detector, tp.score_threshold)
         elif name == "oracle":
             out[name] = lambda v: (oracle_grasp(v.manual), float("nan"))
         elif name == "naive":
