@@ -4,10 +4,10 @@ of the grasps on a covered log it catches and how many on a free log it drops, d
 For each profile (as bench/sensors.py: fresh piles of another seed than the default data, params.yaml as it
 is, no faults) and each frame, every visible log (at least 200 px) gets its true rectangles (evaluate's
 ``free_log_rects``: centres on the visible stretch of its axis, closing normal to it); the scan runs on the
-frame's stored depth (with ``evaluate.covered_end: support`` also the heights above the frame's fitted support
+frame's stored depth (with ``inference.covered_end: support`` also the heights above the frame's fitted support
 plane). A log is *covered* when the truth says another one rests on it. Prints one table row
 per profile and threshold: rectangles on covered / free logs, the share of each the scan drops.
-Last line: ``worst free_dropped=<f> at rise_m=<r> worst covered_caught=<c>`` for ``evaluate.covered_rise_m``.
+Last line: ``worst free_dropped=<f> at rise_m=<r> worst covered_caught=<c>`` for ``inference.covered_rise_m``.
 
 Usage: python bench/covered.py [piles per profile, default 6] [split: train | test, default test]
                                [block.key=value ...]
@@ -58,8 +58,8 @@ def profile_rises(p, sensor: str, piles: int, split: str, tmp: Path) -> pd.DataF
         objs = truth.objects(f)
         seg = truth.seg(f)
         depth = read_depth(raw / f.depth_path, f.depth_scale_m, f.depth_offset_m)
-        max_len = p.evaluate.covered_scan_m * f.fx / float(np.median(depth[depth > 0]))
-        above = height_map(depth, f.fx, f.fy, f.cx, f.cy) if p.evaluate.covered_end == "support" else None
+        max_len = p.inference.covered_scan_m * f.fx / float(np.median(depth[depth > 0]))
+        above = height_map(depth, f.fx, f.fy, f.cx, f.cy) if p.inference.covered_end == "support" else None
         for log in objs[objs["visible_px"] >= 200].itertuples(index=False):
             one = objs[objs["log_id"] == log.log_id].assign(free=True)
             r = free_log_rects(one, seg, f.fx, p.sim.jaw_width_m, p.sim.manual_open_factor, 5)
@@ -71,8 +71,8 @@ def profile_rises(p, sensor: str, piles: int, split: str, tmp: Path) -> pd.DataF
 
 def main(piles: int = 6, split: str = "test", overrides=()) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
-    print(f"{piles} {split} piles per profile, no faults; evaluate.covered_scan_m={p.evaluate.covered_scan_m}, "
-          f"covered_end={p.evaluate.covered_end}; "
+    print(f"{piles} {split} piles per profile, no faults; inference.covered_scan_m={p.inference.covered_scan_m}, "
+          f"covered_end={p.inference.covered_end}; "
           f"overrides: {' '.join(overrides) or 'none'}")
     print("| sensor | rectangles on covered / free logs | " + " | ".join(
         f"rise > {r} m: covered caught / free dropped" for r in RISES) + " | s |")
@@ -90,7 +90,7 @@ def main(piles: int = 6, split: str = "test", overrides=()) -> None:
                 cells.append(f"{c:.3f} / {fr:.3f}")
             print(f"| {sensor} | {len(cov)} / {len(free)} | " + " | ".join(cells) +
                   f" | {time.perf_counter() - t:.0f} |", flush=True)
-    r = p.evaluate.covered_rise_m
+    r = p.inference.covered_rise_m
     if r in worst:
         print(f"worst free_dropped={worst[r][1]:.3f} at rise_m={r} worst covered_caught={worst[r][0]:.3f}")
 

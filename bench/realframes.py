@@ -14,14 +14,14 @@ metric scale (``view: frame``), and, judged without labels:
 - ``stroke_ok``: the share of those grasps whose opening (``grasp3d``, metres) is within the gripper's
   stroke (``trials.gripper.max_opening_m``).
 
-The ridge scan (``evaluate.covered_rise_m``, ``covered_scan_m``, ``covered_end``) and the workspace
-(``evaluate.workspace``) are params.yaml's, with any ``block.key=value`` overrides (e.g.
-``evaluate.covered_end=support``, ``evaluate.covered_rise_m=0``, ``evaluate.workspace=support``,
-``evaluate.view_scales=[0.6,1]``).
+The detector runs with its own inference settings (the model file's ``inference`` block; params.yaml's for
+a file without one) over the whole frame, with any ``inference.key=value`` overrides laid over them (e.g.
+``inference.covered_end=support``, ``inference.covered_rise_m=0``, ``inference.workspace=support``,
+``inference.view_scales=[0.6,1]``); the threshold and top 10 are the bench's.
 
 Usage: python bench/realframes.py [model: a .pt or .onnx file, or a DVC experiment's name (its models/final.pt);
-default models/detector.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png: the frames
-side by side, objects green, grasps red, with ``evaluate.workspace=support`` the workspace's outline blue]
+default models/final.pt] [score threshold, default 0.3] [block.key=value ...] [--figure out.png: the frames
+side by side, objects green, grasps red, with workspace support the workspace's outline blue]
 [--scale-sweep 1,0.7,0.5,0.35: first a table of each view scale alone (grasps, shares, best score per frame), to see
 at which multiples of the trained scale the detector finds these objects]. Prints a table
 (``predict ms``: the median of 3 whole ``predict_with_info`` calls on the frame, torch threads as is); its last line ``worst grasps=<n> worst on_object=<r>
@@ -95,20 +95,23 @@ def main(argv: list[str]) -> int:
         argv = argv[:i] + argv[i + 2:]
     overrides = [a for a in argv if "=" in a]
     argv = [a for a in argv if "=" not in a]
-    model = Path(argv[0]) if argv else ROOT / "models" / "detector.pt"
-    if not model.is_file():  # a DVC experiment or git revision: its models/final.pt from the DVC cache
-        sys.path.insert(0, str(ROOT / "tools"))
-        from reevaluate import model_path
+    model = Path(argv[0]) if argv else ROOT / "models" / "final.pt"
+    sys.path.insert(0, str(ROOT / "tools"))
+    from reevaluate import model_path, run_settings
 
+    if not model.is_file() and not argv:
+        print(f"skipped: no {model.relative_to(ROOT)} (run `dvc repro`, or name a model file or an experiment)")
+        return 0
+    if not model.is_file():  # a DVC experiment or git revision: its models/final.pt from the DVC cache
         model = model_path(argv[0])
     thr = float(argv[1]) if len(argv) > 1 else 0.3
     if not DATA.is_dir():
         print(f"skipped: {DATA} is absent (the real recordings stay in ../shared)")
         return 0
     p = load_params(ROOT / "params.yaml", overrides)
-    ev = p.evaluate
     stroke = p.trials.gripper.max_opening_m
     det = Detector.load(model)
+    det.settings = ev = run_settings(det, p, overrides).overridden(view="frame")
     print(f"model {model}, score >= {thr}, whole frame at the trained metric scale; objects = >= 1 cm nearer than "
           f"the empty bin; stroke {stroke * 1000:.0f} mm; ridge scan: rise {ev.covered_rise_m} m, end {ev.covered_end}; "
           f"workspace {ev.workspace}; view scales {list(ev.view_scales)}, lead scale {ev.lead_scale:g}")
@@ -122,10 +125,7 @@ def main(argv: list[str]) -> int:
     def run(n, scales, rgbd=None):  # camera n's frame with objects, or another frame of it (rgb, depth_m)
         rgb, depth = rgbd or frames[n][:2]
         cam = frames[n][2]
-        return det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view="frame",
-                                     covered_rise_m=ev.covered_rise_m, covered_scan_m=ev.covered_scan_m,
-                                     covered_end=ev.covered_end, workspace=ev.workspace, view_scales=scales,
-                                     lead_scale=ev.lead_scale)
+        return det.predict_with_info(rgb, depth, cam, score_threshold=thr, top_k=10, view_scales=scales)
 
     def share(mask, grasps):
         on = [bool(mask[int(round(g["y"])), int(round(g["x"]))]) for g in grasps]

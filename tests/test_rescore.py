@@ -26,7 +26,7 @@ def test_an_override_sets_a_value_that_the_experiment_predates_and_a_nested_one(
 
 def test_an_override_of_the_data_or_the_weights_or_of_no_key_is_refused():
     old = {"evaluate": {}, "train": {"seed": 2}}
-    with pytest.raises(SystemExit, match="train.seed: only evaluate"):
+    with pytest.raises(SystemExit, match="train.seed: only inference"):
         set_key(old, TODAY, "train.seed", "1")
     with pytest.raises(SystemExit, match="no such key"):
         set_key(old, TODAY, "evaluate.lead_scales", "0.6")

@@ -1,4 +1,4 @@
-"""Score a trained detector again with other ``evaluate`` params, without retraining: the evaluate stage's
+"""Score a trained detector again with other ``evaluate`` or ``inference`` params, without retraining: the evaluate stage's
 own function on the workspace's test data, one table row per model.
 
 A model is a checkpoint path, or the name of a DVC experiment (or a git revision) whose ``models/final.pt``
@@ -7,7 +7,7 @@ are used, so an experiment's row is only its own when it was trained on the same
 every ``train.*`` or ``model.*`` experiment; not a ``sim.*`` one). Nothing is written.
 
 Usage: python tools/reevaluate.py MODEL... [block.key=value ...]
-  e.g. python tools/reevaluate.py HEAD fit-s1 fit-s2 evaluate.covered_rise_m=0.01
+  e.g. python tools/reevaluate.py HEAD fit-s1 fit-s2 inference.covered_rise_m=0.01
 """
 
 from __future__ import annotations
@@ -56,6 +56,20 @@ def model_path(name: str) -> Path:
     return f
 
 
+def run_settings(det, params, overrides):
+    """How to run ``det``: its file's inference settings (``params.inference``, the run's own block, for a file
+    written before models carried them), with the ``inference.key=value`` items of ``overrides`` laid over."""
+    import yaml
+
+    base = det.settings if det.settings_from_file else params.inference
+    given = {}
+    for item in overrides:
+        key, _, value = item.partition("=")
+        if key.startswith("inference."):
+            given[key.split(".", 1)[1]] = yaml.safe_load(value)
+    return base.overridden(**given)
+
+
 def main(names, overrides) -> None:
     import torch
 
@@ -78,6 +92,7 @@ def main(names, overrides) -> None:
     print("|---|---|---|---|---|---|")
     for name in names:
         det = Detector.load(model_path(name))
+        det.settings = run_settings(det, p, overrides)
         m, _, _ = evaluate(det, test, frames, manual, ROOT, p.evaluate, p.validity, p.train.labels,
                            p.sim.jaw_width_m, p.sim.manual_open_factor, p.seed, auto=auto)
         lo, hi = m["valid_rate_ci"] or (float("nan"), float("nan"))

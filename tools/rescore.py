@@ -6,13 +6,13 @@ the run-cache cannot restore it): re-scoring a run at another robot-time setting
 again, about 10 minutes a run here, for the same weights. This tool instead makes a scratch clone of the
 repository at HEAD (today's committed code), puts in the experiment's ``params.yaml``, ``dvc.lock`` and git-tracked
 reports, checks out the experiment's data and models from this repository's DVC cache, applies the
-overrides, and runs ``dvc repro --force --single-item`` of the stages named (default: evaluate and trials).
+overrides, and runs ``dvc repro --force --single-item`` of the stages named (default: finetune, evaluate, trials).
 The result is committed in the clone and fetched here as ``refs/rescore/NEW``, so that
 ``python tools/exp_table.py rows NEW`` and ``git show refs/rescore/NEW:reports/trials.json`` read it like an
 experiment. The clone is removed afterwards (``--keep`` leaves it).
 
-Usage: python tools/rescore.py EXPERIMENT NEW [block.key=value ...] [--stages evaluate,trials] [--keep]
-  e.g. python tools/rescore.py dr-tilt50-pyr-s0 dr-tilt50-pyr-lead-s0 evaluate.lead_scale=0.6 trials.lead_scale=0.6
+Usage: python tools/rescore.py EXPERIMENT NEW [block.key=value ...] [--stages finetune,evaluate,trials] [--keep]
+  e.g. python tools/rescore.py mixed-real mixed-real-lead inference.lead_scale=0.6
 
 A stage's upstream is not rerun: overrides of other blocks (``sim.*``, ``train.*``) are refused, since the
 data and weights would no longer be theirs.
@@ -31,7 +31,8 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
 
-RESCORABLE = ("evaluate", "trials")  # the blocks read by the stages re-run, and by nothing upstream of them
+RESCORABLE = ("inference", "evaluate", "trials")  # the blocks read by the stages re-run (finetune stamps the
+# inference block into models/final.pt; with finetune.frames 0 that is a copy), and by nothing upstream of them
 
 
 def run(cmd, cwd) -> str:
@@ -64,7 +65,7 @@ def set_key(params: dict, today: dict, dotted: str, text: str) -> None:
 def main(argv) -> int:
     keep = "--keep" in argv
     argv = [a for a in argv if a != "--keep"]
-    stages = ["evaluate", "trials"]
+    stages = ["finetune", "evaluate", "trials"]
     if "--stages" in argv:
         i = argv.index("--stages")
         stages = argv[i + 1].split(",")

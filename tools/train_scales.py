@@ -3,7 +3,7 @@ its checkpoint records (``DetectorConfig.input_m_per_px``, the scale ``predict(v
 
 A detector trained with randomised camera heights (``sim.domain.height_m``), tilts and focal lengths has seen its
 training objects over a range of metres per pixel, not at one. Views at a multiple of the recorded scale that
-lies inside that range (``evaluate.view_scales``) show the network objects at sizes it was trained on; this
+lies inside that range (``inference.view_scales``) show the network objects at sizes it was trained on; this
 prints the range, so the multiple is read off the training data, not tuned on test frames.
 
 Each training view's scale is its source frame's scene depth (the median valid reading, :func:`autograsp.model.
