@@ -13,7 +13,7 @@ STAMP := $(VENV)/.installed
 export DVC_NO_ANALYTICS := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo demo-mixed test test-fast bench clean-data test-browser
+.PHONY: venv demo demo-mixed recipe test test-fast bench clean-data test-browser
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
@@ -27,15 +27,29 @@ venv: $(STAMP)
 demo: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
 
-# The mixed-pile detector for real cameras: recipes/mixed-real.txt's overrides as a DVC experiment (`mixed-real`,
-# in a temporary workspace: main's outputs stay the default's), its simulated rates, then zero-shot on the real
-# frames of ../shared/realdata (the bench says so and exits 0 where they are absent). Train 12 min, evaluate 4, trials 5 on 2 cores;
-# a second run needs `dvc exp remove mixed-real` first (DVC keeps one experiment of a name).
-RECIPE := $(shell grep -v '^[[:space:]]*\(#\|$$\)' recipes/mixed-real.txt)
+# A recipe (recipes/R.txt: `dvc exp run -S` overrides, one a line) as a DVC experiment named R in a temporary
+# workspace (main's outputs stay the default's), saved to docs/results/R/ and printed as its row of the results
+# table (tools/results.py). R=default is `dvc repro` in the workspace. More overrides: S="seed=1 train.seed=1".
+# A second run of a name needs `dvc exp remove R` first (DVC keeps one experiment of a name).
+R ?= default
+S ?=
+NAME ?= $(R)
+RECIPE = $(shell grep -v '^[[:space:]]*\(#\|$$\)' recipes/$(R).txt 2>/dev/null)
+recipe: $(STAMP)
+	@test -f recipes/$(R).txt || { echo "recipes/$(R).txt: no such recipe (ls recipes/)"; exit 2; }
+ifeq ($(R),default)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro $(if $(S),$(error R=default takes no S: use params.yaml))
+else
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc exp run --temp -n $(NAME) $(foreach o,$(RECIPE) $(S),-S '$(o)')
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python tools/results.py save $(NAME) $(R) $(NAME) $(S)
+endif
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python tools/results.py
+
+# The mixed-pile detector for real cameras (recipes/mixed-real.txt), then zero-shot on the real frames of
+# ../shared/realdata with the settings it carries (the bench says so and exits 0 where they are absent).
 demo-mixed: $(STAMP)
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc exp run --temp -n mixed-real $(foreach o,$(RECIPE),-S '$(o)')
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python tools/exp_table.py rows mixed-real
-	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python bench/realframes.py mixed-real 0 $(foreach o,$(filter inference.%,$(RECIPE)),'$(o)')
+	$(MAKE) recipe R=mixed-real
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python bench/realframes.py mixed-real 0
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
