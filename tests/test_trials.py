@@ -177,8 +177,8 @@ def test_trials_params_refuse_bad_budgets():
     with pytest.raises(ParamsError, match="trials: max_frames"):
         TrialsParams.from_dict(d)
     d = TrialsParams().to_dict()
-    d["gripper"]["approach"] = "sideways"
-    with pytest.raises(ParamsError, match="trials.gripper.approach"):
+    d["gripper"]["force_n"] = 0
+    with pytest.raises(ParamsError, match="trials.gripper.force_n"):
         TrialsParams.from_dict(d)
 
 
@@ -296,3 +296,26 @@ def test_read_depth_m_names_the_file(tmp_path):
     (tmp_path / "camera.json").write_text("{not json")
     with pytest.raises(BadInput, match="camera.json"):
         read_depth_m(tmp_path / "d.png", tmp_path / "camera.json")
+
+
+def test_blob_baseline_closes_across_each_box_on_a_tilted_table():
+    """The detector-free baseline on a synthetic table seen at an angle: one grasp per box, centred on it,
+    closing along its shorter side, opening its width plus the margin; a speck of noise gives none."""
+    from autograsp.trials.policies import blob_grasps
+
+    W, H, f = 320, 240, 300.0
+    cam = Camera(W, H, f, f, (W - 1) / 2, (H - 1) / 2, 0.001)
+    yy, xx = np.mgrid[:H, :W].astype(float)
+    depth = 0.7 / (1 + 0.25 * (yy - (H - 1) / 2) / f)  # a plane: a table tilted by about 14 degrees
+    boxes = [(80, 60, 60, 20, 0.04), (200, 150, 24, 50, 0.02)]  # centre x, y, extent x, extent y (px), height m
+    for cx, cy, ex, ey, hgt in boxes:
+        m = (np.abs(xx - cx) < ex / 2) & (np.abs(yy - cy) < ey / 2)
+        depth[m] -= hgt
+    depth[10:12, 300:302] -= 0.05  # a 2x2 px speck: below the blobs' area
+    g = blob_grasps(depth, cam, jaw_m=0.02)
+    assert len(g) == 2
+    assert np.allclose(g[0, :2], [80, 60], atol=1.0) and np.allclose(g[1, :2], [200, 150], atol=1.0)
+    assert abs(np.sin(np.radians(g[0, 2] - 90))) < 0.05  # 60 x 20 box: closes along y (theta +-90)
+    assert abs(np.sin(np.radians(g[1, 2]))) < 0.05  # 24 x 50 box: closes along x
+    assert g[0, 4] == pytest.approx(18 * 1.3, abs=1.5) and g[1, 4] == pytest.approx(22 * 1.3, abs=1.5)
+    assert blob_grasps(np.full((H, W), 0.7), cam, 0.02).shape == (0, 5)  # a bare table: nothing

@@ -132,6 +132,65 @@ def naive_grasp(depth_m: np.ndarray, camera: Camera, T_world_camera: np.ndarray,
     return np.array([float(ix), float(iy), float(R.normal_angle(axis_deg)), jaw_m * f, opening_m * f])
 
 
+BLOB_MIN_HEIGHT_M = 0.01
+"""m: a pixel stands on the support when it lies at least this far above the fitted plane (1 cm: above a
+structured-light or stereo sensor's noise at 0.5-1 m, below the thinnest object the simulation draws)."""
+
+BLOB_MIN_AREA_M2 = 4e-4
+"""m²: a blob of at least 2 x 2 cm seen from above (smaller: noise, a flying-pixel seam, a marker's cap)."""
+
+
+def blob_grasps(depth_m: np.ndarray, camera: Camera, jaw_m: float, open_margin: float = 0.3,
+                top_k: int = 10) -> np.ndarray:
+    """A detector-free baseline: one grasp across the shorter extent of each blob standing on the support.
+
+    The support is the plane fitted to the frame (:func:`autograsp.height.height_map`) and its footprint
+    (:func:`autograsp.workspace.footprint_of_height`: a table top, a bin's floor); a blob is a connected region
+    of the footprint at least :data:`BLOB_MIN_HEIGHT_M` above the plane, of at least :data:`BLOB_MIN_AREA_M2` at
+    its median depth, not cut by the frame's border. Its grasp: the centre of its minimum-area rectangle, closing along the rectangle's shorter side,
+    opening ``h`` = that side x (1 + ``open_margin``), jaw extent ``w`` = ``jaw_m`` at the blob's depth. What a
+    trained detector adds on real frames is measured against this (``bench/realframes.py``).
+
+    Parameters
+    ----------
+    depth_m : (H, W) float
+        Depth in metres, 0 or NaN = no reading.
+    camera : Camera
+        Its intrinsics (px).
+    jaw_m : float
+        Jaw extent, m.
+
+    Returns
+    -------
+    (N, 5) float ndarray, N <= ``top_k``
+        ``x, y, theta, w, h`` (px, deg), the tallest blobs first; empty without a support plane or a blob.
+    """
+    from autograsp.height import height_map as support_heights
+    from autograsp.workspace import footprint_of_height
+
+    d = np.nan_to_num(np.asarray(depth_m, np.float32), nan=0.0)
+    h = support_heights(d, camera.fx, camera.fy, camera.cx, camera.cy)
+    if h is None:
+        return np.zeros((0, 5))
+    fg = (np.nan_to_num(h, nan=0.0) >= BLOB_MIN_HEIGHT_M) & footprint_of_height(h)
+    fg = cv2.morphologyEx(fg.astype(np.uint8), cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
+    n, labels = cv2.connectedComponents(fg, connectivity=8)
+    found = []
+    for k in range(1, n):
+        ys, xs = np.nonzero(labels == k)
+        z = float(np.median(d[ys, xs][d[ys, xs] > 0])) if np.any(d[ys, xs] > 0) else 0.0
+        if z <= 0 or len(xs) * (z / camera.fx) * (z / camera.fy) < BLOB_MIN_AREA_M2:
+            continue
+        if xs.min() == 0 or ys.min() == 0 or xs.max() == fg.shape[1] - 1 or ys.max() == fg.shape[0] - 1:
+            continue  # cut by the frame: its extent is not seen
+        (cx, cy), (a, b), ang = cv2.minAreaRect(np.stack([xs, ys], 1).astype(np.float32))
+        axis = ang if a <= b else ang + 90.0  # OpenCV: side ``a`` runs along ``ang``; close along the shorter
+        found.append((float(np.nanmax(h[ys, xs])), [cx, cy, float(R.wrap_angle(axis)), jaw_m * camera.fx / z,
+                                                    min(a, b) * (1 + open_margin)]))
+    found.sort(key=lambda t: -t[0])
+    return np.array([g for _, g in found[:top_k]], float).reshape(-1, 5)
+
+
 def detector_policy(detector, score_threshold: float) -> Policy:
     """The detector's top-1 candidate at or above ``score_threshold`` (``Detector.predict`` with ``top_k=1``),
     run with the detector's own settings (``detector.settings``: over the whole frame at the trained metric
@@ -172,4 +231,5 @@ def make_policies(names, tp: TrialsParams, detector=None) -> dict[str, Policy]:
     return out
 
 
-__all__ = ["POLICIES", "View", "Policy", "oracle_grasp", "height_map", "naive_grasp", "detector_policy", "make_policies"]
+__all__ = ["POLICIES", "View", "Policy", "oracle_grasp", "height_map", "naive_grasp", "blob_grasps", "detector_policy",
+           "make_policies"]
