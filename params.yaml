@@ -294,7 +294,6 @@ model:
   angle_bins: 19
   input: rgd           # rgd (the seed's: blue replaced by depth) | rgb | rgh: blue = height above the support plane
                        #   (autograsp/height.py: the same for any camera height and tilt; augment writes it)
-  norm: batch          # batch | group: the backbone's normalisation (GroupNorm: batch-size independent, random init only)
   anchors: fitted      # fitted: sizes and ratios = percentiles 10/50/90 of the training boxes' sqrt(w h) and w / h
                        #   (model/anchors.py; logged by train, kept in the checkpoint) | fixed: the two lists below
   anchor_sizes:        # fixed: Chu et al.'s

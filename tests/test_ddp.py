@@ -3,7 +3,7 @@ with the same global batch, rank 0 alone writes, and a resumed 2-process run end
 
 The 2-process runs start this file under ``python -m torch.distributed.run`` on 127.0.0.1 with a free port
 (the ``__main__`` block below is the worker). The network is tiny (64 px images, ResNet-18 C4 from random
-initialisation, a few proposals); ``model.norm: group`` keeps the per-image computation independent of how
+initialisation, a few proposals); GroupNorm in its backbone (``tests/group_norm.py``) keeps the per-image computation independent of how
 the global batch is split, so the curves differ only by the RPN / RoI sampling of each process and float
 summation order.
 """
@@ -26,13 +26,14 @@ import pytest
 
 from autograsp.io.images import encode_png
 
+from group_norm import use_group_norm
 from lazy import lazy
 
 torch = lazy("torch")
 pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
 mdet = lazy("autograsp.model.detector")
 
-CFG = dict(size=64, crop_px=64, norm="group", head_width=32, roi_batch=64, rpn_pre_nms_train=40,
+CFG = dict(size=64, crop_px=64, head_width=32, roi_batch=64, rpn_pre_nms_train=40,
            rpn_post_nms_train=12, rpn_pre_nms_test=40, rpn_post_nms_test=12, input="rgb")
 RUN = dict(labels="auto", iterations=6, batch_size=4, lr=1e-3, seed=0, schedule="constant", warmup_steps=0,
            progress=False, checkpoint_every=3, log=lambda *_: None)
@@ -72,6 +73,7 @@ def _worker(out: Path) -> None:
     """One torchrun process: train, recording which checkpoints it wrote (and a copy of each working one)."""
     import autograsp.model.train as T
 
+    use_group_norm()
     torch.set_num_threads(1)
     real, calls = T.save_checkpoint, []
 
@@ -97,9 +99,11 @@ def _worker(out: Path) -> None:
 
 
 @pytest.mark.slow  # two torchrun launches of 2 processes each: about a minute of CPU
-def test_two_gloo_processes_follow_one_and_resume(tmp_path):
+def test_two_gloo_processes_follow_one_and_resume(tmp_path, monkeypatch):
     from autograsp.model.train import train
 
+    monkeypatch.setitem(mdet.BACKBONES, "resnet18", mdet.BACKBONES["resnet18"])  # undone after the test
+    use_group_norm()
     torch.set_num_threads(2)
     one = train(_table(), mdet.DetectorConfig(**CFG), out_path=tmp_path / "one.pt", **RUN)
     a = tmp_path / "a"

@@ -146,32 +146,6 @@ def test_local_weights_file_is_loaded(tmp_path):
     assert torch.equal(m.backbone[0].weight, sd["conv1.weight"])
 
 
-@pytest.mark.slow  # three ResNet-18s built and run in training mode
-def test_group_norm_backbone_is_independent_of_the_batch(tmp_path):
-    """model.norm=group: no BatchNorm left, and in training mode an image's features do not depend on the
-    other images of its batch (BatchNorm's do: that is what makes batch 4 noisy). ImageNet (BatchNorm)
-    weights are not loaded into it, with a note."""
-    import torchvision
-
-    torch.manual_seed(0)
-    torch.save(torchvision.models.resnet18(weights=None).state_dict(), tmp_path / "r18.pth")
-    msgs = []
-    feats = {}
-    for norm in ("batch", "group"):
-        m = mdet.build_detector(mdet.DetectorConfig(**SMALL, norm=norm, backbone_weights=str(tmp_path / "r18.pth")),
-                           log=msgs.append)
-        kinds = {type(x).__name__ for x in m.backbone.modules()}
-        assert ("BatchNorm2d" in kinds) == (norm == "batch") and ("GroupNorm" in kinds) == (norm == "group")
-        m.backbone.train()
-        a = torch.rand(1, 3, 64, 64)
-        others = [torch.rand(3, 3, 64, 64), torch.rand(3, 3, 64, 64) * 3]
-        with torch.no_grad():
-            feats[norm] = [m.backbone(torch.cat([a, o]))[0] for o in others]
-    assert torch.allclose(*feats["group"], atol=1e-5)
-    assert not torch.allclose(*feats["batch"], atol=1e-3)
-    assert any("norm=group" in x and "not loaded" in x for x in msgs)
-
-
 @pytest.mark.slow  # about a second (CLI, the whole chain, or many frames): make test runs it, make test-fast does not
 def test_predict_cli_writes_grasps_with_3d(tmp_path):
     import json

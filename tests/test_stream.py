@@ -17,6 +17,7 @@ from autograsp.augment import read_shards
 from autograsp.io.images import encode_png
 from autograsp.io.schemas import SHARD
 
+from group_norm import use_group_norm
 from lazy import lazy
 
 torch = lazy("torch")
@@ -152,10 +153,12 @@ def test_training_on_the_stream_resumes_as_an_uninterrupted_run(shards, tmp_path
     """Stopped after its step-3 working checkpoint and run again, a streamed training ends with the losses
     and weights of an uninterrupted one (the stream skips 3 batches; the generators come back)."""
     import autograsp.model.train as T
-    from autograsp.model.detector import DetectorConfig
+    from autograsp.model.detector import BACKBONES, DetectorConfig
 
     torch.set_num_threads(2)
-    cfg = DetectorConfig(size=SIZE, crop_px=SIZE, norm="group", head_width=16, roi_batch=16, rpn_pre_nms_train=20,
+    monkeypatch.setitem(BACKBONES, "resnet18", BACKBONES["resnet18"])  # undone after the test
+    use_group_norm()
+    cfg = DetectorConfig(size=SIZE, crop_px=SIZE, head_width=16, roi_batch=16, rpn_pre_nms_train=20,
                          rpn_post_nms_train=8, rpn_pre_nms_test=20, rpn_post_nms_test=8)
     kw = dict(iterations=6, batch_size=2, lr=1e-3, seed=0, schedule="constant", warmup_steps=0, progress=False,
               log=lambda *_: None, checkpoint_every=3, data="stream", shuffle_buffer=4)

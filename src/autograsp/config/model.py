@@ -21,7 +21,6 @@ class ModelParams(Block):
     backbone_weights: str = ""
     angle_bins: int = 19
     input: Literal["rgb", "rgd", "rgh"] = "rgd"  # rgh: blue = height above the support (autograsp.height)
-    norm: Literal["batch", "group"] = "batch"   # the backbone's normalisation layers
     anchors: Literal["fixed", "fitted"] = "fitted"  # fitted: sizes, ratios from the training boxes (model/anchors.py)
     anchor_sizes: tuple[float, ...] = (8, 16, 24, 28)   # fixed: these (Chu et al.'s)
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)

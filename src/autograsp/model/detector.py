@@ -49,7 +49,7 @@ class DetectorConfig:
     backbone_weights: str = _M.backbone_weights
     angle_bins: int = _M.angle_bins
     input: str = _M.input  # rgb | rgd
-    norm: str = _M.norm  # batch | group: the backbone's normalisation layers
+    norm: str = "batch"  # the backbone's BatchNorm (a key of every checkpoint's config; model.norm: group is gone)
     size: int = _A.size
     crop_px: int = _A.crop_px
     anchors: str = "fixed"  # fixed | fitted (anchor_sizes, aspect_ratios fitted to the training boxes); older checkpoints: fixed
@@ -123,20 +123,6 @@ def imagenet_state_dict(name: str, weights_path: str = "", log=print):
     return None
 
 
-GROUPS = 32  # GroupNorm groups (Wu and He 2018); every ResNet width here is a multiple of it
-
-
-def _norm_layer(norm: str):
-    """The backbone's normalisation: ``batch`` (torchvision's BatchNorm2d, batch statistics in training,
-    running ones at inference) or ``group`` (GroupNorm of :data:`GROUPS` groups: the same statistics in
-    training and inference, independent of the batch size; for small batches and random initialisation)."""
-    if norm == "batch":
-        return nn.BatchNorm2d
-    if norm == "group":
-        return lambda channels: nn.GroupNorm(GROUPS, channels)
-    raise ValueError(f"model.norm: {norm!r} is not batch or group")
-
-
 class C4Backbone(nn.Sequential):
     """ResNet up to layer3 (stride 16), as Chu et al.'s C4 detector."""
 
@@ -165,7 +151,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
     Parameters
     ----------
     cfg : DetectorConfig
-        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd`` | ``rgh``), ``norm`` (``batch`` | ``group``), ``size`` (px, the square input side),
+        Backbone, ``angle_bins``, ``input`` (``rgb`` | ``rgd`` | ``rgh``), ``size`` (px, the square input side),
         anchor sizes (px) and aspect ratios (torchvision's height / width, i.e. our w / h), RPN proposal
         counts, RoI batch and sampling, head width.
     pretrained : bool
@@ -192,13 +178,12 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
     if cfg.family != "frcnn":
         raise ValueError(f"model.family {cfg.family!r}: unknown (frcnn | grconv)")
     ctor, _, channels = BACKBONES[cfg.backbone]
-    resnet = ctor(weights=None, norm_layer=_norm_layer(cfg.norm))
+    if cfg.norm != "batch":
+        raise ValueError(f"detector config: norm {cfg.norm!r}: only batch (model.norm: group was removed)")
+    resnet = ctor(weights=None, norm_layer=nn.BatchNorm2d)
     if pretrained:
         sd = imagenet_state_dict(cfg.backbone, cfg.backbone_weights, log)
-        if sd is not None and cfg.norm == "group":
-            log(f"backbone {cfg.backbone}: model.norm=group: those weights (trained with BatchNorm) are not "
-                "loaded; random initialisation")
-        elif sd is not None:
+        if sd is not None:
             resnet.load_state_dict(sd)
     backbone = C4Backbone(resnet, channels)
     anchors = AnchorGenerator(sizes=(tuple(cfg.anchor_sizes),), aspect_ratios=(tuple(cfg.aspect_ratios),))

@@ -77,7 +77,7 @@ def close(created: bool) -> None:
 def wrap(model: torch.nn.Module, d: Dist, dev: torch.device) -> torch.nn.Module:
     """DistributedDataParallel around ``model`` when ``world`` > 1 (it broadcasts rank 0's weights). On CUDA
     the BatchNorm layers become SyncBatchNorm first (batch statistics over all ranks' images); on the CPU
-    they stay per process (SyncBatchNorm has no CPU implementation), so with ``model.norm: batch`` a
+    they stay per process (SyncBatchNorm has no CPU implementation), so a
     2-process CPU run normalises over half the images of a 1-process one."""
     if d.world == 1:
         return model
