@@ -140,9 +140,6 @@ sim:
     tray_height_m:
     - 0.05
     - 0.15
-    tray_slope_deg:    # its walls lean outward by this from the vertical (a bin's flared walls; drawn after every
-    - 0.0              #   other draw, so upright trays' looks are unchanged); [0, 0]: upright
-    - 0.0
     sensors: []        # each pile's sensor profile drawn from these, e.g. [d435, tof] (empty: sim.sensor)
     surround_share: 0.0  # piles with raised surroundings: static blocks of any hue beyond the tray's place (the
                          #   next bin, a shelf, a book: a real bin's surroundings rise far above its floor); 0: none

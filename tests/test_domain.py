@@ -147,36 +147,3 @@ def test_surroundings_stand_beyond_the_tray_still_and_in_their_own_colour(tmp_pa
     assert seen, "no block's top centre in view"
     saved = json.loads((out / "truth/look.json").read_text())
     assert len(saved["surround"]) == len(look.surround)
-
-
-def test_a_flared_tray_leans_its_walls_outward_by_the_drawn_slope(tmp_path):
-    """sim.domain.tray_slope_deg: the walls' inner faces lean outward by the drawn slope (a bin's flared walls),
-    so from above the camera sees them where an upright wall would stand in the air; a look without the slope
-    draws the same camera, tray and colours (its draw comes last)."""
-    d = DomainParams(randomise=True, plain_ground_share=1.0, tray_share=1.0, height_m=(0.9, 1.0),
-                     tilt_deg=(0.0, 5.0), tray_margin_m=(0.12, 0.13), tray_height_m=(0.12, 0.14),
-                     tray_slope_deg=(25.0, 30.0))
-    cfg = small_config(domain=d, sensor="ideal")
-    look = pile_look(cfg, "train", "pile00")
-    upright = pile_look(small_config(domain=dataclasses.replace(d, tray_slope_deg=(0.0, 0.0)), sensor="ideal"),
-                        "train", "pile00")
-    hx, hy, h, slope = look.tray
-    assert 25.0 <= slope <= 30.0 and upright.tray == (hx, hy, h)
-    assert dataclasses.replace(look, tray=upright.tray) == upright
-    with pytest.raises(ParamsError, match="tray_slope_deg"):
-        load_params(REPO / "params.yaml", ["sim.domain.tray_slope_deg=[10,70]"])
-    out = tmp_path / "s"
-    simulate_sequence(out, cfg, "train", "pile00", faults=False)
-    cam, sc = _recorded_camera(out)
-    seg0 = read_depth_raw(out / "truth/seg/0000.png", allow_8bit=False)
-    d0 = read_depth(out / "depth/0000.png", 0.001)
-    run = 0.6 * h * np.tan(np.radians(slope))  # the inner face 0.6 of the way up, beyond the floor's edge
-    faces = np.array([[hx + run, 0, 0.6 * h], [-hx - run, 0, 0.6 * h], [0, hy + run, 0.6 * h], [0, -hy - run, 0.6 * h]])
-    uv, z = sc.project(faces)
-    seen = 0
-    for (u, v), zz in zip(np.round(uv).astype(int), z):
-        if not (2 <= u < cam["width"] - 2 and 2 <= v < cam["height"] - 2) or seg0[v, u] != 0:
-            continue  # out of view, or a log in front of it
-        assert abs(float(d0[v, u]) - zz) < 0.01, (u, v, float(d0[v, u]), zz)  # the face is there
-        seen += 1
-    assert seen >= 2

@@ -150,6 +150,36 @@ def export_model_cmd(
                                   if int8 else ""))
 
 
+@export_app.command("rerun")
+def export_rerun_cmd(
+    sequences: Optional[list[str]] = typer.Argument(None, help="recordings <split>/<seq> or <seq> (default: all)"),
+    out: Path = typer.Option(..., "--out", help="the .rrd to write (open it with `rerun OUT`)"),
+    model: Optional[Path] = typer.Option(None, help="also the detector's grasps on every frame (.pt or .onnx)"),
+    data: Path = typer.Option(Path("data"), help="folder of the tables frames/pairs/grasps/qa/manual.parquet"),
+    root: Path = typer.Option(Path("."), help="folder the tables' paths are relative to"),
+):
+    """Recordings on a timeline of their frames, for the Rerun viewer: RGB, depth under the camera's pinhole (a
+    point cloud in metres), each removal's mask and depth change, the auto labels coloured by QA verdict, the
+    manual labels and the grasps in 3-D (src/autograsp/rerun_export.py). Needs the viz extra (rerun-sdk)."""
+    from autograsp.io.images import BadInput
+    from autograsp.rerun_export import MissingExtra, export_rerun, import_rerun, read_tables
+
+    with exit_2_on(BadInput, MissingExtra):
+        import_rerun()  # before any work: without the extra, say what to install
+        if out.suffix != ".rrd" or out.is_dir():
+            raise BadInput(f"--out {out}: give a file name ending in .rrd")
+        tables = read_tables(data)
+        det = None
+        if model is not None:
+            from autograsp.model.predict import Detector
+
+            det = Detector.load(model)
+        res = export_rerun(tables, root, out, sequences=sequences or (), detector=det)
+    typer.echo(f"wrote {res['recordings']} recordings, {res['frames']} frames, {res['auto']} auto and "
+               f"{res['manual']} manual labels" + (f", {res['detector']} detector grasps" if det else "")
+               + f" to {out} ({res['bytes'] / 1e6:.1f} MB; open it with `rerun {out}`)")
+
+
 @app.command()
 def label(
     recording: Path = typer.Argument(..., help="a folder <split>/<seq>/ or a raw_dir holding them"),

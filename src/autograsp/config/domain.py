@@ -40,8 +40,6 @@ class DomainParams(Block):
     tray_share: float = 0.5           # piles set in a tray (a bin): four walls around the drop square
     tray_margin_m: tuple[float, float] = (0.14, 0.24)  # wall distance beyond sim.spread_m
     tray_height_m: tuple[float, float] = (0.05, 0.15)
-    tray_slope_deg: tuple[float, float] = (0.0, 0.0)  # its walls lean outward by this from the vertical (a bin's
-                                      #   flared walls; drawn after every other draw); (0, 0): upright
     sensors: tuple[str, ...] = ()     # each pile's sensor profile drawn from these (empty: sim.sensor)
     surround_share: float = 0.0       # piles with raised surroundings: static blocks of any hue beyond the tray's
                                       #   place (the next bin, a shelf, a book), background in the truth (0: none)
@@ -60,9 +58,6 @@ class DomainParams(Block):
         for name, (lo, hi) in pairs.items():
             if lo > hi or lo < 0:
                 raise ValueError(f"{name}: {[lo, hi]}: need 0 <= low <= high")
-        lo, hi = self.tray_slope_deg
-        if not 0 <= lo <= hi < 60:
-            raise ValueError(f"tray_slope_deg: {[lo, hi]}: need 0 <= low <= high < 60 degrees")
         if self.height_m[0] <= 0.1:
             raise ValueError(f"height_m: {list(self.height_m)}: the camera must be above 0.1 m")
         if self.tilt_deg[1] >= 70:

@@ -37,8 +37,7 @@ class Look:
     ground_rgb : albedo (0..1) of a plain support; None: the soil texture.
     object_rgb : {object id: albedo} for objects given any hue (objects other than logs only).
     light_dir, ambient, diffuse, gain : the renderer's light (``LogPile.render``).
-    tray : (half_x, half_y, height) m of the tray's inner walls around the origin at its floor, and with walls that
-        lean outward a 4th value, their slope from the vertical (degrees); None: no tray.
+    tray : (half_x, half_y, height) m of the tray's inner walls around the origin; None: no tray.
     sensor : the pile's sensor profile (``sim.domain.sensors``); None: ``sim.sensor``.
     surround : static blocks beyond the tray's place, each ``(cx, cy, half_x, half_y, height, r, g, b)`` (m, and
         an albedo in 0..1); empty: none (``sim.domain.surround_share``).
@@ -103,8 +102,7 @@ def draw_look(d: DomainParams, spread_m: float, rng: np.random.Generator) -> Loo
     sensor = d.sensors[min(int(u_sensor * len(d.sensors)), len(d.sensors) - 1)] if d.sensors else None
     # drawn after all the rest, so that a look drawn before the surroundings existed stays the same
     surround = draw_surround(d, float(hx), float(hy), rng)
-    slope = float(rng.uniform(*d.tray_slope_deg)) if d.tray_slope_deg[1] > 0 else 0.0  # after the surroundings
-    tray = (float(hx), float(hy), float(tray_h)) + ((slope,) if slope > 0 else ())
+    tray = (float(hx), float(hy), float(tray_h))
     return Look(eye=eye, target=(float(tx), float(ty), 0.0), fx_scale=fx_scale, ground_rgb=ground if plain else None,
                 object_rgb=objects, light_dir=light, ambient=ambient, diffuse=diffuse, gain=gain,
                 tray=tray if has_tray else None, sensor=sensor, surround=surround)

@@ -279,41 +279,21 @@ class LogPile:
                 self.settle(seconds=0.3, max_seconds=1.0, v_tol=0.02)
         self.settle(seconds=1.0, max_seconds=3.0)
 
-    def _tray(self, half_x: float, half_y: float, height: float, slope_deg: float = 0.0, wall_m: float = 0.01) -> None:
-        """Four static walls ``height`` high whose inner faces stand ``half_x`` / ``half_y`` (m) from the origin at
-        the floor; with ``slope_deg`` > 0 they lean outward by that from the vertical (a bin's flared walls: the
-        tray is wider at its rim by ``height * tan(slope)`` on each side)."""
-        if slope_deg <= 0:
-            for sx, sy, ex, ey in ((1, 0, wall_m / 2, half_y + wall_m), (-1, 0, wall_m / 2, half_y + wall_m),
-                                   (0, 1, half_x + wall_m, wall_m / 2), (0, -1, half_x + wall_m, wall_m / 2)):
-                self._block(sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), ex, ey, height)
-            return
-        a = np.radians(slope_deg)
-        run = height * np.tan(a)                   # how far the rim stands out beyond the floor's edge
-        half_len = height / np.cos(a) / 2          # the wall's half length along its slope
-        out = wall_m / 2 * np.cos(a) + run / 2     # the wall's centre beyond the floor's edge, horizontally
-        cz = height / 2 - wall_m / 2 * np.sin(a)
-        for sx, sy in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-            along = (half_y if sx else half_x) + run + wall_m  # long enough to meet its neighbours at the rim
-            half = [wall_m / 2, along, half_len] if sx else [along, wall_m / 2, half_len]
-            # the top leans away from the centre: about y for the x walls, about x for the y walls
-            self._static_box(half, [sx * (half_x + out), sy * (half_y + out), cz],
-                             pb.getQuaternionFromEuler([-sy * a, sx * a, 0.0]))
+    def _tray(self, half_x: float, half_y: float, height: float, wall_m: float = 0.01) -> None:
+        """Four static upright walls ``height`` high whose inner faces stand ``half_x`` / ``half_y`` (m) from the
+        origin."""
+        for sx, sy, ex, ey in ((1, 0, wall_m / 2, half_y + wall_m), (-1, 0, wall_m / 2, half_y + wall_m),
+                               (0, 1, half_x + wall_m, wall_m / 2), (0, -1, half_x + wall_m, wall_m / 2)):
+            self._block(sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), ex, ey, height)
 
     def _block(self, cx: float, cy: float, half_x: float, half_y: float, height: float) -> int:
         """A static axis-aligned block standing on the support (a tray's wall, the pile's surroundings); its
         body id."""
-        return self._static_box([half_x, half_y, height / 2], [cx, cy, height / 2])
-
-    def _static_box(self, half: list, pos: list, orn=None) -> int:
-        """A static white box of half extents ``half`` (m) at ``pos`` (m), turned by the quaternion ``orn`` (None:
-        upright); its body id."""
         c = self.client
+        half = [half_x, half_y, height / 2]
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
         vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
-        if orn is None:
-            return pb.createMultiBody(0, col, vis, basePosition=pos, physicsClientId=c)
-        return pb.createMultiBody(0, col, vis, basePosition=pos, baseOrientation=orn, physicsClientId=c)
+        return pb.createMultiBody(0, col, vis, basePosition=[cx, cy, height / 2], physicsClientId=c)
 
     def close(self):
         pb.disconnect(self.client)
