@@ -105,7 +105,6 @@ sim:
     blob_narrow_max_m: 0.065  # scaled down where its middle extent (the side a gripper closes across) would be more
   domain:              # domain randomisation for real cameras (sim/domain.py): a look drawn per pile
     randomise: false   # true: per pile the camera, the support's and objects' colours, the light, a tray
-    splits: train      # train | both (the test split keeps sim.test_eye unless both)
     height_m:          # the camera's height above the support
     - 0.45
     - 1.0
