@@ -26,15 +26,13 @@ def _recorded_camera(out):
                           np.array(cam["T_world_camera"]))
 
 
-def test_only_the_splits_named_draw_a_look_and_the_draws_are_the_seeds():
+def test_only_the_train_split_draws_a_look_and_the_draws_are_the_seeds():
     off = small_config()
     assert pile_look(off, "train", "pile00") is None  # the default: the fixed look
     on = small_config(domain=DomainParams(randomise=True))
-    assert pile_look(on, "test", "pile00") is None  # splits: train
+    assert pile_look(on, "test", "pile00") is None  # the test split keeps the fixed look
     a, b = pile_look(on, "train", "pile00"), pile_look(on, "train", "pile01")
     assert a == pile_look(on, "train", "pile00") and a != b
-    both = small_config(domain=DomainParams(randomise=True, splits="both"))
-    assert pile_look(both, "test", "pile00") is not None
 
 
 def test_every_draw_is_within_its_range():

@@ -5,7 +5,6 @@ support's colour, the objects' colours, the light, a tray with walls around the 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 from autograsp.config.core import Block
 from autograsp.config.sensor import SENSORS
@@ -25,7 +24,6 @@ class DomainParams(Block):
     BLOCK = "sim.domain"
 
     randomise: bool = False           # draw a look per pile (False: the fixed camera, soil, palettes, light)
-    splits: Literal["train", "both"] = "train"  # which splits are randomised (the test split keeps sim.test_eye)
     height_m: tuple[float, float] = (0.45, 1.0)   # the camera's height above the support
     tilt_deg: tuple[float, float] = (0.0, 35.0)   # its optical axis from the vertical (any azimuth)
     target_jitter_m: float = 0.05     # where it looks: the pile's centre +- this in x and y

@@ -144,8 +144,9 @@ def draw_surround(d: DomainParams, half_x: float, half_y: float, rng: np.random.
 
 
 def randomised(d: DomainParams, split: str) -> bool:
-    """Whether piles of ``split`` draw a look (``sim.domain.randomise`` and ``sim.domain.splits``)."""
-    return bool(d.randomise) and (d.splits == "both" or split == "train")
+    """Whether piles of ``split`` draw a look (``sim.domain.randomise``: the train split; the test split keeps
+    ``sim.test_eye`` and the fixed look)."""
+    return bool(d.randomise) and split == "train"
 
 
 def apply_camera(cfg, look: Look):
