@@ -413,5 +413,4 @@ trials:                # simulated grasp trials on test scenes rebuilt from the 
     disturb_m: 0.02            # another log that moved farther is disturbed
     max_steps: 3000            # per trial (1/240 s steps); beyond: failure "timeout"
     stop_force_n: 150.0        # guarded descent stops above this contact force (UR e-Series protective stop)
-    approach: vertical         # vertical | ray (along the camera ray)
     centre_depth_frac: 0.5     # grasp centre = visible surface point + this x opening along the camera ray

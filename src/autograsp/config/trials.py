@@ -4,7 +4,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
 
 from autograsp.config.core import Block
 
@@ -37,7 +36,6 @@ class GripperParams(Block):
     disturb_m: float = 0.02           # another log that moved farther than this is disturbed
     max_steps: int = 3000             # physics steps (1/240 s) per trial; beyond: failure "timeout"
     stop_force_n: float = 150.0       # guarded descent: stop when the contact force exceeds this
-    approach: Literal["vertical", "ray"] = "vertical"  # straight down, or along the camera ray
     centre_depth_frac: float = 0.5    # grasp centre = visible surface point + this x opening along the ray
 
     def __post_init__(self):
@@ -57,8 +55,6 @@ class GripperParams(Block):
             raise ValueError(f"{', '.join(bad)}: must be >= 0")
         if not 0 < self.success_rise_frac <= 1:
             raise ValueError(f"success_rise_frac: {self.success_rise_frac} must lie in (0, 1]")
-        if self.approach not in ("vertical", "ray"):
-            raise ValueError(f"approach: {self.approach!r} is not one of 'vertical', 'ray'")
 
     @property
     def tip_offset_m(self) -> float:

@@ -1,4 +1,4 @@
-"""A simulated parallel-jaw gripper in pybullet: approach along a ray, close with a force limit, lift, hold.
+"""A simulated parallel-jaw gripper in pybullet: approach from above, close with a force limit, lift, hold.
 
 The gripper is one multibody loaded from a URDF written to a temporary file: a palm (the floating base)
 and two box fingers on prismatic joints, each joint a force-limited position motor. A fixed constraint
@@ -14,8 +14,8 @@ One trial (``execute_grasp``):
 1. open to ``min(opening_m, max_opening_m)`` (an opening beyond the stroke is clipped and flagged);
 2. the grasp centre: ``centre_depth_frac * opening`` beyond the grasp's visible surface point along the
    camera ray (an object's middle lies about half its width behind the surface the camera sees, and a
-   well-sized opening is about 1.3 widths); the approach direction: the camera ray (``approach="ray"``) or
-   straight down (``"vertical"``, a top-down 4-DoF grasp; the closing axis is then made horizontal);
+   well-sized opening is about 1.3 widths); the approach direction: straight down (a top-down 4-DoF grasp;
+   the closing axis is made horizontal);
 3. place the fingertips ``approach_clearance_m`` before the surface point's depth, above the centre;
 4. a guarded descent until the fingertips are ``depth_frac * opening`` beyond the centre, stopped early
    when the hand starts inside something or the contact force on it exceeds ``stop_force_n``
@@ -281,8 +281,8 @@ def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_wor
     opening_m : float
         Requested gap between the fingers (m), > 0; clipped to ``spec.max_opening_m``.
     approach_dir_world : array_like (3,)
-        The camera ray through the surface point (toward the scene): the hand's direction of travel when
-        ``spec.approach == "ray"``; with ``"vertical"`` only the centre estimate uses it.
+        The camera ray through the surface point (toward the scene): the grasp centre lies along it; the
+        hand travels straight down.
     bodies : dict
         ``{log_id: pybullet body id}`` of the objects that can be lifted or disturbed.
 
@@ -340,7 +340,7 @@ def _hand_path(spec: GripperSpec, surface: np.ndarray, ray: np.ndarray, closing_
     opening`` beyond the centre; the palm sits ``tip_offset_m`` behind the fingertips.
     """
     center = surface + ray * spec.centre_depth_frac * opening
-    Rg = frame_from_axes(closing_axis_world, ray if spec.approach == "ray" else np.array([0.0, 0.0, -1.0]))
+    Rg = frame_from_axes(closing_axis_world, np.array([0.0, 0.0, -1.0]))
     z = Rg[:, 2]
     tip_start = center - z * (spec.approach_clearance_m + spec.centre_depth_frac * opening)
     tip_goal = center + z * spec.depth_frac * opening
