@@ -358,8 +358,6 @@ inference:             # how the detector runs on a frame: stamped into models/f
   view_scales:         # view frame: the frame looked at with views at each of these multiples of the trained metres per
   - 1.0                #   view pixel, candidates merged by NMS; e.g. [1.0, 0.6]: also a finer look, as the training's nearer
                        #   cameras saw (tools/train_scales.py prints a run's training range; docs/results.md)
-  lead_scale: 0.0      # with several view_scales: the first grasp is the best of the looks at this scale or coarser when
-                       #   they found one, the rest by score (finer looks add grasps, not the first); 0: all by score
   covered_rise_m: 0.015  # drop a candidate when, along its object from the grasp centre, the depth comes this much
                        #   nearer before the object ends: something lies on it (src/autograsp/covered.py; view frame;
                        #   bench/covered.py on every profile: 1 cm drops 23 % of free-log grasps on 8-bit depth); 0: off

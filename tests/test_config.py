@@ -59,24 +59,13 @@ def test_view_scales_must_be_positive_factors():
         assert getattr(Params.from_dict(d), block).view_scales == (1.0, 0.6)
 
 
-def test_lead_scale_is_off_or_a_positive_view_scale():
-    for block in ("inference",):
-        d = to_dict(Params())
-        assert getattr(Params.from_dict(d), block).lead_scale == 0.0
-        d[block]["lead_scale"] = -0.5
-        with pytest.raises(ParamsError, match=rf"{block}\.lead_scale"):
-            Params.from_dict(d)
-        d[block]["lead_scale"] = 0.7
-        assert getattr(Params.from_dict(d), block).lead_scale == 0.7
-
-
 def test_inference_settings_refuse_what_no_caller_could_run():
     """Every bad inference value is refused by name: from params.yaml, from a model file, from an argument."""
     from autograsp.config.inference import LEGACY, InferenceParams, settings_from
 
     for key, bad in (("score_threshold", float("nan")), ("score_threshold", 1.5), ("top_k", 0), ("nms_iou", 0.0),
                      ("covered_rise_m", -0.01), ("covered_scan_m", float("inf")), ("view", "tiles"),
-                     ("view_scales", [1.0, float("nan")]), ("lead_scale", float("nan"))):
+                     ("view_scales", [1.0, float("nan")])):
         d = to_dict(Params())
         d["inference"][key] = bad
         with pytest.raises(ParamsError, match=rf"inference\.{key}"):

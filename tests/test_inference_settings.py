@@ -79,7 +79,7 @@ def test_predict_with_no_argument_runs_the_model_as_its_settings_say(released):
     mine, info = det.predict_with_info(rgb, depth, cam)
     spelled, info2 = det.predict_with_info(rgb, depth, cam, s.score_threshold, s.top_k, s.nms_iou, s.view,
                                            s.covered_rise_m, s.covered_scan_m, s.covered_end, s.workspace,
-                                           s.view_scales, s.lead_scale)
+                                           s.view_scales)
     assert mine == spelled and info == info2
     assert info["view"] == "frame" and info["view_scales"] == [1.4, 1.0, 0.7, 0.5] and "workspace" in info
     legacy, info3 = det.predict_with_info(rgb, depth, cam, **{k: v for k, v in LEGACY.to_dict().items()})

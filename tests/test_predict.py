@@ -240,49 +240,6 @@ def test_a_finer_view_scale_finds_an_object_smaller_than_the_trained_size_and_ea
         det.predict_with_info(rgb, depth, cam, view="frame", view_scales=(1.0, 0.0))
 
 
-class BrightScaleStub(ScaleBlobStub):
-    """ScaleBlobStub scored by its blob's brightness: the brightest red value inside the box (0-1)."""
-
-    def __call__(self, images):
-        out = super().__call__(images)
-        red = images[0][0].numpy()
-        out[0]["scores"] = torch.tensor([float(red[max(int(y0), 0):int(y1) + 1, max(int(x0), 0):int(x1) + 1].max())
-                                         for x0, y0, x1, y1 in out[0]["boxes"].tolist()], dtype=torch.float32)
-        return out
-
-
-def test_lead_scale_gives_the_first_grasp_to_the_trained_scale_and_lets_finer_looks_fill():
-    """``lead_scale``: the 3 cm disc (found at the trained scale, score 0.78) and the 1.8 cm one (found only
-    by the 0.6 look, score 1.0). By score the finer look's disc comes first; with the looks at 0.8 or coarser
-    leading, the trained scale's disc is first and the finer one follows (the same two grasps), also as a
-    top-1. Without the 3 cm disc the lead looks find nothing, and the finer look's disc is the first grasp."""
-    mpp, z, fx, w, h = 0.0021, 0.8, 600.0, 640, 480
-    cam = camera(w, h, fx)
-    vv, uu = np.mgrid[0:h, 0:w]
-    X, Y = (uu - cam.cx) / fx * z, (vv - cam.cy) / fx * z
-    big, small = (X + 0.06) ** 2 + Y ** 2 <= 0.015 ** 2, (X - 0.06) ** 2 + Y ** 2 <= 0.009 ** 2
-    x_big, x_small = cam.cx - 0.06 * fx / z, cam.cx + 0.06 * fx / z
-    rgb = np.zeros((h, w, 3), np.uint8)
-    rgb[big], rgb[small] = 200, 255
-    depth = np.full((h, w), z)
-    det = mpred.Detector(BrightScaleStub(0.03 / mpp), mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb",
-                                                                          input_m_per_px=mpp))
-
-    def firsts(lead, top_k=100, image=rgb):
-        got = det.predict(image, depth, cam, score_threshold=0.5, top_k=top_k, view="frame",
-                          view_scales=(1.0, 0.6), lead_scale=lead)
-        return [round(g["x"]) for g in got], [round(g["score"], 2) for g in got]
-
-    assert firsts(0.0) == ([round(x_small), round(x_big)], [1.0, 0.78])
-    assert firsts(0.8) == ([round(x_big), round(x_small)], [0.78, 1.0])
-    assert firsts(1.0) == firsts(0.8)
-    assert firsts(0.8, top_k=1) == ([round(x_big)], [0.78]) and firsts(0.0, top_k=1)[0] == [round(x_small)]
-    alone = np.where(big[..., None], 0, rgb).astype(np.uint8)
-    assert firsts(0.8, image=alone) == firsts(0.0, image=alone) == ([round(x_small)], [1.0])
-    with pytest.raises(ValueError, match="lead_scale"):
-        det.predict(rgb, depth, cam, view="frame", view_scales=(1.0, 0.6), lead_scale=-1.0)
-
-
 def test_without_a_recorded_training_scale_or_a_camera_the_side_is_crop_px():
     det, _ = stub_detector()  # input_m_per_px None: an older checkpoint
     _, info = det.views(640, 480, np.full((480, 640), 1.0), camera(640, 480, 600.0), "frame")

@@ -12,7 +12,7 @@ The result is committed in the clone and fetched here as ``refs/rescore/NEW``, s
 experiment. The clone is removed afterwards (``--keep`` leaves it).
 
 Usage: python tools/rescore.py EXPERIMENT NEW [block.key=value ...] [--stages finetune,evaluate,trials] [--keep]
-  e.g. python tools/rescore.py mixed-real mixed-real-lead inference.lead_scale=0.6
+  e.g. python tools/rescore.py mixed-real mixed-real-ms "inference.view_scales=[1.0,0.6]"
 
 A stage's upstream is not rerun: overrides of other blocks (``sim.*``, ``train.*``) are refused, since the
 data and weights would no longer be theirs.

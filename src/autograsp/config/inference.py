@@ -33,7 +33,6 @@ class InferenceParams(Block):
     BLOCK = "inference"
     view: Literal["frame", "centre"] = "frame"  # frame: the whole frame in tiles at the trained metric scale | centre
     view_scales: tuple[float, ...] = (1.0,)  # view frame: multiples of the trained metres per view pixel looked at
-    lead_scale: float = 0.0           # the first grasp from the looks at this view scale or coarser; 0: by score
     covered_rise_m: float = 0.015     # drop a candidate whose object has something this much nearer on it; 0: off
     covered_scan_m: float = 0.5       # ... looked for this far along the object from the grasp centre, m
     covered_end: Literal["fall", "support"] = "fall"  # the object ends where the depth falls 3 cm | also on its support
@@ -45,8 +44,6 @@ class InferenceParams(Block):
     def validate(self) -> None:
         if not self.view_scales or not all(math.isfinite(s) and s > 0 for s in self.view_scales):
             raise ValueError(f"view_scales: one or more positive factors, got {list(self.view_scales)}")
-        if not (math.isfinite(self.lead_scale) and self.lead_scale >= 0):
-            raise ValueError(f"lead_scale: 0 (off) or a positive view scale, got {self.lead_scale!r}")
         if not (math.isfinite(self.covered_rise_m) and self.covered_rise_m >= 0):
             raise ValueError(f"covered_rise_m: 0 (off) or a positive rise in metres, got {self.covered_rise_m!r}")
         if not (math.isfinite(self.covered_scan_m) and self.covered_scan_m > 0):

@@ -330,8 +330,8 @@ class Detector:
                           score_threshold: float | None = None, top_k: int | None = None,
                           nms_iou: float | None = None, view: str | None = None,
                           covered_rise_m: float | None = None, covered_scan_m: float | None = None,
-                          covered_end: str | None = None, workspace: str | None = None, view_scales=None,
-                          lead_scale: float | None = None) -> tuple[list[dict], dict]:
+                          covered_end: str | None = None, workspace: str | None = None,
+                          view_scales=None) -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` (of the first of ``view_scales``; ``views``
         counts those of every scale, and with more than one ``view_scales`` lists them) plus ``candidates`` (raw
         detections over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
@@ -343,11 +343,10 @@ class Detector:
             raise BadInput("a camera without depth: the 3-D fields need both")
         st = self.settings.overridden(
             score_threshold=score_threshold, top_k=top_k, nms_iou=nms_iou, view=view, covered_rise_m=covered_rise_m,
-            covered_scan_m=covered_scan_m, covered_end=covered_end, workspace=workspace, view_scales=view_scales,
-            lead_scale=lead_scale)
+            covered_scan_m=covered_scan_m, covered_end=covered_end, workspace=workspace, view_scales=view_scales)
         score_threshold, top_k, nms_iou, view = st.score_threshold, st.top_k, st.nms_iou, st.view
         covered_rise_m, covered_scan_m, covered_end = st.covered_rise_m, st.covered_scan_m, st.covered_end
-        workspace, lead_scale = st.workspace, st.lead_scale
+        workspace = st.workspace
         scales = st.view_scales if view == "frame" else (1.0,)
         H, W = rgb.shape[:2]
         fitted: list = []
@@ -397,7 +396,7 @@ class Detector:
                     zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
                 if zmed > 0:
                     scan_px = covered_scan_m * camera.fx / zmed
-        for (tfs, cells), scale in zip(passes, scales):
+        for tfs, cells in passes:
             for i, tf in enumerate(tfs):
                 small = warp_image(net_rgb, tf, self.cfg.size)
                 d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
@@ -420,12 +419,11 @@ class Detector:
                     keep_mask[hit] = False
                     rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
                 keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
-                found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep], np.full(len(keep), scale)))
-        full, scores, cls, seen_at = (np.concatenate(a) for a in zip(*found))
+                found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
+        full, scores, cls = (np.concatenate(a) for a in zip(*found))
         if len(passes) > 1 or passes[0][1] is not None:  # what neighbouring tiles and scales still share: one
-            # grasp, the best top_k of all (the lead looks' best first)
-            keep = R.select_candidates(full, scores, score_threshold, nms_iou, 10 ** 9)
-            keep = lead_first(keep, seen_at[keep], lead_scale)[:top_k]
+            # grasp, the best top_k of all
+            keep = R.select_candidates(full, scores, score_threshold, nms_iou, top_k)
             full, scores, cls = full[keep], scores[keep], cls[keep]
         out = []
         for g, s, c in zip(full, scores, cls):
@@ -447,8 +445,7 @@ class Detector:
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float | None = None, top_k: int | None = None, nms_iou: float | None = None,
                 view: str | None = None, covered_rise_m: float | None = None, covered_scan_m: float | None = None,
-                covered_end: str | None = None, workspace: str | None = None, view_scales=None,
-                lead_scale: float | None = None) -> list[dict]:
+                covered_end: str | None = None, workspace: str | None = None, view_scales=None) -> list[dict]:
         """Grasps on a full frame, run with the model's own settings (:attr:`settings`, the ``inference``
         block it was evaluated with) unless an argument overrides one (None: the model's).
 
@@ -490,12 +487,6 @@ class Detector:
             rotated NMS merges their candidates. A detector trained over a range of camera heights has seen
             objects at every scale of that range, so a factor below 1 lets it see small objects as nearer
             cameras showed them (``tools/train_scales.py`` prints a run's training range).
-        lead_scale : float
-            With several ``view_scales``: the looks at this scale or coarser lead. The first grasp is the best
-            candidate those looks found, whenever they found one at or above ``score_threshold``; the others
-            follow by score (:func:`lead_first`). So finer looks add grasps (small objects the trained scale
-            misses) without taking the first grasp from the trained range's looks, whose scores are the
-            calibrated ones. 0: every grasp by score.
 
         Returns
         -------
@@ -513,29 +504,7 @@ class Detector:
             A setting that is not valid (named as ``inference.<key>``).
         """
         return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
-                                      covered_scan_m, covered_end, workspace, view_scales, lead_scale)[0]
-
-
-def lead_first(order: np.ndarray, seen_at: np.ndarray, lead_scale: float) -> np.ndarray:
-    """``order`` (indices, best score first) with its best lead candidate moved to the front.
-
-    ``seen_at`` (same length as ``order``): the view scale of the look that found each candidate. A lead
-    candidate is one seen at ``lead_scale`` or coarser (``seen_at >= lead_scale``). Only the first place
-    changes: the rest keep their score order, so a top-k differs from the top-k by score in one grasp at most.
-    ``lead_scale`` 0, or no lead candidate: ``order`` unchanged.
-
-    >>> lead_first(np.array([4, 2, 7]), np.array([0.35, 1.0, 0.7]), 0.7).tolist()
-    [2, 4, 7]
-    >>> lead_first(np.array([4, 2]), np.array([0.35, 0.5]), 0.7).tolist()
-    [4, 2]
-    """
-    order = np.asarray(order)
-    if lead_scale <= 0 or len(order) == 0:
-        return order
-    lead = np.flatnonzero(np.asarray(seen_at) >= lead_scale)
-    if len(lead) == 0 or lead[0] == 0:
-        return order
-    return np.concatenate([order[lead[:1]], np.delete(order, lead[0])])
+                                      covered_scan_m, covered_end, workspace, view_scales)[0]
 
 
 def why_empty(info: dict) -> str:
