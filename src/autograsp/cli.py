@@ -283,22 +283,20 @@ def predict(
     camera: Optional[Path] = typer.Option(None, help="camera.json (intrinsics and depth scale)"),
     out: Path = typer.Option(Path("grasps.json"), help="where to write the grasps"),
     overlay: Optional[Path] = typer.Option(None, help="write the image with the grasps drawn"),
-    show_settings: bool = typer.Option(False, "--show-settings", help="print the model's inference settings "
-                                       "(with any flags below laid over them) and exit"),
-    score_threshold: Optional[float] = typer.Option(None, help="grasps at or above this score [model's]"),
-    top_k: Optional[int] = typer.Option(None, help="at most this many grasps [model's]"),
-    view: Optional[str] = typer.Option(None, help="centre: the trained crop_px square | frame: the whole frame in "
-                                       "tiles at the trained metric scale (with --depth and --camera) [model's]"),
-    covered_rise_m: Optional[float] = typer.Option(None, help="with --depth: drop a grasp whose object has "
-                                                   "something on it this much nearer (m; 0: off) [model's]"),
-    covered_end: Optional[str] = typer.Option(None, help="fall: the scan's object ends where the depth falls back "
-                                              "3 cm | support: also where its height above the fitted support "
-                                              "drops below half the centre's (thin objects) [model's]"),
-    workspace: Optional[str] = typer.Option(None, help="frame: grasps anywhere in the frame | support: only over "
-                                            "the support's footprint (a bin's floor, a table top; with --depth "
-                                            "and --camera) [model's]"),
-    view_scales: Optional[str] = typer.Option(None, help="with view frame: comma-separated multiples of the "
-                                              "trained metres per view pixel to look at, e.g. 0.6,1 [model's]"),
+    score_threshold: float = 0.3,
+    top_k: int = 10,
+    view: str = typer.Option("centre", help="centre: the trained crop_px square | frame: the whole frame in tiles "
+                                            "at the trained metric scale (with --depth and --camera; else crop_px)"),
+    covered_rise_m: float = typer.Option(0.015, help="with --depth: drop a grasp whose object has something on "
+                                                     "it this much nearer (m; 0: off), as evaluate.covered_rise_m"),
+    covered_end: str = typer.Option("fall", help="fall: the scan's object ends where the depth falls back 3 cm | "
+                                                 "support: also where its height above the fitted support drops "
+                                                 "below half the centre's (thin objects), as evaluate.covered_end"),
+    workspace: str = typer.Option("frame", help="frame: grasps anywhere in the frame | support: only over the "
+                                                "support's footprint (a bin's floor, a table top; with --depth and "
+                                                "--camera), as evaluate.workspace"),
+    view_scales: str = typer.Option("1", help="with --view frame: comma-separated multiples of the trained metres "
+                                              "per view pixel to look at, e.g. 0.6,1 (as evaluate.view_scales)"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -323,8 +321,21 @@ def predict(
         cam = read_camera(camera) if camera else None
         d = read_depth(depth, cam.depth_scale_m, cam.depth_offset_m) if (depth and cam) else None
         check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
-        check_view_count(det, rgb.shape[1], rgb.shape[0], d, cam, det.settings.view, det.settings.view_scales)
-        grasps, info = det.predict_with_info(rgb, depth=d, camera=cam)
+        if view not in ("centre", "frame"):
+            raise BadInput(f"--view {view}: expected centre or frame")
+        if covered_end not in ("fall", "support"):
+            raise BadInput(f"--covered-end {covered_end}: expected fall or support")
+        if workspace not in ("frame", "support"):
+            raise BadInput(f"--workspace {workspace}: expected frame or support")
+        try:
+            scales = tuple(float(v) for v in view_scales.split(","))
+        except ValueError:
+            scales = ()
+        if not scales or min(scales) <= 0:
+            raise BadInput(f"--view-scales {view_scales}: expected positive numbers separated by commas, e.g. 0.6,1")
+        grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
+                                             top_k=top_k, view=view, covered_rise_m=covered_rise_m,
+                                             covered_end=covered_end, workspace=workspace, view_scales=scales)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np
