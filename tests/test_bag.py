@@ -140,12 +140,13 @@ def _info(ts, ros, t_ns, K, size):
 class BagWriter:
     """Both rosbags writers behind one small interface: ``write(topic, t_ns, msg)``."""
 
-    def __init__(self, path, ros):
+    def __init__(self, path, ros, mcap=False):
         from rosbags.rosbag1 import Writer as W1
-        from rosbags.rosbag2 import Writer as W2
+        from rosbags.rosbag2 import StoragePlugin, Writer as W2
 
         self.ros, self.ts = ros, _typestore(ros)
-        self.w = W1(path) if ros == 1 else W2(path, version=9)
+        storage = StoragePlugin.MCAP if mcap else StoragePlugin.SQLITE3
+        self.w = W1(path) if ros == 1 else W2(path, version=9, storage_plugin=storage)
         self.cons = {}
 
     def __enter__(self):
@@ -166,9 +167,10 @@ class BagWriter:
 T0_NS = 1_700_000_000_000_000_000
 
 
-def write_pile_bag(path, ros, frames, topics, depth_enc, color_enc, extra_depth=False):
-    """A ROS bag of the recording; depth 16UC1 (mm, 0 = hole) or 32FC1 (m, NaN = hole)."""
-    with BagWriter(path, ros) as bw:
+def write_pile_bag(path, ros, frames, topics, depth_enc, color_enc, extra_depth=False, mcap=False):
+    """A ROS bag of the recording; depth 16UC1 (mm, 0 = hole) or 32FC1 (m, NaN = hole); ROS 2: SQLite
+    storage, or MCAP (ROS 2's default since Iron)."""
+    with BagWriter(path, ros, mcap) as bw:
         ts = bw.ts
         bw.write(topics["info"], T0_NS, _info(ts, ros, T0_NS, K_COLOR, (W, H)))
         if extra_depth:  # unaligned depth of another size and its info: auto-detection must skip them
@@ -476,6 +478,28 @@ def test_compressed_streams_in_an_mcap_ros2_bag(tmp_path, pile):
     for (_, rgb, d), (_, rgbe, de) in zip(s.frames(), frames[:3]):
         np.testing.assert_array_equal(rgb, rgbe)
         np.testing.assert_array_equal(d, np.round(de * 1000).astype(np.float32) * np.float32(0.001))
+
+
+def test_a_bare_mcap_file_imports_like_its_mcap_bag_folder(tmp_path, pile):
+    """ROS 2 records MCAP by default (Iron on): a bag folder (metadata.yaml + .mcap) and, as users pass
+    around, its .mcap file alone (rosbags >= 0.11 reads one without metadata.yaml) give the same recording."""
+    import filecmp
+
+    frames, _, _ = pile
+    folder = tmp_path / "pile_mcap"
+    write_pile_bag(folder, 2, frames, ROS2_TOPICS, "32FC1", "bgr8", mcap=True)
+    (mcap,) = folder.glob("*.mcap")
+    bare = tmp_path / "pile.mcap"
+    bare.write_bytes(mcap.read_bytes())
+    out = {}
+    for name, src in (("folder", folder), ("file", bare)):
+        out[name] = tmp_path / name / "train" / "seq01"
+        assert B.import_bag(src, out[name], settle_s=SETTLE_S) == 4, name
+    files = sorted(p.relative_to(out["folder"]) for p in out["folder"].rglob("*") if p.is_file())
+    assert len(files) == 9  # camera.json, 4 RGB, 4 depth
+    assert files == sorted(p.relative_to(out["file"]) for p in out["file"].rglob("*") if p.is_file())
+    for f in files:
+        assert filecmp.cmp(out["folder"] / f, out["file"] / f, shallow=False), f
 
 
 def test_an_imported_bag_is_labelled_by_the_unchanged_pipeline(tmp_path, bags):

@@ -1,7 +1,8 @@
 """ROS 1 / ROS 2 bags and RealSense ``.bag`` recordings -> the recording layout of docs/design.md section 3.
 
-Reading goes through ``rosbags.highlevel.AnyReader``: a ROS 1 ``.bag`` file or a ROS 2 bag folder
-(``metadata.yaml`` with ``.db3`` or ``.mcap`` storage). Two kinds of bag are understood:
+Reading goes through ``rosbags.highlevel.AnyReader``: a ROS 1 ``.bag`` file, a ROS 2 bag folder
+(``metadata.yaml`` with ``.db3`` or ``.mcap`` storage) or a bare ``.mcap`` file (ROS 2's default storage
+since Iron; rosbags >= 0.11). Two kinds of bag are understood:
 
 * A ROS bag with a colour stream (``sensor_msgs/Image`` in ``rgb8``, ``bgr8``, ``rgba8``, ``bgra8``
   or ``sensor_msgs/CompressedImage``), a depth stream already registered to colour (``Image`` in
