@@ -100,3 +100,57 @@ def removals(objects: list[dict], takes: list[int] | None = None) -> list[list[d
         left = left[t:]
         frames.append(list(left))
     return frames
+
+
+# --- a box too near for the sensor, seen in perspective through a simulated sensor profile -----------------
+
+PW, PH, PFX = 320, 240, 300.0  # a 640 x 480 RealSense-like camera at half resolution
+
+
+def render_boxes(table_m: float, boxes, tilt_deg: float = 0.0) -> np.ndarray:
+    """Clean z-depth (m, float32) of a pinhole camera (PW x PH, fx = fy = PFX) at the origin, tilted by
+    ``tilt_deg`` about its x axis (0: looking straight down), over a table plane ``table_m`` below it, with
+    axis-aligned boxes ``(x0, x1, y0, y1, height_m)`` (world metres on the table; +y toward the image's
+    bottom at tilt 0): the nearest hit of every pixel's ray among the table, the boxes' tops and their sides."""
+    t = np.deg2rad(tilt_deg)
+    R = np.array([[1, 0, 0], [0, np.cos(t), -np.sin(t)], [0, np.sin(t), np.cos(t)]])
+    u, v = np.meshgrid(np.arange(PW), np.arange(PH))
+    d = np.stack([(u - (PW - 1) / 2) / PFX, (v - (PH - 1) / 2) / PFX, np.ones((PH, PW))], -1) @ R.T
+    dx, dy, dz = d[..., 0], d[..., 1], d[..., 2]  # the world ray of each pixel per metre of camera depth
+    with np.errstate(divide="ignore", invalid="ignore"):
+        best = np.where(dz > 0, table_m / dz, np.inf)
+        for x0, x1, y0, y1, h in boxes:
+            top = table_m - h
+            s = top / dz
+            hit = (dz > 0) & (dx * s >= x0) & (dx * s <= x1) & (dy * s >= y0) & (dy * s <= y1)
+            best = np.where(hit & (s < best), s, best)
+            for f, a, b, lo, hi in ((x0, dx, dy, y0, y1), (x1, dx, dy, y0, y1), (y0, dy, dx, x0, x1),
+                                    (y1, dy, dx, x0, x1)):
+                s = f / a
+                hit = (s > 0) & (dz * s >= top) & (dz * s <= table_m) & (b * s >= lo) & (b * s <= hi)
+                best = np.where(hit & (s < best), s, best)
+    return np.where(np.isfinite(best), best, 0).astype(np.float32)
+
+
+def table_rgb(seed: int) -> np.ndarray:
+    """A grained grey table's colour frame (PH x PW, uint8), the same for the frames of one pair."""
+    rng = np.random.default_rng(seed)
+    grain = cv2.GaussianBlur(rng.normal(0, 30, (PH, PW)), (0, 0), 2.0)[..., None]
+    return np.clip(120 + grain + rng.normal(0, 4, (PH, PW, 3)), 0, 255).astype(np.uint8)
+
+
+def sensed_pair(profile: str, table_m: float, boxes_before, boxes_after, tilt_deg: float = 0.0, seed: int = 0):
+    """(before, after, rgb): the two depth frames (m, 0 = no reading) of a removal as the simulated sensor
+    ``profile`` (d435 | tof, sim/sensor.py, its params.yaml defaults: minimum range, occlusion band, edge
+    holes, noise) reads them, and the colour frame."""
+    from autograsp.config.sensor import D435Params, ToFParams
+    from autograsp.sim.sensor import apply_d435, apply_tof
+
+    rgb = table_rgb(seed)
+
+    def sense(z, s):
+        rng = np.random.default_rng(s)
+        return apply_d435(z, rgb, PFX, D435Params(), rng) if profile == "d435" else apply_tof(z, rgb, ToFParams(), rng)
+
+    return (sense(render_boxes(table_m, boxes_before, tilt_deg), seed),
+            sense(render_boxes(table_m, boxes_after, tilt_deg), seed + 1), rgb)

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from conftest import REPO
-from real_mixed_scenes import bowl, box, removals, write_scene
+from real_mixed_scenes import PFX, bowl, box, removals, sensed_pair, write_scene
 
 #: a bowl (rim grasps, opening ~5 px), then a box (grasps across it, ~40 px): two clean pairs of different things
 BOWL_THEN_BOX = [bowl(45, 60, 16, 5, 0.06), box(95, 45, 130, 75, 0.06)]
@@ -83,6 +83,47 @@ def test_opening_outlier_compares_only_with_enough_pairs_of_its_grasp_kind():
     assert (qa_reasons(pairs, spines, QAParams())["reasons"] == "").all()
 
 
+TILT = 10.0  # deg: a camera looking down at a table, a little oblique, as a hand-held or arm camera is
+_Y = -0.34 * 0.1763  # m: where the optical axis meets a table 0.34 m away at that tilt (0.34 tan 10 deg)
+#: a standing box 8 x 6 cm and 8 cm tall on a table 0.34 m from a D435: its top (0.26 m) nearer than the 0.28 m
+#: minimum range reads nothing, and the change of its removal is the read part of its sides, in pieces
+NEAR_BOX = (-0.04, 0.04, _Y - 0.09, _Y - 0.03, 0.08)
+#: two boxes 4 cm tall (tops at 0.30 m: read), taken at once
+TWO_LOW = [(-0.09, -0.03, _Y - 0.03, _Y + 0.02, 0.04), (0.03, 0.09, _Y, _Y + 0.05, 0.04)]
+
+
+def _verdict(before, after, rgb, refine):
+    from types import SimpleNamespace
+
+    from autograsp.config import DiffParams, QAParams
+    from autograsp.label.pair import mask_pair
+    from autograsp.qa import RULES, pair_reasons
+
+    _, st = mask_pair(before, after, DiffParams(), refine, PFX, rgb_before=rgb, rgb_after=rgb)
+    multiple = pair_reasons(SimpleNamespace(**st), QAParams(), [r for r in RULES if r.name == "multiple_objects"])
+    return st, bool(multiple)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_box_top_inside_the_minimum_range_is_one_object_by_default(seed):
+    """The d435 profile (sim/sensor.py) reads nothing of the box's top: its change is two pieces of side
+    (18.6 cm^2, the largest 0.57 of it: the issue's real box had 22 cm^2 and 0.61), 'multiple_objects' for
+    QA. The pieces meet only through pixels unread before the removal and read after it (the top), which two
+    objects taken at once never do (the table between them reads in both frames): refine.join_unread, on by
+    default, makes them one object; the two boxes stay two."""
+    from autograsp.config import RefineParams
+
+    before, after, rgb = sensed_pair("d435", 0.34, [NEAR_BOX], [], TILT, seed)
+    assert ((before <= 0) & (after > 0)).sum() > 4000  # the top: no reading before, the table after
+    st, multiple = _verdict(before, after, rgb, RefineParams(join_unread=False))
+    assert multiple and st["largest_share"] < 0.75 and st["area_cm2"] < 25, st
+    st, multiple = _verdict(before, after, rgb, RefineParams())
+    assert not multiple and st["n_large_components"] == 1 and st["area_cm2"] > 50, st
+    before, after, rgb = sensed_pair("d435", 0.34, TWO_LOW, [], TILT, seed)
+    st, multiple = _verdict(before, after, rgb, RefineParams())
+    assert multiple and st["n_large_components"] == 2, st
+
+
 def _project(tmp_path, raw_dir: str):
     """A copy of the project as test_real_flow's README flow makes it, with its tiny params."""
     from test_real_flow import _tiny_params
@@ -97,7 +138,10 @@ def _project(tmp_path, raw_dir: str):
             shutil.copy(src, work / item)
     (work / "qa").mkdir(exist_ok=True)
     (work / "qa/rejects.csv").touch()
-    (work / "params.yaml").write_text(yaml.safe_dump(_tiny_params(raw_dir), sort_keys=False))
+    par = _tiny_params(raw_dir)
+    if "inference" in par and "score_threshold" in par["evaluate"]:  # the model's inference block holds it
+        par["inference"]["score_threshold"] = par["evaluate"].pop("score_threshold")
+    (work / "params.yaml").write_text(yaml.safe_dump(par, sort_keys=False))
     return work
 
 
