@@ -13,7 +13,7 @@ STAMP := $(VENV)/.installed
 export DVC_NO_ANALYTICS := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo demo-mixed recipe test test-fast bench clean-data test-browser
+.PHONY: venv demo demo-mixed recipe test test-fast bench clean-data test-browser rrd
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
@@ -68,3 +68,11 @@ test-browser: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python bench/simulate.py
 	$(BIN)/python bench/label.py
+
+# The default run's recordings, masks, labels (by QA verdict) and 3-D grasps as a Rerun file: `rerun
+# reports/labels.rrd` opens it (README "Review"; `autograsp export rerun`, the viz extra). A make target, not a
+# DVC stage: rerun writes new row ids, so other bytes, for the same content on every run (dvc.lock's hash would
+# change with each `dvc repro`), it is about 120 MB, and it is a view for people that no stage reads.
+rrd: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro qa
+	$(BIN)/autograsp export rerun --out reports/labels.rrd

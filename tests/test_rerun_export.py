@@ -130,6 +130,9 @@ def test_the_rrd_of_a_labelled_recording_reads_back_frame_by_frame(tmp_path):
         three = [grasp_3d(r, want, cam) for r in rects]
         np.testing.assert_allclose(centres, [t["center_m"] for t in three if t], atol=1e-6)
         np.testing.assert_allclose(half[:, 0], [t["opening_m"] / 2 for t in three if t], rtol=1e-5)
+    # the same inputs give the same content (rerun's row ids, so the bytes, differ: `make rrd`, not a DVC stage)
+    export_rerun(Tables(frames, lab.pairs, lab.grasps, qa, manual), tmp_path, tmp_path / "y.rrd", detector=det)
+    assert read_rrd(tmp_path / "y.rrd") == got
     m = got[f"{base}/camera/manual"][2]
     np.testing.assert_allclose(np.asarray(m["LineStrips2D:strips"])[:, :4], R.to_corners(R.from_frame(manual)),
                                atol=1e-4)
