@@ -69,8 +69,6 @@ sim:
     share_cylinder: 0.25
     share_bowl: 0.15
     share_log: 0.25
-    share_blob: 0.0         # irregular objects of pybullet_data/random_urdfs, e.g. 0.15 (0: none; labels on them
-                            #   are far from the other kinds' yet, docs/results.md)
     box_narrow_m:           # the side a gripper closes across
     - 0.03
     - 0.06
@@ -99,10 +97,6 @@ sim:
     wall_m:
     - 0.004
     - 0.007
-    blob_long_m:            # a blob's longest extent
-    - 0.06
-    - 0.14
-    blob_narrow_max_m: 0.065  # scaled down where its middle extent (the side a gripper closes across) would be more
   domain:              # domain randomisation for real cameras (sim/domain.py): a look drawn per pile
     randomise: false   # true: per pile the camera, the support's and objects' colours, the light, a tray
     height_m:          # the camera's height above the support

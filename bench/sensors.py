@@ -81,7 +81,7 @@ def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path, split: str =
 
 
 def removed_kind(pairs, frames, root) -> list[str]:
-    """The kind (truth/objects.parquet ``kind``: log, box, cylinder, bowl, blob) of the object each pair's
+    """The kind (truth/objects.parquet ``kind``: log, box, cylinder, bowl) of the object each pair's
     removal took, '+'-joined when several were, '' without truth or kinds; in the order of ``pairs``."""
     from autograsp.io.truth import TruthCache
 

@@ -151,7 +151,7 @@ def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
     from autograsp.sim.rebuild import PileDynamics, rebuild_iou
 
     seq, cfg, objs, camera, intr, T = _small_mixed_pile(tmp_path, 4, share_box=1, share_cylinder=1, share_bowl=1,
-                                                        share_log=1, share_blob=0)
+                                                        share_log=1)
     assert {"kind", "size_x_m", "wall_m", "shape_length_m"} <= set(objs.columns)
     assert set(objs["kind"]) <= {"log", "cylinder", "box", "bowl"} and objs["kind"].nunique() >= 2
     verdicts = []
@@ -177,103 +177,5 @@ def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
         assert np.allclose(r[:, [0, 1, 3, 4]], m[:, [0, 1, 3, 4]], atol=0.01) and np.all(R.angle_diff(r[:, 2], m[:, 2]) < 0.05)  # Cornell corners keep 3 decimals: 0.01 deg on a 2.4 px rim grasp
         n_upright += int(taken["kind"].isin(["bowl"]).any() or ((taken["kind"] == "cylinder") & (taken["axis_z"].abs() > 0.7)).any())
     assert n_upright >= 1  # the pile has a bowl or a standing cylinder taken
-    iou = rebuild_iou(seq, 0, PileDynamics())
-    assert np.median(list(iou.values())) > 0.8, iou
-
-
-@pytest.mark.slow
-def test_a_blobs_pieces_are_the_hulls_pybullet_collides_with():
-    """A random_urdfs blob built by the simulator (``scene.create_body``) and its truth pieces
-    (``shapes.pieces``) are one solid: vertical rays through a tilted blob meet pybullet's body where
-    ``line_intervals`` enters the pieces, up to pybullet's collision margin (about 1-2 mm): no ray meets the
-    pieces and misses the body, and the rays that meet only the body pass through that margin."""
-    import pybullet as pb
-
-    from autograsp.sim.record import blob_spec
-    from autograsp.sim.scene import create_body
-
-    c = pb.connect(pb.DIRECT)
-    try:
-        for mesh_id in (7, 363, 953):
-            spec = blob_spec(1, mesh_id, 0.08, 0.065)
-            q = Rotation.from_euler("xyz", [20, -30, 50], degrees=True)
-            pos = np.array([0.1, -0.05, 0.3])
-            body = create_body(c, spec, pos, q.as_quat())
-            rng = np.random.default_rng(mesh_id)
-            xy = pos[:2] + rng.uniform(-0.04, 0.04, (300, 2))
-            hits = pb.rayTestBatch([[x, y, 1.0] for x, y in xy], [[x, y, -1.0] for x, y in xy], physicsClientId=c)
-            Rm = q.as_matrix()
-            dz, body_only, pieces_only = [], 0, 0
-            for (x, y), h in zip(xy, hits):
-                iv = line_intervals(spec.shape, Rm.T @ (np.array([x, y, 1.0]) - pos), Rm.T @ np.array([0, 0, -1.0]))
-                ours = 1.0 - iv[0][0] if iv else None
-                theirs = h[3][2] if h[0] >= 0 else None
-                if ours is None and theirs is not None:
-                    body_only += 1  # a ray through the margin around an edge
-                elif ours is not None and theirs is None:
-                    pieces_only += 1
-                elif ours is not None:
-                    dz.append(theirs - ours)
-            dz = np.array(dz)
-            assert len(dz) >= 30 and pieces_only == 0, (mesh_id, len(dz), pieces_only)
-            assert 0.0 <= np.median(dz) <= 0.003 and np.percentile(np.abs(dz), 90) < 0.006, (mesh_id, np.median(dz))
-            assert body_only <= 0.3 * len(dz), (mesh_id, body_only, len(dz))
-            pb.removeBody(body, physicsClientId=c)
-    finally:
-        pb.disconnect(c)
-
-
-def test_a_blob_is_scaled_to_its_closing_side_and_keeps_its_mesh_in_the_truth():
-    """``blob_spec`` scales a mesh so that its longest extent is the drawn one (or its middle extent, the
-    side a gripper closes across, the cap); ``shape_of`` reads the mesh back from a truth row; a bad mesh id
-    is refused by name."""
-    from autograsp.sim.record import blob_spec
-
-    for mesh_id in (0, 7, 500, 999):
-        s = blob_spec(3, mesh_id, 0.12, 0.065)
-        x, y, z = s.size_m
-        assert x >= y >= z > 0
-        assert (x == pytest.approx(0.12, rel=1e-9) and y <= 0.065 + 1e-12) or y == pytest.approx(0.065, rel=1e-9)
-        assert s.shape.volume_m3() < x * y * z
-        row = dict(kind="blob", size_x_m=x, size_y_m=y, size_z_m=z, wall_m=0.0, radius0_m=y / 2, radius1_m=y / 2,
-                   length_m=x, shape_radius0_m=0.0, shape_radius1_m=0.0, shape_length_m=0.0, mesh_id=mesh_id,
-                   mesh_scale=s.mesh_scale)
-        assert shape_of(row) == s.shape
-    with pytest.raises(ValueError, match="mesh_id"):
-        Shape("blob", size_m=(0.1, 0.05, 0.02), mesh_id=1000, mesh_scale=0.01)
-    # pybullet_data's mesh 168 holds NaN vertices: never drawn, and refused by name
-    from autograsp.shapes import blob_ids, blob_mesh
-
-    assert 168 not in blob_ids() and len(blob_ids()) == 999
-    with pytest.raises(ValueError, match="168.obj: 35 vertices are not finite"):
-        blob_mesh(168)
-
-
-def test_a_pile_of_blobs_records_square_manual_grasps_and_rebuilds(tmp_path):
-    """A mixed pile of random_urdfs blobs only: the truth names each mesh, the simulated person's grasps
-    (``reference.blob_rects``) are valid by the shape rule, evaluate's true rectangles of the object taken
-    next are the same ones, and the trials' rebuild puts the same bodies back."""
-    import cv2
-
-    from autograsp.evaluate import free_log_rects
-    from autograsp.io.labelformats import read_cornell
-    from autograsp.sim.rebuild import PileDynamics, rebuild_iou
-
-    seq, cfg, objs, camera, intr, T = _small_mixed_pile(tmp_path, 5, share_box=0, share_cylinder=0, share_bowl=0,
-                                                        share_log=0, share_blob=1)
-    assert set(objs["kind"]) == {"blob"} and objs["mesh_id"].between(0, 999).all() and (objs["mesh_scale"] > 0).all()
-    verdicts = []
-    for f in sorted((seq / "labels_manual").glob("*.txt")):
-        rects = read_cornell(f)
-        seg = cv2.imread(str(seq / "truth" / "seg" / f"{f.stem}.png"), cv2.IMREAD_UNCHANGED)
-        frame = objs[objs["frame"] == int(f.stem)]
-        if len(rects):
-            v = grasp_validity(rects, seg, frame, camera["fx"], 20.0, 0.9, 1.8, (intr, T))
-            verdicts += v["valid"].tolist()
-        taken = frame[frame["removal_frame"] == int(f.stem) + 1]
-        r = free_log_rects(taken, seg, camera["fx"], cfg.jaw_width_m, cfg.manual_open_factor, cfg.manual_per_object,
-                           (intr, T))
-        assert r.shape == rects.shape and np.allclose(r[:, [0, 1, 3, 4]], rects[:, [0, 1, 3, 4]], atol=0.01), f.name
-    assert len(verdicts) >= 5 and np.mean(verdicts) >= 0.9, verdicts
     iou = rebuild_iou(seq, 0, PileDynamics())
     assert np.median(list(iou.values())) > 0.8, iou

@@ -92,8 +92,7 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
                    per_log: int, camera=None) -> np.ndarray:
     """The true rectangles of every free log (or object) of a frame, made as the simulator makes its manual
     labels (``sim/record.py:manual_rects``), from truth/objects.parquet and the segmentation alone; with
-    ``camera``, a standing cylinder or a bowl from above by its top (:func:`autograsp.reference.top_rects`),
-    a blob by its shape (:func:`autograsp.reference.blob_rects`).
+    ``camera``, a standing cylinder or a bowl from above by its top (:func:`autograsp.reference.top_rects`).
 
     Centres at ``per_log`` quantiles (15 % .. 85 %) of the visible stretch of the projected axis (61 samples
     from 5 % to 95 % of it, visible where ``seg`` shows the log; fewer than 3 visible: no rectangle);
@@ -118,8 +117,7 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
         Rectangles per log (``evaluate.free_rects_per_log``).
     camera : tuple, optional
         ``((fx, fy, cx, cy), T_world_camera)`` of the frame (``TruthCache.camera``): needed for upright
-        round objects (:func:`autograsp.reference.upright_round`) and blobs (:func:`autograsp.reference.blob_rects`);
-        None: every object as a lying one.
+        round objects (:func:`autograsp.reference.upright_round`); None: every object as a lying one.
 
     Returns
     -------
@@ -130,9 +128,6 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
     for _, log in objects[objects["free"].astype(bool)].sort_values("log_id").iterrows():
         if project is not None and reference.upright_round(log):
             out.append(reference.top_rects(log, seg, project, fx, per_log, jaw_width_m, open_factor))
-            continue
-        if camera is not None and log.get("kind") == "blob":
-            out.append(reference.blob_rects(log, seg, camera, per_log, jaw_width_m, open_factor))
             continue
         p0 = np.array([log["u0_px"], log["v0_px"]], float)
         p1 = np.array([log["u1_px"], log["v1_px"]], float)

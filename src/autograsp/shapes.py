@@ -12,12 +12,6 @@ pybullet body uses and ``truth/objects.parquet`` gives the pose of:
   ``radius1_m`` at the rim (+length/2), wall ``wall_m`` thick (horizontally), a bottom disc ``wall_m`` thick.
   A cup is a bowl taller than wide. Built from :data:`BOWL_SEGMENTS` oriented wall boxes and a cylinder
   (:func:`bowl_parts`), the same parts the simulator hands pybullet.
-- ``blob``: one of the 1000 procedurally generated objects of ``pybullet_data/random_urdfs`` (pybullet's
-  diverse-object grasping benchmark), ``mesh_id`` 0..999 scaled by ``mesh_scale``. Each of its ``.obj`` files
-  is already a convex decomposition (one ``o`` group per convex piece), and pybullet collides with the
-  convex hull of each group, so the pieces are those hulls (:func:`blob_mesh`). Its local frame is the
-  mesh's own principal frame (:func:`blob_mesh`): centred on the pieces' centroid, x along the largest
-  extent, z along the smallest, so ``size_m`` holds its extents as a box's would.
 
 Every shape is a union of convex pieces, each a set of half-spaces ``A x <= b`` in the local frame
 (:func:`pieces`), so a line's passage through it is a union of intervals (:func:`line_intervals`). The
@@ -30,15 +24,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
-from scipy.spatial import ConvexHull
 from scipy.spatial.transform import Rotation
 
-KINDS = ("log", "cylinder", "box", "bowl", "blob")
-BLOB_MESHES = 1000     # pybullet_data/random_urdfs/000 .. 999
-BLOB_SEAM_M = 0.002    # a line's crossings of two of a blob's pieces less than this apart (m) are one crossing
+KINDS = ("log", "cylinder", "box", "bowl")
 FRUSTUM_SEGMENTS = 20  # sides of a log's or a cylinder's mesh (sim.scene.frustum_mesh)
 OPEN_TO_CAMERA_COS = 0.7  # a bowl opens toward the camera when its axis is within 45 degrees of the view ray
 ROUND_SEGMENTS = 180   # sides of the polygon standing for a round surface in the geometry (normals within 1 degree)
@@ -50,8 +40,7 @@ class Shape:
     """One object's shape (metres); the fields a kind does not use are 0.
 
     ``log``/``cylinder``: radius0_m, radius1_m, length_m. ``box``: size_m. ``bowl``: radius0_m (bottom),
-    radius1_m (rim), length_m (height), wall_m. ``blob``: mesh_id, mesh_scale (the factor on the ``.obj``'s
-    coordinates) and size_m (its extents in its principal frame, :func:`blob_extents_m`).
+    radius1_m (rim), length_m (height), wall_m.
     """
 
     kind: str = "log"
@@ -60,20 +49,15 @@ class Shape:
     length_m: float = 0.0
     size_m: tuple = (0.0, 0.0, 0.0)
     wall_m: float = 0.0
-    mesh_id: int = -1
-    mesh_scale: float = 0.0
 
     def __post_init__(self):
         if self.kind not in KINDS:
             raise ValueError(f"shape kind {self.kind!r} is not one of {', '.join(KINDS)}")
-        if self.kind == "blob" and not (0 <= self.mesh_id < BLOB_MESHES and self.mesh_scale > 0):
-            raise ValueError(f"a blob needs mesh_id in 0..{BLOB_MESHES - 1} and mesh_scale > 0, "
-                             f"got {self.mesh_id} and {self.mesh_scale}")
 
     @property
     def extents_m(self) -> tuple[float, float, float]:
         """Full extents (m) of the shape's bounding box along local x, y, z."""
-        if self.kind in ("box", "blob"):
+        if self.kind == "box":
             return tuple(float(v) for v in self.size_m)
         d = 2 * max(self.radius0_m, self.radius1_m)
         return (d, d, float(self.length_m))
@@ -82,8 +66,6 @@ class Shape:
         """Volume (m^3) of the material: a bowl's shell and bottom, a solid for the others."""
         if self.kind == "box":
             return float(np.prod(self.size_m))
-        if self.kind == "blob":
-            return float(sum(ConvexHull(v).volume for v in blob_mesh(self.mesh_id).pieces)) * self.mesh_scale ** 3
         r0, r1, L = self.radius0_m, self.radius1_m, self.length_m
         solid = np.pi * L * (r0 * r0 + r0 * r1 + r1 * r1) / 3
         if self.kind != "bowl":
@@ -103,86 +85,7 @@ def shape_of(row) -> Shape:
     return Shape(kind=kind, radius0_m=float(get(own + "radius0_m")), radius1_m=float(get(own + "radius1_m")),
                  length_m=float(get(own + "length_m")),
                  size_m=(float(get("size_x_m")), float(get("size_y_m")), float(get("size_z_m"))),
-                 wall_m=float(get("wall_m")), mesh_id=int(get("mesh_id", -1)), mesh_scale=float(get("mesh_scale", 0.0)))
-
-
-@dataclass(frozen=True)
-class BlobMesh:
-    """One ``random_urdfs`` object at unit scale (the ``.obj``'s own coordinates), in its principal frame.
-
-    Attributes
-    ----------
-    path : Path
-        The ``.obj`` file.
-    pieces : tuple of (n_k, 3) float arrays
-        Each convex piece's vertices in the principal frame: x = R.T @ (v - centre).
-    centre : (3,) float
-        The origin of the principal frame in the ``.obj``'s coordinates: the mean of the pieces' hull
-        vertex centroids, weighted by the pieces' volumes.
-    R : (3, 3) float
-        Columns: the principal frame's axes in the ``.obj``'s coordinates (right-handed; x the longest
-        extent, z the shortest).
-    """
-
-    path: Path
-    pieces: tuple
-    centre: np.ndarray
-    R: np.ndarray
-
-
-def blob_path(mesh_id: int) -> Path:
-    """``pybullet_data/random_urdfs/NNN/NNN.obj`` (pybullet_data ships with pybullet)."""
-    import pybullet_data
-
-    return Path(pybullet_data.getDataPath()) / "random_urdfs" / f"{mesh_id:03d}" / f"{mesh_id:03d}.obj"
-
-
-@lru_cache(maxsize=1024)
-def blob_mesh(mesh_id: int) -> BlobMesh:
-    """Read ``random_urdfs`` object ``mesh_id``: its ``o`` groups (the convex pieces pybullet makes hulls of)
-    and its principal frame (eigenvectors of the vertices' scatter about ``centre``, ordered by the
-    extent along them, each signed so that the farthest vertex along it lies on its + side).
-
-    Raises FileNotFoundError naming the file when pybullet_data lacks it.
-    """
-    path = blob_path(mesh_id)
-    if not path.is_file():
-        raise FileNotFoundError(f"{path}: no random_urdfs mesh {mesh_id} (pybullet_data without random_urdfs?)")
-    verts, groups = [], []
-    for line in path.read_text().splitlines():
-        if line.startswith("o ") or (line.startswith("v ") and not groups):
-            groups.append([])
-        if line.startswith("v "):
-            verts.append([float(t) for t in line.split()[1:4]])
-            groups[-1].append(len(verts) - 1)
-    V = np.asarray(verts, float)
-    if not np.isfinite(V).all():
-        raise ValueError(f"{path}: {int((~np.isfinite(V)).any(axis=1).sum())} vertices are not finite numbers")
-    parts = [V[g] for g in groups if len(g) >= 4]
-    hulls = [ConvexHull(p) for p in parts]
-    vol = np.array([h.volume for h in hulls])
-    cents = np.array([p[h.vertices].mean(0) for p, h in zip(parts, hulls)])
-    centre = (cents * vol[:, None]).sum(0) / vol.sum()
-    allv = np.concatenate(parts) - centre
-    _, vecs = np.linalg.eigh(allv.T @ allv)
-    ext = [np.ptp(allv @ vecs[:, k]) for k in range(3)]
-    axes = [vecs[:, k] for k in np.argsort(ext)[::-1]]
-    axes = [a if (allv @ a).max() >= -(allv @ a).min() else -a for a in axes[:2]]
-    R = np.stack([axes[0], axes[1], np.cross(axes[0], axes[1])], 1)
-    return BlobMesh(path, tuple((p - centre) @ R for p in parts), centre, R)
-
-
-@lru_cache(maxsize=1)
-def blob_ids() -> tuple[int, ...]:
-    """The ``random_urdfs`` meshes a pile may hold: every one whose vertices are all finite numbers (in
-    pybullet_data 3.2 all but 168, whose file holds NaN vertices)."""
-    return tuple(i for i in range(BLOB_MESHES) if "nan" not in blob_path(i).read_text().lower())
-
-
-def blob_extents_m(mesh_id: int, mesh_scale: float) -> tuple[float, float, float]:
-    """Extents (m) of blob ``mesh_id`` scaled by ``mesh_scale`` along its principal x, y, z."""
-    allv = np.concatenate(blob_mesh(mesh_id).pieces)
-    return tuple(float(v) * mesh_scale for v in np.ptp(allv, axis=0))
+                 wall_m=float(get("wall_m")))
 
 
 def _box_planes(half, pos=(0.0, 0.0, 0.0), R=np.eye(3)):
@@ -237,16 +140,12 @@ def bowl_parts(shape: Shape) -> list[dict]:
 @lru_cache(maxsize=4096)
 def pieces(shape: Shape) -> tuple:
     """The shape as convex pieces: a tuple of ``(A (m, 3), b (m,))`` half-space sets, ``A x <= b`` inside,
-    in the local frame (m). A log, cylinder or box is one piece; a bowl is ``BOWL_SEGMENTS + 1``; a blob its
-    mesh's convex hulls."""
+    in the local frame (m). A log, cylinder or box is one piece; a bowl is ``BOWL_SEGMENTS + 1``."""
     if shape.kind in ("log", "cylinder"):
         L = shape.length_m
         return (_prism_planes(shape.radius0_m, shape.radius1_m, -L / 2, L / 2, ROUND_SEGMENTS),)
     if shape.kind == "box":
         return (_box_planes(np.asarray(shape.size_m, float) / 2),)
-    if shape.kind == "blob":
-        hulls = [ConvexHull(v * shape.mesh_scale) for v in blob_mesh(shape.mesh_id).pieces]
-        return tuple((h.equations[:, :3].copy(), -h.equations[:, 3]) for h in hulls)
     out = []
     for p in bowl_parts(shape):
         R = Rotation.from_quat(p["quat"]).as_matrix()
@@ -273,8 +172,7 @@ def line_intervals(shape: Shape, origin, direction) -> list[tuple[float, float, 
 
     Returns a list sorted by ``s_lo`` of ``(s_lo, s_hi, n_lo, n_hi)``: the interval (in units of
     ``direction``'s length) and the outward unit normals (local frame) of the faces it enters and leaves
-    by. Empty when the line misses. Crossings of a blob's pieces closer than :data:`BLOB_SEAM_M` are one
-    (the seams of its convex decomposition: a gripper closes on the outside, pybullet adds a margin).
+    by. Empty when the line misses.
 
     >>> box = Shape("box", size_m=(0.2, 0.1, 0.1))
     >>> [(round(lo, 3), round(hi, 3), n_lo.tolist()) for lo, hi, n_lo, _ in line_intervals(box, [-1, 0, 0], [1, 0, 0])]
@@ -302,11 +200,9 @@ def line_intervals(shape: Shape, origin, direction) -> list[tuple[float, float, 
         n_hi = A[a0 + int(np.argmin(s_out[a0:a1]))]
         raw.append((float(lo[k]), float(hi[k]), _unit(n_lo), _unit(n_hi)))
     raw.sort(key=lambda t: t[0])
-    # a blob's pieces are a convex decomposition: neighbours meet across seams up to BLOB_SEAM_M wide
-    gap = BLOB_SEAM_M / max(float(np.linalg.norm(d)), 1e-12) if shape.kind == "blob" else 1e-9
     merged: list[list] = []
     for lo_k, hi_k, n_lo, n_hi in raw:
-        if merged and lo_k <= merged[-1][1] + gap:
+        if merged and lo_k <= merged[-1][1] + 1e-9:
             if hi_k > merged[-1][1]:
                 merged[-1][1], merged[-1][3] = hi_k, n_hi
         else:
@@ -354,8 +250,6 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
     angle between c and either normal in the image plane (the lean of a bowl's wall along the approach
     does not count), and ``blocked`` whether another interval of the object comes within the jaws' half
     opening ``h_px / 2`` (at that depth's scale) at any depth from the object's top down to the grasp's.
-    A blob (not convex) is judged as the jaws close on it (``_jaws_geometry``): on its outermost material
-    between them, blocked where material lies under a jaw.
 
     Parameters
     ----------
@@ -403,8 +297,6 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
         return grasp_geometry(Shape("log", shape.radius0_m, shape.radius1_m, shape.length_m), R, t, intr, x, y,
                               theta_deg, h_px, samples)
     z_in, z_out = max(along[0][0], 1e-6), along[0][1]
-    if shape.kind == "blob":
-        return _jaws_geometry(shape, R, t, o_l, ray_l, c_l, c_cam, fx, h_px, z_in, z_out, samples)
     found = []
     for z in z_in + (np.arange(samples) + 0.5) / samples * (z_out - z_in):
         p = o_l + z * ray_l
@@ -437,43 +329,6 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
         if len(inside) >= 2:
             blocked = True
             break
-    return GraspGeometry(float(width_m * fx / z_mid), float(max(ang)), blocked, float(z_mid))
-
-
-def _jaws_geometry(shape: Shape, R: np.ndarray, t: np.ndarray, o_l: np.ndarray, ray_l: np.ndarray, c_l: np.ndarray,
-                   c_cam: np.ndarray, fx: float, h_px: float, z_in: float, z_out: float, samples: int) -> GraspGeometry:
-    """:func:`grasp_geometry` of a shape that is not convex (a ``blob``), as two jaws do it.
-
-    The jaws stand ``h_px`` apart across the ray (at each depth's scale) and go down from above the object
-    to ``z_out``, the bottom of the material under the centre; they are ``blocked`` where material lies
-    under a jaw at any depth (a crossing of the closing line that straddles a jaw), and otherwise close on
-    the outermost material between them at any of those depths: the contacts are the least ``lo`` and the
-    greatest ``hi`` of the crossings between the jaws, the width their distance measured along their mean
-    normal in the image plane, the angle as for any shape. A crossing inside the jaws that is not the
-    centre's own (two bumps of a blob's top) is no block: the jaws close on its outer faces.
-    """
-    top = z_in - float(np.linalg.norm(shape.extents_m))
-    lo_c = hi_c = None  # (s, normal, depth)
-    blocked = False
-    for zz in np.linspace(max(top, 1e-3), z_out, 2 * samples):
-        half_m = h_px / 2 * zz / fx if h_px > 0 else np.inf
-        for a_lo, a_hi, n_lo, n_hi in line_intervals(shape, o_l + zz * ray_l, c_l):
-            if a_hi <= -half_m or a_lo >= half_m:
-                continue  # beyond the jaws
-            if a_lo < -half_m or a_hi > half_m:
-                blocked = True  # material under a jaw
-                continue
-            if lo_c is None or a_lo < lo_c[0]:
-                lo_c = (a_lo, n_lo, zz)
-            if hi_c is None or a_hi > hi_c[0]:
-                hi_c = (a_hi, n_hi, zz)
-    if lo_c is None:
-        return GraspGeometry(float("nan"), float("nan"), blocked, float("nan"))
-    flat = [_image_dir(R @ (o_l + zz * ray_l + sv * c_l) + t, R @ m, fx) for sv, m, zz in (lo_c, hi_c)]
-    n = _unit(flat[1] - flat[0])
-    z_mid = (lo_c[2] + hi_c[2]) / 2
-    width_m = (hi_c[0] - lo_c[0]) * abs(float(c_cam @ n))
-    ang = [np.degrees(np.arccos(min(1.0, abs(float(c_cam @ m))))) for m in flat]
     return GraspGeometry(float(width_m * fx / z_mid), float(max(ang)), blocked, float(z_mid))
 
 

@@ -1,6 +1,5 @@
 """Block ``sim.mixed``: what ``sim.objects: mixed`` piles hold (``sim/record.py build_pile``): boxes
-(parcels and flat parts), cylinders standing and lying, bowls and cups, logs, and blobs (irregular objects of
-``pybullet_data/random_urdfs``), sized so that the
+(parcels and flat parts), cylinders standing and lying, bowls and cups, and logs, sized so that the
 trials' parallel-jaw gripper (85 mm stroke) can take each across some closing axis."""
 
 from __future__ import annotations
@@ -23,7 +22,6 @@ class MixedParams(Block):
     share_cylinder: float = 0.25
     share_bowl: float = 0.15
     share_log: float = 0.25
-    share_blob: float = 0.0           # random_urdfs objects (0: the piles of before blobs, draw for draw)
     box_narrow_m: tuple[float, float] = (0.03, 0.06)   # the side a gripper closes across
     box_long_m: tuple[float, float] = (0.07, 0.16)
     box_height_m: tuple[float, float] = (0.015, 0.07)  # flat parts at the low end, parcels at the top
@@ -34,13 +32,10 @@ class MixedParams(Block):
     bowl_height_m: tuple[float, float] = (0.03, 0.09)  # a cup when taller than its rim is wide
     bowl_flare: tuple[float, float] = (0.65, 0.95)     # bottom radius / rim radius
     wall_m: tuple[float, float] = (0.004, 0.007)
-    blob_long_m: tuple[float, float] = (0.06, 0.14)  # a blob's longest extent
-    blob_narrow_max_m: float = 0.065  # a blob whose middle extent (the side a gripper closes across) would be more
-                                      # is scaled down to it
 
     def validate(self) -> None:
         if not 1 <= self.objects_min <= self.objects_max:
             raise ValueError(f"objects_min {self.objects_min} and objects_max {self.objects_max}: need 1 <= min <= max")
-        shares = (self.share_box, self.share_cylinder, self.share_bowl, self.share_log, self.share_blob)
+        shares = (self.share_box, self.share_cylinder, self.share_bowl, self.share_log)
         if min(shares) < 0 or sum(shares) <= 0:
             raise ValueError("the shares must be >= 0 and not all 0")

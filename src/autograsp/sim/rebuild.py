@@ -38,8 +38,7 @@ def spec_of(r) -> LogSpec:
         return LogSpec(int(r.log_id), float(r.radius0_m), float(r.radius1_m), float(r.length_m))
     return LogSpec(int(r.log_id), float(r.shape_radius0_m), float(r.shape_radius1_m), float(r.shape_length_m),
                    kind=kind, size_m=(float(r.size_x_m), float(r.size_y_m), float(r.size_z_m)),
-                   wall_m=float(r.wall_m), upright=bool(r.upright), mesh_id=int(getattr(r, "mesh_id", -1)),
-                   mesh_scale=float(getattr(r, "mesh_scale", 0.0)))
+                   wall_m=float(r.wall_m), upright=bool(r.upright))
 
 POSE_COLUMNS = ("frame", "log_id", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "radius0_m", "radius1_m",
                 "length_m")

@@ -39,7 +39,6 @@ from autograsp.io.images import write_png, write_rgb
 from autograsp.io.labelformats import write_cornell
 from autograsp.io.tables import write_table
 from autograsp.seeding import rng_for
-from autograsp.shapes import blob_extents_m, blob_ids
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.sim.domain import apply_camera, draw_look, look_dict, randomised
 from autograsp.sim.scene import LogPile, LogSpec, resting_share
@@ -177,14 +176,13 @@ def grasp_axis(pile: LogPile, lid: int) -> tuple[np.ndarray, float, float, float
     """(unit axis in the world, radius0, radius1, length) of object ``lid`` as the truth table states it:
     the axis along which its grasps line up, the half opening across it at each end, and its length along it.
 
-    A log or cylinder: its own axis and radii. A box or a blob (its principal frame's extents): of its two
-    axes nearest horizontal (the third is the approach from above), the longer is the axis and half the
-    shorter the radius. A bowl or cup: its axis (upright) and its outer radii at the bottom and the rim,
-    length its height.
+    A log or cylinder: its own axis and radii. A box: of its two axes nearest horizontal (the third is the
+    approach from above), the longer is the axis and half the shorter the radius. A bowl or cup: its axis
+    (upright) and its outer radii at the bottom and the rim, length its height.
     """
     s = pile.specs[lid]
     Rm = pile.rotation(lid)
-    if s.kind not in ("box", "blob"):
+    if s.kind != "box":
         return Rm[:, 2], s.radius0, s.radius1, s.length
     up = int(np.argmax(np.abs(Rm[2, :])))
     flat = [k for k in range(3) if k != up]
@@ -194,8 +192,9 @@ def grasp_axis(pile: LogPile, lid: int) -> tuple[np.ndarray, float, float, float
 
 def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: set, kinds: bool = False) -> list[dict]:
     """The truth rows of one frame, one per object present; ``kinds`` (a mixed pile) adds each object's
-    ``kind``, ``size_x_m, size_y_m, size_z_m`` (a box's or blob's extents), ``wall_m``, ``upright``, and a
-    blob's ``mesh_id`` and ``mesh_scale`` (-1 and 0 for the other kinds) (a log pile's
+    ``kind``, ``size_x_m, size_y_m, size_z_m`` (a box's extents), ``wall_m``, ``upright``, and ``mesh_id``
+    -1 and ``mesh_scale`` 0 (the columns of the removed random_urdfs blobs, kept so that a mixed pile's table
+    keeps its bytes) (a log pile's
     table keeps its columns, so its bytes stay those of before ``sim.objects``)."""
     rows = []
     counts = np.bincount(ids.ravel(), minlength=max(pile.specs) + 1)
@@ -219,7 +218,7 @@ def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: 
             row.update(kind=s.kind, size_x_m=float(s.size_m[0]), size_y_m=float(s.size_m[1]),
                        size_z_m=float(s.size_m[2]), wall_m=float(s.wall_m), upright=bool(s.upright),
                        shape_radius0_m=float(s.radius0), shape_radius1_m=float(s.radius1),
-                       shape_length_m=float(s.length), mesh_id=int(s.mesh_id), mesh_scale=float(s.mesh_scale))
+                       shape_length_m=float(s.length), mesh_id=-1, mesh_scale=0.0)
         rows.append(row)
     return rows
 
@@ -228,14 +227,9 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
     """Reference rectangles of one object from the truth: for a log, a lying cylinder or a box, centres on
     the projected grasp axis (``grasp_axis``) where the object is visible, closing axis normal to it,
     opening = true apparent width x ``manual_open_factor``; a standing cylinder and a bowl or cup are taken
-    from above by their top (``top_rects``), a blob where its shape gives a square grasp
-    (``reference.blob_rects``)."""
+    from above by their top (``top_rects``)."""
     if reference.upright_round(row):
         return top_rects(row, ids, cam, cfg.manual_per_object, cfg.jaw_width_m, cfg.manual_open_factor)
-    if row.get("kind") == "blob":
-        intr = (cam.intr.fx, cam.intr.fy, cam.intr.cx, cam.intr.cy)
-        return reference.blob_rects(row, ids, (intr, cam.T_world_camera), cfg.manual_per_object, cfg.jaw_width_m,
-                                    cfg.manual_open_factor)
     p0 = np.array([row["u0_px"], row["v0_px"]])
     p1 = np.array([row["u1_px"], row["v1_px"]])
     pick = visible_axis_positions(row, ids, cfg.manual_per_object)
@@ -262,13 +256,12 @@ def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, 
     """The objects of one mixed pile drawn from ``rng``: their count, then per object its kind (by the
     ``share_*`` of ``sim.mixed``) and its sizes (``sim.mixed`` ranges; a log as the log piles draw one
     from ``radius_m``, ``length_m``, ``taper``)."""
-    kinds = ("box", "cylinder", "bowl", "log", "blob")
-    p = np.array([m.share_box, m.share_cylinder, m.share_bowl, m.share_log, m.share_blob], float)
+    kinds = ("box", "cylinder", "bowl", "log")
+    p = np.array([m.share_box, m.share_cylinder, m.share_bowl, m.share_log], float)
     n = int(rng.integers(m.objects_min, m.objects_max + 1))
     specs = []
     for i in range(n):
-        # (a share_blob of 0 draws the same kinds, draw for draw, as the four kinds of before blobs)
-        kind = kinds[int(rng.choice(5, p=p / p.sum()))]
+        kind = kinds[int(rng.choice(4, p=p / p.sum()))]
         if kind == "box":
             size = (rng.uniform(*m.box_long_m), rng.uniform(*m.box_narrow_m), rng.uniform(*m.box_height_m))
             specs.append(LogSpec(i + 1, 0.0, 0.0, 0.0, kind="box", size_m=tuple(float(v) for v in size)))
@@ -276,10 +269,6 @@ def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, 
             r = float(rng.uniform(*m.cylinder_radius_m))
             specs.append(LogSpec(i + 1, r, r, float(rng.uniform(*m.cylinder_length_m)), kind="cylinder",
                                  upright=bool(rng.random() < m.upright_share)))
-        elif kind == "blob":
-            ids = blob_ids()
-            specs.append(blob_spec(i + 1, ids[int(rng.integers(len(ids)))], float(rng.uniform(*m.blob_long_m)),
-                                   m.blob_narrow_max_m))
         elif kind == "bowl":
             r1 = float(rng.uniform(*m.bowl_rim_radius_m))
             specs.append(LogSpec(i + 1, r1 * float(rng.uniform(*m.bowl_flare)), r1, float(rng.uniform(*m.bowl_height_m)),
@@ -290,15 +279,6 @@ def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, 
             r0, r1 = (r, r * t) if rng.random() < 0.5 else (r * t, r)
             specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*length_m)))
     return specs
-
-
-def blob_spec(log_id: int, mesh_id: int, long_m: float, narrow_max_m: float) -> LogSpec:
-    """A random_urdfs object scaled so that its longest extent (the principal x) is ``long_m``, or less where
-    its middle extent (the principal y: the side a gripper closes across) would pass ``narrow_max_m`` (m)."""
-    ext = blob_extents_m(mesh_id, 1.0)
-    scale = min(long_m / ext[0], narrow_max_m / ext[1])
-    return LogSpec(log_id, 0.0, 0.0, 0.0, kind="blob", size_m=blob_extents_m(mesh_id, scale), mesh_id=mesh_id,
-                   mesh_scale=float(scale))
 
 
 def pile_look(cfg: SimConfig, split: str, seq: str):

@@ -1,7 +1,7 @@
 """pybullet pile: build, settle, find free objects, remove, render (headless, ER_TINY_RENDERER).
 
 A pile holds logs (the default) or, with ``sim.objects: mixed``, any of the kinds of
-:mod:`autograsp.shapes` (boxes, cylinders standing or lying, bowls and cups, random_urdfs blobs), each made by
+:mod:`autograsp.shapes` (boxes, cylinders standing or lying, bowls and cups), each made by
 :func:`create_body`. The names keep the logs' history: ``LogSpec`` is any object's spec, ``log_id`` any
 object's instance id. Lengths in metres, angles in radians inside this module. One ``LogPile`` owns one
 DIRECT client, so piles never share state and runs are deterministic.
@@ -13,10 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as pb
-from scipy.spatial.transform import Rotation
 
 from autograsp.config import HeapParams
-from autograsp.shapes import Shape, blob_mesh, bowl_parts
+from autograsp.shapes import Shape, bowl_parts
 from autograsp.sim.camera import SimCamera
 from autograsp.sim.domain import FIXED_LIGHT
 from autograsp.sim.texture import BarkTexture, GroundTexture, PlainGround, PlainTexture
@@ -34,8 +33,6 @@ class LogSpec:
     size_m: tuple = (0.0, 0.0, 0.0)  # a box's full extents along local x, y, z
     wall_m: float = 0.0  # a bowl's wall
     upright: bool = False  # a cylinder standing on its end (bowls and boxes are always dropped upright)
-    mesh_id: int = -1  # a blob's random_urdfs mesh
-    mesh_scale: float = 0.0  # and the factor on its .obj coordinates
 
     @property
     def radius(self) -> float:
@@ -43,8 +40,7 @@ class LogSpec:
 
     @property
     def shape(self) -> Shape:
-        return Shape(self.kind, self.radius0, self.radius1, self.length, tuple(self.size_m), self.wall_m,
-                     self.mesh_id, self.mesh_scale)
+        return Shape(self.kind, self.radius0, self.radius1, self.length, tuple(self.size_m), self.wall_m)
 
     @property
     def half_height(self) -> float:
@@ -53,15 +49,14 @@ class LogSpec:
 
 
 #: kg/m^3 of the material of each kind (logs: wood, as the log rule has always used)
-DENSITY = {"log": 600.0, "cylinder": 700.0, "box": 350.0, "bowl": 1000.0, "blob": 500.0}
+DENSITY = {"log": 600.0, "cylinder": 700.0, "box": 350.0, "bowl": 1000.0}
 
 
 def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = None) -> int:
     """A pybullet body for ``spec`` at ``pos`` (m, world) and quaternion ``orn``; white, textured later.
 
     Logs and cylinders are the frustum mesh (:func:`frustum_mesh`), boxes a box, bowls the compound of
-    :func:`autograsp.shapes.bowl_parts`, blobs their ``.obj`` (pybullet: one convex hull per ``o`` group)
-    placed so that the body's frame is the mesh's principal frame (:func:`autograsp.shapes.blob_mesh`). Mass = density (``DENSITY`` by kind, or ``density``) x volume; a
+    :func:`autograsp.shapes.bowl_parts`. Mass = density (``DENSITY`` by kind, or ``density``) x volume; a
     log's volume is pi r^2 length with r its mean radius, as it always was.
     """
     rho = DENSITY[spec.kind] if density is None else density
@@ -72,18 +67,6 @@ def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = No
         vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx,
                                    normals=normals.tolist(), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
         mass = float(np.pi * spec.radius ** 2 * spec.length * rho)
-    elif spec.kind == "blob":
-        m = blob_mesh(spec.mesh_id)
-        scale = [spec.mesh_scale] * 3
-        # the mesh's frame in the body's (principal) frame: x_body = R.T (x_mesh - centre * scale)
-        frame = dict(pos=list(-(m.R.T @ m.centre) * spec.mesh_scale), orn=list(Rotation.from_matrix(m.R.T).as_quat()))
-        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(m.path), meshScale=scale,
-                                      collisionFramePosition=frame["pos"], collisionFrameOrientation=frame["orn"],
-                                      physicsClientId=c)
-        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(m.path), meshScale=scale, rgbaColor=[1, 1, 1, 1],
-                                   visualFramePosition=frame["pos"], visualFrameOrientation=frame["orn"],
-                                   physicsClientId=c)
-        mass = float(spec.shape.volume_m3() * rho)
     elif spec.kind == "box":
         half = [v / 2 for v in spec.size_m]
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
@@ -109,8 +92,8 @@ def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = No
 
 def drop_orientation(spec: LogSpec, yaw: float, tilt: float) -> list:
     """Quaternion an object is dropped with: logs and lying cylinders with their axis horizontal (roll by
-    90 degrees plus ``tilt``, then ``yaw``), boxes and blobs flat on their largest face (a blob's principal
-    z is its shortest extent), standing cylinders, bowls and cups upright (``tilt`` only)."""
+    90 degrees plus ``tilt``, then ``yaw``), boxes flat on their largest face, standing cylinders, bowls
+    and cups upright (``tilt`` only)."""
     if spec.kind == "log" or (spec.kind == "cylinder" and not spec.upright):
         return pb.getQuaternionFromEuler([np.pi / 2 + tilt, 0, yaw])
     return pb.getQuaternionFromEuler([tilt, 0, yaw])

@@ -79,12 +79,11 @@ PALETTES = {
     "box": ((0.62, 0.47, 0.30), (0.70, 0.56, 0.38), (0.85, 0.84, 0.80), (0.35, 0.45, 0.62)),
     "cylinder": ((0.80, 0.18, 0.15), (0.15, 0.45, 0.75), (0.20, 0.62, 0.30), (0.88, 0.78, 0.20), (0.9, 0.9, 0.9)),
     "bowl": ((0.92, 0.90, 0.85), (0.30, 0.50, 0.70), (0.75, 0.35, 0.25), (0.25, 0.25, 0.28)),
-    "blob": ((0.55, 0.55, 0.58), (0.20, 0.30, 0.55), (0.80, 0.55, 0.15), (0.35, 0.60, 0.35), (0.60, 0.25, 0.45)),
 }
 
 
 class PlainTexture:
-    """A plain albedo with a faint blotchy print for a box, cylinder, bowl or blob, sampled by the surface point
+    """A plain albedo with a faint blotchy print for a box, cylinder or bowl, sampled by the surface point
     in the object's own frame (metres), so it moves with the object."""
 
     def __init__(self, rng: np.random.Generator, kind: str):
