@@ -212,29 +212,34 @@ def bags(tmp_path_factory, pile):
 # keyframes (pure)
 
 
-def test_select_keyframes_one_per_stable_state(pile):
+def _keyframes(times, depths, settle_s, **kw) -> list[int]:
+    """The indices of the frames a :class:`KeyframeSelector` keeps, fed the frames in order."""
+    sel = KF.KeyframeSelector(settle_s, **kw)
+    return [i for i, (t, d) in enumerate(zip(times, depths)) if sel.update(t, d)]
+
+
+def test_keyframes_one_per_stable_state(pile):
     frames, state_of, expected = pile
     times = np.array([f[0] for f in frames])
-    idx = KF.select_keyframes(times, (f[2] for f in frames), SETTLE_S)
-    assert idx.tolist() == expected
+    idx = _keyframes(times, (f[2] for f in frames), SETTLE_S)
+    assert idx == expected
     assert [int(state_of[i]) for i in idx] == [0, 1, 2, 3]
 
 
-def test_select_keyframes_noise_is_not_change_and_noise_scale_is_estimated(pile):
+def test_keyframes_noise_is_not_change_and_noise_scale_is_estimated(pile):
     frames, state_of, _ = pile
     times = np.array([f[0] for f in frames])
     # a still scene of 5 s: one keyframe only, however the holes and the noise flicker
     still = [f[2] for f, s in zip(frames, state_of) if s == 0][:20] * 3
-    idx = KF.select_keyframes(np.arange(len(still)) / FPS, still, SETTLE_S)
-    assert idx.tolist() == [10]
+    idx = _keyframes(np.arange(len(still)) / FPS, still, SETTLE_S)
+    assert idx == [10]
     sel = KF.KeyframeSelector(SETTLE_S)
     for t, _, d in frames:
         sel.update(t, d)
     # sigma(z) = s z^2 with 1 mm at ~0.69 m: s ~ 0.0021 / m
     assert 0.0017 < sel.noise_scale < 0.0025
     # without the noise-aware test a threshold below the noise sees change everywhere: never stable
-    assert KF.select_keyframes(times, (f[2] for f in frames), SETTLE_S, change_thresh_m=0.0005,
-                               noise_k=0.0).size == 0
+    assert _keyframes(times, (f[2] for f in frames), SETTLE_S, change_thresh_m=0.0005, noise_k=0.0) == []
     with pytest.raises(ValueError, match="settle_s"):
         KF.KeyframeSelector(0.0)
 

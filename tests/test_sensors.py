@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from autograsp.config import D435Params, Params, RGBDriftParams, SimParams, ToFParams
-from autograsp.io.depthcodec import decode_depth, encode_depth, encoding_step_m
+from autograsp.io.depthcodec import decode_depth, encode_depth, scale_offset
 from autograsp.io.images import BadInput
 from autograsp.sim.pipeline import config_from_params
 from autograsp.sim.sensor import apply_d435, apply_tof, d435_sigma, drift_rgb, occlusion_band, tof_sigma
@@ -31,7 +31,7 @@ def test_codec_round_trip_within_half_a_step(enc, step):
     assert back.dtype == np.float32
     assert np.all(back[z == 0] == 0) and np.all(back[z > 0] > 0)
     assert np.abs(back - z)[z > 0].max() <= step / 2 + 1e-6
-    assert encoding_step_m(enc) == pytest.approx(step)
+    assert scale_offset(enc)[0] == pytest.approx(step)
 
 
 def test_linear8_clips_out_of_range_readings_and_keeps_zero_for_none():

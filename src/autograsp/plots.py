@@ -5,7 +5,6 @@ Vega from a CDN and stays blank offline; these PNGs need nothing.
   columns ``step`` and the loss), each raw and as a moving mean.
 - :func:`valid_curve_figure`: the detector's valid rate and rectangle precision against the score
   threshold (``reports/plots/valid_vs_threshold.csv``), with the number of candidates.
-- :func:`line_figure`: one axes of named (x, y) series, for any other curve (e.g. a fine-tune curve).
 
 Figures are drawn with the deterministic Agg setup of :func:`autograsp.viz._plt` and saved without a
 timestamp or software tag, so the same data gives the same bytes; each PNG is written to a temporary file
@@ -117,30 +116,6 @@ def valid_curve_figure(out_png, curve: pd.DataFrame, score_threshold: float) -> 
     h2, l2 = b.get_legend_handles_labels()
     a.legend(h1 + h2, l1 + l2, fontsize=8, loc="best")
     a.set_title("detector on the test frames")
-    fig.tight_layout()
-    _save(fig, out_png, dpi=90)
-    plt.close(fig)
-
-
-def line_figure(out_png, series: dict[str, tuple], xlabel: str, ylabel: str, title: str,
-                ylim: tuple[float, float] | None = None) -> None:
-    """One axes of named series ``name -> (x, y)`` (optionally ``(x, y, y_lo, y_hi)``: a shaded band)."""
-    from autograsp.viz import _plt
-
-    plt = _plt()
-    fig, a = plt.subplots(figsize=(6.0, 4.0))
-    for i, (name, s) in enumerate(series.items()):
-        a.plot(s[0], s[1], "o-", color=f"C{i}", label=name)
-        if len(s) == 4:
-            a.fill_between(s[0], s[2], s[3], color=f"C{i}", alpha=0.2, lw=0)
-    if ylim is not None:
-        a.set_ylim(*ylim)
-    a.set_xlabel(xlabel)
-    a.set_ylabel(ylabel)
-    a.set_title(title)
-    a.grid(alpha=0.3)
-    if series:
-        a.legend(fontsize=8)
     fig.tight_layout()
     _save(fig, out_png, dpi=90)
     plt.close(fig)

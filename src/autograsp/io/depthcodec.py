@@ -76,14 +76,6 @@ def scale_offset(encoding: dict, where: str = "camera.json") -> tuple[float, flo
     return _field(encoding, "depth_scale_m", where), 0.0
 
 
-def encoding_step_m(encoding: dict, where: str = "camera.json") -> float:
-    """The depth step an encoding declares, in metres (``depth_scale_m``, or the ``linear8`` range / 255).
-
-    What the file format allows; the quantum *measured* on the depth values is
-    :func:`autograsp.io.depthnoise.depth_quantum`."""
-    return scale_offset(encoding, where)[0]
-
-
 def decode_linear(raw: np.ndarray, scale_m: float, offset_m: float = 0.0, where: str = "depth") -> np.ndarray:
     """Stored values -> float32 metres, ``value * scale_m + offset_m`` where value > 0, 0 = no reading.
 

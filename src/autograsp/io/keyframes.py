@@ -30,8 +30,6 @@ in memory besides the anchor and the last keyframe).
 
 from __future__ import annotations
 
-from collections.abc import Iterable
-
 import numpy as np
 
 from autograsp.io.depthnoise import noise_scale_z2, valid_both
@@ -154,44 +152,3 @@ class KeyframeSelector:
             return False
         self.keyframe = d
         return True
-
-
-def select_keyframes(times, depths: Iterable[np.ndarray], settle_s: float,
-                     change_thresh_m: float = CHANGE_THRESH_M,
-                     min_changed_share: float = MIN_CHANGED_SHARE, noise_k: float = NOISE_K) -> np.ndarray:
-    """Indices of the frames that are keyframes: one per stable state (module docstring).
-
-    Parameters
-    ----------
-    times : (N,) array of float
-        Frame times in seconds, non-decreasing.
-    depths : iterable of N (H, W) float arrays
-        Depth in metres, 0 = no reading; a list or any iterable (it is consumed once).
-    settle_s, change_thresh_m, min_changed_share, noise_k
-        As in :class:`KeyframeSelector`.
-
-    Returns
-    -------
-    (K,) int64 array
-        Increasing frame indices; the first is the first stable frame (the full pile).
-
-    Examples
-    --------
-    >>> a = np.full((8, 8), 0.7, np.float32); b = a.copy(); b[:4] = 0.65
-    >>> frames = [a] * 5 + [b] * 5
-    >>> select_keyframes(np.arange(10) * 0.1, frames, settle_s=0.25).tolist()
-    [3, 8]
-    """
-    times = np.asarray(times, np.float64)
-    sel = KeyframeSelector(settle_s, change_thresh_m, min_changed_share, noise_k)
-    out = []
-    n = 0
-    for i, d in enumerate(depths):
-        if i >= len(times):
-            raise ValueError(f"more depth frames than times ({len(times)})")
-        if sel.update(times[i], d):
-            out.append(i)
-        n = i + 1
-    if n != len(times):
-        raise ValueError(f"{len(times)} times but {n} depth frames")
-    return np.asarray(out, np.int64)
