@@ -166,15 +166,18 @@ def _camera(row) -> Camera:
 
 
 def blueprint(recordings: list[tuple[str, str]]):
-    """The viewer's layout: one tab per recording, its camera in 2-D beside its camera frame in 3-D, the QA
-    log below."""
+    """The viewer's layout: one tab per recording, its camera in 2-D (the RGB under the mask and labels; the
+    depth only in 3-D, where it is the point cloud) beside its camera frame in 3-D, the QA log below; the time
+    panel's controls only, the other panels collapsed."""
     import rerun.blueprint as rrb
 
-    tabs = [rrb.Vertical(rrb.Horizontal(rrb.Spatial2DView(origin=f"/{s}/{q}/camera", name="camera"),
+    tabs = [rrb.Vertical(rrb.Horizontal(rrb.Spatial2DView(origin=f"/{s}/{q}/camera", name="camera",
+                                                          contents=["+ $origin/**", "- $origin/depth"]),
                                         rrb.Spatial3DView(origin=f"/{s}/{q}", name="3-D (camera frame, m)")),
                          rrb.TextLogView(origin=f"/{s}/{q}/qa", name="QA"), row_shares=[4, 1], name=f"{s}/{q}")
             for s, q in recordings]
-    return rrb.Blueprint(rrb.Tabs(*tabs), collapse_panels=False)
+    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.BlueprintPanel(state="collapsed"),
+                         rrb.SelectionPanel(state="collapsed"), rrb.TimePanel(state="collapsed"))
 
 
 def export_rerun(tables: Tables, root, out, *, sequences=(), detector=None) -> dict:
@@ -216,7 +219,8 @@ def export_rerun(tables: Tables, root, out, *, sequences=(), detector=None) -> d
     grasps = {k: g for k, g in tables.grasps.groupby(["split", "sequence", "frame"], sort=False)}
     manual = {k: g for k, g in tables.manual.groupby(["split", "sequence", "frame"], sort=False)}
     n = dict(recordings=len(recs), frames=0, auto=0, manual=0, detector=0)
-    context = rr.AnnotationContext([(i, name, col) for i, (name, col) in CLASSES.items()])
+    context = rr.AnnotationContext([(0, "", (0, 0, 0, 0))]  # class 0 transparent: the RGB shows through
+                                   + [(i, name, col) for i, (name, col) in CLASSES.items()])
     for split, seq in recs:
         base = f"{split}/{seq}"
         fr = tables.frames[(tables.frames["split"] == split) & (tables.frames["sequence"] == seq)]
