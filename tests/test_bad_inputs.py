@@ -27,6 +27,7 @@ mtrain = lazy("autograsp.model.train")
 
 INGEST = [c for c in C.CASES if c.stage == "ingest"]
 PREDICT = [c for c in C.CASES if c.stage == "predict"]
+CLI = [c for c in C.CASES if c.stage == "cli"]
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +84,21 @@ def test_predict_bad_input(case, tmp_path, models):
     else:
         assert out.exit_code == 0, out.message
         assert '"grasps": [' in out.out_text
+
+
+@pytest.mark.parametrize("case", CLI, ids=[c.id for c in CLI])
+def test_cli_bad_input(case, tmp_path, models):
+    """Issue 44: a refused command says ``error: <file>: <reason>``, exits 2 and leaves every file as it was;
+    an accepted one with a warning says ``warning: ...``."""
+    out = C.run_cli(case, tmp_path, models_from=models)
+    for s in case.expect:
+        assert s in out.message, (s, out.message)
+    assert "Traceback" not in out.message and "Aborted" not in out.message
+    if case.refused:
+        assert out.exit_code == 2 and out.message.startswith("exit 2: error: "), out.message
+        assert out.changed == [], f"{out.message}; changed: {out.changed[:5]}"  # nothing written, nothing lost
+    else:
+        assert out.exit_code == 0, out.message
 
 
 def test_payload_is_not_executed_by_detector_load(tmp_path, models):

@@ -19,6 +19,21 @@ def exit_2_on(*errors):
         raise typer.Exit(2) from None
 
 
+@contextmanager
+def echo_warnings():
+    """The library's warnings (``warnings.warn``: a depth scale that loses most readings, NaN rectangles
+    skipped) as ``warning: <message>`` lines on stderr."""
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        finally:
+            for w in caught:
+                typer.echo(f"warning: {w.message}", err=True)
+
+
 app = typer.Typer(add_completion=False, no_args_is_help=True, help=__doc__)
 import_app = typer.Typer(no_args_is_help=True, help="Convert recordings of other layouts into autograsp's.")
 app.add_typer(import_app, name="import")
@@ -72,7 +87,7 @@ def import_bag_cmd(
     from autograsp.io.bag import import_bag
     from autograsp.io.images import BadInput
 
-    with exit_2_on(BadInput):
+    with exit_2_on(BadInput), echo_warnings():
         n = import_bag(bag, out, settle, rgb_topic, depth_topic, info_topic, depth_scale, force)
     typer.echo(f"wrote {n} frames to {out}")
 
@@ -180,6 +195,22 @@ def export_rerun_cmd(
                + f" to {out} ({res['bytes'] / 1e6:.1f} MB; open it with `rerun {out}`)")
 
 
+def _moved(table, old: Path, new: Path):
+    """``table`` with its ``*_path`` values under folder ``old`` (as the labelling chain writes them: relative
+    to the current folder where they lie in it) re-pointed to ``new``, where the folder is renamed to."""
+    def rel(p: Path) -> str:
+        try:
+            return str(p.resolve().relative_to(Path.cwd().resolve()))
+        except ValueError:
+            return str(p.resolve())
+
+    a, b = rel(old), rel(new)
+    table = table.copy()
+    for c in [c for c in table.columns if c.endswith("_path")]:
+        table[c] = [b + v[len(a):] if isinstance(v, str) and v.startswith(a + "/") else v for v in table[c]]
+    return table
+
+
 @app.command()
 def label(
     recording: Path = typer.Argument(..., help="a folder <split>/<seq>/ or a raw_dir holding them"),
@@ -192,11 +223,11 @@ def label(
     """Masks, grasps (ablated, propagated) and QA on one recording, without DVC: the labelling chain the
     masks, grasps and qa stages run (label/chain.py), so its tables hold the pipeline's rows for the
     recording; writes pairs/grasps/spines/qa tables and masks to OUT and prints each pair's verdict."""
-    import shutil
-
     from autograsp.config import Params, ParamsError, load_params
     from autograsp.io import schemas
+    from autograsp.io.atomic import check_out_dir, staged_dir
     from autograsp.io.images import BadInput
+    from autograsp.io.outguard import check_out
     from autograsp.io.recording import scan_recordings
     from autograsp.io.tables import write_table
     from autograsp.label.chain import label_recording
@@ -205,9 +236,12 @@ def label(
     with exit_2_on(ParamsError, BadInput, ValueError):
         p = load_params(params_file) if params_file.is_file() else Params()
         rej = read_rejects(rejects) if rejects else {}
-    if out.exists() and any(out.iterdir()) and not force:
+    if out.exists() and out.is_dir() and any(out.iterdir()) and not force:
         typer.echo(f"error: {out} is not empty: give another --out or --force to replace it", err=True)
         raise typer.Exit(2)
+    with exit_2_on(BadInput):
+        check_out_dir(out, force)  # a file
+        check_out(out, recordings=[recording])  # --force replaces only what this tool wrote
     rec = recording.resolve()
     single = (rec / "camera.json").is_file()
     raw = rec.parent.parent if single else rec
@@ -220,21 +254,18 @@ def label(
     if frames.empty:
         typer.echo(f"error: no usable sequence in {recording}", err=True)
         raise typer.Exit(2)
-    if out.exists() and force:
-        shutil.rmtree(out)
-    out.mkdir(parents=True, exist_ok=True)
-    with exit_2_on(BadInput, ValueError):
-        labels = label_recording(frames, Path.cwd(), p, out.resolve() / "masks", rej, workers=1)
-    pairs, rects, spines, qa = labels.pairs, labels.grasps, labels.spines, labels.qa
-    if pairs.empty:
-        typer.echo(f"error: {recording}: no consecutive frame pair to label (one frame per sequence?)", err=True)
-        raise typer.Exit(2)
-    for pid in check_rejects(rej, pairs["pair_id"]):
-        typer.echo(f"warning: {rejects}: {pid!r} is not a pair of this recording (ignored)", err=True)
-    write_table(out / "pairs.parquet", pairs, schemas.PAIRS)
-    write_table(out / "grasps.parquet", rects, schemas.GRASPS)
-    write_table(out / "spines.parquet", spines, schemas.SPINES)
-    write_table(out / "qa.parquet", qa, schemas.QA)
+    with staged_dir(out, force) as tmp, exit_2_on(BadInput, ValueError):  # the old OUT stays until complete
+        labels = label_recording(frames, Path.cwd(), p, tmp.resolve() / "masks", rej, workers=1)
+        if labels.pairs.empty:
+            raise BadInput(f"{recording}: no consecutive frame pair to label (one frame per sequence?)")
+        pairs, rects, spines, qa = (_moved(t, tmp / "masks", out / "masks")
+                                    for t in (labels.pairs, labels.grasps, labels.spines, labels.qa))
+        for pid in check_rejects(rej, pairs["pair_id"]):
+            typer.echo(f"warning: {rejects}: {pid!r} is not a pair of this recording (ignored)", err=True)
+        write_table(tmp / "pairs.parquet", pairs, schemas.PAIRS)
+        write_table(tmp / "grasps.parquet", rects, schemas.GRASPS)
+        write_table(tmp / "spines.parquet", spines, schemas.SPINES)
+        write_table(tmp / "qa.parquet", qa, schemas.QA)
     n_by_pair = rects["pair_id"].value_counts().to_dict() if len(rects) else {}
     for r in qa.itertuples():
         typer.echo(f"{r.pair_id}: {'kept' if r.keep else 'REJECTED ' + r.reasons}, {n_by_pair.get(r.pair_id, 0)} "
@@ -309,6 +340,7 @@ def predict(
     from autograsp.io.camera import read_camera
     from autograsp.io.images import BadInput, read_depth, read_rgb, write_rgb
     from autograsp.model.predict import Detector, check_frame
+    from autograsp.model.predict_inputs import check_camera, check_output_paths, check_pixels, check_view_count
     from autograsp.viz import draw_rects
 
     with exit_2_on(BadInput):
@@ -316,9 +348,13 @@ def predict(
             given, other = ("--depth", "--camera") if depth is not None else ("--camera", "--depth")
             raise BadInput(f"{given} needs {other}: depth is read with camera.json's depth scale, and the 3-D "
                            "grasps need both")
+        check_output_paths(out, overlay)  # before any work: a folder, a wrong suffix
         det = Detector.load(model)
-        rgb = read_rgb(image)
+        check_pixels(image, depth)  # from the headers, before decoding
         cam = read_camera(camera) if camera else None
+        if cam is not None:
+            check_camera(cam, camera, depth)  # plausible fx, fy; 8-bit depth only with linear8
+        rgb = read_rgb(image)
         d = read_depth(depth, cam.depth_scale_m, cam.depth_offset_m) if (depth and cam) else None
         check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
         if view not in ("centre", "frame"):
@@ -333,6 +369,9 @@ def predict(
             scales = ()
         if not scales or min(scales) <= 0:
             raise BadInput(f"--view-scales {view_scales}: expected positive numbers separated by commas, e.g. 0.6,1")
+        if not 0 <= score_threshold <= 1:
+            raise BadInput(f"--score-threshold {score_threshold}: expected a score in [0, 1]")
+        check_view_count(det, rgb.shape[1], rgb.shape[0], d, cam, view, scales)
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
                                              top_k=top_k, view=view, covered_rise_m=covered_rise_m,
                                              covered_end=covered_end, workspace=workspace, view_scales=scales)

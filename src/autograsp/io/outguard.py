@@ -2,7 +2,7 @@
 
 ``--force`` replaces only what this tool wrote. :func:`check_out` refuses, before any work, an OUT that
 
-* is, contains or lies inside a recording (a folder with ``camera.json``): one named as the command's input,
+* is, contains or lies inside a recording (a folder with ``camera.json`` and ``rgb/``): one named as the command's input,
   or any found on disk above or below OUT (``import frames|bag`` may replace OUT itself when it is a
   recording: that is what they write);
 * is or contains one of the command's input files or folders;
@@ -33,11 +33,16 @@ def _within(inner: Path, outer: Path) -> bool:
     return inner == outer or outer in inner.parents
 
 
+def is_recording(d: Path) -> bool:
+    """Whether folder ``d`` is a recording: ``camera.json`` beside an ``rgb/`` folder (docs/design.md section 3)."""
+    return (d / "camera.json").is_file() and (d / "rgb").is_dir()
+
+
 def _recordings_below(out: Path, skip_self: bool) -> Path | None:
-    """The first folder at or below ``out`` holding ``camera.json`` (``out`` itself skipped if ``skip_self``)."""
+    """The first recording at or below ``out`` (``out`` itself skipped if ``skip_self``)."""
     for n, (d, dirs, files) in enumerate(os.walk(out)):
         dirs.sort()
-        if "camera.json" in files and not (skip_self and Path(d) == out):
+        if "camera.json" in files and "rgb" in dirs and not (skip_self and Path(d) == out):
             return Path(d)
         if n >= MAX_SCAN_DIRS:
             raise BadInput(f"{out}: more than {MAX_SCAN_DIRS} folders below it; not replacing it")
@@ -84,11 +89,11 @@ def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, 
         if _within(_real(p), o):
             raise BadInput(f"{out}: {what} {'is' if _real(p) == o else 'contains'} the input {p}; write elsewhere")
     for parent in o.parents:
-        if (parent / "camera.json").is_file():
+        if is_recording(parent):
             raise BadInput(f"{out}: {what} lies inside the recording {parent}; write elsewhere")
     if o.is_dir():
         rec = _recordings_below(o, skip_self=may_be_recording)
         if rec is not None:
             rel = "is" if rec == o else f"contains ({rec})"
-            raise BadInput(f"{out}: {what} {rel} a recording (camera.json), which --force would delete")
+            raise BadInput(f"{out}: {what} {rel} a recording (camera.json, rgb/), which --force would delete")
     return Path(out)
