@@ -155,9 +155,29 @@ def test_sequences_are_chosen_by_split_and_name_or_name_and_an_unknown_one_is_na
         select_sequences(frames, ["c"])
 
 
-def test_the_command_refuses_an_out_that_is_not_an_rrd_and_a_missing_frames_table(tmp_path):
+@pytest.mark.slow  # rerun's first import: seconds
+def test_the_command_refuses_bad_input_with_exit_2_and_leaves_out_as_it_was(tmp_path):
     _rerun()
-    res = CliRunner().invoke(app, ["export", "rerun", "--out", str(tmp_path / "x.png"), "--data", str(tmp_path)])
+    from autograsp.io import schemas
+    from autograsp.io.recording import scan_recordings
+    from autograsp.io.tables import write_table
+
+    run = lambda *a: CliRunner().invoke(app, ["export", "rerun", *a, "--data", str(tmp_path / "data"),  # noqa: E731
+                                               "--root", str(tmp_path)])
+    res = run("--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2 and ".rrd" in res.output
-    res = CliRunner().invoke(app, ["export", "rerun", "--out", str(tmp_path / "x.rrd"), "--data", str(tmp_path)])
+    res = run("--out", str(tmp_path / "x.rrd"))
     assert res.exit_code == 2 and "frames.parquet" in res.output and not (tmp_path / "x.rrd").exists()
+    # a frame whose RGB is gone, after the first frames were written: exit 2 naming it, OUT untouched
+    seq = tmp_path / "rec" / "train" / "bench01"
+    write_real_like(seq, TRAIN_LOGS[:2], 1)
+    write_table(tmp_path / "data" / "frames.parquet", scan_recordings(tmp_path / "rec", root=tmp_path).frames,
+                schemas.FRAMES)
+    (seq / "rgb" / "0002.png").unlink()
+    (tmp_path / "x.rrd").write_bytes(b"old")
+    res = run("--out", str(tmp_path / "x.rrd"))
+    assert res.exit_code == 2 and "0002.png" in res.output, res.output
+    assert (tmp_path / "x.rrd").read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == \
+        ["data", "rec", "x.rrd"]
+    res = run("--out", str(tmp_path / "x.rrd"), "train/nope")
+    assert res.exit_code == 2 and "'train/nope'" in res.output and "train/bench01" in res.output

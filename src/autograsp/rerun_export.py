@@ -203,22 +203,33 @@ def export_rerun(tables: Tables, root, out, *, sequences=(), detector=None) -> d
         ``recordings``, ``frames``, ``auto`` / ``manual`` / ``detector`` rectangles, ``path``, ``bytes``.
     """
     rr = import_rerun()
-    from autograsp.io.depthcodec import decode_linear
-    from autograsp.io.images import read_depth_raw, read_rgb
+    from autograsp.io.atomic import atomic_path
 
     root, out = Path(root), Path(out)
     recs = select_sequences(tables.frames, sequences)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    # a fixed recording id and no wall-clock timeline or properties: the content of the file depends only on
-    # the inputs (the chunks' row ids are still rerun's own, so the bytes differ from run to run)
-    rec = rr.RecordingStream(APPLICATION_ID, recording_id="autograsp-labels", send_properties=False)
-    rec.set_log_time_enabled(False)
-    rec.save(out, default_blueprint=blueprint(recs))
+    n = dict(recordings=len(recs), frames=0, auto=0, manual=0, detector=0)
+    with atomic_path(out, ".tmp.rrd") as tmp:  # a failure leaves OUT as it was
+        # a fixed recording id and no wall-clock timeline or properties: the content of the file depends only on
+        # the inputs (the chunks' row ids are still rerun's own, so the bytes differ from run to run)
+        rec = rr.RecordingStream(APPLICATION_ID, recording_id="autograsp-labels", send_properties=False)
+        rec.set_log_time_enabled(False)
+        rec.save(tmp, default_blueprint=blueprint(recs))
+        try:
+            _log_recordings(rr, rec, tables, root, recs, detector, n)
+            rec.flush()
+        finally:
+            rec.disconnect()  # closes the file
+    return {**n, "path": str(out), "bytes": out.stat().st_size}
+
+
+def _log_recordings(rr, rec, tables: Tables, root: Path, recs, detector, n: dict) -> None:
+    from autograsp.io.depthcodec import decode_linear
+    from autograsp.io.images import read_depth_raw, read_rgb
+
     verdict = _verdicts(tables.qa)
     pairs = tables.pairs.set_index(["split", "sequence", "frame_before"], drop=False).sort_index()
     grasps = {k: g for k, g in tables.grasps.groupby(["split", "sequence", "frame"], sort=False)}
     manual = {k: g for k, g in tables.manual.groupby(["split", "sequence", "frame"], sort=False)}
-    n = dict(recordings=len(recs), frames=0, auto=0, manual=0, detector=0)
     context = rr.AnnotationContext([(0, "", (0, 0, 0, 0))]  # class 0 transparent: the RGB shows through
                                    + [(i, name, col) for i, (name, col) in CLASSES.items()])
     for split, seq in recs:
@@ -235,8 +246,11 @@ def export_rerun(tables: Tables, root, out, *, sequences=(), detector=None) -> d
             rec.set_time(TIMELINE, sequence=k)
             n["frames"] += 1
             rgb_file = root / f.rgb_path
-            rec.log(f"{base}/camera/rgb", rr.EncodedImage(contents=rgb_file.read_bytes(),
-                                                          media_type=_media_type(rgb_file)))
+            try:
+                blob = rgb_file.read_bytes()
+            except OSError as e:
+                raise BadInput(f"{rgb_file}: cannot read the RGB frame ({e.strerror or e})") from e
+            rec.log(f"{base}/camera/rgb", rr.EncodedImage(contents=blob, media_type=_media_type(rgb_file)))
             raw = read_depth_raw(root / f.depth_path)
             depth_m = decode_linear(raw, f.depth_scale_m, f.depth_offset_m, f.depth_path)
             if f.depth_offset_m == 0:
@@ -268,9 +282,6 @@ def export_rerun(tables: Tables, root, out, *, sequences=(), detector=None) -> d
                 _log_rects(rr, rec, f"{base}/camera/detector", f"{base}/grasps/detector", rects,
                            [COLOURS["detector"]] * len(rects), text, depth_m, cam)
                 n["detector"] += len(rects)
-    rec.flush()
-    rec.disconnect()  # closes the file
-    return {**n, "path": str(out), "bytes": out.stat().st_size}
 
 
 def _media_type(path: Path) -> str:
