@@ -72,7 +72,7 @@ def import_frames_cmd(
 
 @import_app.command("bag")
 def import_bag_cmd(
-    bag: Path = typer.Argument(..., help="ROS 1 .bag (RealSense .bag included) or ROS 2 bag folder"),
+    bag: Path = typer.Argument(..., help="ROS 1 .bag (RealSense .bag included), ROS 2 bag folder or bare .mcap file"),
     out: Path = typer.Option(..., "--out", help="the sequence folder to write, e.g. data/my/train/seq01"),
     settle: Optional[float] = typer.Option(None, "--settle", help="keyframes only: seconds the depth must stay "
                                            "unchanged for a state to count (else every frame is written)"),
