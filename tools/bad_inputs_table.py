@@ -11,6 +11,7 @@ relative to the case's workspace.
 
 from __future__ import annotations
 
+import logging
 import sys
 import tempfile
 from pathlib import Path
@@ -20,6 +21,10 @@ sys.path.insert(0, str(REPO / "tests"))
 sys.path.insert(0, str(REPO / "src"))
 
 import bad_inputs_cases as C  # noqa: E402
+
+# log records (e.g. "model.pt carries no inference settings") go nowhere, as under pytest, which captures them:
+# the table a test compares is then the one this writes
+logging.getLogger().addHandler(logging.NullHandler())
 
 
 def _cell(text: str) -> str:

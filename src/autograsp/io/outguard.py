@@ -79,7 +79,7 @@ def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, 
     cwd = _real(Path.cwd())
     for p, name in ((cwd, "the current folder"), (cwd / "data", "the project's data/"), (cwd / ".git", ".git")):
         if _within(p, o) or (name == ".git" and _within(o, p)):
-            raise BadInput(f"{out}: {what} would replace {name} ({p}); give a new or an export folder")
+            raise BadInput(f"{out}: {what} would replace {name}; give a new or an export folder")
     for p in recordings:
         r = _real(p)
         if _within(r, o) or _within(o, r):
