@@ -370,7 +370,7 @@ def predict(
         if not scales or min(scales) <= 0:
             raise BadInput(f"--view-scales {view_scales}: expected positive numbers separated by commas, e.g. 0.6,1")
         if not 0 <= score_threshold <= 1:
-            raise BadInput(f"--score-threshold {score_threshold}: expected a score in [0, 1]")
+            raise BadInput(f"--score-threshold: a score in [0, 1], got {score_threshold}")
         check_view_count(det, rgb.shape[1], rgb.shape[0], d, cam, view, scales)
         grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
                                              top_k=top_k, view=view, covered_rise_m=covered_rise_m,
