@@ -48,7 +48,7 @@ COLOURS = {"kept": (40, 200, 60), "rejected": (235, 50, 40), "no verdict": (170,
 #: segmentation classes of camera/mask and camera/change
 CLASSES = {1: ("removed object (mask)", (255, 0, 200)), 2: ("depth change", (0, 200, 255))}
 JAW_THICKNESS_M = 0.01  # the boxes' extent along the camera's z: a nominal finger thickness, for display only
-#: the tables read from the data folder: name -> (file, schema name); frames is the one required
+#: the tables read from the data folder: name (its schema in io/schemas.py, upper-cased) -> file; frames is required
 TABLES = {"frames": "frames.parquet", "pairs": "pairs.parquet", "grasps": "grasps.parquet", "qa": "qa.parquet",
           "manual": "manual.parquet"}
 
