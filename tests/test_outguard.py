@@ -105,3 +105,11 @@ def test_label_force_swaps_in_the_same_tables_as_a_fresh_out(tmp_path):
         pd.testing.assert_frame_equal(a, b)
     p = pd.read_parquet(tmp_path / "old/pairs.parquet")
     assert len(p) == 2 and all((tmp_path / m).is_file() for m in p["mask_path"])
+
+
+def test_one_file_export_may_go_into_the_current_folder_not_into_a_recording(ws):
+    assert check_out(".", replaces=False) == Path(".")
+    assert check_out("data", replaces=False) == Path("data")
+    for out in ("data/raw/train/s1", "data/raw/train/s1/rgb"):
+        with pytest.raises(BadInput, match="the recording"):
+            check_out(out, replaces=False)

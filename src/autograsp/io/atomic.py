@@ -13,6 +13,7 @@ build on these: :func:`autograsp.io.tables.write_table` and ``write_json``, :fun
   zip's root folder after the file's stem, so a random temporary name would change every checkpoint.
 * :func:`write_bytes_atomic` and :func:`write_text_atomic` (UTF-8, ``\\n`` line ends) write one file.
 * :func:`staged_dir` builds a whole folder (a recording, a label export) and swaps it in at the end.
+* :func:`write_files_atomic` writes several files all or none (an import's ``labels_manual/NNNN.txt``).
 
 Temporaries are named ``.<name>.<random>.tmp`` (or another ``suffix``) (``.old`` for a folder set aside) in the target's own
 folder, so the final ``os.replace`` is a rename on one file system. Files are made ``0o644`` and folders

@@ -49,7 +49,8 @@ def _recordings_below(out: Path, skip_self: bool) -> Path | None:
     return None
 
 
-def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, what: str = "--out") -> Path:
+def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, what: str = "--out",
+              replaces: bool = True) -> Path:
     """Refuse ``out`` as a folder to write or replace when that would lose something (see the module doc).
 
     Parameters
@@ -64,6 +65,9 @@ def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, 
         OUT itself may be a recording (``import frames|bag`` replace an earlier import of theirs).
     what : str
         The option named in messages.
+    replaces : bool
+        OUT is replaced whole (``staged_dir``). False: one file is written into it (a CVAT / Label Studio /
+        COCO export), so only an OUT that is or lies inside a recording is refused.
 
     Returns
     -------
@@ -76,6 +80,11 @@ def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, 
         ``<out>: <reason>`` naming what would be lost.
     """
     o = _real(out)
+    if not replaces:
+        for r in [*map(_real, recordings), *(p for p in (o, *o.parents) if is_recording(p))]:
+            if _within(o, r):
+                raise BadInput(f"{out}: {what} {'is' if o == r else 'lies inside'} the recording {r}; write elsewhere")
+        return Path(out)
     cwd = _real(Path.cwd())
     for p, name in ((cwd, "the current folder"), (cwd / "data", "the project's data/"), (cwd / ".git", ".git")):
         if _within(p, o) or (name == ".git" and _within(o, p)):

@@ -86,6 +86,11 @@ def kept_frames(grasps_df: pd.DataFrame, qa_df: pd.DataFrame) -> list[FrameLabel
     return frames
 
 
+def _recordings(frames: list[FrameLabels], root) -> list[str]:
+    """The recording folders (``<root>/<rgb_path>/../..``) the exported frames come from."""
+    return sorted({str((Path(root) / fr.rgb_path).parent.parent) for fr in frames})
+
+
 def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: str, root,
                   force: bool = False) -> dict:
     """Export the rectangles of the pairs QA kept in format ``fmt``.
@@ -127,13 +132,14 @@ def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: st
         target = out / f.filename
         if target.is_dir() or target.is_symlink():
             raise BadInput(f"{target}: is a folder or a symlink, not a {f.name} file to overwrite")
+        check_out(out, recordings=_recordings(frames, root), replaces=False)
         if target.exists() and not force:
             raise BadInput(f"{target}: exists; use --force (force=True) to overwrite it")
         sized = [replace(fr, width=s[0], height=s[1])
                  for fr, s in ((fr, _image_size(Path(root) / fr.rgb_path)) for fr in frames)]
         write_text_atomic(target, f.dumps(sized))
         return {"frames": len(frames), "rectangles": n_rects, "path": str(target)}
-    check_out(out, recordings=sorted({str((Path(root) / fr.rgb_path).parent.parent) for fr in frames}))
+    check_out(out, recordings=_recordings(frames, root))
     with staged_dir(out, force) as tmp:
         for fr in frames:
             p = tmp / fr.split / fr.sequence / f"{fr.frame:04d}{f.suffix}"
