@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -113,3 +114,15 @@ def test_one_file_export_may_go_into_the_current_folder_not_into_a_recording(ws)
     for out in ("data/raw/train/s1", "data/raw/train/s1/rgb"):
         with pytest.raises(BadInput, match="the recording"):
             check_out(out, replaces=False)
+
+
+def test_json_files_over_the_size_limit_are_refused_before_reading(tmp_path, monkeypatch):
+    from autograsp.io import jsonsafe
+    from autograsp.io.camera import read_camera
+    from autograsp.io.labelformats.labelstudio import read_labelstudio
+
+    monkeypatch.setattr(jsonsafe, "MAX_JSON_BYTES", 100)
+    for name, read in (("camera.json", read_camera), ("tasks.json", read_labelstudio)):
+        (tmp_path / name).write_text(json.dumps({"pad": "x" * 200}))
+        with pytest.raises(BadInput, match=f"{name}: 2.. bytes, more than the 100"):
+            read(tmp_path / name)

@@ -87,14 +87,15 @@ def read_camera(path) -> Camera:
     if not path.is_file():
         what = "dangling symlink or unreadable" if path.is_symlink() else "missing"
         raise BadInput(f"{path}: {what} camera.json")
+    from autograsp.io.jsonsafe import check_size, loads
+
     try:
+        check_size(path)
         text = path.read_bytes().decode("utf-8")
     except OSError as e:
         raise BadInput(f"{path}: cannot read ({e.strerror or e})") from e
     except UnicodeDecodeError as e:
         raise BadInput(f"{path}: not UTF-8 text (byte {e.start}: {e.reason})") from e
-    from autograsp.io.jsonsafe import loads
-
     d = loads(text, path)  # BadInput: not JSON, nested too deep, a number of too many digits
     if not isinstance(d, dict):
         raise BadInput(f"{path}: not a JSON object (found a JSON {_json_kind(d)})")

@@ -33,6 +33,15 @@ def _depth(value) -> int:
     return deepest
 
 
+def check_size(path) -> None:
+    """Refuse a file larger than :data:`MAX_JSON_BYTES` before it is read into memory (BadInput naming it)."""
+    import os
+
+    n = os.stat(path).st_size
+    if n > MAX_JSON_BYTES:
+        raise BadInput(f"{path}: {n} bytes, more than the {MAX_JSON_BYTES} a JSON file may have here")
+
+
 def loads(text: str, where) -> object:
     """Parse JSON ``text`` read from ``where`` (a file name for messages).
 

@@ -61,7 +61,7 @@ from urllib.parse import parse_qs, quote, unquote, urlparse
 import numpy as np
 
 from autograsp.io.images import BadInput
-from autograsp.io.jsonsafe import loads
+from autograsp.io.jsonsafe import check_size, loads
 from autograsp.io.labelformats._base import (DatasetFormat, FrameLabels, ImageLabels, from_tool_boxes,
                                              json_number, read_text, to_tool_boxes)
 
@@ -171,6 +171,8 @@ def _task(task, i: int, path: Path) -> ImageLabels:
 def read_labelstudio(path) -> list[ImageLabels]:
     """Read a Label Studio JSON export into the labels of each task's image (see the module doc)."""
     path = Path(path)
+    if path.is_file():
+        check_size(path)
     tasks = loads(read_text(path), path)  # BadInput: not JSON, nested too deep, a number of too many digits
     if not isinstance(tasks, list):
         raise BadInput(f"{path}: expected Label Studio's JSON export, a list of tasks, got a "
