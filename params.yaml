@@ -188,8 +188,10 @@ refine:
   settle_depth_ratio: 0.4    # ... unless its median depth change is below this x the kept one's and its median
   settle_rgb_ratio: 0.5      #   colour change below this x the kept one's: a neighbour that settled (still there,
                              #   a little lower), not a second removal (label/pair.py settled_components); 0: off
-  join_unread: false         # true: pieces of the change joined only through pixels without a reading before the
-                             #   removal and with one after it (a top nearer than the sensor's minimum range) are one
+  join_unread: true          # pieces of the change joined only through pixels without a reading before the removal
+                             #   and with one after it (a top nearer than the sensor's minimum range) are one object;
+                             #   two objects taken at once never are (the table between them reads in both frames).
+                             #   false: each piece its own (a box top too near: multiple_objects; docs/results.md)
   objects_per_pair: 1        # 2: the mask of a pair where two objects were taken at once holds both (the two largest
                              #   large components that did not settle), each labelled on its own; QA then keeps the
                              #   pair only with qa.max_large_components: 2 (label/pair.py object_components)

@@ -66,9 +66,9 @@ def _multiple(st) -> bool:
 def test_pieces_joined_through_the_unread_top_are_one_object():
     before, after, foot = _standing_box()
     diff = DiffParams()
-    rm, st = mask_pair(before, after, diff, RefineParams(), FX)
+    rm, st = mask_pair(before, after, diff, RefineParams(join_unread=False), FX)
     assert st["n_large_components"] >= 2 and _multiple(st)  # the rim in pieces: two objects taken, for QA
-    rm, st = mask_pair(before, after, diff, RefineParams(join_unread=True), FX)
+    rm, st = mask_pair(before, after, diff, RefineParams(), FX)  # joined by default
     assert st["n_large_components"] == 1 and not _multiple(st)
     m = rm.mask > 0
     iou = (m & foot).sum() / (m | foot).sum()

@@ -42,7 +42,7 @@ class RefineParams(Block):
     settle_depth_ratio: float = 0.4   # another large component whose depth grew by less than this x the kept one's ...
     settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
                                       #   that settled (it is still there, lower), not a second object; 0: off
-    join_unread: bool = False         # pieces joined only through pixels unread before, read after, are one object
+    join_unread: bool = True          # pieces joined only through pixels unread before, read after, are one object
     objects_per_pair: int = 1         # 2: a pair's mask holds the two largest large components that are objects
                                       #   (two taken at once), each labelled on its own; QA keeps such a pair
                                       #   only with qa.max_large_components: 2
