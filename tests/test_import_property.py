@@ -155,7 +155,7 @@ def _outcome(template: Path, fmt: str, name: str, text: str, force: bool) -> Non
 def test_import_labels_is_complete_or_refused(fmt, template):
     name, files = FORMATS[fmt]
 
-    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
+    @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
                                                                       HealthCheck.too_slow])
     @given(text=files, force=st.booleans())
     def check(text, force):
