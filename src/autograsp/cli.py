@@ -142,7 +142,8 @@ def export_labels_cmd(
 @export_app.command("model")
 def export_model_cmd(
     fmt: str = typer.Option("onnx", "--format", help="onnx (the only one so far)"),
-    model: Path = typer.Option(Path("models/detector.pt"), help="trained detector checkpoint"),
+    model: Path = typer.Option(Path("models/final.pt"), help="trained detector checkpoint (its inference "
+                                                             "settings go into the ONNX file)"),
     out: Optional[Path] = typer.Option(None, "--out", help="output file (default: MODEL with suffix .onnx)"),
     int8: bool = typer.Option(False, "--int8", help="8-bit convolutions, calibrated on training images"),
     calibration: Path = typer.Option(Path("data/augmented/train"), help="--int8: the shards to calibrate on"),
@@ -306,28 +307,64 @@ def calibrate(
     typer.echo(f"verdict: {worst}")
 
 
+def _settings_flags(settings, **flags):
+    """The model's inference settings with the predict flags that were given laid over them; BadInput naming
+    the flag for a value that is not valid (``--view-scales``: comma-separated positive numbers)."""
+    from autograsp.config.core import ParamsError
+    from autograsp.io.images import BadInput
+
+    if flags.get("view_scales") is not None:
+        text = flags["view_scales"]
+        try:
+            flags["view_scales"] = [float(v) for v in text.split(",")]
+        except ValueError:
+            flags["view_scales"] = []
+        if not flags["view_scales"] or not all(0 < v < float("inf") for v in flags["view_scales"]):
+            raise BadInput(f"--view-scales {text}: expected positive numbers separated by commas, e.g. 0.6,1")
+    try:
+        return settings.overridden(**flags)
+    except ParamsError as e:  # "inference.view: ..." -> "--view: ..."
+        msg = str(e)
+        for key in flags:
+            msg = msg.replace(f"inference.{key}", "--" + key.replace("_", "-"))
+        raise BadInput(msg) from e
+
+
+def _settings_text(det) -> str:
+    """``autograsp predict --show-settings``: where the settings come from and each as params.yaml writes it."""
+    import yaml
+
+    where = ("the model file's" if det.settings_from_file
+             else "the defaults: the model file carries none")
+    body = yaml.safe_dump({"inference": det.settings.to_dict()}, sort_keys=False, default_flow_style=None)
+    return f"# {det.source}: inference settings ({where}; flags given are laid over them)\n{body.rstrip()}"
+
+
 @app.command()
 def predict(
-    image: Path = typer.Argument(..., help="RGB image (PNG/JPEG)"),
-    model: Path = typer.Option(Path("models/detector.pt"), help="trained detector checkpoint"),
+    image: Optional[Path] = typer.Argument(None, help="RGB image (PNG/JPEG); not needed with --show-settings"),
+    model: Path = typer.Option(Path("models/final.pt"), help="trained detector (.pt or .onnx); its own "
+                                                             "inference settings are the defaults below"),
     depth: Optional[Path] = typer.Option(None, help="registered uint16 depth PNG"),
     camera: Optional[Path] = typer.Option(None, help="camera.json (intrinsics and depth scale)"),
     out: Path = typer.Option(Path("grasps.json"), help="where to write the grasps"),
     overlay: Optional[Path] = typer.Option(None, help="write the image with the grasps drawn"),
-    score_threshold: float = 0.3,
-    top_k: int = 10,
-    view: str = typer.Option("centre", help="centre: the trained crop_px square | frame: the whole frame in tiles "
-                                            "at the trained metric scale (with --depth and --camera; else crop_px)"),
-    covered_rise_m: float = typer.Option(0.015, help="with --depth: drop a grasp whose object has something on "
-                                                     "it this much nearer (m; 0: off), as evaluate.covered_rise_m"),
-    covered_end: str = typer.Option("fall", help="fall: the scan's object ends where the depth falls back 3 cm | "
-                                                 "support: also where its height above the fitted support drops "
-                                                 "below half the centre's (thin objects), as evaluate.covered_end"),
-    workspace: str = typer.Option("frame", help="frame: grasps anywhere in the frame | support: only over the "
-                                                "support's footprint (a bin's floor, a table top; with --depth and "
-                                                "--camera), as evaluate.workspace"),
-    view_scales: str = typer.Option("1", help="with --view frame: comma-separated multiples of the trained metres "
-                                              "per view pixel to look at, e.g. 0.6,1 (as evaluate.view_scales)"),
+    show_settings: bool = typer.Option(False, "--show-settings", help="print the model's inference settings "
+                                       "(with any flags below laid over them) and exit"),
+    score_threshold: Optional[float] = typer.Option(None, help="grasps at or above this score [model's]"),
+    top_k: Optional[int] = typer.Option(None, help="at most this many grasps [model's]"),
+    view: Optional[str] = typer.Option(None, help="centre: the trained crop_px square | frame: the whole frame in "
+                                       "tiles at the trained metric scale (with --depth and --camera) [model's]"),
+    covered_rise_m: Optional[float] = typer.Option(None, help="with --depth: drop a grasp whose object has "
+                                                   "something on it this much nearer (m; 0: off) [model's]"),
+    covered_end: Optional[str] = typer.Option(None, help="fall: the scan's object ends where the depth falls back "
+                                              "3 cm | support: also where its height above the fitted support "
+                                              "drops below half the centre's (thin objects) [model's]"),
+    workspace: Optional[str] = typer.Option(None, help="frame: grasps anywhere in the frame | support: only over "
+                                            "the support's footprint (a bin's floor, a table top; with --depth "
+                                            "and --camera) [model's]"),
+    view_scales: Optional[str] = typer.Option(None, help="with view frame: comma-separated multiples of the "
+                                              "trained metres per view pixel to look at, e.g. 0.6,1 [model's]"),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -350,6 +387,14 @@ def predict(
                            "grasps need both")
         check_output_paths(out, overlay)  # before any work: a folder, a wrong suffix
         det = Detector.load(model)
+        det.settings = _settings_flags(det.settings, score_threshold=score_threshold, top_k=top_k, view=view,
+                                       covered_rise_m=covered_rise_m, covered_end=covered_end,
+                                       workspace=workspace, view_scales=view_scales)
+        if show_settings:
+            typer.echo(_settings_text(det))
+            return
+        if image is None:
+            raise BadInput("predict: an IMAGE to predict on (or --show-settings)")
         check_pixels(image, depth)  # from the headers, before decoding
         cam = read_camera(camera) if camera else None
         if cam is not None:
@@ -357,24 +402,8 @@ def predict(
         rgb = read_rgb(image)
         d = read_depth(depth, cam.depth_scale_m, cam.depth_offset_m) if (depth and cam) else None
         check_frame(rgb, d, cam, names=(str(image), str(depth), str(camera)))
-        if view not in ("centre", "frame"):
-            raise BadInput(f"--view {view}: expected centre or frame")
-        if covered_end not in ("fall", "support"):
-            raise BadInput(f"--covered-end {covered_end}: expected fall or support")
-        if workspace not in ("frame", "support"):
-            raise BadInput(f"--workspace {workspace}: expected frame or support")
-        try:
-            scales = tuple(float(v) for v in view_scales.split(","))
-        except ValueError:
-            scales = ()
-        if not scales or min(scales) <= 0:
-            raise BadInput(f"--view-scales {view_scales}: expected positive numbers separated by commas, e.g. 0.6,1")
-        if not 0 <= score_threshold <= 1:
-            raise BadInput(f"--score-threshold: a score in [0, 1], got {score_threshold}")
-        check_view_count(det, rgb.shape[1], rgb.shape[0], d, cam, view, scales)
-        grasps, info = det.predict_with_info(rgb, depth=d, camera=cam, score_threshold=score_threshold,
-                                             top_k=top_k, view=view, covered_rise_m=covered_rise_m,
-                                             covered_end=covered_end, workspace=workspace, view_scales=scales)
+        check_view_count(det, rgb.shape[1], rgb.shape[0], d, cam, det.settings.view, det.settings.view_scales)
+        grasps, info = det.predict_with_info(rgb, depth=d, camera=cam)
     write_text_atomic(out, json.dumps({"grasps": grasps, "info": info}, indent=2) + "\n")
     if overlay:
         import numpy as np
