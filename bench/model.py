@@ -31,7 +31,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from autograsp.config import load_params
+from autograsp.config import TrainParams, load_params
 from autograsp.io.images import encode_png
 from autograsp.model.detector import DetectorConfig
 from autograsp.model.onnx import calibration_images, export_onnx
@@ -98,9 +98,10 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
         cfg = DetectorConfig.from_dict({**DetectorConfig.from_params(p.model, p.augment, 0.001).to_dict(),
                                         **({} if bb == "grconv" else {"backbone": bb}), **extra})
         with tempfile.TemporaryDirectory() as tmp:
-            s = train(table(batch * steps, size), cfg, "auto", steps + 2, batch, 1e-4, 0, schedule="constant",
-                      warmup_steps=0, device=dev,
-                      out_path=Path(tmp) / "d.pt", progress=False, log=lambda *_: None)
+            run = TrainParams(labels="auto", iterations=steps + 2, batch_size=batch, lr=1e-4, schedule="constant",
+                              warmup_steps=0, device=dev)
+            s = train(table(batch * steps, size), cfg, run, 0, out_path=Path(tmp) / "d.pt", progress=False,
+                      log=lambda *_: None)
             dets = {"torch": Detector.load(Path(tmp) / "d.pt", device=dev)}
             export_onnx(dets["torch"], Path(tmp) / "d.onnx")
             dets["onnxruntime"] = Detector.load(Path(tmp) / "d.onnx")  # CPU, train.threads intra-op threads

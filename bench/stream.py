@@ -97,12 +97,14 @@ def child(kind: str, mode: str, folder: str, batches: int, steps: int, buffer: i
     torch.set_num_threads(2)
     t0 = time.perf_counter()
     if kind == "train":
+        from autograsp.config import TrainParams
         from autograsp.model.train import train
 
         with tempfile.TemporaryDirectory() as tmp:
-            s = train(folder, DetectorConfig(), "auto", steps, 4, 1e-4, 0, schedule="constant", warmup_steps=0,
-                      device="cpu", out_path=Path(tmp) / "d.pt", progress=False, log=lambda *_: None, data=mode,
-                      shuffle_buffer=buffer, loader_workers=workers)
+            run = TrainParams(labels="auto", iterations=steps, batch_size=4, lr=1e-4, schedule="constant",
+                              warmup_steps=0, device="cpu", data=mode, shuffle_buffer=buffer, loader_workers=workers)
+            s = train(folder, DetectorConfig(), run, 0, out_path=Path(tmp) / "d.pt", progress=False,
+                      log=lambda *_: None)
         images, seconds = s["steps"] * 4, s["timing"]["seconds"]
         setup = time.perf_counter() - t0 - seconds
     else:

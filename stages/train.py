@@ -68,12 +68,9 @@ def main() -> None:
             write_untrained(cfg, tr.labels, p.seed + tr.seed, log)
         return
     cfg = with_fitted_anchors(cfg, path(P.AUGMENTED) / "train", tr.labels, log=log.info)
-    summary = train(path(P.AUGMENTED) / "train", cfg, tr.labels, tr.iterations, tr.batch_size, tr.lr, p.seed + tr.seed, schedule=tr.schedule,
-                    warmup_steps=tr.warmup_steps, device=tr.device,
-                    out_path=path(P.MODEL), resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE),
-                    checkpoint_every=tr.checkpoint_every, log=log.info, data=tr.data,
-                    shuffle_buffer=tr.shuffle_buffer, loader_workers=tr.loader_workers, dist=dist,
-                    background=path(P.AUGMENTED) / "background")
+    summary = train(path(P.AUGMENTED) / "train", cfg, tr, p.seed + tr.seed, out_path=path(P.MODEL),
+                    resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE), log=log.info,
+                    dist=dist, background=path(P.AUGMENTED) / "background")
     if not dist.main:
         return
     timing = summary.pop("timing")

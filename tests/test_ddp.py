@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from autograsp.config import TrainParams
 from autograsp.io.images import encode_png
 
 from group_norm import use_group_norm
@@ -35,8 +36,8 @@ mdet = lazy("autograsp.model.detector")
 
 CFG = dict(size=64, crop_px=64, head_width=32, roi_batch=64, rpn_pre_nms_train=40,
            rpn_post_nms_train=12, rpn_pre_nms_test=40, rpn_post_nms_test=12, input="rgb")
-RUN = dict(labels="auto", iterations=6, batch_size=4, lr=1e-3, seed=0, schedule="constant", warmup_steps=0,
-           progress=False, checkpoint_every=3, log=lambda *_: None)
+RUN = dict(progress=False, log=lambda *_: None)
+TRAIN = dict(labels="auto", iterations=6, batch_size=4, lr=1e-3, schedule="constant", warmup_steps=0, checkpoint_every=3)
 TOL = 0.02  # the largest relative difference of a step's loss, 2 processes against 1 (measured: 3e-6 at
 # steps 1-2, 0.4 % at step 6, as each process's RPN / RoI sampling draws its own samples)
 
@@ -92,8 +93,8 @@ def _worker(out: Path) -> None:
         return rec
 
     T._step = step
-    s = T.train(_table(), mdet.DetectorConfig(**CFG), out_path=out / "d.pt", resume_path=out / "last.pt",
-                live_dir=out / "live", **RUN)
+    s = T.train(_table(), mdet.DetectorConfig(**CFG), TrainParams(**TRAIN), 0, out_path=out / "d.pt",
+                resume_path=out / "last.pt", live_dir=out / "live", **RUN)
     rank = int(os.environ["RANK"])
     (out / f"rank{rank}.json").write_text(json.dumps(dict(calls=calls, steps=s["steps"], steps_run=s["timing"]["steps_run"], weights=weights)))
 
@@ -105,7 +106,7 @@ def test_two_gloo_processes_follow_one_and_resume(tmp_path, monkeypatch):
     monkeypatch.setitem(mdet.BACKBONES, "resnet18", mdet.BACKBONES["resnet18"])  # undone after the test
     use_group_norm()
     torch.set_num_threads(2)
-    one = train(_table(), mdet.DetectorConfig(**CFG), out_path=tmp_path / "one.pt", **RUN)
+    one = train(_table(), mdet.DetectorConfig(**CFG), TrainParams(**TRAIN), 0, out_path=tmp_path / "one.pt", **RUN)
     a = tmp_path / "a"
     a.mkdir()
     r0, r1 = _torchrun(a)

@@ -37,8 +37,10 @@ def test_pick_frames_nested_and_only_labelled():
 def test_finetune_starts_from_the_pretrained_weights(tmp_path):
     torch.set_num_threads(2)
     cfg = mdet.DetectorConfig(**SMALL)
-    kw = dict(schedule="constant", warmup_steps=0, progress=False, log=lambda *_: None)
-    mtrain.train(_table(), cfg, "auto", iterations=10, batch_size=2, lr=1e-4, seed=0, out_path=tmp_path / "pre.pt", **kw)
+    from autograsp.config import TrainParams
+
+    run = TrainParams(labels="auto", iterations=10, batch_size=2, lr=1e-4, schedule="constant", warmup_steps=0)
+    mtrain.train(_table(), cfg, run, 0, out_path=tmp_path / "pre.pt", progress=False, log=lambda *_: None)
     pre = torch.load(tmp_path / "pre.pt", weights_only=True)
     # a vanishing learning rate: the fine-tuned weights are the pre-trained ones (not a random init)
     s = mfinetune.finetune(_table(), tmp_path / "pre.pt", 1, 1, 2, 1e-12, 0, schedule="constant", warmup_steps=0,

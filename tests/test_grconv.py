@@ -120,8 +120,10 @@ def test_a_few_training_steps_find_the_bars(tmp_path):
     torch.set_num_threads(2)
     cfg = mdet.DetectorConfig(**{**TINY, "grconv_width": 16, "grconv_blocks": 2})
     table = _tiny_table(n=8)
-    s = mtrain.train(table, cfg, "auto", iterations=80, batch_size=4, lr=3e-3, seed=0, schedule="constant",
-                     warmup_steps=0, out_path=tmp_path / "g.pt", progress=False, log=lambda *_: None)
+    from autograsp.config import TrainParams
+
+    run = TrainParams(labels="auto", iterations=80, batch_size=4, lr=3e-3, schedule="constant", warmup_steps=0)
+    s = mtrain.train(table, cfg, run, 0, out_path=tmp_path / "g.pt", progress=False, log=lambda *_: None)
     ck = torch.load(tmp_path / "g.pt", weights_only=True)
     assert np.mean(ck["losses"][-10:]) < 0.5 * np.mean(ck["losses"][:10]) and s["images"] == 8
     det = mpred.Detector.load(tmp_path / "g.pt")

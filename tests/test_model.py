@@ -4,6 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from autograsp.config import TrainParams
 from autograsp.io.camera import Camera
 from autograsp.io.images import encode_png
 from autograsp.grasp3d import grasp_3d
@@ -42,9 +43,8 @@ def _tiny_table(n=6, size=96, seed=0):
 def test_a_few_training_steps_lower_the_loss(tmp_path):
     torch.set_num_threads(2)
     cfg = mdet.DetectorConfig(**SMALL)
-    s = mtrain.train(_tiny_table(), cfg, "auto", iterations=30, batch_size=2, lr=1e-4, seed=0, schedule="constant", warmup_steps=0,
-              out_path=tmp_path / "d.pt",
-              progress=False, log=lambda *_: None)
+    run = TrainParams(labels="auto", iterations=30, batch_size=2, lr=1e-4, schedule="constant", warmup_steps=0)
+    s = mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "d.pt", progress=False, log=lambda *_: None)
     ck = torch.load(tmp_path / "d.pt", weights_only=True)
     losses = ck["losses"]
     assert len(losses) == 30
@@ -52,8 +52,8 @@ def test_a_few_training_steps_lower_the_loss(tmp_path):
     assert s["images"] == 6 and ck["config"] == cfg.to_dict() and "state_dict" in ck
     # images without rectangles of the chosen set are left out: none has manual rectangles
     with pytest.raises(ValueError, match="manual"):
-        mtrain.train(_tiny_table(), cfg, "manual", 1, 1, 1e-4, 0, schedule="constant", warmup_steps=0, out_path=tmp_path / "m.pt", progress=False,
-              log=lambda *_: None)
+        mtrain.train(_tiny_table(), cfg, run.replace(labels="manual", iterations=1, batch_size=1), 0,
+                     out_path=tmp_path / "m.pt", progress=False, log=lambda *_: None)
 
 
 def test_checkpoint_reloads_and_predicts_the_same_boxes(tmp_path):
@@ -81,9 +81,10 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
 
     torch.set_num_threads(2)
     cfg = mdet.DetectorConfig(**SMALL)
-    kw = dict(iterations=6, batch_size=2, lr=3e-4, seed=0, schedule="cosine", warmup_steps=2, progress=False,
-              log=lambda *_: None, checkpoint_every=3)
-    full = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt",
+    run = TrainParams(labels="auto", iterations=6, batch_size=2, lr=3e-4, schedule="cosine", warmup_steps=2,
+                      checkpoint_every=3)
+    kw = dict(progress=False, log=lambda *_: None)
+    full = mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt",
                         live_dir=tmp_path / "live_full", **kw)
     real_save = T.save_checkpoint
 
@@ -94,12 +95,12 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
 
     monkeypatch.setattr(T, "save_checkpoint", save_then_stop)
     with pytest.raises(KeyboardInterrupt):
-        mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
+        mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
                      live_dir=tmp_path / "live", **kw)
     monkeypatch.setattr(T, "save_checkpoint", real_save)
     assert not (tmp_path / "d.pt").exists() and torch.load(tmp_path / "last.pt", weights_only=True)["step"] == 3
     shutil.rmtree(tmp_path / "live")  # as DVC deletes a stage's outputs before it runs the stage again
-    s = mtrain.train(_tiny_table(), cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
+    s = mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
                      live_dir=tmp_path / "live", **kw)
     assert (full["steps"], s["steps"], s["timing"]["steps_run"]) == (6, 6, 3)
     # the dvclive logs (per-step loss terms, the last step's metrics) are an uninterrupted run's, byte for byte
@@ -208,10 +209,10 @@ def test_background_images_train_with_no_rectangle_and_lower_the_scores_on_bare_
                             depth_png=encode_png(np.full((96, 96), 1000, np.uint16)), auto_rects=[], manual_rects=[],
                             split="background") for im in ground])
     fg = _tiny_table().assign(split="train")
-    kw = dict(iterations=40, batch_size=2, lr=1e-4, seed=0, schedule="constant", warmup_steps=0, progress=False,
-              log=lambda *_: None)
-    with_bg = mtrain.train(pd.concat([fg, bg], ignore_index=True), cfg, "auto", out_path=tmp_path / "b.pt", **kw)
-    without = mtrain.train(fg, cfg, "auto", out_path=tmp_path / "a.pt", **kw)
+    run = TrainParams(labels="auto", iterations=40, batch_size=2, lr=1e-4, schedule="constant", warmup_steps=0)
+    kw = dict(progress=False, log=lambda *_: None)
+    with_bg = mtrain.train(pd.concat([fg, bg], ignore_index=True), cfg, run, 0, out_path=tmp_path / "b.pt", **kw)
+    without = mtrain.train(fg, cfg, run, 0, out_path=tmp_path / "a.pt", **kw)
     assert with_bg["images"] == 12 and without["images"] == 6
     ck = torch.load(tmp_path / "b.pt", weights_only=True)
     assert np.isfinite(ck["losses"]).all()

@@ -160,9 +160,12 @@ def test_training_on_the_stream_resumes_as_an_uninterrupted_run(shards, tmp_path
     use_group_norm()
     cfg = DetectorConfig(size=SIZE, crop_px=SIZE, head_width=16, roi_batch=16, rpn_pre_nms_train=20,
                          rpn_post_nms_train=8, rpn_pre_nms_test=20, rpn_post_nms_test=8)
-    kw = dict(iterations=6, batch_size=2, lr=1e-3, seed=0, schedule="constant", warmup_steps=0, progress=False,
-              log=lambda *_: None, checkpoint_every=3, data="stream", shuffle_buffer=4)
-    full = T.train(shards, cfg, "auto", out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt", **kw)
+    from autograsp.config import TrainParams
+
+    run = TrainParams(labels="auto", iterations=6, batch_size=2, lr=1e-3, schedule="constant", warmup_steps=0,
+                      checkpoint_every=3, data="stream", shuffle_buffer=4)
+    kw = dict(progress=False, log=lambda *_: None)
+    full = T.train(shards, cfg, run, 0, out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt", **kw)
     real_save = T.save_checkpoint
 
     def save_then_stop(path, model, optimizer, step, *a):
@@ -172,15 +175,15 @@ def test_training_on_the_stream_resumes_as_an_uninterrupted_run(shards, tmp_path
 
     monkeypatch.setattr(T, "save_checkpoint", save_then_stop)
     with pytest.raises(KeyboardInterrupt):
-        T.train(shards, cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
+        T.train(shards, cfg, run, 0, out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
     monkeypatch.setattr(T, "save_checkpoint", real_save)
-    s = T.train(shards, cfg, "auto", out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
+    s = T.train(shards, cfg, run, 0, out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt", **kw)
     a, b = (torch.load(tmp_path / n, weights_only=True) for n in ("full.pt", "d.pt"))
     assert (full["steps"], s["steps"], s["timing"]["steps_run"], full["images"]) == (6, 6, 3, 17)
     assert b["train"]["stream"] == {"shuffle_buffer": 4, "world": 1} and b["losses"] == a["losses"]
     assert all(torch.equal(v, b["state_dict"][k]) for k, v in a["state_dict"].items())
     with pytest.raises(ValueError, match="shard folder"):
-        T.train(read_shards(shards), cfg, "auto", out_path=tmp_path / "x.pt", **kw)
+        T.train(read_shards(shards), cfg, run, 0, out_path=tmp_path / "x.pt", **kw)
 
 
 def _background_shards(folder, n=5):

@@ -14,6 +14,7 @@ import pandas as pd
 import torch
 
 from autograsp.config.inference import CHECKPOINT_KEY
+from autograsp.config.model import TrainParams
 from autograsp.io.atomic import atomic_named_path
 
 from autograsp.model.detector import DetectorConfig
@@ -73,8 +74,8 @@ def finetune(table: pd.DataFrame, pretrained_path, frames: int, iterations: int,
     sub = table[table["frame_key"].isin(keys)].reset_index(drop=True)
     log(f"fine-tuning {pretrained_path} on the manual labels of {len(keys)} frames ({len(sub)} images), "
         f"{iterations} steps")
-    summary = train(sub, cfg, "manual", iterations, batch_size, lr, seed, schedule=schedule,
-                    warmup_steps=warmup_steps, device=device, out_path=out_path, resume_path=None,
-                    live_dir=None, log=log, init_state=ck["state_dict"])
+    run = TrainParams(labels="manual", iterations=iterations, batch_size=batch_size, lr=lr, schedule=schedule,
+                      warmup_steps=warmup_steps, device=device)
+    summary = train(sub, cfg, run, seed, out_path=out_path, log=log, init_state=ck["state_dict"])
     return {**summary, "frames": len(keys), "frame_keys": keys}
 

@@ -17,6 +17,7 @@ import torch
 from tqdm import tqdm
 
 from autograsp.augment import read_shards
+from autograsp.config.model import TrainParams
 from autograsp.io.atomic import atomic_named_path
 from autograsp.model import distributed as D
 from autograsp.model.data import ShardDataset, collate
@@ -192,12 +193,25 @@ def _step(net, opt, images, tg, dev, lr: float) -> dict:
     return rec
 
 
-def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: int, lr: float, seed: int, *,
-          schedule: str, warmup_steps: int, device: str = "auto", out_path="models/detector.pt", resume_path=None,
-          live_dir=None, checkpoint_every: int = 250, log=print, progress: bool = True,
-          init_state: dict | None = None, data: str = "memory", shuffle_buffer: int = 1000,
-          loader_workers: int = 0, dist: D.Dist | None = None, background=None) -> dict:
-    """Train on the shard rows with ``labels`` rectangles. Returns a summary dict (``timing`` varies run to run).
+@dataclass(frozen=True)
+class RunIO:
+    """Where a training run reads from and writes to, and how it reports (the run's settings are its
+    :class:`autograsp.config.TrainParams`)."""
+
+    out_path: Path | str = "models/detector.pt"
+    resume_path: Path | str | None = None
+    live_dir: Path | str | None = None
+    log: Callable = print
+    progress: bool = True
+    init_state: dict | None = None
+    background: Path | str | None = None
+
+
+def train(table, cfg: DetectorConfig, run: TrainParams, seed: int, *, out_path="models/detector.pt",
+          resume_path=None, live_dir=None, log=print, progress: bool = True, init_state: dict | None = None,
+          dist: D.Dist | None = None, background=None) -> dict:
+    """Train on the shard rows with ``run.labels`` rectangles. Returns a summary dict (``timing`` varies run
+    to run).
 
     With ``resume_path`` holding a checkpoint of the same config, labels, seed and data, training goes on
     from its step and ends as an uninterrupted run would. Under torchrun (``RANK``, ``WORLD_SIZE``,
@@ -210,38 +224,31 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         Augmentation shard rows (:func:`autograsp.augment.read_shards`): ``rgb_png`` (bytes), ``depth_png``
         (bytes, for ``rgd``), ``auto_rects`` / ``manual_rects`` (lists of ``[x, y, theta, w, h]`` in the
         augmented image's px and degrees); or the folder of their ``shard-*.parquet`` files (needed for
-        ``data="stream"``). Rows without a rectangle of ``labels`` are skipped.
+        ``run.data="stream"``). Rows without a rectangle of ``run.labels`` are skipped.
     cfg : DetectorConfig
         The network (:func:`autograsp.model.detector.build_detector`); saved in every checkpoint.
-    labels : str
-        ``auto`` | ``manual`` (``train.labels``): which rectangle column to learn.
-    iterations : int
-        Optimiser steps in all (``train.iterations``), counting the resumed ones.
-    batch_size : int
-        Images per step over all processes (``train.batch_size``): each of ``world`` takes ``batch_size / world``.
-    lr, seed : float, int
-        Adam learning rate (``train.lr``); the seed of torch (weights, RPN sampling) and of the image order.
-    device : str
-        ``auto`` | ``cpu`` | ``cuda`` (``train.device``; ``auto``: CUDA when present; torchrun: ``LOCAL_RANK``'s).
+    run : TrainParams
+        The ``train`` block (with its profile laid over it): ``labels`` (the rectangle column learnt),
+        ``iterations`` (optimiser steps in all, the resumed ones counted), ``batch_size`` (images per step over
+        all processes), ``lr``, ``schedule``, ``warmup_steps`` (Adam and its learning-rate schedule),
+        ``device`` (``auto``: CUDA when present; torchrun: ``LOCAL_RANK``'s), ``checkpoint_every``, ``data``
+        (``memory``: the table held whole, a seeded permutation per epoch | ``stream``: the shards through a
+        shuffle buffer of ``shuffle_buffer`` images, :mod:`autograsp.model.stream`) and ``loader_workers``
+        (DataLoader processes decoding the PNGs; 0: this one). ``run.seed`` and ``run.processes`` are the
+        caller's (``seed`` and torchrun).
+    seed : int
+        The seed of torch (weights, RPN sampling) and of the image order (``seed + train.seed``).
     out_path, resume_path : str or Path
         The final model (state_dict + config, no optimiser), written atomically; the working checkpoint
-        (optional), read to resume and rewritten every ``checkpoint_every`` steps.
+        (optional), read to resume and rewritten every ``run.checkpoint_every`` steps.
     live_dir : str or Path, optional
         dvclive folder for per-step losses (the mean over processes); None logs nothing.
-    checkpoint_every : int
-        Steps between working checkpoints (``train.checkpoint_every``).
     log : callable
         Receives rank 0's progress notes (weights source, resuming).
     progress : bool
         Show rank 0's tqdm bar (off when not a terminal).
     init_state : dict, optional
         A ``state_dict`` of the network to start from (stage ``finetune``) instead of the backbone weights.
-    data : str
-        ``memory`` (the table held whole, a seeded permutation per epoch) | ``stream`` (``train.data``;
-        the shards streamed through a shuffle buffer, :mod:`autograsp.model.stream`: another order).
-    shuffle_buffer, loader_workers : int
-        Images in the stream's shuffle buffer (``train.shuffle_buffer``); DataLoader worker processes
-        decoding the PNGs (``train.loader_workers``; 0: this process).
     dist : Dist, optional
         This process's rank and world (:mod:`autograsp.model.distributed`); None: torchrun's variables.
     background : str or Path, optional
@@ -263,18 +270,17 @@ def train(table, cfg: DetectorConfig, labels: str, iterations: int, batch_size: 
         No image has ``labels`` rectangles, an unknown ``data``, or processes that do not divide ``batch_size``.
     """
     d = dist if dist is not None else D.from_env()
-    dev = D.device_for(d, pick_device(device))
-    if data not in ("memory", "stream"):
-        raise ValueError(f"train.data {data!r}: unknown (memory | stream)")
-    if batch_size % d.world:
-        raise ValueError(f"train.batch_size {batch_size} (the global batch) is not a multiple of the "
+    dev = D.device_for(d, pick_device(run.device))
+    if run.data not in ("memory", "stream"):
+        raise ValueError(f"train.data {run.data!r}: unknown (memory | stream)")
+    if run.batch_size % d.world:
+        raise ValueError(f"train.batch_size {run.batch_size} (the global batch) is not a multiple of the "
                          f"{d.world} processes")
     created = D.init(d, dev)
     try:
         bg = background if background is not None and any(Path(background).glob("shard-*.parquet")) else None
-        return _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_steps, dev, out_path,
-                    resume_path, live_dir, checkpoint_every, log if d.main else _quiet, progress and d.main,
-                    init_state, data, shuffle_buffer, loader_workers, d, bg)
+        io = RunIO(out_path, resume_path, live_dir, log if d.main else _quiet, progress and d.main, init_state, bg)
+        return _run(table, cfg, run, seed, dev, d, io)
     finally:
         D.close(created)
 
@@ -283,58 +289,41 @@ def _quiet(*_):
     pass
 
 
-def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_steps, dev, out_path, resume_path,
-         live_dir, checkpoint_every, log, progress, init_state, data, shuffle_buffer, workers, d,
-         background=None) -> dict:
+def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist, io: RunIO) -> dict:
     """:func:`train`'s body, in the process group when there is one."""
     torch.manual_seed(seed)
     pin = dev.type == "cuda"
-    if data == "stream":
-        src = _stream_data(table, labels, cfg, batch_size, seed, d, workers, pin, shuffle_buffer, background)
+    if run.data == "stream":
+        src = _stream_data(table, run.labels, cfg, run.batch_size, seed, d, run.loader_workers, pin,
+                           run.shuffle_buffer, io.background)
     else:
-        src = _memory_data(table, labels, cfg, iterations, batch_size, seed, d, workers, pin, background)
-    train_cfg = dict(labels=labels, iterations=iterations, batch_size=batch_size, lr=lr, seed=seed,
-                     schedule=schedule, warmup_steps=warmup_steps, data=src.fingerprint)
+        src = _memory_data(table, run.labels, cfg, run.iterations, run.batch_size, seed, d, run.loader_workers, pin,
+                           io.background)
+    train_cfg = dict(labels=run.labels, iterations=run.iterations, batch_size=run.batch_size, lr=run.lr, seed=seed,
+                     schedule=run.schedule, warmup_steps=run.warmup_steps, data=src.fingerprint)
     if src.stream is not None:
         train_cfg["stream"] = src.stream
-    model = build_detector(cfg, pretrained=init_state is None, log=log).to(dev)
-    if init_state is not None:
-        model.load_state_dict(init_state)
-    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=lr)
-    start, losses, rng, records = _resume(resume_path, cfg, train_cfg, iterations, model, opt, dev, log)
+    model = build_detector(cfg, pretrained=io.init_state is None, log=io.log).to(dev)
+    if io.init_state is not None:
+        model.load_state_dict(io.init_state)
+    opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=run.lr)
+    start, losses, rng, records = _resume(io.resume_path, cfg, train_cfg, run.iterations, model, opt, dev, io.log)
     if d.rank:  # another RPN / RoI sampling stream per rank; rank 0 keeps the one-process stream
         torch.manual_seed(int(rng_for(seed, "train", "rank", d.rank).integers(2 ** 62)))
     if start and not D.set_rng(rng, d, dev):
-        log("the checkpoint has no generator states for this world size: RPN / RoI sampling starts afresh")
+        io.log("the checkpoint has no generator states for this world size: RPN / RoI sampling starts afresh")
     net = D.wrap(model, d, dev)
     model = D.unwrap(net)
-    live = None
-    # the logs of the steps before a resume come from the checkpoint, not from live_dir (DVC deletes a stage's
-    # outputs before it runs it): a resumed run writes the files of an uninterrupted one
-    replay = start > 0 and records is not None and all(len(v) == start for v in records.values())
-    if live_dir is not None and d.main:
-        from dvclive import Live
-
-        live = Live(str(live_dir), resume=start > 0 and not replay, report=None, save_dvc_exp=False, dvcyaml=None)
-        if replay:
-            for i in range(start):
-                for k, v in records.items():
-                    live.log_metric(f"train/{k}", v[i])
-                live.next_step()
-        elif start:
-            log(f"{resume_path}: no per-step loss terms (an older checkpoint): the dvclive logs go on from what "
-                f"{live_dir} holds")
-    complete = start == 0 or replay  # the terms from step 0: kept in the checkpoint for a later resume
-    if not replay:
-        records = {}
+    live, records, complete = _live_log(io, d, start, records)
     net.train()
     t0, seen = time.perf_counter(), 0
-    bar = tqdm(range(start, iterations), desc=f"train ({labels}, {cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})", unit="step",
-               disable=not progress or None, initial=start, total=iterations)
+    bar = tqdm(range(start, run.iterations), unit="step", disable=not io.progress or None, initial=start,
+               total=run.iterations, desc=f"train ({run.labels}, "
+               f"{cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})")
     batches = iter(src.loader(start))
     for step in bar:
         images, tg = next(batches)[:2]
-        rec = _step(net, opt, images, tg, dev, lr_at(step, lr, iterations, schedule, warmup_steps))
+        rec = _step(net, opt, images, tg, dev, lr_at(step, run.lr, run.iterations, run.schedule, run.warmup_steps))
         rec = dict(zip(rec, D.mean_over_ranks(list(rec.values()), d, dev)))
         seen += len(images)
         losses.append(rec["loss"])
@@ -345,23 +334,48 @@ def _run(table, cfg, labels, iterations, batch_size, lr, seed, schedule, warmup_
                 live.log_metric(f"train/{k}", v)
             live.next_step()
         bar.set_postfix(loss=f"{rec['loss']:.3f}")
-        if (step + 1) % checkpoint_every == 0 and resume_path:
+        if (step + 1) % run.checkpoint_every == 0 and io.resume_path:
             rng = D.gather_rng(d, dev)  # every rank takes part
             if d.main:
-                save_checkpoint(resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng,
+                save_checkpoint(io.resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng,
                                 records if complete else None)
     del batches
     dt = time.perf_counter() - t0
-    rng = D.gather_rng(d, dev) if resume_path else None
+    rng = D.gather_rng(d, dev) if io.resume_path else None
     if d.main:
-        save_checkpoint(out_path, model, None, iterations, cfg, train_cfg, losses)
-        if resume_path:
-            save_checkpoint(resume_path, model, opt, iterations, cfg, train_cfg, losses, rng,
+        save_checkpoint(io.out_path, model, None, run.iterations, cfg, train_cfg, losses)
+        if io.resume_path:
+            save_checkpoint(io.resume_path, model, opt, run.iterations, cfg, train_cfg, losses, rng,
                             records if complete else None)
     if live is not None:
         live.end()
     first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
     last = float(np.mean(losses[-max(len(losses) // 10, 1):])) if losses else float("nan")
-    return dict(images=src.images, steps=iterations, loss_first_10pct=first, loss_last_10pct=last,
+    return dict(images=src.images, steps=run.iterations, loss_first_10pct=first, loss_last_10pct=last,
                 device=dev.type, timing=dict(seconds=dt, images_per_s=seen * d.world / dt if dt else 0.0,
-                                             processes=d.world, steps_run=iterations - start))
+                                             processes=d.world, steps_run=run.iterations - start))
+
+
+def _live_log(io: RunIO, d: D.Dist, start: int, records: dict | None):
+    """The dvclive logger of rank 0 (None without ``io.live_dir``), the per-step loss terms so far, and whether
+    they run from step 0 (kept in the checkpoint for a later resume).
+
+    The logs of the steps before a resume come from the checkpoint, not from ``live_dir`` (DVC deletes a
+    stage's outputs before it runs it): a resumed run writes the files of an uninterrupted one."""
+    live = None
+    replay = start > 0 and records is not None and all(len(v) == start for v in records.values())
+    if io.live_dir is not None and d.main:
+        from dvclive import Live
+
+        live = Live(str(io.live_dir), resume=start > 0 and not replay, report=None, save_dvc_exp=False,
+                    dvcyaml=None)
+        if replay:
+            for i in range(start):
+                for k, v in records.items():
+                    live.log_metric(f"train/{k}", v[i])
+                live.next_step()
+        elif start:
+            io.log(f"{io.resume_path}: no per-step loss terms (an older checkpoint): the dvclive logs go on from "
+                   f"what {io.live_dir} holds")
+    complete = start == 0 or replay
+    return live, (records if replay else {}), complete
