@@ -153,6 +153,51 @@ def _config(path: Path, conf: dict) -> DetectorConfig:
     return cfg
 
 
+class _Frame:
+    """One frame being predicted on: its arrays and its height above the support plane, fitted once (one
+    RANSAC fit, whoever asks first)."""
+
+    def __init__(self, rgb: np.ndarray, depth: np.ndarray | None, camera: Camera | None):
+        self.rgb, self.depth, self.camera = rgb, depth, camera
+        self._heights: list = []
+
+    def heights(self):
+        if not self._heights:
+            c = self.camera
+            self._heights.append(height_map(self.depth, c.fx, c.fy, c.cx, c.cy))
+        return self._heights[0]
+
+
+def _covered_scan(fr: _Frame, st: InferenceParams, info: dict):
+    """What the check that something lies on a candidate's object needs: (depth with NaN as 0 (m), the scan's
+    length (px), heights above the support with ``covered_end="support"`` else None), or None when the check
+    is off (``covered_rise_m`` 0, or no depth). The scan runs ``covered_scan_m`` at the frame's median reading
+    (the views' scene depth unless some readings are inf), half the frame's longer side without a camera."""
+    if not (st.covered_rise_m > 0 and fr.depth is not None):
+        return None
+    H, W = fr.rgb.shape[:2]
+    z = np.nan_to_num(np.asarray(fr.depth, float), nan=0.0)
+    above = fr.heights() if st.covered_end == "support" and fr.camera is not None else None
+    scan_px = max(H, W) / 2
+    if fr.camera is not None:
+        zmed = info["scene_depth_m"]
+        if zmed is None or np.isinf(fr.depth).any():
+            zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
+        if zmed > 0:
+            scan_px = st.covered_scan_m * fr.camera.fx / zmed
+    return z, scan_px, above
+
+
+def _grasp_dict(g: np.ndarray, score, cls, depth, camera) -> dict:
+    """One grasp as :meth:`Detector.predict` returns it (px and degrees; with depth and camera the 3-D fields
+    of :func:`autograsp.grasp3d.grasp_3d`)."""
+    d = dict(x=float(g[0]), y=float(g[1]), theta=float(g[2]), w=float(g[3]), h=float(g[4]), score=float(score),
+             angle_class=int(cls))
+    if depth is not None and camera is not None:
+        d.update(grasp_3d(g, depth, camera) or {})
+    return d
+
+
 _SAID_LEGACY: set[str] = set()  # model files already said to carry no settings (said once per process)
 
 
@@ -337,110 +382,114 @@ class Detector:
         detections over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
         ``workspace="support"`` ``workspace`` (``support``, or ``frame`` where no support plane was found) and
         ``workspace_dropped`` (candidates whose centre lies off it), and, when no grasp is returned, ``why``
-        (:func:`why_empty`). A setting left None is the model's own (:attr:`settings`)."""
+        (:func:`why_empty`). A setting left None is the model's own (:attr:`settings`).
+
+        The steps: the frame's views (:meth:`_passes`) -> each view's candidates through the filters, tile
+        ownership, workspace, something lying on the object (:meth:`_view_candidates`) -> one NMS over the views
+        and scales -> the grasps in the frame, in 3-D with depth and camera."""
         check_frame(rgb, depth, camera)
         if camera is not None and depth is None:
             raise BadInput("a camera without depth: the 3-D fields need both")
         st = self.settings.overridden(
             score_threshold=score_threshold, top_k=top_k, nms_iou=nms_iou, view=view, covered_rise_m=covered_rise_m,
             covered_scan_m=covered_scan_m, covered_end=covered_end, workspace=workspace, view_scales=view_scales)
-        score_threshold, top_k, nms_iou, view = st.score_threshold, st.top_k, st.nms_iou, st.view
-        covered_rise_m, covered_scan_m, covered_end = st.covered_rise_m, st.covered_scan_m, st.covered_end
-        workspace = st.workspace
-        scales = st.view_scales if view == "frame" else (1.0,)
-        H, W = rgb.shape[:2]
-        fitted: list = []
-
-        def heights():  # the frame's height above its support plane: one RANSAC fit, whoever asks first
-            if not fitted:
-                fitted.append(height_map(depth, camera.fx, camera.fy, camera.cx, camera.cy))
-            return fitted[0]
-
-        footprint = None
-        if workspace == "support":
-            if depth is None or camera is None:
-                raise BadInput("workspace support: the support's footprint needs depth and the camera")
-            footprint = footprint_of_height(heights())
-            if footprint is not None and not footprint.any():
-                footprint = None
-            if footprint is None:
-                log.warning("%s: no support plane in the frame: the whole frame is the workspace", self.source)
-        passes = []  # per scale: its views and, when it has several, the part of the frame each owns
-        for k, scale in enumerate(scales):
-            tfs, info_k = self.views(W, H, depth, camera, view, footprint=footprint, scale=scale)
-            info = info_k if k == 0 else info
-            passes.append((tfs, T.frame_cells(W, H, info_k["side_px"], region=info_k["region"])
-                           if len(tfs) > 1 else None))
-        if len(scales) > 1:
-            info.update(views=sum(len(t) for t, _ in passes), view_scales=list(scales))
-        d_units = self._network_depth(depth, camera, heights)
-        net_rgb = rgb
-        if footprint is not None:  # the network sees the workspace's box only: outside, black and no reading
-            x0, y0, x1, y1 = info["region"]
-            box = np.zeros((H, W), bool)
-            box[y0:y1, x0:x1] = True
-            net_rgb = np.where(box[..., None], rgb, 0).astype(rgb.dtype)
-            d_units = None if d_units is None else np.where(box, d_units, 0).astype(d_units.dtype)
-        n_off = 0
-        found, best, n, n_covered = [], None, 0, 0
-        check = covered_rise_m > 0 and depth is not None
-        above = None
-        if check:
-            z = np.nan_to_num(np.asarray(depth, float), nan=0.0)
-            if covered_end == "support" and camera is not None:  # a thin object also ends on its support
-                above = heights()
-            scan_px = max(H, W) / 2
-            if camera is not None:  # the median of the readings > 0: the views' scene depth unless some are inf
-                zmed = info["scene_depth_m"]
-                if zmed is None or np.isinf(depth).any():
-                    zmed = float(np.median(z[z > 0])) if np.any(z > 0) else 0.0
-                if zmed > 0:
-                    scan_px = covered_scan_m * camera.fx / zmed
+        fr = _Frame(rgb, depth, camera)
+        footprint = self._workspace(fr, st)
+        passes, info = self._passes(fr, st, footprint)
+        net_rgb, d_units = self._network_inputs(fr, footprint, info)
+        scan = _covered_scan(fr, st, info)
+        found, counts = [], dict(candidates=0, best=None, off=0, covered=0)
         for tfs, cells in passes:
             for i, tf in enumerate(tfs):
-                small = warp_image(net_rgb, tf, self.cfg.size)
-                d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
-                rects, scores, cls = self.predict_resized(small, d_small)
-                if cells is not None:  # a tile's detections whose centre another tile owns are that one's
-                    own = T.in_cell(unwarp_rects(rects, tf)[:, :2], cells[i])
-                    rects, scores, cls = rects[own], scores[own], cls[own]
-                if footprint is not None:  # off the workspace: out before NMS, as the covered ones below
-                    on = inside(footprint, unwarp_rects(rects, tf)[:, :2])
-                    n_off += int((~on).sum())
-                    rects, scores, cls = rects[on], scores[on], cls[on]
-                # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
-                n += len(scores)
-                best = max(best or 0.0, float(scores.max())) if len(scores) else best
-                if check:  # something lies on the object: out before NMS, so that the next one can take its place
-                    cand = np.flatnonzero(scores >= score_threshold)
-                    hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, covered_rise_m, height=above)]
-                    n_covered += len(hit)
-                    keep_mask = np.ones(len(scores), bool)
-                    keep_mask[hit] = False
-                    rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
-                keep = R.select_candidates(rects, scores, score_threshold, nms_iou, top_k)
-                found.append((unwarp_rects(rects[keep], tf), scores[keep], cls[keep]))
+                found.append(self._view_candidates(net_rgb, d_units, tf, None if cells is None else cells[i],
+                                                   footprint, scan, st, counts))
         full, scores, cls = (np.concatenate(a) for a in zip(*found))
         if len(passes) > 1 or passes[0][1] is not None:  # what neighbouring tiles and scales still share: one
             # grasp, the best top_k of all
-            keep = R.select_candidates(full, scores, score_threshold, nms_iou, top_k)
+            keep = R.select_candidates(full, scores, st.score_threshold, st.nms_iou, st.top_k)
             full, scores, cls = full[keep], scores[keep], cls[keep]
-        out = []
-        for g, s, c in zip(full, scores, cls):
-            d = dict(x=float(g[0]), y=float(g[1]), theta=float(g[2]), w=float(g[3]), h=float(g[4]), score=float(s),
-                     angle_class=int(c))
-            if depth is not None and camera is not None:
-                d.update(grasp_3d(g, depth, camera) or {})
-            out.append(d)
-        info.update(candidates=n, best_score=best, score_threshold=float(score_threshold))
-        if workspace == "support":
-            info.update(workspace="support" if footprint is not None else "frame", workspace_dropped=n_off)
-        if check:
-            info["covered_dropped"] = n_covered
+        out = [_grasp_dict(g, sc, c, depth, camera) for g, sc, c in zip(full, scores, cls)]
+        info.update(candidates=counts["candidates"], best_score=counts["best"],
+                    score_threshold=float(st.score_threshold))
+        if st.workspace == "support":
+            info.update(workspace="support" if footprint is not None else "frame", workspace_dropped=counts["off"])
+        if scan is not None:
+            info["covered_dropped"] = counts["covered"]
         if not out:
             info["why"] = why_empty(info)
             log.warning("%s: no grasp: %s", self.source, info["why"])
         return out, info
+
+    def _workspace(self, fr: "_Frame", st: InferenceParams) -> np.ndarray | None:
+        """The support's footprint ((H, W) bool) with ``workspace="support"``, None for the whole frame (also
+        where no support plane is found: said in a warning)."""
+        if st.workspace != "support":
+            return None
+        if fr.depth is None or fr.camera is None:
+            raise BadInput("workspace support: the support's footprint needs depth and the camera")
+        footprint = footprint_of_height(fr.heights())
+        if footprint is not None and not footprint.any():
+            footprint = None
+        if footprint is None:
+            log.warning("%s: no support plane in the frame: the whole frame is the workspace", self.source)
+        return footprint
+
+    def _passes(self, fr: "_Frame", st: InferenceParams, footprint) -> tuple[list, dict]:
+        """Per view scale: its views and, when it has several, the part of the frame each owns; and the info
+        of the first scale's views (:meth:`views`), ``views`` counting every scale's."""
+        H, W = fr.rgb.shape[:2]
+        scales = st.view_scales if st.view == "frame" else (1.0,)
+        passes, info = [], None
+        for scale in scales:
+            tfs, info_k = self.views(W, H, fr.depth, fr.camera, st.view, footprint=footprint, scale=scale)
+            info = info_k if info is None else info
+            passes.append((tfs, T.frame_cells(W, H, info_k["side_px"], region=info_k["region"])
+                           if len(tfs) > 1 else None))
+        if len(scales) > 1:
+            info.update(views=sum(len(t) for t, _ in passes), view_scales=list(scales))
+        return passes, info
+
+    def _network_inputs(self, fr: "_Frame", footprint, info: dict):
+        """The frame's RGB and third channel in the network's units; with a workspace, black and no reading
+        outside its box (what the network sees of the frame)."""
+        d_units = self._network_depth(fr.depth, fr.camera, fr.heights)
+        if footprint is None:
+            return fr.rgb, d_units
+        H, W = fr.rgb.shape[:2]
+        x0, y0, x1, y1 = info["region"]
+        box = np.zeros((H, W), bool)
+        box[y0:y1, x0:x1] = True
+        net_rgb = np.where(box[..., None], fr.rgb, 0).astype(fr.rgb.dtype)
+        return net_rgb, None if d_units is None else np.where(box, d_units, 0).astype(d_units.dtype)
+
+    def _view_candidates(self, net_rgb, d_units, tf, cell, footprint, scan, st: InferenceParams, counts: dict):
+        """One view's candidates in frame px after the filters, best ``top_k`` after the view's NMS: those of
+        the tile that owns their centre (``cell``), on the workspace (``footprint``), with nothing lying on
+        their object (``scan``: :func:`_covered_scan`'s); ``counts`` gathers what the info reports."""
+        small = warp_image(net_rgb, tf, self.cfg.size)
+        d_small = None if d_units is None else warp_image(d_units, tf, self.cfg.size, nearest=True)
+        rects, scores, cls = self.predict_resized(small, d_small)
+        if cell is not None:  # a tile's detections whose centre another tile owns are that one's
+            own = T.in_cell(unwarp_rects(rects, tf)[:, :2], cell)
+            rects, scores, cls = rects[own], scores[own], cls[own]
+        if footprint is not None:  # off the workspace: out before NMS, as the covered ones below
+            on = inside(footprint, unwarp_rects(rects, tf)[:, :2])
+            counts["off"] += int((~on).sum())
+            rects, scores, cls = rects[on], scores[on], cls[on]
+        # counted after the tiles' ownership: a candidate another tile owns is not this frame's twice
+        counts["candidates"] += len(scores)
+        if len(scores):
+            counts["best"] = max(counts["best"] or 0.0, float(scores.max()))
+        if scan is not None:  # something lies on the object: out before NMS, so that the next one can take its place
+            z, scan_px, above = scan
+            cand = np.flatnonzero(scores >= st.score_threshold)
+            hit = cand[covered(z, unwarp_rects(rects[cand], tf), scan_px, st.covered_rise_m, height=above)]
+            counts["covered"] += len(hit)
+            keep_mask = np.ones(len(scores), bool)
+            keep_mask[hit] = False
+            rects, scores, cls = rects[keep_mask], scores[keep_mask], cls[keep_mask]
+        keep = R.select_candidates(rects, scores, st.score_threshold, st.nms_iou, st.top_k)
+        return unwarp_rects(rects[keep], tf), scores[keep], cls[keep]
 
     def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
                 score_threshold: float | None = None, top_k: int | None = None, nms_iou: float | None = None,
