@@ -124,7 +124,10 @@ class _Answers:
         input = "rgb"
 
     def __init__(self, answers):
+        from autograsp.config.inference import InferenceParams
+
         self.answers = iter(answers)
+        self.settings = InferenceParams(view="centre")  # the augmented image's centre crop, as a model file says
 
     def predict_resized(self, rgb, depth):
         r = np.asarray(next(self.answers), float).reshape(-1, 5)
@@ -166,7 +169,7 @@ def test_evaluate_without_truth_or_manual_labels(tmp_path):
         f = int(row.frame_key[-4:])
         r = [rects[f], (rects[f][0], rects[f][1] + 30, 45.0, 8.0, 18.0)] if f in rects else []
         answers.append(warp_rects(np.asarray(r).reshape(-1, 5), tf))
-    args = (test, frames, manual, tmp_path, EvaluateParams(bootstrap=200, view="centre"), ValidityParams(), "auto", 0.04, 1.3, 0)
+    args = (test, frames, manual, tmp_path, EvaluateParams(bootstrap=200), ValidityParams(), "auto", 0.04, 1.3, 0)
     m, chosen, curve = evaluate(_Answers(answers), *args, auto=auto)
     json.dumps(m, allow_nan=False)  # strict JSON: no NaN anywhere
     assert m["n_test_images"] == 4 and m["n_truth_images"] == 0 and m["n_manual_images"] == 0
@@ -238,7 +241,8 @@ def _tiny_params(raw_dir: str) -> dict:
     p["model"].update(head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
                       rpn_pre_nms_test=100, rpn_post_nms_test=50, anchor_sizes=[8, 16, 24], backbone_weights="")
     p["train"].update(iterations=4, batch_size=2, warmup_steps=0, checkpoint_every=1000, device="cpu", threads=2)
-    p["evaluate"].update(bootstrap=50, score_threshold=0.0)  # an untrained detector scores about 1 / 20
+    p["evaluate"].update(bootstrap=50)
+    p["inference"].update(score_threshold=0.0)  # an untrained detector scores about 1 / 20
     return p
 
 
