@@ -13,7 +13,7 @@ STAMP := $(VENV)/.installed
 export DVC_NO_ANALYTICS := 1
 export PYTHONHASHSEED := 0
 
-.PHONY: venv demo demo-mixed recipe test test-fast bench clean-data test-browser rrd
+.PHONY: venv demo demo-mixed recipe lint test test-fast bench clean-data test-browser rrd
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m venv $(VENV)
@@ -50,6 +50,11 @@ endif
 demo-mixed: $(STAMP)
 	$(MAKE) recipe R=mixed-real
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python bench/realframes.py mixed-real 0
+
+# ruff: the lint rules and the format of pyproject.toml's [tool.ruff] (CI runs it before the tests)
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
