@@ -89,7 +89,6 @@ stages:
       - workers
       - diff
       - refine
-      - motion
     outs:
       - data/masks
       - data/pairs.parquet

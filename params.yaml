@@ -192,9 +192,6 @@ refine:
                              #   and with one after it (a top nearer than the sensor's minimum range) are one object;
                              #   two objects taken at once never are (the table between them reads in both frames).
                              #   false: each piece its own (a box top too near: multiple_objects; docs/results.md)
-  objects_per_pair: 1        # 2: the mask of a pair where two objects were taken at once holds both (the two largest
-                             #   large components that did not settle), each labelled on its own; QA then keeps the
-                             #   pair only with qa.max_large_components: 2 (label/pair.py object_components)
   moved_max_m: 0.04          # another large component whose before-surface the after frame shows again, moved by
   moved_match: 0.5           #   at most moved_max_m (m, in the image and in depth), on moved_match of its pixels (to
                              #   1 cm) and partly where the frame changed, is a neighbour that rolled or slid, not a
@@ -203,10 +200,6 @@ refine:
   shrunk_min_width_m: 0.01   # qa.max_shrunk_cm2 counts only depth that came closer over at least this width (m):
                              #   not the sliver along a neighbour that slid a few mm; 0: every shrunk pixel (heaps,
                              #   tof: false rejects 2 of 86 -> 0, every other profile and pile as before)
-
-motion:                # camera motion between the frames of a pair, by registration of what did not change
-  correct: false       # warp the second frame onto the first and label the pair anyway (masks stage) ...
-  max_correct_px: 15.0 # ... when the motion is at most this (px); QA rejects larger ones as camera_moved
 
 grasps:
   per_object: 10
@@ -222,20 +215,9 @@ grasps:
   propagate_bumps: true    # also across a camera bump, by the pair's registered motion (label/propagate.py)
   propagate_guard: beside  # any: any change on the guard band stops it | beside: not a neighbour taken away beside the log ...
   propagate_above_m: 0.005 # ... i.e. one that lay no higher than the log's adjacent surface + this (m): it did not rest on it
-                           # | support: judged in 3-D above the fitted support plane, on the band and the mask: what left
-                           #   did not lie over the log's footprint (label/propagate.py SupportGuard)
-  propagate_inside_m: 0.0  # support: ... at least this far inside its footprint (m) and above_m higher than the log there
-  propagate_band_above_m: 0.02  # support: ... or what left the guard band lay higher than the log next to it by this (m)
-  propagate_clear_m: 0.08  # support: ... by at most this (m): higher, it lay on other logs, clear of this one
-  opening: chord       # chord: each centre's own chord (the seed's) | robust: at least the median chord along the spine
   border: fill         # a chord that runs off the frame measures only the visible part of the object:
                        #   fill: the median of the spine's whole chords (none: no rectangle there) | drop | keep (the seed's)
-                       #   | mirror: fill, and where no chord is whole, twice the distance to the depth's nearest
-                       #   reading by range (the object's near side in view; label/proposals.py mirror_chords)
   hollow: rim          # a mask with an enclosed hole (a bowl or cup taken from above): rim grasps | off (spine ones)
-  antipodal: none      # none | compact | all: grasps placed where the outline's normals face the closing axis
-                       #   and nothing lies under a jaw (label/proposals.py antipodal_rects), on compact masks
-                       #   or every mask; for irregular objects (docs/results.md: blobs)
   ablate: none         # none | axis | opening | centres | qa: swap that part of the auto labels for the truth (simulation only)
 
 qa:                   # each threshold: its name, its unit, why

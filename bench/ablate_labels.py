@@ -9,8 +9,7 @@ rate, its failure shares, labels and pairs kept. The detector-level table (train
 from ``dvc exp run --temp -S grasps.ablate=<part> evaluate``; this one shows what each part costs the
 labels themselves, in a minute per row.
 
-Usage: python bench/ablate_labels.py [split: train (default) | test | all] [grasps.opening: as params.yaml | chord | robust]
-                                    [grasps.open_margin: as params.yaml]
+Usage: python bench/ablate_labels.py [split: train (default) | test | all] [grasps.open_margin: as params.yaml]
 """
 
 from __future__ import annotations
@@ -32,10 +31,8 @@ from autograsp.label_quality import labels_metrics
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def main(split: str = "train", opening: str = "", open_margin: str = "") -> None:
+def main(split: str = "train", open_margin: str = "") -> None:
     p = load_params(ROOT / "params.yaml")
-    if opening:
-        p = dataclasses.replace(p, grasps=dataclasses.replace(p.grasps, opening=opening))
     if open_margin:
         p = dataclasses.replace(p, grasps=dataclasses.replace(p.grasps, open_margin=float(open_margin)))
     frames = read_table(ROOT / P.FRAMES, schemas.FRAMES)
@@ -44,7 +41,7 @@ def main(split: str = "train", opening: str = "", open_margin: str = "") -> None
     if split != "all":
         pairs = pairs[pairs["split"] == split].reset_index(drop=True)
     print(f"label-level ablation on the {split} pairs ({len(pairs)}), default params, propagate "
-          f"{p.grasps.propagate}, opening {p.grasps.opening}, open_margin {p.grasps.open_margin}")
+          f"{p.grasps.propagate}, open_margin {p.grasps.open_margin}")
     print(f"| ablate | pairs kept | labels | label valid | off log | angle | too small | too big | covered | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for what in ABLATIONS:
@@ -61,4 +58,4 @@ def main(split: str = "train", opening: str = "", open_margin: str = "") -> None
 
 
 if __name__ == "__main__":
-    main(*sys.argv[1:4])
+    main(*sys.argv[1:3])

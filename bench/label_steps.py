@@ -62,7 +62,7 @@ def main(n_seq: int = 5) -> None:
 
             def register():
                 mx, my = margin_px(st["z_median_m"], float(b.fx), float(b.fy))
-                return register_pair(rb, ra, db, da, ch[2], p.motion, grown_region(rm.refined > 0, mx, my), ch[0])
+                return register_pair(rb, ra, db, da, ch[2], grown_region(rm.refined > 0, mx, my), ch[0])
 
             timed("registration + depth check", register)
             timed("encode mask + change PNG", lambda: (encode_png(rm.mask * 255), encode_png(

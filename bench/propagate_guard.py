@@ -1,15 +1,15 @@
-"""The propagation guards against the truth, crossing by crossing: the bench their thresholds are set with.
+"""The propagation guard against the truth, crossing by crossing: the bench its threshold is set with.
 
 Propagation carries a removed log's labels back to earlier frames until a pair's change touches the log's
-guarded region (its mask and the guard band). The guards (``grasps.propagate_guard``) decide whether such a
-*crossing* is something taken away beside the log (cross it) or something that rested on it (stop). This script
-takes every crossing of every source log (a pair QA keeps, with rectangles), back from its removal until the
-truth says the log was covered, and asks each guard about it, with params.yaml's thresholds (and overrides):
+guarded region (its mask and the guard band). The ``beside`` guard (``grasps.propagate_guard``) decides whether
+such a *crossing* is something taken away beside the log (cross it) or something that rested on it (stop). This
+script takes every crossing of every source log (a pair QA keeps, with rectangles), back from its removal until
+the truth says the log was covered, and asks the guard about it, with params.yaml's thresholds (and overrides):
 
 - ``rests``: crossings where the truth says what left had rested on the log (it was covered before the pair,
-  free after it). A guard must stop every one: ``passed`` counts the ones it let through (labels on a
+  free after it). The guard must stop every one: ``passed`` counts the ones it let through (labels on a
   covered log);
-- ``free``: crossings where the log was free before the pair too. ``stopped`` counts the ones a guard stopped
+- ``free``: crossings where the log was free before the pair too. ``stopped`` counts the ones it stopped
   (labels lost).
 
 Bumped pairs are left out (their later frame would have to be warped first, as propagation does). The
@@ -20,8 +20,7 @@ Usage: python bench/propagate_guard.py [piles per profile, default 6; 0: the def
 [fault rate, default 0.10] [split: train | test | both, default both] [block.key=value ...] [--profile NAME ...] [--no-default]
 [--seed-offset N: the fresh piles' seed is params.yaml's seed + N, default 1000 (bench/sensors.py's piles); another
 N gives piles the thresholds were not set on, e.g. 2000]
-Last line: ``rests=<n> rests_passed_beside=<n> rests_passed_support=<n> free=<n> free_stopped_beside=<r>
-free_stopped_support=<r>`` (shares of the free crossings).
+Last line: ``rests=<n> rests_passed_beside=<n> free=<n> free_stopped_beside=<r>`` (a share of the free crossings).
 """
 
 from __future__ import annotations
@@ -47,8 +46,7 @@ from autograsp.io.recording import scan_recordings  # noqa: E402
 from autograsp.io.tables import read_table  # noqa: E402
 from autograsp.io.truth import TruthCache  # noqa: E402
 from autograsp.label.chain import label_recording  # noqa: E402
-from autograsp.label.propagate import (SupportGuard, beside_only, change_mask, guarded_region,  # noqa: E402
-                                       margin_px_at)
+from autograsp.label.propagate import beside_only, change_mask, guarded_region, margin_px_at  # noqa: E402
 from autograsp.sim.pipeline import config_from_params  # noqa: E402
 from autograsp.sim.sensor import SENSORS as PROFILES  # noqa: E402
 from sensors import _sim  # noqa: E402
@@ -64,7 +62,7 @@ def _mask(root: Path, path: str) -> np.ndarray | None:
 
 def crossings(root: Path, frames: pd.DataFrame, pairs: pd.DataFrame, sources: set, p) -> pd.DataFrame:
     """One row per crossing: ``rested`` (truth), ``free`` (the log free before the pair too, truth),
-    ``beside`` and ``support`` (True: the guard crosses it), with where it happened."""
+    ``beside`` (True: the guard crosses it), with where it happened."""
     g = p.grasps
     truth = TruthCache(root)
     rows = []
@@ -76,8 +74,6 @@ def crossings(root: Path, frames: pd.DataFrame, pairs: pd.DataFrame, sources: se
         depths = [read_depth(root / f.depth_path, f.depth_scale_m, f.depth_offset_m) for f in sf.itertuples()]
         segs = [truth.seg(sf.iloc[i]) for i in range(len(sf))]
         changes = [change_mask(a, b, p.diff, g.propagate_noise_px) for a, b in zip(depths[:-1], depths[1:])]
-        guard = SupportGuard(depths, *K, g.propagate_above_m, g.propagate_inside_m, g.propagate_band_above_m,
-                             g.propagate_clear_m)
         free = {(int(r.frame), int(r.log_id)): bool(r.free) for r in objs.itertuples()}
         sp = pairs[(pairs["split"] == split) & (pairs["sequence"] == seq)]
         for pr in sp.itertuples():
@@ -94,7 +90,6 @@ def crossings(root: Path, frames: pd.DataFrame, pairs: pd.DataFrame, sources: se
             a = int(ids[np.argmax(cnt)])
             mpx = margin_px_at(g.propagate_margin_m, K[0], depths[k], m)
             reg = guarded_region(m, mpx)
-            hidden = None
             for i in range(k - 1, -1, -1):
                 c = changes[i]
                 if not (c & reg).any():
@@ -107,16 +102,13 @@ def crossings(root: Path, frames: pd.DataFrame, pairs: pd.DataFrame, sources: se
                     break
                 before, after = depths[i], depths[i + 1]
                 beside = beside_only(c, m, reg, before, after, mpx, g.propagate_above_m)
-                hid = guard.passes(i, c, m, reg, before, after, hidden, mpx)
                 rows.append(dict(split=split, sequence=seq, pair_id=pr.pair_id, i=i, log=a, fault=fault,
                                  rested=(not free[(fb, a)]) and free[(fa, a)], free=free[(fb, a)],
-                                 beside=bool(beside), support=bool(beside or hid is not None)))
-                if hid is not None:
-                    hidden = hid if hidden is None else hidden | hid
+                                 beside=bool(beside)))
                 if not free[(fb, a)]:
                     break
     return pd.DataFrame(rows, columns=["split", "sequence", "pair_id", "i", "log", "fault", "rested", "free",
-                                       "beside", "support"])
+                                       "beside"])
 
 
 def fresh(p, sensor: str, piles: int, rate: float, split: str, tmp: Path, seed_offset: int = 1000) -> pd.DataFrame:
@@ -137,9 +129,8 @@ def fresh(p, sensor: str, piles: int, rate: float, split: str, tmp: Path, seed_o
 def row(name: str, c: pd.DataFrame) -> dict:
     r, f = c[c["rested"]], c[c["free"]]
     out = dict(name=name, n=len(c), rests=len(r), free=len(f))
-    for guard in ("beside", "support"):
-        out[f"passed_{guard}"] = int(r[guard].sum())
-        out[f"stopped_{guard}"] = int((~f[guard]).sum())
+    out["passed_beside"] = int(r["beside"].sum())
+    out["stopped_beside"] = int((~f["beside"]).sum())
     return out
 
 
@@ -147,17 +138,16 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), 
          default: bool = True, seed_offset: int = 1000) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
     g = p.grasps
-    print(f"guards against the truth; band {g.propagate_margin_m} m, beside above_m {g.propagate_above_m}, support "
-          f"inside_m {g.propagate_inside_m} band_above_m {g.propagate_band_above_m} clear_m {g.propagate_clear_m}; "
+    print(f"the guard against the truth; band {g.propagate_margin_m} m, beside above_m {g.propagate_above_m}; "
           f"overrides: {' '.join(overrides) or 'none'}; fresh piles' seed: params seed + {seed_offset}")
-    print("| data | crossings | rests | rests passed: beside / support | free | free stopped: beside / support | s |")
+    print("| data | crossings | rests | rests passed | free | free stopped | s |")
     print("|---|---|---|---|---|---|---|")
     rows = []
     splits = ("train", "test") if split == "both" else (split,)
 
     def show(r, s):
-        print(f"| {r['name']} | {r['n']} | {r['rests']} | {r['passed_beside']} / {r['passed_support']} | {r['free']} "
-              f"| {r['stopped_beside']} / {r['stopped_support']} | {s:.0f} |", flush=True)
+        print(f"| {r['name']} | {r['n']} | {r['rests']} | {r['passed_beside']} | {r['free']} "
+              f"| {r['stopped_beside']} | {s:.0f} |", flush=True)
 
     if default and (ROOT / P.PAIRS).is_file():
         t = time.perf_counter()
@@ -178,10 +168,8 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), 
                 show(rows[-1], time.perf_counter() - t)
     tot = pd.DataFrame(rows).sum(numeric_only=True)
     fr = max(int(tot["free"]), 1)
-    print(f"rests={int(tot['rests'])} rests_passed_beside={int(tot['passed_beside'])} "
-          f"rests_passed_support={int(tot['passed_support'])} free={int(tot['free'])} "
-          f"free_stopped_beside={tot['stopped_beside'] / fr:.3f} "
-          f"free_stopped_support={tot['stopped_support'] / fr:.3f}")
+    print(f"rests={int(tot['rests'])} rests_passed_beside={int(tot['passed_beside'])} free={int(tot['free'])} "
+          f"free_stopped_beside={tot['stopped_beside'] / fr:.3f}")
 
 
 if __name__ == "__main__":

@@ -91,7 +91,7 @@ def perturb(raw: np.ndarray, scale_m: float, offset_m: float, noise, rng: np.ran
 
 
 def _label(before, after, rgbs, p, fx, fy, truth, frow) -> dict:
-    rm, st, mst = label_pair(before, after, rgbs[0], rgbs[1], p.diff, p.refine, p.motion, fx, fy)
+    rm, st, mst = label_pair(before, after, rgbs[0], rgbs[1], p.diff, p.refine, fx, fy)
     mask = (rm.mask * 255).astype(np.uint8)  # as the grasps stage reads the mask PNG
     _, sp = grasp_pair(mask, rm.bbox, before if fx else None, fx, p.grasps)
     row = {**st, **mst, **{c: sp[c] for c in SPINE_COLS}}

@@ -19,7 +19,7 @@ def main() -> None:
     out = path(P.MASKS)
     if out.exists():
         shutil.rmtree(out)
-    pairs = label_masks(frames, ROOT, p.diff, p.refine, p.motion, out, workers=p.workers)
+    pairs = label_masks(frames, ROOT, p.diff, p.refine, out, workers=p.workers)
     for r in pairs[pairs["error"] != ""].itertuples():
         log.warning("pair %s not processed: %s", r.pair_id, r.error)
     write_table(path(P.PAIRS), pairs, schemas.PAIRS)

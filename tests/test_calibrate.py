@@ -85,11 +85,11 @@ def test_calibrate_finds_the_bumped_pairs(tmp_path):
     assert cal.n_steady == int((~bumped).sum())
     # the motion reported is QA's: the masks stage's motion_px of each pair (label.pair.label_pair)
     from autograsp.calibrate import read_sequence_frames
-    from autograsp.config import DiffParams, MotionParams, RefineParams
+    from autograsp.config import DiffParams, RefineParams
     from autograsp.label.pair import label_pair
 
     frames, fx = read_sequence_frames(seq)
-    qa_motion = [label_pair(a[1], b[1], a[0], b[0], DiffParams(k=4.0), RefineParams(), MotionParams(), fx)[2]["motion_px"]
+    qa_motion = [label_pair(a[1], b[1], a[0], b[0], DiffParams(k=4.0), RefineParams(), fx)[2]["motion_px"]
                  for a, b in zip(frames[:-1], frames[1:])]
     assert list(cal.motion_px) == qa_motion
 

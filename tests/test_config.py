@@ -158,7 +158,7 @@ def test_sub_block_checks_name_the_keys():
 
 # every name the one-module config.py gave, still importable from autograsp.config
 OLD_NAMES = ("ParamsError", "to_dict", "FaultParams", "D435Params", "ToFParams", "Normalised8Params", "RGBDriftParams",
-             "HeapParams", "SimParams", "IngestParams", "DiffParams", "RefineParams", "GraspParams", "MotionParams",
+             "HeapParams", "SimParams", "IngestParams", "DiffParams", "RefineParams", "GraspParams",
              "QAParams", "ValidityParams", "AugmentParams", "ModelParams", "TrainParams", "FinetuneParams",
              "EvaluateParams", "GripperParams", "TrialsParams", "Params", "load_params")
 

@@ -190,36 +190,6 @@ def test_compact_mask_grasps_go_across_the_shorter_extent():
     assert np.median(rects[:, 4]) == pytest.approx(40 * (1 + P.grasps.open_margin), rel=0.15)
 
 
-@pytest.mark.parametrize("mode", ["compact", "all"])
-def test_antipodal_grasps_close_squarely_and_never_land_a_jaw_on_the_object(mode):
-    """``grasps.antipodal``: a rotated box is taken across its short side (h = 40 px x 1.3), as the default
-    does; an L-shaped part is taken across one arm, never through its corner (a jaw would land on the other
-    arm), and every rectangle's two jaws stand off the mask."""
-    import dataclasses
-
-    g = dataclasses.replace(P.grasps, antipodal=mode)
-    mask = np.zeros((200, 200), np.uint8)
-    cv2.fillPoly(mask, [cv2.boxPoints(((100, 100), (60, 40), 30.0)).astype(np.int32)], 1)
-    rects, st = grasp_pair(mask, None, None, None, g)
-    assert st["compact"] and len(rects) == g.per_object
-    assert np.all(R.angle_diff(rects[:, 2], 120.0) < 8), rects[:, 2]
-    assert np.median(rects[:, 4]) == pytest.approx(40 * (1 + g.open_margin), rel=0.1)
-    ell = np.zeros((200, 200), np.uint8)
-    ell[60:140, 60:80] = 1   # a 20 px arm down ...
-    ell[120:140, 60:150] = 1  # ... and one 20 px across
-    rects, st = grasp_pair(ell, None, None, None, g)
-    if mode == "compact" and not st["compact"]:
-        assert len(rects)  # elongated: the spine's rectangles, as without antipodal
-        return
-    assert len(rects) >= 5
-    assert np.all(np.abs(rects[:, 4] - 20 * (1 + g.open_margin)) < 2.0), rects[:, 4]
-    for x, y, th, w, h in rects:
-        d = np.array([np.cos(np.radians(th)), np.sin(np.radians(th))])
-        for sgn in (1, -1):
-            jx, jy = np.round(np.array([x, y]) + sgn * (h / 2) * d).astype(int)
-            assert ell[jy, jx] == 0, (x, y, th)
-
-
 def test_manual_rejects_csv(tmp_path):
     from autograsp.io.rejects import read_rejects
     from autograsp.qa import qa_reasons
@@ -235,8 +205,8 @@ def test_manual_rejects_csv(tmp_path):
 
 def test_masks_match_truth_and_are_deterministic(sim_raw, tmp_path):
     frames = scan_recordings(sim_raw).frames
-    p1 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m1", workers=1)
-    p2 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m2", workers=2)
+    p1 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m1", workers=1)
+    p2 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m2", workers=2)
     assert p1.drop(columns=["mask_path", "change_path"]).equals(p2.drop(columns=["mask_path", "change_path"]))
     for a, b in zip(p1["mask_path"], p2["mask_path"]):
         assert filecmp.cmp(a, b, shallow=False)
@@ -263,9 +233,9 @@ def test_masks_in_runs_of_pairs_equal_one_job_per_sequence(sim_raw, tmp_path, mo
     assert len(batch.pair_runs(seq, 10_000)) == 1 and len(batch.pair_runs(seq.iloc[:1], 2)) == 1
     monkeypatch.setenv("AUTOGRASP_CACHE", "off")
     monkeypatch.setattr(batch, "MASK_CHUNK_PAIRS", 10_000)
-    one = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "one", workers=1)
+    one = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "one", workers=1)
     monkeypatch.setattr(batch, "MASK_CHUNK_PAIRS", 2)
-    runs2 = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "runs", workers=2)
+    runs2 = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "runs", workers=2)
     write_table(tmp_path / "a.parquet", one.drop(columns=["mask_path", "change_path"]))
     write_table(tmp_path / "b.parquet", runs2.drop(columns=["mask_path", "change_path"]))
     assert filecmp.cmp(tmp_path / "a.parquet", tmp_path / "b.parquet", shallow=False)
@@ -299,7 +269,7 @@ def test_the_cli_label_gives_the_pipelines_rows(sim_raw, tmp_path):
     assert p.grasps.propagate
     frames = scan_recordings(sim_raw).frames
     # the stages: masks, grasps, qa on the whole raw_dir (both sequences), each step on the tables before it
-    pairs = label_masks(frames, sim_raw, p.diff, p.refine, p.motion, tmp_path / "masks", workers=2)
+    pairs = label_masks(frames, sim_raw, p.diff, p.refine, tmp_path / "masks", workers=2)
     grasps, spines = label_grasps(pairs, frames, sim_raw, p.diff, p.grasps, workers=2)
     qa = label_qa(pairs, spines, p.qa, {}, p.grasps.ablate)
     assert (grasps["removal_rank"] > 0).any()
@@ -327,7 +297,7 @@ def test_auto_labels_are_valid_by_the_truth(sim_raw, tmp_path):
     from autograsp.label_quality import label_validity
 
     frames = scan_recordings(sim_raw).frames
-    pairs = compute_masks(frames, sim_raw, P.diff, P.refine, P.motion, tmp_path / "m", workers=1)
+    pairs = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m", workers=1)
     rects, _ = compute_grasps(pairs, frames, sim_raw, P.grasps, workers=1)
     v = label_validity(rects, frames, sim_raw, P.validity)
     assert v["valid"].mean() > 0.85
@@ -348,9 +318,8 @@ def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
         from autograsp.label.diff import pair_change
 
         change = pair_change(before, after, P.diff)
-        _, motion = register_pair(read_rgb(realdata / f"input-{cam}.color.png"),
-                                  read_rgb(realdata / f"background-{cam}.color.png"), before, after, change[2],
-                                  P.motion)
+        motion = register_pair(read_rgb(realdata / f"input-{cam}.color.png"),
+                               read_rgb(realdata / f"background-{cam}.color.png"), before, after, change[2])
         rm, st = mask_pair(before, after, P.diff, P.refine, 619.87, change=change)
         st.update(motion)
         if cam == "0":
@@ -363,23 +332,6 @@ def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
     qa = qa_reasons(pd.DataFrame(rows), pd.DataFrame(spines), P.qa)
     assert (~qa["keep"]).all()
     assert qa["reasons"].str.contains("multiple_objects").all(), qa
-
-
-def test_robust_opening_ignores_a_notch():
-    """A bar 12 px across with a 6 px deep notch (another log covered part of it): the chord method's
-    rectangle at the notch is too small for the bar, the robust one spans the bar's full width."""
-    mask = np.zeros((60, 120), np.uint8)
-    mask[24:36, 10:110] = 1
-    mask[24:30, 50:70] = 0                       # the notch, around the centre of mass
-    sp = fit_spine(mask)
-    kw = dict(n=9, spread=0.05, end_margin=0.1, open_margin=0.0, jaw_px=8)
-    plain = grasp_rects(mask, sp, **kw)
-    robust = grasp_rects(mask, sp, opening="robust", **kw)
-    assert plain[:, 4].min() < 9.0                # at the notch: only the 6 px left, give or take the spine
-    assert robust[:, 4].min() >= 11.0             # the bar's width (12 px, chord sampling -1)
-    np.testing.assert_array_equal(plain[:, :4], robust[:, :4])
-    with pytest.raises(ValueError, match="opening"):
-        grasp_rects(mask, sp, opening="widest", **kw)
 
 
 def test_labels_metrics_without_truth_are_null_with_reasons():
@@ -445,66 +397,8 @@ def test_border_fill_drops_a_log_lying_along_the_border():
     assert len(rects) == 0 and st["border_dropped"] == 10 and st["n_rects"] == 0
 
 
-def _cylinder_depth(H, W, fx, eye, radius, axis_y, noise_m=0.0, seed=0):
-    """z-depth (m) of a horizontal cylinder (axis along world x at y = ``axis_y``, resting on the ground z = 0)
-    on a ground plane, seen by a pinhole camera at ``eye`` looking straight down (camera x = world x, camera
-    y = -world y), by ray casting; the cylinder's mask."""
-    v, u = np.mgrid[0:H, 0:W].astype(float)
-    cx, cy = (W - 1) / 2, (H - 1) / 2
-    dx, dy, dz = (u - cx) / fx, -(v - cy) / fx, -np.ones_like(u)  # world ray directions (z-depth 1)
-    ox, oy, oz = eye
-    # (oy + t dy - axis_y)^2 + (oz + t dz - radius)^2 = radius^2
-    a = dy ** 2 + dz ** 2
-    b = 2 * (dy * (oy - axis_y) + dz * (oz - radius))
-    c = (oy - axis_y) ** 2 + (oz - radius) ** 2 - radius ** 2
-    disc = b ** 2 - 4 * a * c
-    hit = disc >= 0
-    t_cyl = np.where(hit, (-b - np.sqrt(np.clip(disc, 0, None))) / (2 * a), np.inf)
-    t_ground = oz / 1.0
-    depth = np.minimum(t_cyl, t_ground)  # t is the z-depth, the rays' z component being 1
-    depth = depth + np.random.default_rng(seed).normal(0, noise_m, depth.shape)
-    return depth.astype(np.float32), hit.astype(np.uint8)
-
-
-@pytest.mark.parametrize("noise_m", [0.0, 0.0015])
-@pytest.mark.parametrize("axis_y", [0.312, 0.32])
-def test_border_mirror_labels_a_log_lying_along_the_border_by_its_depth(noise_m, axis_y):
-    """A log of 6 cm lying along the top edge, its far side beyond the frame, seen by a camera 0.9 m up whose
-    edge rays lean 20 degrees: fill has no whole chord and drops it; mirror takes the middle at the nearest
-    reading by range and the width twice from there, so the rectangles sit on the axis and open 0.9-1.8x the
-    true width (what the validity rule asks), with the d435's noise at that range too."""
-    H, W, fx = 240, 320, 307.5
-    depth, mask = _cylinder_depth(H, W, fx, (0.0, 0.0, 0.9), 0.03, axis_y, noise_m)
-    g = Params().grasps
-    rects, st = grasp_pair(mask, None, depth, fx, g)
-    assert len(rects) == 0 and st["border_dropped"] > 0  # fill: nothing says how wide it is
-    rects, st = grasp_pair(mask, None, depth, fx, dataclasses.replace(g, border="mirror"))
-    assert len(rects) >= 5
-    # the truth: the axis and the silhouette's width in the image, where the rays graze the cylinder
-    z_axis = 0.9 - 0.03
-    v_axis = (H - 1) / 2 - axis_y * fx / z_axis
-    ang = np.arctan2(axis_y, z_axis)
-    half = np.arcsin(0.03 / np.hypot(axis_y, z_axis))
-    v_edges = (H - 1) / 2 - fx * np.tan([ang - half, ang + half])
-    true_w = abs(v_edges[0] - v_edges[1])
-    assert v_edges.min() < 0 < v_edges.max()  # the far side is off the frame
-    assert np.all(np.abs(rects[:, 1] - v_axis) < 0.15 * true_w), (rects[:, 1], v_axis)
-    ratio = rects[:, 4] / true_w
-    assert np.all((ratio >= 0.9) & (ratio <= 1.8)), ratio
-    assert np.all(np.abs(np.abs(rects[:, 2]) - 90) < 1)  # closing across the log (image vertical)
-
-
-def test_border_mirror_does_not_guess_where_the_middle_is_off_the_frame():
-    """Less than half the log in view: the nearest reading is at the border itself, so mirror drops the log."""
-    H, W, fx = 240, 320, 307.5
-    depth, mask = _cylinder_depth(H, W, fx, (0.0, 0.0, 0.9), 0.03, 0.35)  # the axis beyond the top edge
-    assert mask[0].any() and mask.sum() > 500
-    rects, _ = grasp_pair(mask, None, depth, fx, dataclasses.replace(Params().grasps, border="mirror"))
-    assert len(rects) == 0
-
-
 def test_fault_recall_counts_a_repaired_bump_as_handled_and_a_kept_bad_one_as_missed():
-    """``qa_fault_recall``: a bump that ``motion.correct`` warped away and whose mask is right was handled (its
+    """``qa_fault_recall``: a bump warped away (``motion_corrected``) whose mask is right was handled (its
     labels are good), as a rejected fault is; a kept fault with a bad mask, or kept uncorrected, is a miss."""
     from autograsp.qa import fault_scores
 
@@ -521,45 +415,36 @@ def test_fault_recall_counts_a_repaired_bump_as_handled_and_a_kept_bad_one_as_mi
     # a PAIRS table without the column (older tables): nothing counts as repaired
     s = fault_scores(pairs.drop(columns="motion_corrected"), qa, bad_iou=0.8)
     assert s["qa_fault_recall"] == 0.25 and s["qa_per_fault"]["camera_bumped"]["repaired"] == 0
-    # two taken at once, kept: handled where the mask holds both (refine.objects_per_pair: 2) and matches the
-    # truth of both; a mask of the larger one alone (IoU with both low) is a miss
+    # two taken at once, kept with both large components: handled where the mask matches the truth of both; a
+    # mask of the larger one alone (IoU with both low) is a miss
     two = pd.DataFrame(dict(pair_id=["g", "h"], truth_fault="two_removed", truth_iou=[0.98, 0.6],
                             motion_corrected=False, n_large_components=[2, 2]))
     s = fault_scores(two, pd.DataFrame(dict(pair_id=["g", "h"], keep=True, reasons="")), bad_iou=0.8)
     assert s["qa_fault_recall"] == 0.5 and s["qa_per_fault"]["two_removed"] == dict(n=2, rejected=0, repaired=1)
 
 
-@pytest.mark.parametrize("objects_per_pair", [1, 2])
-def test_two_objects_taken_at_once_are_both_labelled_with_objects_per_pair_2(objects_per_pair):
-    """Two logs taken in one step leave two large components. By default the mask is the larger one (QA then
-    rejects the pair as ``multiple_objects``); with ``refine.objects_per_pair: 2`` it holds both, and each gets
-    its own spine and rectangles (every centre on one of the two logs, closing across it). A third, settled
-    component (a neighbour 1.5 cm lower) stays out of the mask either way."""
+def test_two_objects_taken_at_once_leave_the_larger_in_the_mask():
+    """Two logs taken in one step leave two large components: the mask is the larger one (QA then rejects the
+    pair as ``multiple_objects``), its rectangles all on it, closing across it. A third, settled component (a
+    neighbour 1.5 cm lower) stays out of the mask."""
     before = _plane(1.0, (240, 320))
     before[40:70, 30:230] = 0.96  # log 1: 4 cm thick, along x
     before[110:300, 250:280] = 0.955  # log 2: along y, a little smaller in the image
     before[180:205, 40:200] = 0.95  # a neighbour that settles 1.5 cm
     after = _plane(1.0, (240, 320))
     after[180:205, 40:200] = 0.965
-    refine = dataclasses.replace(P.refine, objects_per_pair=objects_per_pair)
-    rm, st = mask_pair(before, after, P.diff, refine, 300.0)
+    rm, st = mask_pair(before, after, P.diff, P.refine, 300.0)
     log1, log2 = np.zeros(before.shape, bool), np.zeros(before.shape, bool)
     log1[40:70, 30:230] = True
     log2[110:300, 250:280] = True
     m = rm.mask > 0
     assert st["n_large_components"] == 2 and st["n_settled"] == 1
     assert not m[180:205, 40:200].any()
-    if objects_per_pair == 1:
-        assert (m & log1).sum() > 0.9 * log1.sum() and not (m & log2).any() and st["largest_share"] < 0.75
-    else:
-        for log in (log1, log2):
-            assert (m & log).sum() > 0.9 * log.sum()
-        assert st["largest_share"] > 0.95 and st["area_px"] == int(m.sum())
+    assert (m & log1).sum() > 0.9 * log1.sum() and not (m & log2).any() and st["largest_share"] < 0.75
     rects, spine = grasp_pair(rm.mask, rm.bbox, before, 300.0, P.grasps)
     on1 = log1[rects[:, 1].round().astype(int), rects[:, 0].round().astype(int)]
     on2 = log2[rects[:, 1].round().astype(int), rects[:, 0].round().astype(int)]
-    assert (on1 | on2).all() and on1.sum() == P.grasps.per_object
-    assert on2.sum() == (P.grasps.per_object if objects_per_pair == 2 else 0)
+    assert on1.all() and on1.sum() == P.grasps.per_object and not on2.any()
     theta = np.abs(((rects[:, 2] + 90) % 180) - 90)  # 0 = closing along x
-    assert (theta[on1] > 80).all() and (theta[on2] < 10).all()  # across each log
+    assert (theta[on1] > 80).all()  # across the log
     assert spine["n_rects"] == len(rects) and spine["spine_length_px"] > 150  # the larger log's spine

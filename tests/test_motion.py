@@ -6,12 +6,19 @@ import pytest
 
 from autograsp.config import D435Params, RGBDriftParams
 from autograsp.io.camera import Camera
-from autograsp.label.motion import Motion, estimate_motion, warp_to
+from autograsp.label.motion import Motion, Pyramid, estimate_motion_pyramid, pyramid_levels, warp_to
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.sim.scene import LogPile, LogSpec
 from autograsp.sim.sensor import apply_d435, drift_rgb
 
 H, W = 240, 320
+
+
+def estimate_motion(rgb_a, rgb_b, d_a, d_b, exclude):
+    """The registration as the masks stage runs it (label/pair.py register_pair): coarse to fine, every level."""
+    levels = pyramid_levels(rgb_a.shape[1])
+    return estimate_motion_pyramid(Pyramid(rgb_a, rgb_b, d_a, d_b), exclude, levels=levels,
+                                   iterations=(30, 20, 10)[-len(levels):], grow_px=10 if exclude is not None else 0)
 
 
 def textured_pair(motion: Motion, seed=0):
@@ -65,13 +72,6 @@ def test_warp_to_follows_the_convention():
     ys, xs = np.nonzero(out)
     assert (xs[0], ys[0]) == (195, 103)  # it came from x = x' - shift in frame a
     assert m.max_displacement_px(W, H) == pytest.approx(np.hypot(5, 3))
-
-
-def test_estimate_motion_refuses_a_frame_with_nothing_left():
-    rgb = np.zeros((H, W, 3), np.uint8)
-    d = np.ones((H, W), np.float32)
-    with pytest.raises(ValueError, match="outside the change"):
-        estimate_motion(rgb, rgb, d, d, np.ones((H, W), bool))
 
 
 @pytest.mark.slow

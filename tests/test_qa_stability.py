@@ -53,7 +53,7 @@ def _verdicts(p, k=3):
     for t in range(k + 1):
         rng = np.random.default_rng([7, t])
         b, a = (before, after) if t == 0 else (_perturbed(before, noise, rng), _perturbed(after, noise, rng))
-        rm, st, ms = label_pair(b, a, rgb[0], rgb[1], p.diff, p.refine, p.motion, FX, FX)
+        rm, st, ms = label_pair(b, a, rgb[0], rgb[1], p.diff, p.refine, FX, FX)
         _, sp = grasp_pair((rm.mask * 255).astype(np.uint8), rm.bbox, b, FX, p.grasps)
         pid = f"train/s{t}/0000"  # one sequence each: no sequence median is shared
         pairs.append(dict(pair_id=pid, split="train", sequence=f"s{t}", error="", **st, **ms))

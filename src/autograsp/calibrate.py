@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 import yaml
 
-from autograsp.config import DiffParams, MotionParams, RefineParams
+from autograsp.config import DiffParams, RefineParams
 from autograsp.io.atomic import write_text_atomic
 from autograsp.io.depthcodec import decode_depth
 from autograsp.io.images import BadInput, read_depth_raw, read_rgb
@@ -183,14 +183,14 @@ def calibrate_pairs(frames, k: float, min_change_m: float, *, fx: float, bin_m: 
     quantum = depth_quantum(np.stack([d for _, d in frames[: min(len(frames), 8)]]))
     ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin_px + 1,) * 2)
     statics, flicker, motion, fit = [], [], [], []
-    diff, refine, still = DiffParams(method="adaptive", k=float(k)), RefineParams(), MotionParams(correct=False)
+    diff, refine = DiffParams(method="adaptive", k=float(k)), RefineParams()
     for (rgb_a, d_a), (rgb_b, d_b) in zip(frames[:-1], frames[1:]):
         est = estimate_pair_noise(d_a, d_b, k, bin_m=bin_m, min_pixels=min_pixels, exclude_px=margin_px)
         valid = (d_a > 0) & (d_b > 0)
         thr = est.threshold_pair(d_a, d_b, k)
         region = cv2.dilate((valid & (np.abs(d_b - d_a) > thr)).astype(np.uint8), ker) > 0
         statics.append(~region)
-        ms = label_pair(d_a, d_b, rgb_a, rgb_b, diff, refine, still, fx)[2] if (d_a > 0).any() else \
+        ms = label_pair(d_a, d_b, rgb_a, rgb_b, diff, refine, fx)[2] if (d_a > 0).any() else \
             {"motion_px": 0.0, "motion_fit_px": 0.0}  # QA's motion_px (an unreadable pair has none)
         motion.append(ms["motion_px"])
         fit.append(ms["motion_fit_px"])

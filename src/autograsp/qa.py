@@ -14,7 +14,7 @@ table, :data:`RULES` (name, the ``qa.*`` params it reads, its check); :data:`REA
   ``refine.settle_depth_ratio`` and its colour changed by less than ``refine.settle_rgb_ratio`` of the kept
   one's: ``label.pair.settled_components``) is not counted
 - ``camera_moved``: the registration of what did not change finds a motion above ``max_motion_px`` (px),
-  verified on the depth (unless ``motion.correct`` warped it away, up to ``motion.max_correct_px``), or one
+  verified on the depth (unless the PAIRS table says it was warped away, ``motion_corrected``), or one
   above ``max_motion_fit_px`` that the depth did not verify (a bump that mostly translates shows parallax a
   2-D motion leaves; then only the change away from the mask told, and that depends on the noise: 13 % of
   the frame on one pair, 2 % with the same pair's noise added, ``bench/qa_stability.py``)
@@ -191,8 +191,9 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
 
     ``qa_fault_recall``: share of pairs with an injected fault that QA rejects, or that the masks stage
     repaired into a mask with an IoU with the truth of at least ``bad_iou`` (its labels are right, so keeping it
-    is no miss): a bump that ``motion.correct`` warped away (``motion_corrected``), or two objects taken at once
-    that the mask holds both of (``refine.objects_per_pair: 2``; ``n_large_components`` >= 2).
+    is no miss): a bump warped away (``motion_corrected``, in tables of the removed ``motion.correct``), or
+    two objects taken at once
+    kept with both large components (``n_large_components`` >= 2).
     ``qa_false_reject_rate``:
     share of clean pairs (no injected fault and a mask IoU with the truth of at least ``bad_iou``) that
     QA rejects. Pairs with no fault but a bad mask (the pile resettled a lot) are counted apart: rejecting

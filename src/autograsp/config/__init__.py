@@ -30,7 +30,7 @@ EXPORTS = {
     "domain": ("DomainParams",),
     "sim": ("FaultParams", "SimParams"),
     "ingest": ("IngestParams",),
-    "label": ("DiffParams", "RefineParams", "GraspParams", "MotionParams"),
+    "label": ("DiffParams", "RefineParams", "GraspParams"),
     "qa": ("QAParams",),
     "validity": ("ValidityParams",),
     "augment": ("AugmentParams",),

@@ -1,4 +1,4 @@
-"""Blocks ``diff``, ``refine``, ``motion``, ``grasps``: the automatic labels (``label/``; stages masks,
+"""Blocks ``diff``, ``refine``, ``grasps``: the automatic labels (``label/``; stages masks,
 grasps and qa)."""
 
 from __future__ import annotations
@@ -43,9 +43,6 @@ class RefineParams(Block):
     settle_rgb_ratio: float = 0.5     # ... and whose colour changed by less than this x the kept one's: a neighbour
                                       #   that settled (it is still there, lower), not a second object; 0: off
     join_unread: bool = True          # pieces joined only through pixels unread before, read after, are one object
-    objects_per_pair: int = 1         # 2: a pair's mask holds the two largest large components that are objects
-                                      #   (two taken at once), each labelled on its own; QA keeps such a pair
-                                      #   only with qa.max_large_components: 2
     moved_max_m: float = 0.04         # another large component whose before-surface is found again in the after
     moved_match: float = 0.5          #   frame, moved by at most this (m; 0: off), on this share of its pixels:
                                       #   a neighbour that rolled or slid, not a second object; keep it below
@@ -60,8 +57,6 @@ class RefineParams(Block):
         if self.settle_depth_ratio < 0 or self.settle_rgb_ratio < 0:
             raise ValueError(f"settle_depth_ratio {self.settle_depth_ratio} and settle_rgb_ratio "
                              f"{self.settle_rgb_ratio} must be >= 0")
-        if self.objects_per_pair < 1:
-            raise ValueError(f"objects_per_pair {self.objects_per_pair} must be >= 1")
         if self.moved_max_m < 0 or not 0 < self.moved_match <= 1:
             raise ValueError(f"moved_max_m {self.moved_max_m} must be >= 0 and moved_match {self.moved_match} "
                              "in (0, 1]")
@@ -81,16 +76,10 @@ class GraspParams(Block):
     propagate_margin_m: float = 0.013  # guard band around the mask that must not change either, m at its depth
     propagate_noise_px: int = 4       # opening (px) that drops sensor noise from each pair's depth change
     propagate_bumps: bool = True      # also across a pair whose camera moved, by its registered motion
-    propagate_guard: Literal["any", "beside", "support"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
+    propagate_guard: Literal["any", "beside"] = "beside"  # beside: a neighbour taken away beside the log does not stop it
     propagate_above_m: float = 0.005  # beside: ... unless it lay higher than the log's adjacent surface by this, m
-    propagate_inside_m: float = 0.0  # support: ... unless it lay above the log's footprint, this far inside it, m
-    propagate_band_above_m: float = 0.02  # support: ... or beside it, higher than its surface there by this, m
-    propagate_clear_m: float = 0.08  # support: ... but by no more than this (higher, it lay on something else), m
-    opening: Literal["chord", "robust"] = "chord"  # robust: no chord below the spine's median (notches)
-    border: Literal["keep", "fill", "drop", "mirror"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
+    border: Literal["keep", "fill", "drop"] = "fill"  # a chord off the frame: fill from whole chords | drop | keep
     hollow: Literal["rim", "off"] = "rim"  # a mask with an enclosed hole (a bowl, a cup): rim grasps | spine ones
-    antipodal: Literal["none", "compact", "all"] = "none"  # grasps placed by the outline (label/proposals.py
-    #   antipodal_rects) on compact masks | on every mask but a hollow one | none: spine or rectangle axis
     ablate: Literal["none", "axis", "opening", "centres", "qa"] = "none"  # swap one part for the truth (label/ablate.py)
 
     def validate(self) -> None:
@@ -99,16 +88,4 @@ class GraspParams(Block):
         if self.propagate_margin_m < 0 or self.propagate_noise_px < 0:
             raise ValueError(f"propagate_margin_m {self.propagate_margin_m} and propagate_noise_px "
                              f"{self.propagate_noise_px} must be >= 0")
-
-
-@dataclass(frozen=True)
-class MotionParams(Block):
-    """Camera motion between the two frames of a pair, found by registration (label/motion.py). With
-    ``correct``, the masks stage warps the second frame onto the first when the motion is at most
-    ``max_correct_px`` and labels the pair anyway (a bumped tripod no longer ends a recording); QA's
-    ``camera_moved`` then only rejects what was not corrected."""
-
-    BLOCK = "motion"
-    correct: bool = False
-    max_correct_px: float = 15.0
 

@@ -20,7 +20,7 @@ from autograsp.config.evaluate import EvaluateParams
 from autograsp.config.finetune import FinetuneParams
 from autograsp.config.inference import InferenceParams
 from autograsp.config.ingest import IngestParams
-from autograsp.config.label import DiffParams, GraspParams, MotionParams, RefineParams
+from autograsp.config.label import DiffParams, GraspParams, RefineParams
 from autograsp.config.model import ModelParams, TrainParams, default_profiles
 from autograsp.config.qa import QAParams
 from autograsp.config.sim import SimParams
@@ -38,7 +38,6 @@ class Params(Block):
     ingest: IngestParams = field(default_factory=IngestParams)
     diff: DiffParams = field(default_factory=DiffParams)
     refine: RefineParams = field(default_factory=RefineParams)
-    motion: MotionParams = field(default_factory=MotionParams)
     grasps: GraspParams = field(default_factory=GraspParams)
     qa: QAParams = field(default_factory=QAParams)
     validity: ValidityParams = field(default_factory=ValidityParams)

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 
 from autograsp import rect as R
-from autograsp.config import DiffParams, GraspParams, MotionParams, RefineParams
+from autograsp.config import DiffParams, GraspParams, RefineParams
 from autograsp.io import schemas
 from autograsp.io.atomic import write_bytes_atomic
 from autograsp.io.images import BadInput, encode_png, read_depth, read_rgb
@@ -80,8 +80,8 @@ def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
     Parameters
     ----------
     args : tuple
-        ``(root, seq_frames, diff, refine, motion, mask_dir)``: the repository root (paths in the table are
-        relative to it), the FRAMES rows of one sequence, the ``diff``, ``refine`` and ``motion`` params, and
+        ``(root, seq_frames, diff, refine, mask_dir)``: the repository root (paths in the table are
+        relative to it), the FRAMES rows of one sequence, the ``diff`` and ``refine`` params, and
         the folder of the mask PNGs (0/255 uint8). One tuple so a process pool can map it.
     cached_only : bool
         Return the memo's hit (its PNGs written) or None, computing nothing (:func:`memo.map_cached`).
@@ -92,9 +92,9 @@ def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
         One PAIRS row per consecutive pair, in frame order; an unreadable pair has ``error`` set and no
         mask.
     """
-    root, seq_frames, diff, refine, motion, mask_dir = args
+    root, seq_frames, diff, refine, mask_dir = args
     root, mask_dir = Path(root), Path(mask_dir)
-    key = memo.step_key("masks", root, [seq_frames], {0: FRAME_FILES}, (diff, refine, motion))
+    key = memo.step_key("masks", root, [seq_frames], {0: FRAME_FILES}, (diff, refine))
     hit = memo.load("masks", key)
     if hit is not None:  # the rows as computed, their mask_path for this mask_dir
         for name, data in hit["masks"].items():
@@ -114,7 +114,7 @@ def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
             rows.append({**base, "mask_path": "", "error": err})
             continue
         change = pair_change(before, after, diff)
-        rm, stats, mstats = label_pair(before, after, rgbs[0], rgbs[1], diff, refine, motion, float(b.fx), float(b.fy),
+        rm, stats, mstats = label_pair(before, after, rgbs[0], rgbs[1], diff, refine, float(b.fx), float(b.fy),
                                        change=change)
         name, cname = f"{base['pair_id']}.png", f"{base['pair_id']}{CHANGE_SUFFIX}"
         pngs[name] = encode_png(rm.mask * 255)
@@ -197,7 +197,7 @@ def _map(fn, jobs, workers: int):
     return memo.map_cached(fn, jobs, workers)
 
 
-def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, motion: MotionParams, mask_dir,
+def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, mask_dir,
                   workers: int) -> pd.DataFrame:
     """Masks of every pair of ``frames`` (FRAMES table) -> the PAIRS table; writes ``mask_dir/<pair_id>.png``.
 
@@ -223,7 +223,7 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
         The PAIRS table, columns in schema order, sequences sorted, pairs in frame order; int columns
         -1 and str columns '' where a pair was not processed.
     """
-    jobs = [(str(root), run, diff, refine, motion, str(mask_dir))
+    jobs = [(str(root), run, diff, refine, str(mask_dir))
             for _, g in frames.groupby(["split", "sequence"], sort=True) for run in pair_runs(g, MASK_CHUNK_PAIRS)]
     rows = [r for rs in _map(masks_for_sequence, jobs, workers) for r in rs]
     df = pd.DataFrame(rows).reindex(columns=list(schemas.PAIRS))

@@ -56,7 +56,7 @@ def label_recording(frames: pd.DataFrame, root, p: Params, mask_dir, rejects: di
     root : str or Path
         The folder the table's paths are relative to.
     p : autograsp.config.Params
-        The params (blocks ``diff``, ``refine``, ``motion``, ``grasps``, ``qa`` are read).
+        The params (blocks ``diff``, ``refine``, ``grasps``, ``qa`` are read).
     mask_dir : str or Path
         Where the mask PNGs go.
     rejects : dict, optional
@@ -70,7 +70,7 @@ def label_recording(frames: pd.DataFrame, root, p: Params, mask_dir, rejects: di
         The PAIRS, GRASPS, SPINES and QA tables; with no pair at all (one frame per sequence) the last
         three are empty.
     """
-    pairs = label_masks(frames, root, p.diff, p.refine, p.motion, mask_dir, workers)
+    pairs = label_masks(frames, root, p.diff, p.refine, mask_dir, workers)
     if pairs.empty:
         return Labels(pairs, schemas.empty(schemas.GRASPS), schemas.empty(schemas.SPINES),
                       schemas.empty(schemas.QA))

@@ -120,71 +120,6 @@ def _ecc(a: np.ndarray, b: np.ndarray, mask: np.ndarray, init: np.ndarray, itera
     return warp.astype(np.float64), float(cc)
 
 
-def estimate_motion(rgb_a: np.ndarray, rgb_b: np.ndarray, depth_a: np.ndarray, depth_b: np.ndarray,
-                    exclude_mask: np.ndarray | None = None, *, margin_px: int = 10, iterations: int = 100,
-                    eps: float = 1e-6) -> Motion:
-    """The camera's image motion from frame a to frame b over the pixels that did not change.
-
-    Parameters
-    ----------
-    rgb_a, rgb_b : ndarray, shape (H, W, 3), uint8
-        Colour frames (RGB order); greyscale (H, W) also works.
-    depth_a, depth_b : ndarray, shape (H, W), float
-        Depth in metres, 0 = no reading.
-    exclude_mask : ndarray, shape (H, W), bool, optional
-        What changed (the removed object's region, in either frame); it and ``margin_px`` around it take
-        no part. None: every pixel.
-    margin_px : int
-        Growth of ``exclude_mask`` in px (the removed object's shadow and edge pixels).
-    iterations, eps
-        ECC's stopping criteria.
-
-    Returns
-    -------
-    Motion
-        dx, dy (px), rotation (degrees) and score (ECC correlation in [0, 1]).
-
-    Raises
-    ------
-    ValueError
-        Frames of different sizes, or fewer than 1 % of the pixels left to register on.
-    """
-    H, W = np.asarray(depth_a).shape[:2]
-    for name, im in (("rgb_b", rgb_b), ("depth_b", depth_b), ("rgb_a", rgb_a)):
-        if np.asarray(im).shape[:2] != (H, W):
-            raise ValueError(f"{name} is {np.asarray(im).shape[:2]}, depth_a {(H, W)}: frames differ in size")
-    use = np.ones((H, W), bool)
-    if exclude_mask is not None:
-        ex = np.asarray(exclude_mask, bool)
-        if margin_px > 0:
-            ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin_px + 1,) * 2)
-            ex = cv2.dilate(ex.astype(np.uint8), ker) > 0
-        use &= ~ex
-    if use.sum() < 0.01 * H * W:
-        raise ValueError(f"only {int(use.sum())} of {H * W} pixels left outside the change: cannot register")
-    ga, da = _features(rgb_a, depth_a)
-    gb, db = _features(rgb_b, depth_b)
-    window = cv2.createHanningWindow((W, H), cv2.CV_32F)
-    c = np.array([(W - 1) / 2, (H - 1) / 2])
-    best: tuple[np.ndarray, float] | None = None
-    fallback = None
-    for fa, fb in ((ga, gb), (da, db)):
-        sa, sb = _standardise(fa, use), _standardise(fb, use)
-        (sx, sy), response = cv2.phaseCorrelate(sa.astype(np.float64), sb.astype(np.float64), window.astype(np.float64))
-        init = np.array([[1, 0, sx], [0, 1, sy]], np.float64)
-        if fallback is None or response > fallback[1]:
-            fallback = (init, float(response))
-        # ECC's mask is on the template (frame a); pixels excluded there are excluded everywhere
-        res = _ecc(sa, sb, use, init, iterations, eps)
-        if res is not None and (best is None or res[1] > best[1]):
-            best = res
-    warp, score = best if best is not None else fallback
-    R = warp[:, :2]
-    rot = float(np.rad2deg(np.arctan2(R[1, 0], R[0, 0])))
-    t = warp[:, 2] - c + mat2_vec(R, c)
-    return Motion(float(t[0]), float(t[1]), rot, float(np.clip(score, 0.0, 1.0)))
-
-
 def _level_size(shape, factor: int) -> tuple[int, int]:
     """(width, height) of pyramid level ``factor`` of an (H, W) frame."""
     H, W = shape[:2]
@@ -385,7 +320,7 @@ def warp_to(frame: np.ndarray, motion: Motion, interpolation: int = cv2.INTER_LI
     frame : ndarray, shape (H, W) or (H, W, C)
         Frame b (RGB, depth or a mask); the dtype is kept.
     motion : Motion
-        From :func:`estimate_motion` (frame a -> frame b).
+        From :func:`estimate_motion_pyramid` (frame a -> frame b).
     interpolation : int
         OpenCV flag; use ``cv2.INTER_NEAREST`` for depth (no blend of foreground and background, holes
         stay 0) and masks.
@@ -395,40 +330,3 @@ def warp_to(frame: np.ndarray, motion: Motion, interpolation: int = cv2.INTER_LI
     A = motion.matrix(W, H)
     return cv2.warpAffine(frame, A, (W, H), flags=interpolation | cv2.WARP_INVERSE_MAP,
                           borderMode=cv2.BORDER_CONSTANT, borderValue=0)
-
-
-def estimate_pair_motion(rgb_a: np.ndarray, rgb_b: np.ndarray, depth_a: np.ndarray, depth_b: np.ndarray,
-                         change_threshold_m, *, margin_px: int = 10, min_static_share: float = 0.2) -> Motion:
-    """Camera motion of a removal pair without knowing in advance what changed.
-
-    Register the whole frame (the static scene dominates it), warp frame b back, take as changed what still
-    differs by more than ``change_threshold_m``, and register again without it (grown by ``margin_px``).
-    A moved camera changes most of the raw depth difference, so the change cannot be found before the
-    motion is known; a removed object or a log that rolled a little would bias a registration that kept it.
-
-    Parameters
-    ----------
-    rgb_a, rgb_b : ndarray, shape (H, W, 3), uint8
-    depth_a, depth_b : ndarray, shape (H, W), float
-        Metres, 0 = no reading.
-    change_threshold_m : float or ndarray, shape (H, W)
-        |depth difference| above this is a change, metres (e.g. ``NoiseEstimate.threshold_pair``).
-    margin_px : int
-        Growth of the change before it is excluded, px.
-    min_static_share : float
-        If less than this share of the frame is left outside the change, the first registration stands.
-
-    Returns
-    -------
-    Motion
-    """
-    first = estimate_motion(rgb_a, rgb_b, depth_a, depth_b, None)
-    back = warp_to(depth_b, first, cv2.INTER_NEAREST)
-    a = np.asarray(depth_a, np.float32)
-    changed = (a > 0) & (back > 0) & (np.abs(back - a) > change_threshold_m)
-    if margin_px > 0:
-        ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * margin_px + 1,) * 2)
-        changed = cv2.dilate(changed.astype(np.uint8), ker) > 0
-    if (~changed).mean() < min_static_share:
-        return first
-    return estimate_motion(rgb_a, rgb_b, depth_a, depth_b, changed, margin_px=0)

@@ -7,15 +7,14 @@ Depth in metres (0 = no reading), pixel coordinates (x right, y down), areas in 
 
 from __future__ import annotations
 
-import dataclasses
 
 import cv2
 import numpy as np
 
-from autograsp.config import DiffParams, GraspParams, MotionParams, RefineParams
+from autograsp.config import DiffParams, GraspParams, RefineParams
 from autograsp.io.images import BadInput
 from autograsp.label.diff import pair_change
-from autograsp.label.proposals import antipodal_rects, grasp_rects, jaw_px_from_depth, mask_hole, rim_rects
+from autograsp.label.proposals import grasp_rects, jaw_px_from_depth, mask_hole, rim_rects
 from autograsp.label.refine import RefinedMask, refine_mask
 from autograsp.label.spine import Spine, fit_spine
 
@@ -155,8 +154,7 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
                        depth_ratio: float, rgb_ratio: float = 0.0, rgb_before: np.ndarray | None = None,
                        rgb_after: np.ndarray | None = None, before: np.ndarray | None = None,
                        after: np.ndarray | None = None, moved_px: int = 0,
-                       moved_match: float = 0.5, moved_off_m: float = 0.04, ids: list | None = None
-                       ) -> tuple[int, float, int]:
+                       moved_match: float = 0.5, moved_off_m: float = 0.04) -> tuple[int, float, int]:
     """The large components of a refined change that are a neighbour that settled or moved, not a second object.
 
     When a log is taken, a neighbour it held may slide or drop a little: its old place changes too, as a
@@ -194,9 +192,6 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
         ``refine.moved_match``.
     moved_off_m : float
         The largest depth offset of a moved neighbour, m (``refine.moved_max_m``).
-    ids : list, optional
-        Filled with the settled components' labels (8-connected components of ``rm.refined``, numbered as
-        ``cv2.connectedComponentsWithStats`` numbers them), for :func:`object_components`.
 
     Returns
     -------
@@ -247,54 +242,7 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
             if found >= moved_match and new >= MOVED_NEW_SHARE:
                 settled.append(i)
     total = int(areas.sum() - sum(areas[i - 1] for i in settled))
-    if ids is not None:
-        ids.extend(settled)
     return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
-
-
-def object_components(rm: RefinedMask, large_px: int, settled: list, n_objects: int) -> RefinedMask:
-    """The pair's mask as the ``n_objects`` largest large components that are objects taken, not the largest
-    alone (``refine.objects_per_pair``: two objects taken at once are both labelled, each on its own).
-
-    Parameters
-    ----------
-    rm : RefinedMask
-        :func:`autograsp.label.refine.refine_mask` of the pair.
-    large_px : int
-        Area (px) from which a component is large.
-    settled : list of int
-        The labels of the components :func:`settled_components` took for a neighbour that settled or moved
-        (left out).
-    n_objects : int
-        The most components the mask may hold.
-
-    Returns
-    -------
-    RefinedMask with ``mask``, ``area_px``, ``bbox`` and ``largest_share`` (the mask's share of the change
-    less the settled components) of those components; ``rm`` itself where one component (or none) qualifies.
-
-    >>> from autograsp.label.refine import refine_mask
-    >>> ch = np.zeros((40, 60), bool); ch[5:15, 5:50] = True; ch[25:33, 5:40] = True; ch[36:38, 50:52] = True
-    >>> rm = refine_mask(ch, 1, 1, 0.0, 100)
-    >>> two = object_components(rm, 100, [], 2)
-    >>> rm.area_px, two.area_px, two.bbox, round(two.largest_share, 3)
-    (450, 730, (5, 5, 49, 32), 0.995)
-    """
-    if n_objects <= 1 or rm.n_large_components <= 1 or rm.area_px == 0:
-        return rm
-    n, lab, st, _ = cv2.connectedComponentsWithStats(rm.refined, connectivity=8)
-    gone = set(settled)
-    areas = st[1:, cv2.CC_STAT_AREA].astype(np.int64)
-    objects = [i for i in range(1, n) if areas[i - 1] >= large_px and i not in gone]
-    objects = sorted(objects, key=lambda i: (-areas[i - 1], i))[:n_objects]
-    if len(objects) <= 1:
-        return rm
-    mask = np.isin(lab, objects).astype(np.uint8)
-    x, y, w, h = cv2.boundingRect(mask)
-    total = int(areas.sum() - sum(areas[i - 1] for i in gone))
-    area = int(sum(areas[i - 1] for i in objects))
-    return dataclasses.replace(rm, mask=mask, area_px=area, bbox=(x, y, x + w - 1, y + h - 1),
-                               largest_share=float(area / max(total, 1)))
 
 
 def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: RefineParams, fx: float,
@@ -305,8 +253,7 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     Parameters
     ----------
     before, after : (H, W) float32 ndarray
-        Depth in metres (0 = no reading) of frames k and k + 1 (``after`` already registered onto
-        ``before`` when the camera moved and ``motion.correct`` is on).
+        Depth in metres (0 = no reading) of frames k and k + 1.
     diff : autograsp.config.DiffParams
     refine : autograsp.config.RefineParams
         The ``diff`` and ``refine`` params.
@@ -334,14 +281,10 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px,
                      unread=((before <= 0) & (after > 0)) if refine.join_unread else None)
     moved_px = int(round(refine.moved_max_m * fx / max(z_ref, 1e-6)))
-    settled: list = []
     n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
                                                            refine.settle_depth_ratio, refine.settle_rgb_ratio,
                                                            rgb_before, rgb_after, before, after, moved_px,
-                                                           refine.moved_match, refine.moved_max_m, ids=settled)
-    if refine.objects_per_pair > 1 and n_large > 1:  # two taken at once: both in the mask, labelled each
-        rm = object_components(rm, large_px, settled, refine.objects_per_pair)
-        largest_share = rm.largest_share
+                                                           refine.moved_match, refine.moved_max_m)
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -397,12 +340,9 @@ REGISTER_MARGIN_PX = 10  # the pair's change, grown by this (px), takes no part 
 MIN_STATIC_SHARE = 0.2   # ... unless less than this share of the frame is left (a moved camera changes every edge)
 
 
-def register_pair(rgb_before, rgb_after, before, after, threshold, motion: MotionParams, exclude=None,
-                  change=None):
+def register_pair(rgb_before, rgb_after, before, after, threshold, exclude=None, change=None):
     """Camera motion between the two frames of a pair, by registration of what did not change
-    (:func:`autograsp.label.motion.estimate_motion_pyramid`), verified on the depth; and, with
-    ``motion.correct`` and a verified motion of at most ``motion.max_correct_px``, the ``after`` depth warped
-    onto ``before`` (nearest neighbour).
+    (:func:`autograsp.label.motion.estimate_motion_pyramid`), verified on the depth.
 
     A registration always returns some motion, also where the scene gives it little to hold on to (an almost
     empty table, a large removal): a motion counts only when warping by it cuts the share of pixels whose
@@ -424,7 +364,6 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
     threshold : callable, float or ndarray
         |depth difference| above this is a change, metres: ``threshold(z_before, z_after)`` (the third value
         of :func:`autograsp.label.diff.pair_change`), or a number or an (H, W) map.
-    motion : autograsp.config.MotionParams
     exclude : (H, W) bool ndarray, optional
         The removed object and a margin: no part of the registration or the verification.
     change : autograsp.label.change.Change, optional
@@ -434,8 +373,9 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
 
     Returns
     -------
-    (after depth to use, stats dict: motion_px (largest displacement of a pixel, 0 when not verified),
-    motion_fit_px (what the registration found), motion_dx_px, motion_dy_px, motion_rot_deg, motion_corrected)
+    stats dict: motion_px (largest displacement of a pixel, 0 when not verified), motion_fit_px (what the
+    registration found), motion_dx_px, motion_dy_px, motion_rot_deg, motion_corrected (False: the PAIRS column
+    of the removed ``motion.correct``)
     """
     from autograsp.label.motion import Pyramid, _use_at, estimate_motion_pyramid, pyramid_levels, warp_to
 
@@ -471,10 +411,8 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, motion: Motio
             np.count_nonzero(keep & (before > 0) & (after > 0)), 1)
         verified = e_w < VERIFY_GAIN * e_id and overlap >= MIN_OVERLAP
     mpx = fit if verified else 0.0
-    corrected = bool(motion.correct and verified and mpx <= motion.max_correct_px)
-    return (warped if corrected else after), dict(
-        motion_px=mpx, motion_fit_px=fit, motion_dx_px=float(mo.dx_px), motion_dy_px=float(mo.dy_px),
-        motion_rot_deg=float(mo.rot_deg), motion_corrected=corrected)
+    return dict(motion_px=mpx, motion_fit_px=fit, motion_dx_px=float(mo.dx_px), motion_dy_px=float(mo.dy_px),
+                motion_rot_deg=float(mo.rot_deg), motion_corrected=False)
 
 
 def grown_region(mask: np.ndarray, mx: int, my: int) -> np.ndarray:
@@ -495,11 +433,9 @@ def grown_region(mask: np.ndarray, mx: int, my: int) -> np.ndarray:
 
 
 def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rgb_after: np.ndarray,
-               diff: DiffParams, refine: RefineParams, motion: MotionParams, fx: float, fy: float | None = None,
-               change=None):
-    """One pair labelled from its arrays: the change, the mask, the camera motion verified away from the
-    mask (grown by MARGIN_M at its depth) and, when that motion is corrected, the mask again on the
-    registered ``after``.
+               diff: DiffParams, refine: RefineParams, fx: float, fy: float | None = None, change=None):
+    """One pair labelled from its arrays: the change, the mask and the camera motion verified away from the
+    mask (grown by MARGIN_M at its depth).
 
     Parameters
     ----------
@@ -507,8 +443,8 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
         Depth in metres of frames k and k + 1, 0 = no reading; ``before`` has at least one reading.
     rgb_before, rgb_after : (H, W, 3) uint8 ndarray
         The colour frames (the registration uses them).
-    diff, refine, motion : autograsp.config.DiffParams, RefineParams, MotionParams
-        The ``diff``, ``refine`` and ``motion`` params.
+    diff, refine : autograsp.config.DiffParams, RefineParams
+        The ``diff`` and ``refine`` params.
     fx, fy : float
         Focal lengths, px (fy None: square pixels).
     change : tuple, optional
@@ -528,11 +464,7 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
                           rgb_after=rgb_after)
     mx, my = margin_px(stats["z_median_m"], fx, fy)
     exclude = grown_region(rm.refined > 0, mx, my)
-    after_used, mstats = register_pair(rgb_before, rgb_after, before, after, change[2], motion, exclude, change[0])
-    if mstats["motion_corrected"]:
-        change = pair_change(before, after_used, diff)
-        rm, stats = mask_pair(before, after_used, diff, refine, fx, fy, change=change, rgb_before=rgb_before,
-                              rgb_after=rgb_after)
+    mstats = register_pair(rgb_before, rgb_after, before, after, change[2], exclude, change[0])
     return rm, stats, mstats
 
 
@@ -559,34 +491,7 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         ``x, y, theta, w, h`` (px, degrees), rows with a non-finite value dropped; (0, 5) without a spine.
     spine : dict
         The SPINES columns but ``pair_id`` (:data:`autograsp.io.schemas.SPINES`), lengths in px.
-
-    A mask of several components (``refine.objects_per_pair``: two objects taken at once) is labelled one
-    component at a time; the spine columns are then the largest component's, with every component's
-    rectangles (``n_rects``, ``h_median_px``, ``border_dropped``).
     """
-    x0, y0 = (int(bbox[0]), int(bbox[1])) if bbox is not None and bbox[0] >= 0 else (0, 0)
-    crop = mask[y0:int(bbox[3]) + 1, x0:int(bbox[2]) + 1] if bbox is not None and bbox[0] >= 0 else mask
-    n, lab, st, _ = cv2.connectedComponentsWithStats((crop > 0).astype(np.uint8), connectivity=8)
-    if n > 2:
-        parts = []
-        for i in sorted(range(1, n), key=lambda i: (-st[i, cv2.CC_STAT_AREA], i)):
-            x, y, w, h = (int(v) for v in st[i, :4])
-            one = np.zeros_like(mask, dtype=np.uint8)
-            one[y0:y0 + lab.shape[0], x0:x0 + lab.shape[1]] = lab == i
-            parts.append(_grasp_one(one, (x0 + x, y0 + y, x0 + x + w - 1, y0 + y + h - 1), depth_before, fx,
-                                    grasps))
-        rects = np.concatenate([r for r, _ in parts])
-        spine = dict(parts[0][1], n_rects=len(rects),
-                     h_median_px=float(np.median(rects[:, 4])) if len(rects) else np.nan,
-                     border_dropped=int(sum(p[1]["border_dropped"] for p in parts)))
-        spine["elongation"] = (spine["spine_length_px"] / spine["h_median_px"]
-                               if spine["h_median_px"] and spine["h_median_px"] > 0 else 0.0)
-        return rects, spine
-    return _grasp_one(mask, bbox, depth_before, fx, grasps)
-
-
-def _grasp_one(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: float | None, grasps: GraspParams):
-    """:func:`grasp_pair` of a mask of one component."""
     sp = fit_spine(mask, bbox, scale=grasps.skeleton_scale)
     empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
                  spine_length_cm=0.0, skeleton_px=0, n_rects=0, h_median_px=np.nan, elongation=0.0,
@@ -601,12 +506,9 @@ def _grasp_one(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     hole = mask_hole(mask, bbox) if grasps.hollow == "rim" else None
     if hole is not None:  # a bowl or cup: by its rim, not across its hollow
         rects, dropped = rim_rects(mask, hole, grasps.per_object, grasps.open_margin, jaw), 0
-    elif grasps.antipodal == "all" or (grasps.antipodal == "compact" and compact):
-        rects, dropped = antipodal_rects(mask, grasps.per_object, grasps.open_margin, jaw, bbox), 0
     else:
         rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin,
-                                     grasps.open_margin, jaw, opening=grasps.opening, border=grasps.border,
-                                     return_dropped=True, depth_m=depth_before, fx=fx)
+                                     grasps.open_margin, jaw, border=grasps.border, return_dropped=True)
     rects = rects[np.isfinite(rects).all(axis=1)]
     hmed = float(np.median(rects[:, 4])) if len(rects) else np.nan
     z = _median_valid(depth_before[mask > 0]) if depth_before is not None else 0.0

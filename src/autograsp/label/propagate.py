@@ -28,15 +28,6 @@ change on the guard band alone stops propagation unless :func:`beside_only` find
 with the log's adjacent surface or below it (it lay beside the log), not higher (it rested on it). A change
 on the mask itself always stops it.
 
-**Judged above the support** (``support``, the ``grasps.propagate_guard: support`` param; off by default): an
-oblique camera sees a neighbour lying in front of the log hide its near side, so that neighbour's removal changes
-the log's own mask, and its depth reads nearer than the log as one resting on it would. :class:`SupportGuard`
-fits the support plane to the frame and crosses such a change when what left lay neither over the log's
-footprint (in plan view, higher than the log there) nor beside it higher than its surface (though not so high
-that it must have lain on something else: ``clear_m``), and the log did not
-move (the depth came nearer on almost none of its mask); the rectangles that touch what it hid are dropped
-from the earlier frames (:func:`clear_of`). :func:`beside_only` still crosses what it crosses.
-
 A propagated row keeps the ``pair_id`` and ``removal_index`` of its source pair (so a later QA verdict on
 that pair applies to it) and gets the frame, ``rgb_path`` and ``removal_rank = k - j`` (positions in the
 sequence) of the frame it labels; the rows of the source pair have ``removal_rank = 0``.
@@ -56,8 +47,6 @@ from autograsp.io.images import BadInput, read_depth
 from autograsp.label import memo
 from autograsp.label.diff import depth_change
 from autograsp.label.motion import Motion, warp_to
-from autograsp.label.support import backproject, fit_plane, rested_on
-from autograsp.rect import from_frame, to_corners
 from autograsp.exact import affine_points, compose_affine
 
 
@@ -217,116 +206,9 @@ def beside_only(change: np.ndarray, mask: np.ndarray, band: np.ndarray, before: 
     return bool(np.median(zb[ok]) - np.median(before[near]) >= -above_m)
 
 
-class SupportGuard:
-    """The ``grasps.propagate_guard: support`` test of one sequence: is a pair's change near a log something
-    taken away beside it or in front of it (the log stayed free and in place), judged in 3-D above the
-    support (:mod:`autograsp.label.support`)?
-
-    Parameters
-    ----------
-    depths : list of (H, W) float32 or None
-        The sequence's depth frames (m, 0 = no reading), None where unreadable.
-    fx, fy, cx, cy : float
-        Intrinsics, px.
-    above_m, inside_m : float
-        :func:`autograsp.label.support.rested_on`'s thresholds, m.
-    band_above_m : float
-        What left the guard band beside the mask lay higher than the log's surface next to it by more than
-        this (medians, m): it leaned on the log (the end of a log propped on it), propagation stops ...
-    clear_m : float
-        ... unless it lay higher than that by more than this, m: then it lay on something else, clear of the
-        log (a log propped on its neighbours above and in front of it), and had it rested on the log anywhere,
-        the footprint test would see it. Infinite: no upper bound (the guard before this bound).
-    max_hidden : float
-        Propagation stops where more than this share of the log's mask was hidden by what left.
-    came_share : float
-        ... or where the depth came nearer on more than this share of it (the log moved, or something came).
-    min_px : int
-        Pixels of what left over the log's footprint that make it a thing resting on the log.
-    """
-
-    def __init__(self, depths: list, fx: float, fy: float, cx: float, cy: float, above_m: float, inside_m: float,
-                 band_above_m: float, clear_m: float = np.inf, max_hidden: float = 0.5, came_share: float = 0.02,
-                 min_px: int = 10):
-        self.depths, self.K = depths, (fx, fy, cx, cy)
-        self.above_m, self.inside_m, self.band_above_m, self.clear_m = above_m, inside_m, band_above_m, clear_m
-        self.max_hidden, self.came_share, self.min_px = max_hidden, came_share, min_px
-        self._planes: dict = {}
-
-    def plane(self, i: int):
-        """The support plane of frame ``i`` (:func:`autograsp.label.support.fit_plane`, cached), or None."""
-        if i not in self._planes:
-            d = self.depths[i]
-            self._planes[i] = None if d is None else fit_plane(d, *self.K)
-        return self._planes[i]
-
-    def passes(self, i: int, change: np.ndarray, mask: np.ndarray, region: np.ndarray, before, after,
-               hidden: np.ndarray | None = None, margin_px: int = 0) -> np.ndarray | None:
-        """The part of ``mask`` that what left pair (i, i + 1) hid, when it neither rested on the log nor
-        moved it; None when propagation must stop.
-
-        ``change`` (:func:`change_mask`), ``mask`` (the log's mask), ``region`` (its guarded region) and
-        ``hidden`` (the part of the mask hidden in frame i + 1 already, or None) are in frame i's pixels;
-        ``before`` and ``after`` are the pair's depths (m; None: unreadable), ``after`` already warped onto
-        frame i where the camera moved; ``margin_px`` is the band's width. It stops where a depth is unknown,
-        no support plane is found, the depth came nearer on more than ``came_share`` of the mask, what left the
-        band beside the mask lay higher than the log next to it by more than ``band_above_m`` (and at most
-        ``clear_m``), or what left (the pair's change components that reach the region, where the depth grew)
-        lay over the log
-        (:func:`autograsp.label.support.rested_on`)."""
-        plane = self.plane(i)
-        if before is None or after is None or plane is None or before.shape != change.shape:
-            return None
-        came = change & mask & (before > 0) & (after > 0) & (after < before)
-        if np.count_nonzero(came) > self.came_share * max(np.count_nonzero(mask), 1):
-            return None
-        seen = mask & (after > 0) if hidden is None else mask & ~hidden & (after > 0)
-        n, d = plane
-        band = change & region & ~mask & (before > 0)
-        beside = seen & guarded_region(band, margin_px)
-        if band.any() and beside.any():
-            hb = backproject(before, band, *self.K) @ n + d
-            hl = backproject(after, beside, *self.K) @ n + d
-            if self.band_above_m < float(np.median(hb) - np.median(hl)) <= self.clear_m:
-                return None
-        _, lab = cv2.connectedComponents(change.astype(np.uint8), connectivity=8)
-        ids = np.unique(lab[change & region])
-        near = np.isin(lab, ids[ids > 0])
-        left = near & (before > 0) & ((after == 0) | (after > before))
-        if rested_on(left, before, seen, after, *self.K, plane, self.above_m, self.inside_m, min_px=self.min_px):
-            return None
-        return change & mask
-
-
-def clear_of(g: pd.DataFrame, hidden: np.ndarray | None) -> pd.DataFrame:
-    """The rectangles of ``g`` (x, y, theta, w, h in px) whose area does not touch ``hidden`` (bool, the same
-    pixels); all of them where ``hidden`` is None or empty.
-
-    >>> g = pd.DataFrame(dict(x=[10.0, 30.0], y=[10.0, 10.0], theta=[0.0, 0.0], w=[4.0, 4.0], h=[8.0, 8.0]))
-    >>> hid = np.zeros((20, 40), bool); hid[8:12, 33:36] = True
-    >>> clear_of(g, hid)["x"].tolist()
-    [10.0]
-    """
-    if hidden is None or not hidden.any() or len(g) == 0:
-        return g
-    H, W = hidden.shape
-    keep = []
-    for c in to_corners(from_frame(g)):
-        x0, y0 = np.floor(c.min(axis=0)).astype(int)
-        x1, y1 = np.ceil(c.max(axis=0)).astype(int) + 1
-        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, W), min(y1, H)
-        if x1 <= x0 or y1 <= y0:
-            keep.append(True)
-            continue
-        poly = np.zeros((y1 - y0, x1 - x0), np.uint8)
-        cv2.fillConvexPoly(poly, np.round(c - [x0, y0]).astype(np.int32), 1)
-        keep.append(not np.any(hidden[y0:y1, x0:x1] & (poly > 0)))
-    return g[np.asarray(keep, bool)]
-
-
 def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None = None,
                 min_in_view: float = 0.5, mask: np.ndarray | None = None, depths: list | None = None,
-                margin_px: int = 0, above_m: float | None = None, support: "SupportGuard | None" = None) -> list:
+                margin_px: int = 0, above_m: float | None = None) -> list:
     """The frames j < k from which ``region`` stayed unchanged until position k, each with the motion that
     carries frame k's pixels into frame j's (:func:`earliest_free_frame`, across camera motion, and past a
     neighbour taken away beside the log).
@@ -344,19 +226,12 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
         With ``above_m`` set, a change on the guard band that :func:`beside_only` calls a neighbour taken
         away beside the log does not stop propagation; ``mask`` is the log's mask (frame k's pixels),
         ``depths`` the sequence's depth frames, ``margin_px`` the band's width. None: any change stops it.
-    support : SupportGuard, optional
-        Beside :func:`beside_only` (with ``support.above_m``): a change on the guard band *or the mask* does
-        not stop propagation either when :meth:`SupportGuard.passes` finds it was something taken away beside
-        or in front of the log, judged in 3-D above the support; the part of the mask it hid is then
-        returned with the frame. ``mask``, ``depths`` and ``margin_px`` are needed.
 
     Returns
     -------
-    list of (j, T) (without ``support``) or (j, T, hidden) (with it): T the 2x3 affine from frame k's
-    pixels to frame j's (None: the identity), ``hidden`` (frame j's pixels, bool) the part of the log's
-    mask something in front of it hid in frame j, or None; j descending.
+    list of (j, T): T the 2x3 affine from frame k's pixels to frame j's (None: the identity); j descending.
     """
-    out, T, reg, j, hidden = [], None, region, k, None
+    out, T, reg, j = [], None, region, k
     n0 = max(int(np.count_nonzero(region)), 1)
     H, W = region.shape
     while j > 0:
@@ -370,27 +245,6 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
         c = changes[j - 1]
         if c is None:
             break
-        if support is not None:
-            if mo is not None and hidden is not None:
-                hidden = _moved_region(hidden, step)
-            if np.any(c[reg]):
-                m_j = mask if T is None else _moved_region(mask, T)
-                before, after = depths[j - 1], depths[j]
-                if after is not None and mo is not None:
-                    after = warp_to(after, mo, cv2.INTER_NEAREST)
-                # either test may show that what left lay beside the log: the depth one (beside_only, on the
-                # band alone) or the one in 3-D above the support (which also crosses a change on the mask)
-                if not beside_only(c, m_j, reg, before, after, margin_px, support.above_m):
-                    hid = support.passes(j - 1, c, m_j, reg, before, after, hidden, margin_px)
-                    if hid is None:
-                        break
-                    hidden = hid if hidden is None else hidden | hid
-                if hidden is not None and (np.count_nonzero(hidden & m_j)
-                                           > support.max_hidden * max(np.count_nonzero(m_j), 1)):
-                    break
-            j -= 1
-            out.append((j, T, None if hidden is None else hidden.copy()))
-            continue
         if np.any(c[reg]):
             if above_m is None or mask is None or depths is None:
                 break
@@ -407,8 +261,7 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
 
 def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_rows: list, diff: DiffParams,
                        margin_m: float, noise_px: int, changes: list | None = None,
-                       motions: list | None = None, above_m: float | None = None,
-                       support: tuple | None = None) -> pd.DataFrame:
+                       motions: list | None = None, above_m: float | None = None) -> pd.DataFrame:
     """Propagated rows of one sequence (pure: arrays in, rows out).
 
     Parameters
@@ -420,8 +273,7 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
     depths : list of (H, W) float32 or None
         Depth (m) of the sequence's frames in order; None where unreadable.
     frame_rows : list of dict
-        The sequence's frames in the same order, each with ``frame``, ``rgb_path`` and ``fx`` (px); with
-        ``support`` also ``fy``, ``cx`` and ``cy`` (px).
+        The sequence's frames in the same order, each with ``frame``, ``rgb_path`` and ``fx`` (px).
     diff, noise_px : see :func:`change_mask`.
     margin_m : float
         Guard band around the removed log's mask (m, at its depth: :func:`margin_px_at`), see
@@ -435,11 +287,6 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
         depth warped onto the earlier one. None: no motion is crossed (a bumped pair stops propagation).
     above_m : float, optional
         The guard band's test (:func:`beside_only`), m; None: any change on it stops propagation.
-    support : (inside_m, band_above_m[, clear_m]), optional
-        With it, the ``support`` guard in place of :func:`beside_only` (:class:`SupportGuard` with
-        ``above_m`` and these, m): a change on the band or the mask that was something beside or in front
-        of the log does not stop propagation, and the rectangles that touch what it hid are left out of the
-        earlier frames.
 
     Returns
     -------
@@ -456,13 +303,6 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
             changes.append(c)
             continue
         changes.append(c if c is not None else change_mask(a, b, diff, noise_px) if ok else None)
-    guard = None
-    if support is not None and above_m is None:
-        raise ValueError("propagate_sequence: the support guard needs above_m (grasps.propagate_above_m)")
-    if support is not None and frame_rows:
-        f0 = frame_rows[0]
-        guard = SupportGuard(depths, float(f0["fx"]), float(f0["fy"]), float(f0["cx"]), float(f0["cy"]),
-                             above_m, *support)
     out = []
     for pid, g in rects.groupby("pair_id", sort=True):
         k = pos[int(g["frame"].iloc[0])]
@@ -474,13 +314,10 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
         if changes[k - 1] is not None and region.shape != changes[k - 1].shape:
             continue
         H, W = region.shape
-        found = free_frames(region, changes, k, motions, mask=m > 0, depths=depths, margin_px=mpx, above_m=above_m,
-                            support=guard)
-        for j, T, *hid in sorted(found, key=lambda jt: jt[0]):
+        found = free_frames(region, changes, k, motions, mask=m > 0, depths=depths, margin_px=mpx, above_m=above_m)
+        for j, T in sorted(found, key=lambda jt: jt[0]):
             fr = frame_rows[j]
             gj = g if T is None else moved_rects(g, T, W, H)
-            if hid:
-                gj = clear_of(gj, hid[0])
             if len(gj):
                 out.append(gj.assign(frame=int(fr["frame"]), rgb_path=fr["rgb_path"], removal_rank=k - j))
     cols = list(schemas.GRASPS)
@@ -492,19 +329,16 @@ def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_row
 def _sequence_job(args, cached_only: bool = False) -> pd.DataFrame | None:
     """The propagated rows of one sequence (``args``: what :func:`propagate_labels` packs), through the memo;
     with ``cached_only`` the memo's hit or None (:func:`autograsp.label.memo.map_cached`)."""
-    root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px, bumps, above_m, *sup = args
-    support = tuple(sup[0]) if sup else None
+    root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px, bumps, above_m = args
     root = Path(root)
-    # the key names the support guard only where it is on, so the memo of the other guards stays valid
-    extra = (support,) if support is not None else ()
     key = memo.step_key("propagate", root, [rects, seq_pairs, seq_frames],
                         {1: ("mask_path", "change_path"), 2: ("depth_path",)},
-                        (diff, margin_m, noise_px, bumps, above_m, *extra),
+                        (diff, margin_m, noise_px, bumps, above_m),
                         content_only=("mask_path", "change_path"))
     hit = memo.load("propagate", key)
     if hit is not None or cached_only:
         return hit
-    out = _sequence_rows(root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px, bumps, above_m, support)
+    out = _sequence_rows(root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px, bumps, above_m)
     memo.store("propagate", key, out)
     return out
 
@@ -536,7 +370,7 @@ def pair_motions(seq_pairs: pd.DataFrame, frame_numbers) -> list:
 
 
 def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noise_px,
-                   bumps: bool = False, above_m: float | None = None, support: tuple | None = None) -> pd.DataFrame:
+                   bumps: bool = False, above_m: float | None = None) -> pd.DataFrame:
     """The propagated rows of one sequence from its files: each pair's change from the masks step's PNG
     where the PAIRS row has one (``change_path``; the same array :func:`change_mask` computes), else from
     the depth; the depth itself only where a label's guard band needs its scale, with ``bumps`` on both
@@ -548,8 +382,7 @@ def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noi
                   if isinstance(p.change_path, str) and p.change_path}
     flist = list(frames.itertuples(index=False))
     labelled = set(rects["frame"].astype(int))
-    need_depth = {i for i, f in enumerate(flist) if int(f.frame) in labelled or above_m is not None
-                  or support is not None}
+    need_depth = {i for i, f in enumerate(flist) if int(f.frame) in labelled or above_m is not None}
     motions = pair_motions(seq_pairs, [f.frame for f in flist]) if bumps else None
     for i, f in enumerate(flist[:-1]):
         if int(f.frame) not in stored or (motions is not None and motions[i] is not None):
@@ -571,17 +404,16 @@ def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noi
         masks[p.pair_id] = m
     changes = [_read_change(root, stored[int(f.frame)], noise_px) if int(f.frame) in stored else None
                for f in flist[:-1]]
-    rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path, fx=float(f.fx), fy=float(f.fy), cx=float(f.cx),
-                 cy=float(f.cy)) for f in flist]
+    rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path, fx=float(f.fx)) for f in flist]
     if motions is not None and not any(m is not None for m in motions):
         motions = None  # no bump: the path without motion (the same rows)
     return propagate_sequence(rects, masks, depths, rows, diff, margin_m, noise_px, changes=changes, motions=motions,
-                              above_m=above_m, support=support)
+                              above_m=above_m)
 
 
 def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,
                      margin_m: float, noise_px: int, workers: int, bumps: bool = False,
-                     above_m: float | None = None, support: tuple | None = None) -> pd.DataFrame:
+                     above_m: float | None = None) -> pd.DataFrame:
     """The GRASPS table with every label also given to the earlier frames where its log was provably free.
 
     Parameters
@@ -606,8 +438,6 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
     above_m : float, optional
         Propagate past a neighbour taken away beside the log (:func:`beside_only` with this height, m);
         None: any change on the guard band stops propagation.
-    support : (inside_m, band_above_m[, clear_m]), optional
-        The ``support`` guard in place of :func:`beside_only` (:func:`propagate_sequence`), m.
 
     Returns
     -------
@@ -621,8 +451,7 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
     for (split, seq), r in g.groupby(["split", "sequence"], sort=True):
         sp = pairs[(pairs["split"] == split) & (pairs["sequence"] == seq)]
         sf = frames[(frames["split"] == split) & (frames["sequence"] == seq)]
-        jobs.append((str(root), r, sp, sf, diff, margin_m, noise_px, bumps, above_m,
-                     *((tuple(support),) if support is not None else ())))
+        jobs.append((str(root), r, sp, sf, diff, margin_m, noise_px, bumps, above_m))
     extra = [e for e in memo.map_cached(_sequence_job, jobs, workers) if len(e)]
     out = pd.concat([g, *extra], ignore_index=True) if extra else g.reset_index(drop=True)
     out["removal_rank"] = out["removal_rank"].astype(np.int64)

@@ -94,7 +94,7 @@ def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float
     return out[0], out[1]
 
 
-#: stations along the spine's interior whose chords give the robust opening's floor and the border fill
+#: stations along the spine's interior whose chords give the border fill
 ROBUST_STATIONS = 21
 
 #: a chord end within this of the image's outermost pixel centres (px) ran off the frame
@@ -131,131 +131,16 @@ def reaches_border(centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, mi
     >>> reaches_border(c, n, *chord(mask, c, n), mask.shape)
     array([ True])
     """
-    plus_cut, minus_cut = _ends_at_border(centres, normal, plus, minus, shape, tol)
-    return plus_cut | minus_cut
-
-
-def _ends_at_border(centres, normal, plus, minus, shape, tol: float = BORDER_PX):
-    """(N,) bool each: whether the chord's +normal end and its -normal end lie at the image border."""
     H, W = shape[:2]
-    out = []
+    out = np.zeros(len(centres), bool)
     for sign, dist in ((1.0, plus), (-1.0, minus)):
         end = centres + sign * np.asarray(dist, float)[:, None] * normal[None, :]
-        out.append((end[:, 0] < tol) | (end[:, 0] > W - 1 - tol) | (end[:, 1] < tol) | (end[:, 1] > H - 1 - tol))
-    return out[0], out[1]
-
-
-#: mirror: the nearest reading must lie this far (px) from either end of the visible chord, ...
-MIRROR_END_PX = 2.0
-#: ... and the readings beyond it, toward the border, this much farther (m): the far side is seen falling away
-MIRROR_FALL_M = 0.002
-
-
-def mirror_chords(depth_m: np.ndarray, centres: np.ndarray, normal: np.ndarray, plus: np.ndarray,
-                  minus: np.ndarray, fx: float, tol: float = BORDER_PX) -> tuple[np.ndarray, np.ndarray]:
-    """Where a chord runs off the frame at one end: the object's width and middle from its depth, mirrored.
-
-    A roughly round object's cross-section is symmetric about the ray through its axis, so the visible
-    chord's reading nearest the camera *by range* (distance along the ray, not z, which an off-centre pixel
-    tilts; the vertex of a parabola fitted over a window symmetric about it, :func:`_ridge`) marks the middle; the width is twice its distance from the chord's end inside the frame.
-    ``fill`` needs whole chords elsewhere on the spine; this needs only the object's near side in view.
-
-    Parameters
-    ----------
-    depth_m : (H, W) float ndarray
-        Depth of the frame before, metres (0 = no reading).
-    centres, normal, plus, minus : as for :func:`reaches_border`
-    fx : float
-        Focal length, px (the principal point is taken at the image centre).
-    tol : float
-        As for :func:`reaches_border`.
-
-    Returns
-    -------
-    width : (N,) float ndarray
-        Mirrored width (px), at least the visible chord; NaN where the chord is not cut at exactly one end, or
-        its nearest reading lies within ``MIRROR_END_PX`` of an end, or the readings beyond it do not fall
-        away by ``MIRROR_FALL_M`` (the middle may lie beyond the frame).
-    middle : (N, 2) float ndarray
-        The mirrored middle (x, y) px (NaN with the width).
-
-    A log 29 px across (rows -4..24), its axis along x at row 10, its range symmetric about the axis:
-
-    >>> H, W = 60, 80
-    >>> v, u = np.mgrid[0:H, 0:W].astype(float)
-    >>> ray = np.sqrt(1 + ((u - 39.5) / 600) ** 2 + ((v - 29.5) / 600) ** 2)   # range / z of each pixel
-    >>> rng = np.where(np.abs(v - 10) < 15, 1.0 - 0.05 * np.sqrt(np.clip(1 - ((v - 10) / 15) ** 2, 0, 1)), 1.2)
-    >>> d = rng / ray
-    >>> c = np.array([[40.0, 12.0]]); n = np.array([0.0, 1.0])
-    >>> width, middle = mirror_chords(d, c, n, np.array([12.5]), np.array([12.0]), 600.0)
-    >>> round(float(width[0]), 1), middle[0].round(1).tolist()   # 24.5 px cut at the top: 29 across, middle row 10
-    (29.0, [40.0, 10.0])
-    """
-    H, W = depth_m.shape[:2]
-    cx, cy = (W - 1) / 2, (H - 1) / 2
-    n = len(centres)
-    width, middle = np.full(n, np.nan), np.full((n, 2), np.nan)
-    plus_cut, minus_cut = _ends_at_border(centres, normal, plus, minus, depth_m.shape, tol)
-    for i in range(n):
-        if plus_cut[i] == minus_cut[i]:  # whole, or cut at both ends
-            continue
-        ends = [centres[i] + plus[i] * normal, centres[i] - minus[i] * normal]
-        inner, outer = (ends[1], ends[0]) if plus_cut[i] else (ends[0], ends[1])
-        length = float(np.hypot(*(outer - inner)))
-        if length < 2 * MIRROR_END_PX + 2:
-            continue
-        u = (outer - inner) / length
-        t = np.arange(0.5, length, 1.0)  # inside the visible chord, 1 px apart
-        pts = inner[None] + t[:, None] * u[None]
-        xi = np.clip(np.floor(pts[:, 0] + 0.5).astype(int), 0, W - 1)
-        yi = np.clip(np.floor(pts[:, 1] + 0.5).astype(int), 0, H - 1)
-        z = np.asarray(depth_m[yi, xi], float)
-        ray_range = np.where(z > 0, z * np.sqrt(1 + ((xi - cx) / fx) ** 2 + ((yi - cy) / fx) ** 2), np.nan)
-        ok = np.isfinite(ray_range)
-        ok[:1] = ok[-1:] = False  # the chord's outermost samples mix the object with what lies behind it
-        if ok.sum() < 5:
-            continue
-        tm = _ridge(t[ok], ray_range[ok])
-        if tm is None or tm < MIRROR_END_PX or tm > length - MIRROR_END_PX:
-            continue
-        beyond = ray_range[ok][t[ok] > tm + 1]
-        if len(beyond) < 2 or float(np.median(beyond[-3:])) - _range_at(t[ok], ray_range[ok], tm) < MIRROR_FALL_M:
-            continue
-        width[i] = max(2 * tm, length)
-        middle[i] = inner + tm * u
-    return width, middle
-
-
-def _range_at(t: np.ndarray, r: np.ndarray, at: float, half: float = 2.0) -> float:
-    """The median range of the samples within ``half`` px of ``at``."""
-    near = np.abs(t - at) <= half
-    return float(np.median(r[near])) if near.any() else float(np.median(r))
-
-
-def _ridge(t: np.ndarray, r: np.ndarray, iterations: int = 4) -> float | None:
-    """Where a range profile along a chord comes nearest the camera (px along it): the vertex of a parabola
-    fitted over a window symmetric about the last estimate (so the longer side does not pull it), started at
-    the 5-sample running median's minimum; None where the profile bends the wrong way (no near side)."""
-    smooth = np.array([np.median(r[max(0, j - 2): j + 3]) for j in range(len(r))])
-    tm = float(t[int(np.argmin(smooth))])
-    for _ in range(iterations):
-        w = min(tm - t[0], t[-1] - tm)
-        sel = np.abs(t - tm) <= w
-        if sel.sum() < 5:
-            return tm
-        a, b, _ = np.polyfit(t[sel] - tm, r[sel], 2)
-        if a <= 0:
-            return None
-        step = -b / (2 * a)
-        tm = float(np.clip(tm + step, t[0], t[-1]))
-        if abs(step) < 0.25:
-            break
-    return tm
+        out |= (end[:, 0] < tol) | (end[:, 0] > W - 1 - tol) | (end[:, 1] < tol) | (end[:, 1] > H - 1 - tol)
+    return out
 
 
 def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margin: float, open_margin: float,
-                jaw_px, opening: str = "chord", border: str = "keep", return_dropped: bool = False,
-                depth_m: np.ndarray | None = None, fx: float | None = None):
+                jaw_px, border: str = "keep", return_dropped: bool = False):
     """Dense grasp rectangles along the spine of a mask.
 
     Parameters
@@ -275,23 +160,14 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
     jaw_px : float or callable
         The jaw extent w in px: a number, or a function of the (N, 2) centres giving one per centre
         (e.g. :func:`jaw_px_from_depth`, a metric jaw width converted with the local depth).
-    opening : str
-        ``chord`` (the seed's): each centre's own chord. ``robust``: each centre's chord, but at least the
-        median chord of ``ROBUST_STATIONS`` stations along the spine between the end margins, so a notch
-        (where another log covered part of this one, or a hole in the depth) does not shrink the opening
-        below the log's width (``grasps.opening``).
     border : str
         What a chord that runs off the image (:func:`reaches_border`: the object goes on beyond the frame)
         gives (``grasps.border``). ``keep`` (the seed's): its visible width. ``fill``: at least the median
         width of the spine's stations whose chords lie wholly in the frame, when there are at least
-        ``MIN_WHOLE_STATIONS``, else the centre is dropped. ``drop``: the centre is dropped. With ``robust``
-        and a border other than ``keep``, the robust floor is the median of the whole chords only.
-        ``mirror``: as ``fill``, and where it would drop the centre, :func:`mirror_chords` (the width and
-        middle from the depth) with ``depth_m`` and ``fx``; dropped where that gives none.
+        ``MIN_WHOLE_STATIONS`` (of ``ROBUST_STATIONS`` between the end margins), else the centre is dropped.
+        ``drop``: the centre is dropped.
     return_dropped : bool
         Also return how many centres were dropped at the border.
-    depth_m, fx : (H, W) float ndarray (metres) and float (px), optional
-        The frame before and its focal length, for ``border="mirror"`` (without them it is ``fill``).
 
     Returns
     -------
@@ -314,17 +190,13 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
            [-90.,  12.,  13.],
            [-90.,  12.,  13.]])
     """
-    if opening not in ("chord", "robust"):
-        raise ValueError(f"grasps.opening {opening!r}: unknown (chord | robust)")
-    if border not in ("keep", "fill", "drop", "mirror"):
-        raise ValueError(f"grasps.border {border!r}: unknown (keep | fill | drop | mirror)")
-    mirror = (depth_m, fx) if border == "mirror" and depth_m is not None and fx else None
-    rects, dropped = _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening,
-                                  "fill" if border == "mirror" else border, mirror)
+    if border not in ("keep", "fill", "drop"):
+        raise ValueError(f"grasps.border {border!r}: unknown (keep | fill | drop)")
+    rects, dropped = _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, border)
     return (rects, dropped) if return_dropped else rects
 
 
-def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, opening, border, mirror=None):
+def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, border):
     d = spine.direction
     nrm = np.array([-d[1], d[0]])
     bx, by, bw, bh = cv2.boundingRect(mask)
@@ -346,7 +218,7 @@ def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, openin
     width = dp + dm
     clipped = reaches_border(c, nrm, dp, dm, mask.shape) if border != "keep" else np.zeros(len(c), bool)
     whole = np.zeros(0)  # the stations' widths (only their whole chords where the border is not kept)
-    if opening == "robust" or clipped.any():
+    if clipped.any():
         ts = np.linspace(end_margin, 1 - end_margin, ROBUST_STATIONS) * spine.length
         st = spine.p0[None] + ts[:, None] * d[None]
         st = st[on_mask(mask, st)]
@@ -354,18 +226,10 @@ def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, openin
         whole = sp_ + sm_
         if border != "keep":
             whole = whole[~reaches_border(st, nrm, sp_, sm_, mask.shape)]
-    if opening == "robust" and len(whole):
-        width = np.maximum(width, float(np.median(whole)))
     keep = np.ones(len(c), bool)
     if clipped.any():
         if border == "fill" and len(whole) >= MIN_WHOLE_STATIONS:
             width = np.where(clipped, np.maximum(width, float(np.median(whole))), width)
-        elif mirror is not None:
-            mw, mid = mirror_chords(mirror[0], c, nrm, dp, dm, mirror[1])
-            got = clipped & np.isfinite(mw)
-            c = np.where(got[:, None], mid, c)
-            width = np.where(got, mw, width)
-            keep = ~clipped | got
         else:
             keep = ~clipped
     c, width = c[keep], width[keep]
@@ -522,134 +386,3 @@ def rim_rects(mask: np.ndarray, hole: np.ndarray, n: int, open_margin: float, ja
     w = np.broadcast_to(np.asarray(jaw_px(c) if callable(jaw_px) else jaw_px, float), (len(c),))
     theta = np.array([float(R.wrap_angle(np.degrees(f[2]))) for f in narrow])
     return np.stack([c[:, 0], c[:, 1], theta, w, np.full(len(c), wall)], axis=1)
-
-
-ANTIPODAL_ANGLES = 12        # closing angles tried per centre (15 degree steps)
-ANTIPODAL_TOL_DEG = 15.0     # both ends' outline normals within this of the closing axis
-ANTIPODAL_CENTRES = 240      # centres tried, nearest the mask's centroid first (every second row and column)
-ANTIPODAL_SPACING_PX = 3.0   # accepted centres at least this far apart
-ANTIPODAL_SIGMA_PX = 1.5     # Gaussian on the mask before its gradient gives the outline's normals
-JAW_CLEAR_PX = 2.0           # a jaw's path is checked from this far beyond the contact
-ANTIPODAL_MAX_RATIO = 1.5    # runs longer than this x the median of the centres' narrowest runs are dropped
-
-
-def antipodal_rects(mask: np.ndarray, n: int, open_margin: float, jaw_px, bbox=None) -> np.ndarray:
-    """Grasps placed by the outline, for masks a spine says little about (irregular or compact objects):
-    where the two jaws would meet the outline squarely and close on nothing else.
-
-    Centres are tried nearest the mask's centroid first (``ANTIPODAL_CENTRES`` of the pixels on every second
-    row and column). At each, for each of ``ANTIPODAL_ANGLES`` closing axes, the run of the mask through the
-    centre along the axis (:func:`chord`) gives the two contacts; the outline's normals there (the gradient
-    of the mask blurred by ``ANTIPODAL_SIGMA_PX``) must lie within ``ANTIPODAL_TOL_DEG`` of the axis, and no
-    part of the mask may lie where a jaw closes, between ``h / 2`` from the run's middle and the run's end,
-    over the jaw's extent w (it would land on it). Of the axes that pass, the narrowest run wins (a person
-    takes an object across its narrow side), and a centre whose narrowest run is more than
-    ``ANTIPODAL_MAX_RATIO`` x the median of all centres' is dropped (it would close along the object). The
-    rectangle is centred on the run's middle with h = the run x (1 + ``open_margin``). At most ``n``
-    rectangles, ``ANTIPODAL_SPACING_PX`` apart.
-
-    Parameters
-    ----------
-    mask : (H, W) uint8 ndarray
-        1 = the object.
-    n : int
-        Rectangles to place (``grasps.per_object``).
-    open_margin : float
-        h = the run across the mask x (1 + open_margin).
-    jaw_px : float or callable
-        Jaw extent w in px, or a function of the (N, 2) centres (:func:`jaw_px_from_depth`).
-    bbox : tuple of 4 int, optional
-        (x0, y0, x1, y1) inclusive px of the mask: the work stays in its box.
-
-    Returns
-    -------
-    (N, 5) float64 ``x, y, theta, w, h`` (px, degrees), N <= n.
-
-    Examples
-    --------
-    A plus-shaped mask of 10-px bars: at the middle the jaws could only close along a whole bar (a diagonal
-    would land them on the arms), so the grasps close across the arms (h = 10 x 1.3), squarely (theta 0
-    or -90):
-
-    >>> m = np.zeros((80, 80), np.uint8); m[35:45, 10:70] = 1; m[10:70, 35:45] = 1
-    >>> r = antipodal_rects(m, 4, 0.3, 8.0)
-    >>> len(r), sorted({float(t) for t in r[:, 2]}), r[:, 4].round(1).tolist()
-    (4, [-90.0, 0.0], [13.0, 13.0, 13.0, 13.0])
-    """
-    H, W = mask.shape
-    if bbox is None or int(bbox[0]) < 0:
-        x, y, w_, h_ = cv2.boundingRect((mask > 0).astype(np.uint8))
-        if w_ == 0:
-            return np.zeros((0, 5))
-        bbox = (x, y, x + w_ - 1, y + h_ - 1)
-    pad = 4
-    x0, y0 = max(int(bbox[0]) - pad, 0), max(int(bbox[1]) - pad, 0)
-    x1, y1 = min(int(bbox[2]) + pad, W - 1), min(int(bbox[3]) + pad, H - 1)
-    crop = (mask[y0:y1 + 1, x0:x1 + 1] > 0).astype(np.uint8)
-    ys, xs = np.nonzero(crop)
-    if len(xs) < 4:
-        return np.zeros((0, 5))
-    blur = cv2.GaussianBlur(crop.astype(np.float32), (0, 0), ANTIPODAL_SIGMA_PX)
-    gy, gx = np.gradient(blur)
-    cx, cy = xs.mean(), ys.mean()
-    keep = (xs % 2 == 0) & (ys % 2 == 0)
-    gxs, gys = xs[keep], ys[keep]
-    order = np.lexsort((gxs, gys, (gxs - cx) ** 2 + (gys - cy) ** 2))[:ANTIPODAL_CENTRES]
-    cand = np.stack([gxs[order], gys[order]], 1).astype(float)
-    reach = float(np.hypot(*crop.shape)) + 2
-    Hc, Wc = crop.shape
-    w_c = np.broadcast_to(np.asarray(jaw_px(cand + (x0, y0)) if callable(jaw_px) else jaw_px, float), (len(cand),))
-    w_c = np.where(np.isfinite(w_c), w_c, 0.0)
-    best_err = np.full(len(cand), np.inf)
-    best = np.zeros((len(cand), 4))  # theta, middle x, middle y, run
-    cos_tol = np.cos(np.radians(ANTIPODAL_TOL_DEG))
-    for k in range(ANTIPODAL_ANGLES):
-        th = np.pi * k / ANTIPODAL_ANGLES
-        d = np.array([np.cos(th), np.sin(th)])
-        dp, dm = chord(crop, cand, d, max_px=reach)
-        ends = (cand + dp[:, None] * d[None], cand - dm[:, None] * d[None])
-        cos_end = []
-        for e, sgn in zip(ends, (1.0, -1.0)):
-            xi = np.clip(np.round(e[:, 0]).astype(int), 0, Wc - 1)
-            yi = np.clip(np.round(e[:, 1]).astype(int), 0, Hc - 1)
-            g = -np.stack([gx[yi, xi], gy[yi, xi]], 1)  # outward
-            gn = np.hypot(g[:, 0], g[:, 1])
-            cos_end.append(np.where(gn > 1e-9, sgn * (g[:, 0] * d[0] + g[:, 1] * d[1]) / np.maximum(gn, 1e-9), -1.0))
-        cmin = np.minimum(cos_end[0], cos_end[1])
-        run = dp + dm
-        mid = cand + ((dp - dm) / 2)[:, None] * d[None]
-        # nothing of the mask where each jaw closes: from half the opening to the run's end, over the jaw's
-        # extent (from JAW_CLEAR_PX off the contact: the pixels of an oblique edge lie within a pixel of it)
-        half = run * (1 + open_margin) / 2
-        nrm = np.array([-d[1], d[0]])
-        clear = np.ones(len(cand), bool)
-        for sgn in (1.0, -1.0):
-            for f in np.linspace(0.0, 1.0, 8):
-                s_ = run / 2 + JAW_CLEAR_PX + f * np.maximum(half - run / 2 - JAW_CLEAR_PX, 0.0)
-                for t in np.linspace(-0.5, 0.5, 5):
-                    p = mid + sgn * s_[:, None] * d[None] + (t * w_c)[:, None] * nrm[None]
-                    xi, yi = np.round(p[:, 0]).astype(int), np.round(p[:, 1]).astype(int)
-                    inside = (xi >= 0) & (xi < Wc) & (yi >= 0) & (yi < Hc)
-                    hit = np.zeros(len(cand), bool)
-                    hit[inside] = crop[yi[inside], xi[inside]] > 0
-                    clear &= ~hit
-        err = np.where((cmin >= cos_tol) & clear, run - 1e-3 * cmin, np.inf)
-        better = err < best_err - 1e-12
-        best_err = np.where(better, err, best_err)
-        best[better] = np.stack([np.full(len(cand), np.degrees(th)), mid[:, 0], mid[:, 1], run], 1)[better]
-    ok = np.isfinite(best_err)
-    if ok.any():  # a run much longer than the object's usual width is a grasp along it (the L's arm): none
-        ok &= best[:, 3] <= ANTIPODAL_MAX_RATIO * float(np.median(best[ok, 3]))
-    out: list[np.ndarray] = []
-    for i in np.flatnonzero(ok):
-        c = best[i, 1:3] + (x0, y0)
-        if any((c[0] - o[0]) ** 2 + (c[1] - o[1]) ** 2 < ANTIPODAL_SPACING_PX ** 2 for o in out):
-            continue
-        out.append(np.array([c[0], c[1], float(R.wrap_angle(best[i, 0])), 0.0, best[i, 3] * (1 + open_margin)]))
-        if len(out) == n:
-            break
-    if not out:
-        return np.zeros((0, 5))
-    r = np.stack(out)
-    r[:, 3] = np.broadcast_to(np.asarray(jaw_px(r[:, :2]) if callable(jaw_px) else jaw_px, float), (len(r),))
-    return r

@@ -11,14 +11,14 @@ from __future__ import annotations
 
 import pandas as pd
 
-from autograsp.config import DiffParams, GraspParams, MotionParams, RefineParams
+from autograsp.config import DiffParams, GraspParams, RefineParams
 from autograsp.label.ablate import ablate_grasps
 from autograsp.label.batch import compute_grasps, compute_masks
 from autograsp.label.propagate import propagate_labels
 
 
-def label_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, motion: MotionParams,
-                mask_dir, workers: int) -> pd.DataFrame:
+def label_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, mask_dir,
+                workers: int) -> pd.DataFrame:
     """Step 1, the masks stage: every consecutive pair's removed-object mask -> the PAIRS table.
 
     Parameters
@@ -27,8 +27,8 @@ def label_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePara
         The FRAMES table (:data:`autograsp.io.schemas.FRAMES`), paths relative to ``root``.
     root : str or Path
         The folder the table's paths are relative to.
-    diff, refine, motion : autograsp.config.DiffParams, RefineParams, MotionParams
-        The ``diff``, ``refine`` and ``motion`` params.
+    diff, refine : autograsp.config.DiffParams, RefineParams
+        The ``diff`` and ``refine`` params.
     mask_dir : str or Path
         Where the mask PNGs go (``<pair_id>.png``, 0/255 uint8).
     workers : int
@@ -39,7 +39,7 @@ def label_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePara
     pandas.DataFrame
         The PAIRS table (:func:`autograsp.label.batch.compute_masks`).
     """
-    return compute_masks(frames, root, diff, refine, motion, mask_dir, workers=workers)
+    return compute_masks(frames, root, diff, refine, mask_dir, workers=workers)
 
 
 def label_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams, grasps: GraspParams,
@@ -82,11 +82,8 @@ def label_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffPara
 def propagate(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,
               grasps: GraspParams, workers: int) -> pd.DataFrame:
     """Propagation as the grasps stage runs it: :func:`autograsp.label.propagate.propagate_labels` with
-    ``grasps.propagate_margin_m``, ``propagate_noise_px``, ``propagate_bumps``, ``propagate_guard``,
-    ``propagate_above_m``, ``propagate_inside_m``, ``propagate_band_above_m`` and ``propagate_clear_m`` (``rects``:
-    rows of removal rank 0)."""
+    ``grasps.propagate_margin_m``, ``propagate_noise_px``, ``propagate_bumps``, ``propagate_guard`` and
+    ``propagate_above_m`` (``rects``: rows of removal rank 0)."""
     return propagate_labels(rects, pairs, frames, root, diff, grasps.propagate_margin_m, grasps.propagate_noise_px,
                             workers=workers, bumps=grasps.propagate_bumps,
-                            above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None,
-                            support=(grasps.propagate_inside_m, grasps.propagate_band_above_m,
-                                     grasps.propagate_clear_m) if grasps.propagate_guard == "support" else None)
+                            above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None)
