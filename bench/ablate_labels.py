@@ -42,7 +42,7 @@ def main(split: str = "train", open_margin: str = "") -> None:
         pairs = pairs[pairs["split"] == split].reset_index(drop=True)
     print(f"label-level ablation on the {split} pairs ({len(pairs)}), default params, propagate "
           f"{p.grasps.propagate}, open_margin {p.grasps.open_margin}")
-    print(f"| ablate | pairs kept | labels | label valid | off log | angle | too small | too big | covered | s |")
+    print("| ablate | pairs kept | labels | label valid | off log | angle | too small | too big | covered | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for what in ABLATIONS:
         t0 = time.perf_counter()

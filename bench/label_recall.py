@@ -34,7 +34,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-import pandas as pd
 
 from autograsp import paths as P
 from autograsp.config import load_params

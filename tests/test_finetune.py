@@ -1,6 +1,5 @@
 """Stage finetune: it starts from the pre-trained weights, learns only the drawn frames' manual labels."""
 
-import numpy as np
 import pytest
 
 from test_model import SMALL, _tiny_table

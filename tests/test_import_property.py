@@ -15,11 +15,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from typer.testing import CliRunner
 
 import bad_inputs_cases as C
 from autograsp import rect as R
-from autograsp.cli import app
 from autograsp.io.labelformats import read_cornell
 
 W, H = C.W, C.H

@@ -1,6 +1,5 @@
 """Dense labels, order kept: a removed log's label goes back to the frames where it was provably free."""
 
-import cv2
 import numpy as np
 import pandas as pd
 import pytest

@@ -48,7 +48,6 @@ class _Detector:
 def test_the_rrd_of_a_labelled_recording_reads_back_frame_by_frame(tmp_path):
     _rerun()
     from autograsp.config import load_params
-    from autograsp.io import schemas
     from autograsp.io.recording import scan_recordings
     from autograsp.label.chain import label_recording
     from autograsp.rerun_export import Tables, export_rerun, read_rrd

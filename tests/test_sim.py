@@ -150,7 +150,6 @@ def test_two_removed_with_one_log_left_is_no_other_fault_and_bumps_are_recorded(
     cam0 = json.loads((seq / "camera.json").read_text())["T_world_camera"]
     assert all(p["T_world_camera"] == cam0 for p in poses[:first_bumped])
     assert poses[first_bumped]["T_world_camera"] != cam0
-    obj = pd.read_parquet(seq / "truth/objects.parquet")
     rows, cam, _ = load_frame(seq, first_bumped)
     assert np.allclose(cam.T_world_camera, poses[first_bumped]["T_world_camera"])
     uv, _ = cam.project(rows[["x_m", "y_m", "z_m"]].to_numpy())

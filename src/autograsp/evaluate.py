@@ -55,7 +55,7 @@ from autograsp.io.images import decode_png
 from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.keys import frame_key, keys_of, parse_key
 from autograsp.seeding import rng_for
-from autograsp.validity import RULES, rules_of, validity_of
+from autograsp.validity import rules_of, validity_of
 
 THRESHOLDS = np.round(np.arange(0.05, 1.0, 0.05), 2)
 #: the rates of metrics.json that get a bootstrap interval ``<rate>_ci``

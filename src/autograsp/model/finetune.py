@@ -9,7 +9,6 @@ weights. Either way the final model carries the inference settings it is run wit
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 import torch
 
