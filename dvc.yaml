@@ -12,7 +12,7 @@ stages:
       - stages/simulate.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/reference.py
+      - src/autograsp/judge/reference.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/domain.py
@@ -22,11 +22,11 @@ stages:
       - src/autograsp/config/sensor.py
       - src/autograsp/config/sim.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
-      - src/autograsp/seeding.py
-      - src/autograsp/shapes.py
+      - src/autograsp/core/rect.py
+      - src/autograsp/core/seeding.py
+      - src/autograsp/judge/shapes.py
       - src/autograsp/sim/domain.py
-      - src/autograsp/viz.py
+      - src/autograsp/report/viz.py
       - src/autograsp/io
       - src/autograsp/sim/__init__.py
       - src/autograsp/sim/camera.py
@@ -35,6 +35,9 @@ stages:
       - src/autograsp/sim/scene.py
       - src/autograsp/sim/sensor.py
       - src/autograsp/sim/texture.py
+      - src/autograsp/core/__init__.py
+      - src/autograsp/judge/__init__.py
+      - src/autograsp/report/__init__.py
     params:
       - seed
       - workers
@@ -54,8 +57,9 @@ stages:
       - src/autograsp/config/ingest.py
       - src/autograsp/config/params.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
+      - src/autograsp/core/rect.py
       - src/autograsp/io
+      - src/autograsp/core/__init__.py
       - ${ingest.raw_dir}
     params:
       - ingest.raw_dir
@@ -72,17 +76,18 @@ stages:
       - stages/masks.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/plane.py
+      - src/autograsp/scene/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
       - src/autograsp/config/params.py
-      - src/autograsp/exact.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
+      - src/autograsp/core/rect.py
       - src/autograsp/io
       - src/autograsp/label
+      - src/autograsp/core/__init__.py
       - data/frames.parquet
       - ${ingest.raw_dir}
     params:
@@ -99,17 +104,18 @@ stages:
       - stages/grasps.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/plane.py
+      - src/autograsp/scene/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
       - src/autograsp/config/params.py
-      - src/autograsp/exact.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
+      - src/autograsp/core/rect.py
       - src/autograsp/io
       - src/autograsp/label
+      - src/autograsp/core/__init__.py
       - data/frames.parquet
       - data/pairs.parquet
       - data/masks
@@ -128,25 +134,28 @@ stages:
       - stages/qa.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/plane.py
+      - src/autograsp/scene/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/core.py
       - src/autograsp/config/label.py
       - src/autograsp/config/params.py
       - src/autograsp/config/qa.py
       - src/autograsp/config/validity.py
-      - src/autograsp/exact.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
+      - src/autograsp/core/rect.py
       - src/autograsp/qa.py
-      - src/autograsp/shapes.py
-      - src/autograsp/validity.py
-      - src/autograsp/label_quality.py
-      - src/autograsp/label_figures.py
-      - src/autograsp/viz.py
+      - src/autograsp/judge/shapes.py
+      - src/autograsp/judge/validity.py
+      - src/autograsp/judge/label_quality.py
+      - src/autograsp/report/label_figures.py
+      - src/autograsp/report/viz.py
       - src/autograsp/io
       - src/autograsp/label
+      - src/autograsp/core/__init__.py
+      - src/autograsp/judge/__init__.py
+      - src/autograsp/report/__init__.py
       - data/frames.parquet
       - data/pairs.parquet
       - data/spines.parquet
@@ -175,20 +184,23 @@ stages:
       - stages/augment.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/height.py
-      - src/autograsp/plane.py
+      - src/autograsp/scene/height.py
+      - src/autograsp/scene/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
-      - src/autograsp/exact.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
-      - src/autograsp/seeding.py
+      - src/autograsp/core/rect.py
+      - src/autograsp/core/seeding.py
       - src/autograsp/augment.py
       - src/autograsp/io
+      - src/autograsp/core/__init__.py
+      - src/autograsp/core/views.py
+      - src/autograsp/scene/__init__.py
       - data/frames.parquet
       - data/pairs.parquet
       - data/qa.parquet
@@ -209,21 +221,24 @@ stages:
       - stages/train.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/height.py
-      - src/autograsp/plane.py
+      - src/autograsp/scene/height.py
+      - src/autograsp/scene/plane.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
-      - src/autograsp/exact.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
-      - src/autograsp/seeding.py
+      - src/autograsp/core/rect.py
+      - src/autograsp/core/seeding.py
       - src/autograsp/augment.py
       - src/autograsp/io
       - src/autograsp/model
+      - src/autograsp/core/__init__.py
+      - src/autograsp/core/views.py
+      - src/autograsp/scene/__init__.py
       - data/augmented
       - data/frames.parquet
     params:
@@ -248,10 +263,10 @@ stages:
       - stages/finetune.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/height.py
-      - src/autograsp/plane.py
-      - src/autograsp/covered.py
-      - src/autograsp/workspace.py
+      - src/autograsp/scene/height.py
+      - src/autograsp/scene/plane.py
+      - src/autograsp/scene/covered.py
+      - src/autograsp/scene/workspace.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -259,15 +274,18 @@ stages:
       - src/autograsp/config/finetune.py
       - src/autograsp/config/model.py
       - src/autograsp/config/params.py
-      - src/autograsp/exact.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
-      - src/autograsp/seeding.py
+      - src/autograsp/core/rect.py
+      - src/autograsp/core/seeding.py
       - src/autograsp/augment.py
-      - src/autograsp/grasp3d.py
+      - src/autograsp/scene/grasp3d.py
       - src/autograsp/io
       - src/autograsp/model
+      - src/autograsp/core/__init__.py
+      - src/autograsp/core/views.py
+      - src/autograsp/scene/__init__.py
       - models/detector.pt
       - data/augmented
     params:
@@ -289,12 +307,12 @@ stages:
       - stages/evaluate.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/height.py
-      - src/autograsp/plane.py
-      - src/autograsp/covered.py
-      - src/autograsp/workspace.py
-      - src/autograsp/exact.py
-      - src/autograsp/reference.py
+      - src/autograsp/scene/height.py
+      - src/autograsp/scene/plane.py
+      - src/autograsp/scene/covered.py
+      - src/autograsp/scene/workspace.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/judge/reference.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -309,19 +327,24 @@ stages:
       - src/autograsp/config/sensor.py
       - src/autograsp/config/sim.py
       - src/autograsp/config/validity.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
-      - src/autograsp/seeding.py
+      - src/autograsp/core/rect.py
+      - src/autograsp/core/seeding.py
       - src/autograsp/augment.py
-      - src/autograsp/grasp3d.py
-      - src/autograsp/shapes.py
-      - src/autograsp/validity.py
+      - src/autograsp/scene/grasp3d.py
+      - src/autograsp/judge/shapes.py
+      - src/autograsp/judge/validity.py
       - src/autograsp/evaluate.py
-      - src/autograsp/plots.py
-      - src/autograsp/viz.py
+      - src/autograsp/report/plots.py
+      - src/autograsp/report/viz.py
       - src/autograsp/io
       - src/autograsp/model
+      - src/autograsp/core/__init__.py
+      - src/autograsp/core/views.py
+      - src/autograsp/judge/__init__.py
+      - src/autograsp/report/__init__.py
+      - src/autograsp/scene/__init__.py
       - models/final.pt
       - data/augmented
       - data/frames.parquet
@@ -362,15 +385,15 @@ stages:
       - stages/trials.py
       - stages/_common.py
       - src/autograsp/__init__.py
-      - src/autograsp/height.py
-      - src/autograsp/plane.py
-      - src/autograsp/covered.py
-      - src/autograsp/workspace.py
-      - src/autograsp/exact.py
-      - src/autograsp/reference.py
+      - src/autograsp/scene/height.py
+      - src/autograsp/scene/plane.py
+      - src/autograsp/scene/covered.py
+      - src/autograsp/scene/workspace.py
+      - src/autograsp/core/exact.py
+      - src/autograsp/judge/reference.py
       - src/autograsp/augment.py
       - src/autograsp/config/mixed.py
-      - src/autograsp/grasp3d.py
+      - src/autograsp/scene/grasp3d.py
       - src/autograsp/config/__init__.py
       - src/autograsp/config/augment.py
       - src/autograsp/config/core.py
@@ -381,14 +404,14 @@ stages:
       - src/autograsp/config/params.py
       - src/autograsp/config/sensor.py
       - src/autograsp/config/trials.py
-      - src/autograsp/keys.py
+      - src/autograsp/core/keys.py
       - src/autograsp/paths.py
-      - src/autograsp/rect.py
-      - src/autograsp/seeding.py
-      - src/autograsp/shapes.py
+      - src/autograsp/core/rect.py
+      - src/autograsp/core/seeding.py
+      - src/autograsp/judge/shapes.py
       - src/autograsp/sim/domain.py
       - src/autograsp/trials
-      - src/autograsp/viz.py
+      - src/autograsp/report/viz.py
       - src/autograsp/io
       - src/autograsp/model/__init__.py
       - src/autograsp/model/data.py
@@ -405,6 +428,11 @@ stages:
       - src/autograsp/sim/scene.py
       - src/autograsp/sim/sensor.py
       - src/autograsp/sim/texture.py
+      - src/autograsp/core/__init__.py
+      - src/autograsp/core/views.py
+      - src/autograsp/judge/__init__.py
+      - src/autograsp/report/__init__.py
+      - src/autograsp/scene/__init__.py
       - models/final.pt
       - data/frames.parquet
       - data/manual.parquet

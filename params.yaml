@@ -267,7 +267,7 @@ model:
   backbone_weights: ''  # local ImageNet weights file; empty: torchvision cache, else random init
   angle_bins: 19
   input: rgd           # rgd (the seed's: blue replaced by depth) | rgb | rgh: blue = height above the support plane
-                       #   (autograsp/height.py: the same for any camera height and tilt; augment writes it)
+                       #   (autograsp/scene/height.py: the same for any camera height and tilt; augment writes it)
   anchors: fitted      # fitted: sizes and ratios = percentiles 10/50/90 of the training boxes' sqrt(w h) and w / h
                        #   (model/anchors.py; logged by train, kept in the checkpoint) | fixed: the two lists below
   anchor_sizes:        # fixed: Chu et al.'s
@@ -337,14 +337,14 @@ inference:             # how the detector runs on a frame: stamped into models/f
   - 1.0                #   view pixel, candidates merged by NMS; e.g. [1.0, 0.6]: also a finer look, as the training's nearer
                        #   cameras saw (tools/train_scales.py prints a run's training range; docs/results.md)
   covered_rise_m: 0.015  # drop a candidate when, along its object from the grasp centre, the depth comes this much
-                       #   nearer before the object ends: something lies on it (src/autograsp/covered.py; view frame;
+                       #   nearer before the object ends: something lies on it (src/autograsp/scene/covered.py; view frame;
                        #   bench/covered.py on every profile: 1 cm drops 23 % of free-log grasps on 8-bit depth); 0: off
   covered_scan_m: 0.5  # how far along the object the scan looks, m (the longest object)
   covered_end: fall    # fall: the object ends where the depth falls back 3 cm | support: also where its height above the
                        #   frame's support plane drops below half the centre's (a thin object's end: its scan no longer
                        #   runs on over the support to the next object; covered.py)
   workspace: frame     # frame: grasps sought over the whole frame | support: over the support's footprint only (the
-                       #   fitted plane's readings, filled hull: a bin's floor, a table top; src/autograsp/workspace.py),
+                       #   fitted plane's readings, filled hull: a bin's floor, a table top; src/autograsp/scene/workspace.py),
                        #   in tiles over its bounding box at the scale of its median depth: none on a bin's rim or beside it
   score_threshold: 0.3 # grasps at or above this score (evaluate's metrics at this threshold; its curve at others)
   nms_iou: 0.3         # rotated NMS: a candidate overlapping a better one by more than this IoU is dropped

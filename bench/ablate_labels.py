@@ -26,7 +26,7 @@ from autograsp.io.tables import read_table
 from autograsp.label.ablate import ABLATIONS
 from autograsp.label.chain import label_qa
 from autograsp.label.steps import label_grasps
-from autograsp.label_quality import labels_metrics
+from autograsp.judge.label_quality import labels_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,4 +1,4 @@
-"""The ridge scan (src/autograsp/covered.py) against the truth, on every simulated sensor profile: how many
+"""The ridge scan (src/autograsp/scene/covered.py) against the truth, on every simulated sensor profile: how many
 of the grasps on a covered log it catches and how many on a free log it drops, detector-independent.
 
 For each profile (as bench/sensors.py: fresh piles of another seed than the default data, params.yaml as it
@@ -25,9 +25,9 @@ import numpy as np
 import pandas as pd
 
 from autograsp.config import FaultParams, load_params
-from autograsp.covered import ridge_rise
+from autograsp.scene.covered import ridge_rise
 from autograsp.evaluate import free_log_rects
-from autograsp.height import height_map
+from autograsp.scene.height import height_map
 from autograsp.io.images import read_depth
 from autograsp.io.recording import scan_recordings
 from autograsp.io.truth import TruthCache

@@ -41,7 +41,7 @@ from autograsp.io import schemas
 from autograsp.io.images import BadInput, read_depth
 from autograsp.io.tables import read_table
 from autograsp.io.truth import TruthCache
-from autograsp.label_quality import labelled_objects
+from autograsp.judge.label_quality import labelled_objects
 from autograsp.label.propagate import change_mask, guarded_region, margin_px_at
 from autograsp.label.steps import propagate
 

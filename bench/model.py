@@ -125,7 +125,7 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
 
 def trained(n_frames: int = 20) -> None:
     """The second table (module docstring): models/detector.pt on the test frames, each runtime."""
-    from autograsp.augment import centre_transform, warp_image
+    from autograsp.core.views import centre_transform, warp_image
     from autograsp.io.camera import Camera
     from autograsp.io.images import read_depth, read_rgb
     from autograsp.model.predict import depth_units

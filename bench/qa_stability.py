@@ -49,7 +49,7 @@ from autograsp.io.depthcodec import decode_linear
 from autograsp.io.images import BadInput, read_depth_raw, read_rgb
 from autograsp.io.recording import scan_recordings
 from autograsp.io.truth import TruthCache, pair_truth
-from autograsp.keys import pair_id
+from autograsp.core.keys import pair_id
 from autograsp.label.noise import NOISE_STRIDE, estimate_pair_noise
 from autograsp.label.pair import grasp_pair, label_pair
 from autograsp.qa import REASONS, fault_scores, qa_reasons

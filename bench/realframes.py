@@ -39,9 +39,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "tools"))
 
-from autograsp import rect as R  # noqa: E402
+from autograsp.core import rect as R  # noqa: E402
 from autograsp.config import load_params  # noqa: E402
-from autograsp.grasp3d import grasp_3d  # noqa: E402
+from autograsp.scene.grasp3d import grasp_3d  # noqa: E402
 from autograsp.io.camera import Camera  # noqa: E402
 from autograsp.trials.policies import blob_grasps  # noqa: E402
 

@@ -34,7 +34,7 @@ from pathlib import Path
 from autograsp.config import FaultParams, load_params
 from autograsp.io.recording import scan_recordings
 from autograsp.label.chain import label_recording
-from autograsp.label_quality import labels_metrics
+from autograsp.judge.label_quality import labels_metrics
 from autograsp.qa import REASONS
 from autograsp.sim.pipeline import config_from_params
 from autograsp.sim.record import simulate_sequence

@@ -16,7 +16,7 @@ from autograsp.io import schemas
 from autograsp.io.atomic import atomic_path
 from autograsp.io.tables import read_table, write_json, write_table
 from autograsp.model.predict import Detector
-from autograsp.plots import loss_curves_figure, read_dvclive_tsvs, valid_curve_figure
+from autograsp.report.plots import loss_curves_figure, read_dvclive_tsvs, valid_curve_figure
 
 
 def _num(v) -> str:

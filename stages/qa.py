@@ -12,11 +12,11 @@ from autograsp import paths as P
 from autograsp.io import schemas
 from autograsp.io.tables import read_table, write_json, write_table
 from autograsp.label.chain import label_qa
-from autograsp.label_quality import labels_metrics, summary_line
+from autograsp.judge.label_quality import labels_metrics, summary_line
 from autograsp.io.rejects import check_rejects, read_rejects
-from autograsp.label_figures import pipeline_figures, qa_items
+from autograsp.report.label_figures import pipeline_figures, qa_items
 from autograsp.qa import kept_line, kept_summary
-from autograsp.viz import write_qa_page
+from autograsp.report.viz import write_qa_page
 
 
 def main() -> None:

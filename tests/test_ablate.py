@@ -5,7 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.label.ablate import ablate_grasps, ablate_rects, truth_keep
 
 

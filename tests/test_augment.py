@@ -4,9 +4,9 @@ import cv2
 import numpy as np
 import pytest
 
-from autograsp import rect as R
-from autograsp.augment import (centre_transform, make_transform, random_transform, unwarp_rects, warp_image,
-                               warp_rects, write_shards)
+from autograsp.core import rect as R
+from autograsp.augment import write_shards
+from autograsp.core.views import centre_transform, make_transform, random_transform, unwarp_rects, warp_image, warp_rects
 
 
 def _drawn(rect, shape=(480, 640)):

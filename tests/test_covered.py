@@ -1,8 +1,8 @@
-"""The ridge scan (src/autograsp/covered.py): something lying on the object a grasp is on, from the depth."""
+"""The ridge scan (src/autograsp/scene/covered.py): something lying on the object a grasp is on, from the depth."""
 
 import numpy as np
 
-from autograsp.covered import covered, ridge_rise
+from autograsp.scene.covered import covered, ridge_rise
 
 GROUND = 1.0
 
@@ -127,7 +127,7 @@ def _tilted_table(shape=(120, 200), f=300.0, tilt_deg=25.0, z0=0.8):
 
 
 def test_a_thin_object_ends_on_its_support_with_the_height_and_a_covered_log_stays_covered():
-    from autograsp.height import height_map
+    from autograsp.scene.height import height_map
 
     z, n, d, f = _tilted_table()
     H, W = z.shape

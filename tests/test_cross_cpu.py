@@ -1,4 +1,4 @@
-"""The labels are the same bits whichever BLAS kernel the CPU gets (autograsp/exact.py).
+"""The labels are the same bits whichever BLAS kernel the CPU gets (autograsp/core/exact.py).
 
 A fresh clone on an AMD EPYC produced another ``data/grasps.parquet`` than the machine that wrote dvc.lock
 (an Intel with AVX-512): same code, same inputs, same library versions. ``OPENBLAS_CORETYPE=SkylakeX`` on the
@@ -18,7 +18,7 @@ import pytest
 PROBE = r"""
 import hashlib
 import cv2, numpy as np, pandas as pd
-from autograsp.augment import make_transform, warp_rects
+from autograsp.core.views import make_transform, warp_rects
 from autograsp.config import GraspParams
 from autograsp.label.pair import grasp_pair
 from autograsp.label.propagate import moved_rects

@@ -29,11 +29,11 @@ SRC = REPO / "src" / "autograsp"
 FLAGS = doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS
 
 # modules whose examples must exist (attempted > 0) and pass; the others must pass when they have some
-WITH_EXAMPLES = ["autograsp.rect", "autograsp.keys", "autograsp.validity", "autograsp.label.diff",
+WITH_EXAMPLES = ["autograsp.core.rect", "autograsp.core.keys", "autograsp.judge.validity", "autograsp.label.diff",
                  "autograsp.label.refine", "autograsp.label.spine", "autograsp.label.proposals"]
 MAY_HAVE_EXAMPLES = ["autograsp.io.rejects", "autograsp.config", "autograsp.qa", "autograsp.label.batch",
-                     "autograsp.io.schemas", "autograsp.paths", "autograsp.label.propagate", "autograsp.shapes",
-                 "autograsp.reference"]
+                     "autograsp.io.schemas", "autograsp.paths", "autograsp.label.propagate", "autograsp.judge.shapes",
+                 "autograsp.judge.reference"]
 
 
 # --- doctests -------------------------------------------------------------------------------------------
@@ -218,9 +218,9 @@ def test_the_drift_check_can_fail():
 
 # --- the rules docs/design.md section 2 states -----------------------------------------------------------
 
-CORE = ("rect.py", "label/diff.py", "label/refine.py", "label/spine.py", "label/proposals.py", "validity.py",
-        "qa.py")
-IO_MAY_IMPORT = ("autograsp.io", "autograsp.rect", "autograsp.keys", "autograsp.config")
+CORE = ("core/rect.py", "core/views.py", "label/diff.py", "label/refine.py", "label/spine.py", "label/proposals.py",
+        "judge/validity.py", "qa.py")
+IO_MAY_IMPORT = ("autograsp.io", "autograsp.core", "autograsp.config")  # core: the geometry types, no I/O
 
 
 def _imports(path: Path) -> set[str]:
@@ -236,7 +236,7 @@ def _imports(path: Path) -> set[str]:
 
 
 def _autograsp_modules(names: set[str]) -> set[str]:
-    """The imported names that are autograsp modules (``from autograsp import rect`` -> autograsp.rect)."""
+    """The imported names that are autograsp modules (``from autograsp.core import rect`` -> autograsp.core.rect)."""
     found = set()
     for n in names:
         if n.startswith("autograsp.") and ((SRC.parent / Path(*n.split("."))).with_suffix(".py").is_file()
@@ -269,7 +269,7 @@ def test_io_imports_only_io_and_the_core_types():
             other = sorted(n for n in _autograsp_modules(_imports(SRC / m)) if not n.startswith(IO_MAY_IMPORT))
             if other:
                 bad[m] = other
-    assert not bad, f"io/ modules importing outside io/, rect, keys, config: {bad}"
+    assert not bad, f"io/ modules importing outside io/, core/, config: {bad}"
 
 
 @pytest.mark.parametrize("module", CORE)

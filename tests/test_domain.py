@@ -9,7 +9,7 @@ import pytest
 
 from autograsp.config import DomainParams, ParamsError, load_params
 from autograsp.io.images import read_depth, read_depth_raw, read_rgb
-from autograsp.seeding import rng_for
+from autograsp.core.seeding import rng_for
 from autograsp.sim.camera import SimCamera
 from autograsp.sim.domain import draw_look
 from autograsp.sim.record import pile_look, simulate_sequence

@@ -158,9 +158,9 @@ def test_stage_params_listed(stage):
 
 
 def test_the_walk_finds_a_transitive_import():
-    # masks -> autograsp.label.batch -> autograsp.io.truth, autograsp.rect (through batch and schemas)
+    # masks -> autograsp.label.batch -> autograsp.io.truth, autograsp.core.rect (through batch and schemas)
     files = {f.relative_to(REPO).as_posix() for f in imported_files(REPO / "stages" / "masks.py")}
-    assert {"src/autograsp/io/truth.py", "src/autograsp/rect.py", "src/autograsp/config/label.py",
+    assert {"src/autograsp/io/truth.py", "src/autograsp/core/rect.py", "src/autograsp/config/label.py",
             "src/autograsp/config/__init__.py", "src/autograsp/config/params.py", "stages/_common.py",
             "src/autograsp/label/__init__.py"} <= files
     # the lazy re-export resolves to the block's module only; the assembly's imports are not followed

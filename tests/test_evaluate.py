@@ -2,8 +2,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from autograsp import rect as R
-from autograsp.validity import apparent_diameter_px, grasp_validity
+from autograsp.core import rect as R
+from autograsp.judge.validity import apparent_diameter_px, grasp_validity
 
 
 def _scene():
@@ -121,7 +121,7 @@ def test_free_log_rects_are_the_simulated_manual_labels(sim_raw):
     from autograsp.evaluate import free_log_rects
     from autograsp.io.recording import scan_recordings
     from autograsp.io.truth import TruthCache
-    from autograsp.keys import keys_of
+    from autograsp.core.keys import keys_of
 
     from conftest import small_config
 
@@ -210,7 +210,7 @@ def test_plots_are_written_and_deterministic(tmp_path):
     import cv2
 
     from autograsp.io.images import BadInput
-    from autograsp.plots import loss_curves_figure, read_dvclive_tsvs, valid_curve_figure
+    from autograsp.report.plots import loss_curves_figure, read_dvclive_tsvs, valid_curve_figure
 
     d = tmp_path / "plots" / "metrics" / "train"
     d.mkdir(parents=True)
@@ -261,7 +261,7 @@ def test_evaluate_counts_a_grasp_on_another_free_log(sim_raw, tmp_path):
     from autograsp.io import schemas
     from autograsp.io.recording import scan_recordings
     from autograsp.io.truth import TruthCache
-    from autograsp.keys import parse_key
+    from autograsp.core.keys import parse_key
 
     scan = scan_recordings(sim_raw, root=sim_raw)
     frames, manual = scan.frames, scan.manual
@@ -333,7 +333,7 @@ def test_evaluate_frame_view_reads_the_whole_frame_and_counts_logs_outside_the_c
     from autograsp.io import schemas
     from autograsp.io.recording import scan_recordings
     from autograsp.io.truth import TruthCache
-    from autograsp.keys import parse_key
+    from autograsp.core.keys import parse_key
 
     scan = scan_recordings(sim_raw, root=sim_raw)
     frames, manual = scan.frames, scan.manual

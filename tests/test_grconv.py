@@ -46,7 +46,7 @@ def test_decoding_the_targets_gives_the_rectangles_back(theta):
     order = np.argsort(got[:, 0])
     got = got[order]
     assert np.abs(got[:, :2] - rects[:, :2]).max() <= 1.0
-    from autograsp import rect as R
+    from autograsp.core import rect as R
 
     assert R.angle_diff(got[:, 2], rects[:, 2]).max() < 1e-3
     assert np.allclose(got[:, 3:], rects[:, 3:], atol=1e-4)
@@ -138,6 +138,6 @@ def test_a_few_training_steps_find_the_bars(tmp_path):
     want = np.array(row["auto_rects"][0])
     # the best candidate lies on the bar (16 px tall, x 15..80) and closes across it (theta -90 = 90)
     assert 15 <= best[0] <= 80 and abs(best[1] - want[1]) <= 8
-    from autograsp import rect as R
+    from autograsp.core import rect as R
 
     assert float(R.angle_diff(best[2], want[2])) < 20

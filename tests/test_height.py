@@ -1,12 +1,12 @@
 """model.input rgh: height above the support as the third channel, the same for an object wherever the camera
-stands (autograsp.height), written by augment and computed by Detector.predict from depth and camera."""
+stands (autograsp.scene.height), written by augment and computed by Detector.predict from depth and camera."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from autograsp.height import HEIGHT_SCALE_M, NETWORK_FLOOR, height_map, height_units, network_channel
+from autograsp.scene.height import HEIGHT_SCALE_M, NETWORK_FLOOR, height_map, height_units, network_channel
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput
 

@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import bad_inputs_cases as C
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.labelformats import read_cornell
 
 W, H = C.W, C.H

@@ -6,7 +6,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config import Params
 from autograsp.io.recording import scan_recordings
 from autograsp.io.tables import write_table
@@ -293,7 +293,7 @@ def test_the_cli_label_gives_the_pipelines_rows(sim_raw, tmp_path):
 
 
 def test_auto_labels_are_valid_by_the_truth(sim_raw, tmp_path):
-    from autograsp.label_quality import label_validity
+    from autograsp.judge.label_quality import label_validity
 
     frames = scan_recordings(sim_raw).frames
     pairs = compute_masks(frames, sim_raw, P.diff, P.refine, tmp_path / "m", workers=1)
@@ -337,7 +337,7 @@ def test_labels_metrics_without_truth_are_null_with_reasons():
     """reports/labels.json on a recording without truth: nulls and reasons, strict JSON (was NaN)."""
     import json
 
-    from autograsp.label_quality import null_with_reasons, summary_line
+    from autograsp.judge.label_quality import null_with_reasons, summary_line
 
     m = null_with_reasons({"pairs": 2, "kept": 1, "mask_iou_median": float("nan"), "label_valid_rate": float("nan"),
                            "qa_fault_recall": float("nan"), "qa_false_reject_rate": 0.0}, has_truth=False)

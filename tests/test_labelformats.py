@@ -14,7 +14,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.cli import app
 from autograsp.io import labelformats as L
 from autograsp.io.labelformats import cvat as CV

@@ -7,7 +7,7 @@ import pytest
 from autograsp.config import TrainParams
 from autograsp.io.camera import Camera
 from autograsp.io.images import encode_png
-from autograsp.grasp3d import grasp_3d
+from autograsp.scene.grasp3d import grasp_3d
 
 from lazy import lazy
 

@@ -9,8 +9,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from autograsp import rect as R
-from autograsp.augment import centre_transform, unwarp_rects, warp_image
+from autograsp.core import rect as R
+from autograsp.core.views import centre_transform, unwarp_rects, warp_image
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput, encode_png
 from autograsp.model import tiles as T
@@ -177,7 +177,7 @@ def test_the_same_scene_at_two_resolutions_and_two_distances_gives_the_same_3d_g
     holds the view pixels above half brightness, whole pixels). The disc is less than the tiles' overlap (a
     quarter of the 13.4 cm a view covers here), so one tile holds it whole. The stub answers only at the
     trained size (``ScaleBlobStub``): views at the pixel scale instead find it in none of the four."""
-    from autograsp.grasp3d import grasp_3d
+    from autograsp.scene.grasp3d import grasp_3d
 
     mpp = 0.0021
     got = []

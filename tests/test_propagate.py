@@ -4,7 +4,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config import DiffParams, Params
 from autograsp.label.motion import Motion
 from autograsp.label.propagate import (change_mask, earliest_free_frame, guarded_region, labels_per_frame,
@@ -184,7 +184,7 @@ def _sim_tables(sim_raw, tmp_path):
 
 
 def test_propagated_labels_on_a_simulated_pile_are_valid(sim_raw, tmp_path):
-    from autograsp.label_quality import label_validity
+    from autograsp.judge.label_quality import label_validity
 
     p, frames, pairs, rects = _sim_tables(sim_raw, tmp_path)
     g = p.grasps

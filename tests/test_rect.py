@@ -4,7 +4,7 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.labelformats import read_cornell, write_cornell
 
 rect_st = st.tuples(

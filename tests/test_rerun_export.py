@@ -1,4 +1,4 @@
-"""`autograsp export rerun` (src/autograsp/rerun_export.py): the .rrd of a small recording, read back with the
+"""`autograsp export rerun` (src/autograsp/report/rerun_export.py): the .rrd of a small recording, read back with the
 Rerun SDK's own reader, holds per frame the layers the labelling made, in the units of camera.json; without the
 viz extra the command says what to install and exits 2."""
 
@@ -12,12 +12,12 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.cli import app
-from autograsp.grasp3d import grasp_3d
+from autograsp.scene.grasp3d import grasp_3d
 from autograsp.io.camera import read_camera
 from autograsp.io.images import BadInput, read_depth
-from autograsp.rerun_export import COLOURS, INSTALL_HINT, select_sequences
+from autograsp.report.rerun_export import COLOURS, INSTALL_HINT, select_sequences
 from conftest import REPO
 from test_real_flow import TRAIN_LOGS, write_real_like
 
@@ -50,7 +50,7 @@ def test_the_rrd_of_a_labelled_recording_reads_back_frame_by_frame(tmp_path):
     from autograsp.config import load_params
     from autograsp.io.recording import scan_recordings
     from autograsp.label.chain import label_recording
-    from autograsp.rerun_export import Tables, export_rerun, read_rrd
+    from autograsp.report.rerun_export import Tables, export_rerun, read_rrd
 
     seq = tmp_path / "rec" / "train" / "bench01"
     write_real_like(seq, TRAIN_LOGS, 1)

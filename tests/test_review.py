@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 
 from autograsp.io.rejects import DEFAULT_REASON, read_rejects, write_rejects
-from autograsp.review import COOKIE, make_server, safe_path
-from autograsp.viz import write_qa_page
+from autograsp.report.review import COOKIE, make_server, safe_path
+from autograsp.report.viz import write_qa_page
 
 PAIRS = ["train/pile00/0001", "train/pile00/0002", "test/pile00/0003"]
 TOKEN = "test-token-abc"
@@ -248,7 +248,7 @@ def test_cli_review_reads_pairs_warns_unknown_and_serves(tmp_path, monkeypatch):
     import pandas as pd
     from typer.testing import CliRunner
 
-    import autograsp.review
+    import autograsp.report.review
     from autograsp.cli import app
     from autograsp.io.tables import write_table
 
@@ -266,7 +266,7 @@ def test_cli_review_reads_pairs_warns_unknown_and_serves(tmp_path, monkeypatch):
         seen.update(report_dir=report_dir, known=list(known_pair_ids), host=host, port=port, browser=open_browser)
         echo("run `dvc repro` to apply")
 
-    monkeypatch.setattr(autograsp.review, "serve", fake_serve)
+    monkeypatch.setattr(autograsp.report.review, "serve", fake_serve)
     res = runner.invoke(app, ["review", "--pairs", str(table), "--rejects", str(csv), "--reports",
                               str(tmp_path), "--port", "0", "--no-browser"])
     assert res.exit_code == 0, res.output

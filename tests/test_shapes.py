@@ -1,4 +1,4 @@
-"""Truth geometry for any shape (autograsp.shapes) and the validity rule it gives to objects that are not logs."""
+"""Truth geometry for any shape (autograsp.judge.shapes) and the validity rule it gives to objects that are not logs."""
 
 from __future__ import annotations
 
@@ -7,11 +7,11 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from autograsp import rect as R
-from autograsp.shapes import Shape, grasp_geometry, line_intervals, pose_in_camera, shape_of
+from autograsp.core import rect as R
+from autograsp.judge.shapes import Shape, grasp_geometry, line_intervals, pose_in_camera, shape_of
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.io.camera import Camera
-from autograsp.validity import apparent_diameter_px, grasp_validity
+from autograsp.judge.validity import apparent_diameter_px, grasp_validity
 
 INTR = Camera(640, 480, 615.0, 615.0, 319.5, 239.5, 0.001)
 TEST_EYE = (0.28, 0.20, 0.88)  # the default test camera: oblique, as sim.test_eye

@@ -1,4 +1,4 @@
-"""The workspace (src/autograsp/workspace.py): the support's footprint, and the detector that seeks grasps on it."""
+"""The workspace (src/autograsp/scene/workspace.py): the support's footprint, and the detector that seeks grasps on it."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from autograsp.io.camera import Camera
-from autograsp.workspace import inside, support_footprint
+from autograsp.scene.workspace import inside, support_footprint
 
 F = 300.0
 
@@ -147,7 +147,7 @@ def test_a_frame_without_a_support_plane_keeps_the_whole_frame(caplog):
 @pytest.mark.torch
 def test_one_plane_fit_per_frame_serves_the_height_channel_the_workspace_and_the_support_end(monkeypatch):
     from test_predict import BlobStub, SIZE
-    import autograsp.height as heightmod
+    import autograsp.scene.height as heightmod
     from autograsp.model.detector import DetectorConfig
     from autograsp.model import predict as mpred
 

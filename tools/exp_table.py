@@ -131,7 +131,7 @@ def lifts(rs) -> str:
 
 
 def cmd_finetune(args):
-    from autograsp.plots import finetune_curve_figure
+    from autograsp.report.plots import finetune_curve_figure
 
     refs = exp_refs()
     auto = manual = None

@@ -73,7 +73,7 @@ def scales(name: str) -> tuple[np.ndarray, float | None, int]:
     train frames), the views' from the shards where at hand, else one per train frame at size / crop_px."""
     import pyarrow.parquet as pq
 
-    from autograsp.keys import keys_of
+    from autograsp.core.keys import keys_of
     from autograsp.model.predict import Detector
 
     frames, raw, ckpt, aug, shards = sources(name)

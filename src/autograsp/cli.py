@@ -176,9 +176,9 @@ def export_rerun_cmd(
 ):
     """Recordings on a timeline of their frames, for the Rerun viewer: RGB, depth under the camera's pinhole (a
     point cloud in metres), each removal's mask and depth change, the auto labels coloured by QA verdict, the
-    manual labels and the grasps in 3-D (src/autograsp/rerun_export.py). Needs the viz extra (rerun-sdk)."""
+    manual labels and the grasps in 3-D (src/autograsp/report/rerun_export.py). Needs the viz extra (rerun-sdk)."""
     from autograsp.io.images import BadInput
-    from autograsp.rerun_export import MissingExtra, export_rerun, import_rerun, read_tables
+    from autograsp.report.rerun_export import MissingExtra, export_rerun, import_rerun, read_tables
 
     with exit_2_on(BadInput, MissingExtra):
         import_rerun()  # before any work: without the extra, say what to install
@@ -378,7 +378,7 @@ def predict(
     from autograsp.io.images import BadInput, read_depth, read_rgb, write_rgb
     from autograsp.model.predict import Detector, check_frame
     from autograsp.model.predict_inputs import check_camera, check_output_paths, check_pixels, check_view_count
-    from autograsp.viz import draw_rects
+    from autograsp.report.viz import draw_rects
 
     with exit_2_on(BadInput):
         if (depth is None) != (camera is None):
@@ -426,7 +426,7 @@ def review(
     from autograsp.io.images import BadInput
     from autograsp.io.rejects import check_rejects, read_rejects
     from autograsp.io.tables import read_table
-    from autograsp.review import serve
+    from autograsp.report.review import serve
 
     with exit_2_on(BadInput, OSError):  # FileNotFoundError: no page or table yet; OSError: port in use
         table = read_table(pairs)

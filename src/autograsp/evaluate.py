@@ -1,6 +1,6 @@
 """Detector evaluation on the test frames: objective valid-grasp rate and the rectangle metric.
 
-- ``valid_rate``: share of predicted candidates valid by :func:`autograsp.validity.grasp_validity` (the
+- ``valid_rate``: share of predicted candidates valid by :func:`autograsp.judge.validity.grasp_validity` (the
   seed's Table 1, judged by the simulator's truth instead of a person), with the share failing each rule.
 - the rectangle metric against the manual labels: a candidate matches when its exact rotated IoU with some
   reference rectangle is > ``rect_iou`` and the axis angles differ by < ``rect_angle_deg`` (the wrap at
@@ -28,7 +28,7 @@ matches the training crop's, merged by rotated NMS); with ``view: centre`` its a
 params, the same block the qa stage's label metrics use. A real recording has no truth: its candidates get
 ``fail = "no_truth"`` and count only in the rectangle metric. :func:`summarise` turns a scored table into
 ``reports/metrics.json`` (also ``fail_<rule>``: share of judged candidates breaking each rule of
-:data:`autograsp.validity.RULES`, and ``images_without_candidates``); :func:`evaluate` returns it with the
+:data:`autograsp.judge.validity.RULES`, and ``images_without_candidates``); :func:`evaluate` returns it with the
 per-candidate table at ``inference.score_threshold`` (:data:`autograsp.io.schemas.CANDIDATES`, rectangles
 in source px and degrees) and the valid-rate-vs-threshold curve. Units and conventions: docs/design.md.
 
@@ -46,16 +46,16 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
-from autograsp import reference
-from autograsp.augment import Transform, unwarp_rects
+from autograsp.core import rect as R
+from autograsp.judge import reference
+from autograsp.core.views import Transform, unwarp_rects
 from autograsp.config import EvaluateParams, ValidityParams
 from autograsp.config.model import DEPTH_INPUTS
 from autograsp.io.images import decode_png
 from autograsp.io.truth import TruthCache, visible_axis_positions
-from autograsp.keys import frame_key, keys_of, parse_key
-from autograsp.seeding import rng_for
-from autograsp.validity import rules_of, validity_of
+from autograsp.core.keys import frame_key, keys_of, parse_key
+from autograsp.core.seeding import rng_for
+from autograsp.judge.validity import rules_of, validity_of
 
 THRESHOLDS = np.round(np.arange(0.05, 1.0, 0.05), 2)
 #: the rates of metrics.json that get a bootstrap interval ``<rate>_ci``
@@ -92,7 +92,7 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
                    per_log: int, camera=None) -> np.ndarray:
     """The true rectangles of every free log (or object) of a frame, made as the simulator makes its manual
     labels (``sim/record.py:manual_rects``), from truth/objects.parquet and the segmentation alone; with
-    ``camera``, a standing cylinder or a bowl from above by its top (:func:`autograsp.reference.top_rects`).
+    ``camera``, a standing cylinder or a bowl from above by its top (:func:`autograsp.judge.reference.top_rects`).
 
     Centres at ``per_log`` quantiles (15 % .. 85 %) of the visible stretch of the projected axis (61 samples
     from 5 % to 95 % of it, visible where ``seg`` shows the log; fewer than 3 visible: no rectangle);
@@ -117,7 +117,7 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
         Rectangles per log (``evaluate.free_rects_per_log``).
     camera : tuple, optional
         ``((fx, fy, cx, cy), T_world_camera)`` of the frame (``TruthCache.camera``): needed for upright
-        round objects (:func:`autograsp.reference.upright_round`); None: every object as a lying one.
+        round objects (:func:`autograsp.judge.reference.upright_round`); None: every object as a lying one.
 
     Returns
     -------
@@ -489,7 +489,7 @@ def predictions_figure(out_png, chosen: pd.DataFrame, test_table: pd.DataFrame, 
     on a frame without simulation truth, not judged: every candidate in yellow, the title says so. No test
     image: one panel saying so."""
     from autograsp.io.images import read_rgb
-    from autograsp.viz import _plt, draw_rects
+    from autograsp.report.viz import _plt, draw_rects
 
     plt = _plt()
     keys = list(test_table["frame_key"])[:: max(len(test_table) // n, 1)][:n]

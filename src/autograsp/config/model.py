@@ -9,7 +9,7 @@ from typing import Literal
 from autograsp.config.core import Block
 
 #: ``model.input`` modes whose third channel comes from the shards' depth column: ``rgd`` (depth, Chu et al.)
-#: and ``rgh`` (height above the support, :mod:`autograsp.height`)
+#: and ``rgh`` (height above the support, :mod:`autograsp.scene.height`)
 DEPTH_INPUTS = ("rgd", "rgh")
 
 
@@ -20,7 +20,7 @@ class ModelParams(Block):
     backbone: Literal["resnet18", "resnet50"] = "resnet18"
     backbone_weights: str = ""
     angle_bins: int = 19
-    input: Literal["rgb", "rgd", "rgh"] = "rgd"  # rgh: blue = height above the support (autograsp.height)
+    input: Literal["rgb", "rgd", "rgh"] = "rgd"  # rgh: blue = height above the support (autograsp.scene.height)
     anchors: Literal["fixed", "fitted"] = "fitted"  # fitted: sizes, ratios from the training boxes (model/anchors.py)
     anchor_sizes: tuple[float, ...] = (8, 16, 24, 28)   # fixed: these (Chu et al.'s)
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)

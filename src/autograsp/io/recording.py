@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.camera import Camera, read_camera
 from autograsp.io.images import BadInput, png_header
 from autograsp.io.labelformats import read_cornell

@@ -6,8 +6,8 @@ its schema (columns present, dtypes of the right kind) and names the file and th
 match; :func:`check_frame` does the same for a DataFrame about to be written.
 
 Conventions: pixels x right, y down, origin at the top-left pixel's centre; rectangles ``x, y, theta, w, h``
-as in :mod:`autograsp.rect`; paths relative to the repository root (or absolute); keys from
-:mod:`autograsp.keys`.
+as in :mod:`autograsp.core.rect`; paths relative to the repository root (or absolute); keys from
+:mod:`autograsp.core.keys`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pyarrow as pa
 
-from autograsp.rect import COLUMNS as RECT
+from autograsp.core.rect import COLUMNS as RECT
 
 Schema = dict[str, tuple[str, str]]
 

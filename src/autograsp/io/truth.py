@@ -58,7 +58,7 @@ class TruthCache:
         return seg
 
     def camera(self, frame_row):
-        """``((fx, fy, cx, cy), T_world_camera)`` of the frame, as :func:`autograsp.validity.grasp_validity`
+        """``((fx, fy, cx, cy), T_world_camera)`` of the frame, as :func:`autograsp.judge.validity.grasp_validity`
         takes it for objects of any shape: the intrinsics of the FRAMES row, the pose from the sequence's
         camera.json, or ``truth/camera_poses.json`` where the camera was bumped. None without truth."""
         rel = _get(frame_row, "objects_path")

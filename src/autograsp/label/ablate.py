@@ -15,7 +15,7 @@ replaces one part, keeps the rest automatic, and the detector is trained and eva
   applied by the qa stage (:func:`truth_keep`), the rectangles are untouched.
 
 Every function needs simulation truth (``truth/`` of the recording, :mod:`autograsp.io.truth`); a pair
-without truth raises :class:`ValueError` naming it. Angles in degrees (:mod:`autograsp.rect`), lengths px.
+without truth raises :class:`ValueError` naming it. Angles in degrees (:mod:`autograsp.core.rect`), lengths px.
 """
 
 from __future__ import annotations
@@ -26,10 +26,10 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.truth import TruthCache, visible_axis_positions
 from autograsp.label.proposals import chord, on_mask
-from autograsp.exact import dot2
+from autograsp.core.exact import dot2
 
 ABLATIONS = ("none", "axis", "opening", "centres", "qa")
 

@@ -19,13 +19,13 @@ import cv2
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config import DiffParams, GraspParams, RefineParams
 from autograsp.io import schemas
 from autograsp.io.atomic import write_bytes_atomic
 from autograsp.io.images import BadInput, encode_png, read_depth, read_rgb
 from autograsp.io.truth import TruthCache, pair_truth
-from autograsp.keys import pair_id
+from autograsp.core.keys import pair_id
 from autograsp.label import memo
 from autograsp.label.diff import pair_change
 from autograsp.label.pair import grasp_pair, label_pair

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from autograsp.exact import affine_points, linear_points, mat2_vec
+from autograsp.core.exact import affine_points, linear_points, mat2_vec
 
 
 @dataclass(frozen=True)

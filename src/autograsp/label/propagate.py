@@ -47,7 +47,7 @@ from autograsp.io.images import BadInput, read_depth
 from autograsp.label import memo
 from autograsp.label.diff import depth_change
 from autograsp.label.motion import Motion, warp_to
-from autograsp.exact import affine_points, compose_affine
+from autograsp.core.exact import affine_points, compose_affine
 
 
 def _disk(size_px: int):

@@ -12,9 +12,9 @@ from statistics import NormalDist
 import cv2
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.label.spine import Spine
-from autograsp.exact import dot2
+from autograsp.core.exact import dot2
 
 
 def centre_positions(n: int, t_com: float, length: float, spread: float, end_margin: float) -> np.ndarray:
@@ -172,7 +172,7 @@ def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margi
     Returns
     -------
     rects : (N, 5) float64 ndarray
-        ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.rect`), N <= n: centres outside the mask (and
+        ``x, y, theta, w, h`` (px, degrees; :mod:`autograsp.core.rect`), N <= n: centres outside the mask (and
         those ``border`` drops) are dropped. theta is the spine's normal wrapped to [-90, 90); w may be NaN
         where ``jaw_px`` gives no value (the caller drops those rows).
     dropped : int

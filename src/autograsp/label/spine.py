@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 from skimage.morphology import skeletonize
 
-from autograsp.exact import dot2, norm2
+from autograsp.core.exact import dot2, norm2
 
 
 @dataclass

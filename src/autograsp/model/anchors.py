@@ -25,7 +25,7 @@ def fit_anchors(rects: np.ndarray, quantiles=QUANTILES) -> tuple[list[float], li
     Parameters
     ----------
     rects : (N, 5) float ndarray
-        ``x, y, theta, w, h`` at the network's input (px, degrees; :mod:`autograsp.rect`).
+        ``x, y, theta, w, h`` at the network's input (px, degrees; :mod:`autograsp.core.rect`).
     quantiles : sequence of float
         Percentiles of sqrt(w h) (the sizes, px) and of w / h (the ratios).
 

@@ -6,9 +6,9 @@ import cv2
 import numpy as np
 import torch
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config.model import DEPTH_INPUTS
-from autograsp.height import network_channel
+from autograsp.scene.height import network_channel
 from autograsp.io.images import decode_png
 
 
@@ -19,7 +19,7 @@ def image_tensor(rgb: np.ndarray, depth_raw: np.ndarray | None, mode: str) -> to
     RGD (Chu et al.): the blue channel replaced by depth, min-max normalised over valid readings (the 1st
     and 99th percentiles of the non-zero values, in the depth's own units; 0 stays 0 = no reading).
     RGH: the blue channel replaced by the height above the support on a fixed metric scale
-    (:func:`autograsp.height.network_channel`; 0 = no reading).
+    (:func:`autograsp.scene.height.network_channel`; 0 = no reading).
     """
     x = rgb.astype(np.float32) / np.float32(255.0)
     if mode in DEPTH_INPUTS and (depth_raw is None or depth_raw.size == 0):
@@ -38,7 +38,7 @@ def image_tensor(rgb: np.ndarray, depth_raw: np.ndarray | None, mode: str) -> to
 
 def targets(rects, bins: int, family: str = "frcnn", size: int | None = None) -> dict:
     """A training target of rectangles (x, y, theta, w, h in the image's px, degrees): ``frcnn``: ``boxes`` and
-    ``labels`` (angle class + 1, :func:`autograsp.rect.to_axis_boxes`); ``grconv``: ``maps``, (5, size, size)
+    ``labels`` (angle class + 1, :func:`autograsp.core.rect.to_axis_boxes`); ``grconv``: ``maps``, (5, size, size)
     (:func:`autograsp.model.grconv.target_maps`)."""
     r = R.as_rects(rects)
     if family == "grconv":

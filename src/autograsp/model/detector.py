@@ -3,7 +3,7 @@
 Grasp encoding (docs/design.md section 4): a rectangle (x, y, theta, w, h) becomes the axis-aligned box with
 x extent h and y extent w around (x, y), labelled with its angle class + 1 (0 is torchvision's background).
 In torchvision's words the box width (x2 - x1) is our h and its height (y2 - y1) our w, so
-``model.aspect_ratios`` (torchvision: height / width) are ratios w / h (:func:`autograsp.rect.to_axis_boxes`).
+``model.aspect_ratios`` (torchvision: height / width) are ratios w / h (:func:`autograsp.core.rect.to_axis_boxes`).
 """
 
 from __future__ import annotations
@@ -135,7 +135,7 @@ class C4Backbone(nn.Sequential):
 def input_norm(mode: str) -> tuple[list, list]:
     """The per-channel mean and std both families normalise their input with: ImageNet's for ``rgb``; for
     ``rgd`` the third channel (depth min-max normalised to [0, 1]) centred on 0.5 with std 0.25; for ``rgh``
-    (height above the support, mostly near the support's 0.05, :mod:`autograsp.height`) on 0.15 with std 0.2."""
+    (height above the support, mostly near the support's 0.05, :mod:`autograsp.scene.height`) on 0.15 with std 0.2."""
     if mode == "rgd":
         return [0.485, 0.456, 0.5], [0.229, 0.224, 0.25]
     if mode == "rgh":
@@ -167,7 +167,7 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
         depth as the third channel, normalised with the matching mean and std). Targets and outputs:
         ``boxes`` (K, 4) float32 ``x1, y1, x2, y2`` px (x extent = our h, y extent = our w) and ``labels``
         (K,) int64 = angle class + 1 in ``1..angle_bins``; outputs also ``scores`` (K,) float32. Decode
-        with :func:`autograsp.rect.from_axis_boxes` (labels - 1).
+        with :func:`autograsp.core.rect.from_axis_boxes` (labels - 1).
     """
     if cfg.family == "grconv":
         from autograsp.model.grconv import build_grconv

@@ -19,7 +19,7 @@ from autograsp.io.atomic import atomic_named_path
 from autograsp.model.detector import DetectorConfig
 from autograsp.model.predict import read_checkpoint
 from autograsp.model.train import train
-from autograsp.seeding import rng_for
+from autograsp.core.seeding import rng_for
 
 
 def release_checkpoint(src, dst, settings) -> None:

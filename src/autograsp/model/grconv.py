@@ -17,7 +17,7 @@ map is learnt as a probability (binary cross-entropy) and the other maps only wh
 (GR-ConvNet regresses zeros everywhere else with smooth L1). The input is the shards' 227 px RG-D (or RGB).
 
 Conventions: maps are (5, S, S) for an S x S input: quality in [0, 1], cos 2θ, sin 2θ, h / :data:`SCALE_PX` and
-w / :data:`SCALE_PX` (network px); θ in degrees as :mod:`autograsp.rect` (the closing axis, image x right, y
+w / :data:`SCALE_PX` (network px); θ in degrees as :mod:`autograsp.core.rect` (the closing axis, image x right, y
 down).
 """
 
@@ -29,7 +29,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 
 SCALE_PX = 100.0  # network px per unit of the opening and jaw maps
 MAPS = ("quality", "cos2t", "sin2t", "opening", "jaw")
@@ -149,7 +149,7 @@ def decode_maps(maps: np.ndarray, bins: int, max_candidates: int = 100,
     Candidates sit at the local maxima of the quality map smoothed with a Gaussian of :data:`QUALITY_SIGMA` px,
     at least :data:`PEAK_DISTANCE` px apart, quality at least ``min_quality``, the ``max_candidates`` best; θ is
     half the angle of (cos 2θ, sin 2θ) there, h and w the opening and jaw maps times :data:`SCALE_PX`. The angle
-    class (:func:`autograsp.rect.angle_class`) is reported as the Faster R-CNN family's.
+    class (:func:`autograsp.core.rect.angle_class`) is reported as the Faster R-CNN family's.
     """
     q = cv2.GaussianBlur(maps[0].astype(np.float32), (0, 0), QUALITY_SIGMA)
     # a local maximum: the largest value of its (2 d + 1)^2 window (a max filter by dilation). A ramp far below

@@ -12,19 +12,19 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from autograsp import rect as R
-from autograsp.augment import centre_transform, unwarp_rects, warp_image
+from autograsp.core import rect as R
+from autograsp.core.views import centre_transform, unwarp_rects, warp_image
 from autograsp.config.core import ParamsError
 from autograsp.config.inference import CHECKPOINT_KEY, LEGACY, ONNX_KEY, InferenceParams, settings_from
-from autograsp.covered import covered
-from autograsp.height import height_map, units_of_height
+from autograsp.scene.covered import covered
+from autograsp.scene.height import height_map, units_of_height
 from autograsp.io.camera import Camera
 from autograsp.io.images import BadInput
 from autograsp.model.data import image_tensor
 from autograsp.model import tiles as T
 from autograsp.model.detector import DetectorConfig, build_detector
-from autograsp.grasp3d import grasp_3d
-from autograsp.workspace import footprint_of_height, inside
+from autograsp.scene.grasp3d import grasp_3d
+from autograsp.scene.workspace import footprint_of_height, inside
 
 log = logging.getLogger("autograsp.predict")
 
@@ -190,7 +190,7 @@ def _covered_scan(fr: _Frame, st: InferenceParams, info: dict):
 
 def _grasp_dict(g: np.ndarray, score, cls, depth, camera) -> dict:
     """One grasp as :meth:`Detector.predict` returns it (px and degrees; with depth and camera the 3-D fields
-    of :func:`autograsp.grasp3d.grasp_3d`)."""
+    of :func:`autograsp.scene.grasp3d.grasp_3d`)."""
     d = dict(x=float(g[0]), y=float(g[1]), theta=float(g[2]), w=float(g[3]), h=float(g[4]), score=float(score),
              angle_class=int(cls))
     if depth is not None and camera is not None:
@@ -312,7 +312,7 @@ class Detector:
         training metres per pixel at the frame's scene depth (with ``depth``, ``camera`` and a checkpoint
         that records ``input_m_per_px``), else ``crop_px`` source pixels.
 
-        ``footprint`` ((H, W) bool, with ``view="frame"``: the workspace, :func:`autograsp.workspace.
+        ``footprint`` ((H, W) bool, with ``view="frame"``: the workspace, :func:`autograsp.scene.workspace.
         support_footprint`): the tiles cover its bounding box instead of the frame, and the scene depth is the
         median of its readings (where the objects lie, not the bin's walls).
 
@@ -352,8 +352,8 @@ class Detector:
     def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None,
                        heights=None) -> np.ndarray | None:
         """The full frame's third channel in the training units: depth for an rgd model, height above the
-        support (:func:`autograsp.height.height_units`) for an rgh one; None for rgb. BadInput without what
-        it needs. ``heights``: a callable that returns the frame's :func:`autograsp.height.height_map` (fitted
+        support (:func:`autograsp.scene.height.height_units`) for an rgh one; None for rgb. BadInput without what
+        it needs. ``heights``: a callable that returns the frame's :func:`autograsp.scene.height.height_map` (fitted
         once per frame by :meth:`predict_with_info`); without it, fitted here."""
         if self.cfg.input == "rgh":
             if depth is None or camera is None:
@@ -509,7 +509,7 @@ class Detector:
         camera : Camera, optional
             Intrinsics of ``rgb`` (its width and height must be the image's); needs ``depth``.
         score_threshold, top_k, nms_iou
-            The selection of :func:`autograsp.rect.select_candidates` (per view, then across views).
+            The selection of :func:`autograsp.core.rect.select_candidates` (per view, then across views).
         view : str
             ``centre`` (the centre ``crop_px`` square, as training saw it) | ``frame`` (the whole frame in
             tiles at the trained metric scale, :meth:`views`).
@@ -517,14 +517,14 @@ class Detector:
             With ``depth`` and ``covered_rise_m`` > 0, a candidate above the threshold whose object has
             something on it this much nearer (m), within ``covered_scan_m`` of the grasp centre along the object
             (at the frame's median depth; without a camera half the frame's longer side), is dropped before the
-            NMS (:func:`autograsp.covered.covered`); ``info["covered_dropped"]`` counts them. 0: off.
+            NMS (:func:`autograsp.scene.covered.covered`); ``info["covered_dropped"]`` counts them. 0: off.
         covered_end : str
             Where the scan takes the object to end: ``fall`` where the depth falls back by 3 cm;
             ``support`` also where the height above the frame's support plane drops below half the centre's
-            (a thin object's end, :func:`autograsp.covered.ridge_rise`; needs ``camera``).
+            (a thin object's end, :func:`autograsp.scene.covered.ridge_rise`; needs ``camera``).
         workspace : str
             Where grasps are sought: ``frame`` the whole frame; ``support`` the support's footprint
-            (:func:`autograsp.workspace.support_footprint`: a bin's floor, a table top; needs depth and
+            (:func:`autograsp.scene.workspace.support_footprint`: a bin's floor, a table top; needs depth and
             ``camera``). With ``view="frame"`` the tiles then cover its bounding box at the scale of its median
             depth, the network sees nothing of the frame outside that box (black, no depth reading, as the
             border of a training view), and a candidate whose centre lies off it (on a bin's wall or rim, beside the bin) is dropped

@@ -43,7 +43,7 @@ import torch
 
 from autograsp.io.images import decode_png
 from autograsp.model.data import DEPTH_INPUTS, image_tensor, targets
-from autograsp.seeding import rng_for
+from autograsp.core.seeding import rng_for
 
 READ_BATCH = 64  # rows per Arrow record batch when reading a row group
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from autograsp.augment import Transform, make_transform, warp_image
+from autograsp.core.views import Transform, make_transform, warp_image
 from autograsp.io.images import decode_png, read_depth_raw
 
 MIN_VALID_SHARE = 0.01  # a depth with fewer valid readings gives no scene depth
@@ -84,7 +84,7 @@ def frame_views(width: int, height: int, size: int, side: float, overlap: float 
     """Transforms of the tiles of side ``side`` (source px) covering a ``width`` x ``height`` frame, row by
     row from the top-left; each maps source px to its ``size`` x ``size`` view. ``region``: ``(x0, y0, x1,
     y1)`` px (ends exclusive), the part of the frame the tiles cover instead of the whole (the workspace,
-    :mod:`autograsp.workspace`).
+    :mod:`autograsp.scene.workspace`).
 
     >>> tf, = frame_views(640, 480, 100, 200.0, region=(100, 0, 300, 200))  # one view, on the region's centre
     >>> ((49.5 - tf.M[:, 2]) / tf.scale).tolist()
@@ -174,7 +174,7 @@ def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_f
     whose depth column holds the height above the support (``model.input: rgh``)."""
     import pyarrow.parquet as pq
 
-    from autograsp.keys import keys_of
+    from autograsp.core.keys import keys_of
 
     paths = sorted(Path(folder).glob("shard-*.parquet"))
     if not paths:

@@ -23,7 +23,7 @@ from autograsp.model import distributed as D
 from autograsp.model.data import ShardDataset, collate
 from autograsp.model.detector import DetectorConfig, build_detector
 from autograsp.model.stream import ShardIndex, ShardStream, stream_fingerprint
-from autograsp.seeding import rng_for
+from autograsp.core.seeding import rng_for
 
 
 def pick_device(name: str) -> torch.device:

@@ -74,7 +74,7 @@ def draw_look(d: DomainParams, spread_m: float, rng: np.random.Generator) -> Loo
     """A pile's look from ``rng`` (``rng_for(seed, split, sequence, "domain")``), every draw made whether
     it is used or not, so one range's change moves no other draw.
 
-    >>> from autograsp.seeding import rng_for
+    >>> from autograsp.core.seeding import rng_for
     >>> lk = draw_look(DomainParams(randomise=True), 0.11, rng_for(0, "train", "pile00", "domain"))
     >>> 0.45 <= lk.eye[2] <= 1.0, 0.85 <= lk.fx_scale <= 1.15
     (True, True)
@@ -116,7 +116,7 @@ def draw_surround(d: DomainParams, half_x: float, half_y: float, rng: np.random.
     only more support. ``MAX_SURROUND`` blocks are drawn every time; the first ``n`` are kept with
     probability ``surround_share`` (none otherwise).
 
-    >>> from autograsp.seeding import rng_for
+    >>> from autograsp.core.seeding import rng_for
     >>> b = draw_surround(DomainParams(surround_share=1.0), 0.25, 0.3, rng_for(0, "train", "p", "domain"))
     >>> 3 <= len(b) <= 8, all(abs(x) - hx >= 0.26 or abs(y) - hy >= 0.31 for x, y, hx, hy, *_ in b)
     (True, True)

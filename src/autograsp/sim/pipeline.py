@@ -69,7 +69,7 @@ def simulate_all(out_dir, sim: SimParams, seed: int, preview=None, workers: int 
     for s in summary:
         log(f"{s['split']}/{s['sequence']}: {s['logs']} logs, {s['frames']} frames, faults {s['faults']}")
     if preview is not None:
-        from autograsp.viz import sim_preview
+        from autograsp.report.viz import sim_preview
 
         sim_preview(out_dir, preview)
     return summary

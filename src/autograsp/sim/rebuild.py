@@ -24,7 +24,7 @@ import pybullet as pb
 from autograsp.io.camera import read_camera
 from autograsp.io.images import BadInput
 from autograsp.io.tables import read_table
-from autograsp.seeding import rng_for
+from autograsp.core.seeding import rng_for
 from autograsp.sim.camera import SimCamera
 from autograsp.sim.scene import LogPile, LogSpec, create_body
 from autograsp.sim.texture import BarkTexture, GroundTexture, PlainTexture

@@ -27,8 +27,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
-from autograsp import reference
+from autograsp.core import rect as R
+from autograsp.judge import reference
 from autograsp.config import DomainParams, HeapParams, MixedParams, RGBDriftParams
 from autograsp.config.sensor import SensorBlocks
 from autograsp.io.atomic import write_text_atomic
@@ -38,7 +38,7 @@ from autograsp.io.depthcodec import encode_depth
 from autograsp.io.images import write_png, write_rgb
 from autograsp.io.labelformats import write_cornell
 from autograsp.io.tables import write_table
-from autograsp.seeding import rng_for
+from autograsp.core.seeding import rng_for
 from autograsp.sim.camera import SimCamera, look_at
 from autograsp.sim.domain import apply_camera, draw_look, look_dict, randomised
 from autograsp.sim.scene import LogPile, LogSpec, resting_share
@@ -248,7 +248,7 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
 
 
 def top_rects(row, ids: np.ndarray, cam: SimCamera, n: int, jaw_width_m: float, open_factor: float) -> np.ndarray:
-    """:func:`autograsp.reference.top_rects` seen by ``cam``."""
+    """:func:`autograsp.judge.reference.top_rects` seen by ``cam``."""
     return reference.top_rects(row, ids, cam.project, cam.intr.fx, n, jaw_width_m, open_factor)
 
 

@@ -1,7 +1,7 @@
 """pybullet pile: build, settle, find free objects, remove, render (headless, ER_TINY_RENDERER).
 
 A pile holds logs (the default) or, with ``sim.objects: mixed``, any of the kinds of
-:mod:`autograsp.shapes` (boxes, cylinders standing or lying, bowls and cups), each made by
+:mod:`autograsp.judge.shapes` (boxes, cylinders standing or lying, bowls and cups), each made by
 :func:`create_body`. The names keep the logs' history: ``LogSpec`` is any object's spec, ``log_id`` any
 object's instance id. Lengths in metres, angles in radians inside this module. One ``LogPile`` owns one
 DIRECT client, so piles never share state and runs are deterministic.
@@ -15,7 +15,7 @@ import numpy as np
 import pybullet as pb
 
 from autograsp.config import HeapParams
-from autograsp.shapes import Shape, bowl_parts
+from autograsp.judge.shapes import Shape, bowl_parts
 from autograsp.sim.camera import SimCamera
 from autograsp.sim.domain import FIXED_LIGHT
 from autograsp.sim.texture import BarkTexture, GroundTexture, PlainGround, PlainTexture
@@ -23,13 +23,13 @@ from autograsp.sim.texture import BarkTexture, GroundTexture, PlainGround, Plain
 
 @dataclass
 class LogSpec:
-    """One object of a pile (a log unless ``kind`` says otherwise; fields as :class:`autograsp.shapes.Shape`)."""
+    """One object of a pile (a log unless ``kind`` says otherwise; fields as :class:`autograsp.judge.shapes.Shape`)."""
 
     log_id: int  # 1-based, the value in the instance mask
     radius0: float  # radius at local z = -length/2 (metres); a box: 0
     radius1: float  # radius at local z = +length/2 (slight taper)
     length: float
-    kind: str = "log"  # autograsp.shapes.KINDS
+    kind: str = "log"  # autograsp.judge.shapes.KINDS
     size_m: tuple = (0.0, 0.0, 0.0)  # a box's full extents along local x, y, z
     wall_m: float = 0.0  # a bowl's wall
     upright: bool = False  # a cylinder standing on its end (bowls and boxes are always dropped upright)
@@ -56,7 +56,7 @@ def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = No
     """A pybullet body for ``spec`` at ``pos`` (m, world) and quaternion ``orn``; white, textured later.
 
     Logs and cylinders are the frustum mesh (:func:`frustum_mesh`), boxes a box, bowls the compound of
-    :func:`autograsp.shapes.bowl_parts`. Mass = density (``DENSITY`` by kind, or ``density``) x volume; a
+    :func:`autograsp.judge.shapes.bowl_parts`. Mass = density (``DENSITY`` by kind, or ``density``) x volume; a
     log's volume is pi r^2 length with r its mean radius, as it always was.
     """
     rho = DENSITY[spec.kind] if density is None else density

@@ -10,14 +10,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config import GripperParams, TrialsParams
 from autograsp.io.camera import read_camera
 from autograsp.io.depthcodec import decode_depth
 from autograsp.io.images import read_depth_raw, read_rgb
 from autograsp.io.schemas import TRIAL_OUTCOMES, empty
-from autograsp.keys import frame_key, keys_of
-from autograsp.grasp3d import grasp_3d
+from autograsp.core.keys import frame_key, keys_of
+from autograsp.scene.grasp3d import grasp_3d
 from autograsp.sim.gripper import TrialOutcome, camera_grasp_to_world, execute_grasp
 from autograsp.sim.rebuild import (PileDynamics, RebuiltPile, instance_iou, load_frame, pile_textures,
                                    render_ids)

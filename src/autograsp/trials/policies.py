@@ -10,7 +10,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config import TrialsParams
 from autograsp.io.camera import Camera
 
@@ -144,8 +144,8 @@ def blob_grasps(depth_m: np.ndarray, camera: Camera, jaw_m: float, open_margin: 
                 top_k: int = 10) -> np.ndarray:
     """A detector-free baseline: one grasp across the shorter extent of each blob standing on the support.
 
-    The support is the plane fitted to the frame (:func:`autograsp.height.height_map`) and its footprint
-    (:func:`autograsp.workspace.footprint_of_height`: a table top, a bin's floor); a blob is a connected region
+    The support is the plane fitted to the frame (:func:`autograsp.scene.height.height_map`) and its footprint
+    (:func:`autograsp.scene.workspace.footprint_of_height`: a table top, a bin's floor); a blob is a connected region
     of the footprint at least :data:`BLOB_MIN_HEIGHT_M` above the plane, of at least :data:`BLOB_MIN_AREA_M2` at
     its median depth, not cut by the frame's border. Its grasp: the centre of its minimum-area rectangle, closing along the rectangle's shorter side,
     opening ``h`` = that side x (1 + ``open_margin``), jaw extent ``w`` = ``jaw_m`` at the blob's depth. What a
@@ -165,8 +165,8 @@ def blob_grasps(depth_m: np.ndarray, camera: Camera, jaw_m: float, open_margin: 
     (N, 5) float ndarray, N <= ``top_k``
         ``x, y, theta, w, h`` (px, deg), the tallest blobs first; empty without a support plane or a blob.
     """
-    from autograsp.height import height_map as support_heights
-    from autograsp.workspace import footprint_of_height
+    from autograsp.scene.height import height_map as support_heights
+    from autograsp.scene.workspace import footprint_of_height
 
     d = np.nan_to_num(np.asarray(depth_m, np.float32), nan=0.0)
     h = support_heights(d, camera.fx, camera.fy, camera.cx, camera.cy)

@@ -100,7 +100,7 @@ def _with_reasons(out: dict, ft: pd.DataFrame, ct: pd.DataFrame, why_no_frames: 
 def trials_figure(out_png, figure: list[dict]) -> None:
     """Before / after of a few trials: the grasp on the frame the policy saw, then the scene at the end of
     the hold; the grasp and the title in green on success, red on failure. Deterministic PNG."""
-    from autograsp.viz import _plt, draw_rects
+    from autograsp.report.viz import _plt, draw_rects
 
     plt = _plt()
     n = max(len(figure), 1)

@@ -19,7 +19,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.images import BadInput
 
 #: Tool coordinate = ours + TOOL_SHIFT_PX (tools: origin at the image's outer corner; ours: pixel centre).

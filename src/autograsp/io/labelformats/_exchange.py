@@ -11,7 +11,7 @@ from typing import Iterable
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.atomic import staged_dir, write_files_atomic, write_text_atomic
 from autograsp.io.images import BadInput
 from autograsp.io.importer import natural_key

@@ -20,7 +20,7 @@ import json
 
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.labelformats._base import DatasetFormat, FrameLabels, finite_rects
 
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.io.atomic import write_text_atomic
 from autograsp.io.images import BadInput
 from autograsp.io.labelformats._base import PerFrameFormat, finite_rects, number, read_text

@@ -1,6 +1,6 @@
 """A local review server for the QA page: Keep / Reject per pair, written to ``qa/rejects.csv``.
 
-``autograsp review`` serves the folder ``reports/qa`` (the page :func:`autograsp.viz.write_qa_page`
+``autograsp review`` serves the folder ``reports/qa`` (the page :func:`autograsp.report.viz.write_qa_page`
 writes, with its thumbnails) and adds to each card a reason field and Keep / Reject buttons. A click
 updates ``qa/rejects.csv`` at once (:func:`autograsp.io.rejects.write_rejects`, atomic); ``dvc repro``
 then reruns the ``qa`` stage, whose dependency the file is.
@@ -45,7 +45,7 @@ from urllib.parse import parse_qs, unquote, urlsplit
 
 from autograsp.io.rejects import DEFAULT_REASON, MAX_REASON_CHARS, read_rejects, validate_reason, write_rejects
 
-log = logging.getLogger("autograsp.review")
+log = logging.getLogger("autograsp.report.review")
 
 COOKIE = "autograsp_review_token"
 MAX_BODY_BYTES = 64 * 1024
@@ -361,7 +361,7 @@ def make_server(report_dir, rejects_csv, known_pair_ids: Iterable[str], host: st
     Parameters
     ----------
     report_dir : str or Path
-        Folder holding ``index.html`` (from :func:`autograsp.viz.write_qa_page`) and its thumbnails;
+        Folder holding ``index.html`` (from :func:`autograsp.report.viz.write_qa_page`) and its thumbnails;
         nothing outside it is served.
     rejects_csv : str or Path
         ``qa/rejects.csv``, read and rewritten on every change (created on the first reject).

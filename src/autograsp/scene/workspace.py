@@ -1,7 +1,7 @@
 """Where a robot looks for grasps in a frame: the support's footprint (a bin's floor, a table top).
 
 At robot time a grasp whose centre lies on a bin's wall or rim, or on what stands around the bin, is never the
-one to take. The frame says where its support is: the readings on its dominant plane (:func:`autograsp.plane.
+one to take. The frame says where its support is: the readings on its dominant plane (:func:`autograsp.scene.plane.
 fit_plane`, the same RANSAC plane as the height channel). The footprint is the filled convex hull of the
 largest connected region of those readings, plus every other region at least ``keep_share`` as large (a floor
 that a long object cuts in two). Everything lying on the support lies inside it; a wall, a rim and the floor
@@ -15,7 +15,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from autograsp.height import height_map
+from autograsp.scene.height import height_map
 
 #: a reading within this distance of the fitted plane is on the support, m (``plane.fit_plane``'s inliers)
 INLIER_M = 0.006
@@ -56,7 +56,7 @@ def support_footprint(depth_m: np.ndarray, fx: float, fy: float, cx: float, cy: 
 
 def footprint_of_height(h: np.ndarray | None, inlier_m: float = INLIER_M,
                         keep_share: float = KEEP_SHARE) -> np.ndarray | None:
-    """:func:`support_footprint` of a height map already computed (:func:`autograsp.height.height_map`'s result,
+    """:func:`support_footprint` of a height map already computed (:func:`autograsp.scene.height.height_map`'s result,
     m, NaN = no reading; None = no plane: returns None), so that a caller that needs the heights too fits the
     plane once.
 

@@ -6,7 +6,7 @@ and ``max_open`` times the log's apparent diameter at that point. The same funct
 labels (qa) and the detector's candidates (evaluate), with the one ``validity`` params block.
 
 Objects of any other shape (``kind`` in the truth table: boxes, cylinders, bowls; ``sim.objects: mixed``)
-are judged by the same three bounds through their truth geometry (:func:`autograsp.shapes.grasp_geometry`):
+are judged by the same three bounds through their truth geometry (:func:`autograsp.judge.shapes.grasp_geometry`):
 the width between the jaws' two contacts (any shape) in place of the diameter, the angle between the
 closing axis and each contact's normal (antipodal) in place of the angle to the log's normal, and one rule
 more, ``blocked``: another part of the same object inside the open jaws (a bowl taken in its hollow).
@@ -22,8 +22,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
-from autograsp.shapes import grasp_geometry, pose_in_camera, shape_of
+from autograsp.core import rect as R
+from autograsp.judge.shapes import grasp_geometry, pose_in_camera, shape_of
 
 RULES = ("off_log", "log_covered", "angle", "too_small", "too_big")
 #: the rule only a non-log object can break (reported only where the truth has such objects)
@@ -85,7 +85,7 @@ def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max
         Bounds of h / apparent diameter (``validity.min_open``, ``validity.max_open``), inclusive.
     camera : ((fx, fy, cx, cy), T_world_camera), optional
         The frame's intrinsics (px) and 4x4 pose (m); needed only when a candidate lies on an object
-        whose ``kind`` is not ``log`` (judged by :func:`autograsp.shapes.grasp_geometry`).
+        whose ``kind`` is not ``log`` (judged by :func:`autograsp.judge.shapes.grasp_geometry`).
 
     Returns
     -------

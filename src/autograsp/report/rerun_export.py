@@ -12,11 +12,11 @@ frame k, under ``<split>/<seq>``:
 - ``camera/mask`` and ``camera/change``: the removal's mask (pair k: the object taken between frames k and
   k + 1) and its depth change of either sign, ``SegmentationImage`` classes 1 and 2;
 - ``camera/auto``: the auto labels of frame k (the pair's own and those propagated to it) as closed line
-  strips of their corners (:func:`autograsp.rect.to_corners`), coloured by the QA verdict of their source pair,
+  strips of their corners (:func:`autograsp.core.rect.to_corners`), coloured by the QA verdict of their source pair,
   the reasons as each strip's label; ``camera/manual`` the manual labels; ``camera/detector`` the detector's
   grasps (``--model``);
 - ``grasps/auto``, ``grasps/detector``: the same grasps in 3-D, oriented boxes in the camera frame (metres:
-  x right, y down, z forward): centre and closing axis from :func:`autograsp.grasp3d.grasp_3d`, half sizes
+  x right, y down, z forward): centre and closing axis from :func:`autograsp.scene.grasp3d.grasp_3d`, half sizes
   opening / 2 along the closing axis, jaw extent / 2 along the jaws, :data:`JAW_THICKNESS_M` / 2 along z;
 - ``qa``: a ``TextLog`` of pair k's verdict.
 
@@ -33,8 +33,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
-from autograsp.grasp3d import grasp_3d
+from autograsp.core import rect as R
+from autograsp.scene.grasp3d import grasp_3d
 from autograsp.io.camera import Camera
 from autograsp.io.errors import BadInput
 
@@ -119,7 +119,7 @@ def select_sequences(frames: pd.DataFrame, sequences=()) -> list[tuple[str, str]
 
 
 def closed_strips(rects) -> np.ndarray:
-    """(N, 5) rectangles -> (N, 5, 2) closed line strips: the four corners of :func:`autograsp.rect.to_corners`
+    """(N, 5) rectangles -> (N, 5, 2) closed line strips: the four corners of :func:`autograsp.core.rect.to_corners`
     and the first again."""
     c = R.to_corners(R.as_rects(rects))
     return np.concatenate([c, c[:, :1]], axis=1)
@@ -128,7 +128,7 @@ def closed_strips(rects) -> np.ndarray:
 def grasp_boxes(rects, depth_m: np.ndarray, cam: Camera) -> tuple[np.ndarray, dict]:
     """Oriented 3-D boxes of grasps (x, y, theta, w, h in pixels) in the camera frame, metres.
 
-    Returns the indices of the rectangles that have one (:func:`autograsp.grasp3d.grasp_3d` finds a depth
+    Returns the indices of the rectangles that have one (:func:`autograsp.scene.grasp3d.grasp_3d` finds a depth
     reading at the centre and a non-zero opening) and ``centers`` (K, 3), ``half_sizes`` (K, 3: opening / 2
     along the closing axis, jaw extent / 2 along the jaws, :data:`JAW_THICKNESS_M` / 2 along z) and
     ``quaternions`` (K, 4, xyzw: the rotation about the camera's z that takes +x to the closing axis; both

@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 
 
 def _plt():

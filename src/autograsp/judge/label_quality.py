@@ -8,15 +8,15 @@ import math
 import numpy as np
 import pandas as pd
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 from autograsp.config import ValidityParams
 from autograsp.io.truth import TruthCache
 from autograsp.qa import fault_scores
-from autograsp.validity import rules_of, validity_of
+from autograsp.judge.validity import rules_of, validity_of
 
 
 def label_validity(grasps: pd.DataFrame, frames: pd.DataFrame, root, validity: ValidityParams) -> pd.DataFrame:
-    """Validity (:func:`autograsp.validity.grasp_validity`) of every rectangle of ``grasps`` (columns split,
+    """Validity (:func:`autograsp.judge.validity.grasp_validity`) of every rectangle of ``grasps`` (columns split,
     sequence, frame, x..h) whose frame has truth; the rectangles with the validity columns added, and
     ``kind`` (the object under the centre, '' off any) on a mixed pile. Frames without truth (real
     recordings) are left out."""

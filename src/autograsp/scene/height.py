@@ -3,7 +3,7 @@
 An RG-D detector (Chu et al.) sees depth min-max normalised over each view, so what it learns is tied to the
 camera: a tilted camera adds a ramp across the view that dwarfs a 2 cm object, and a nearer camera shifts
 every value. Height above the support (the dominant plane of the frame: the ground, a table, a bin's floor;
-:func:`autograsp.plane.fit_plane`) is the same for an object wherever the camera stands, which is what
+:func:`autograsp.scene.plane.fit_plane`) is the same for an object wherever the camera stands, which is what
 a detector trained in simulation needs to meet a real camera (Zeng et al.'s ARC picking nets read
 heightmaps above the bin for the same reason).
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from autograsp.plane import fit_plane
+from autograsp.scene.plane import fit_plane
 
 #: metres per stored unit (0.1 mm, as the depth of most RGB-D datasets)
 HEIGHT_UNIT_M = 1e-4

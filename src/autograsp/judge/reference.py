@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from autograsp import rect as R
+from autograsp.core import rect as R
 
 
 def projector(intr, T_world_camera):

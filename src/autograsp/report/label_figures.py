@@ -7,8 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from autograsp import rect as R
-from autograsp.viz import pipeline_figure, thumbnail
+from autograsp.core import rect as R
+from autograsp.report.viz import pipeline_figure, thumbnail
 
 
 

@@ -1,6 +1,6 @@
 """The dominant plane of a depth frame (the support: the ground, a table, a bin's floor), by RANSAC.
 
-Used by the detector's height channel (:mod:`autograsp.height`). Conventions: camera frame x right, y down,
+Used by the detector's height channel (:mod:`autograsp.scene.height`). Conventions: camera frame x right, y down,
 z forward (m); a plane is ``(n, d)``
 with unit normal ``n`` towards the camera and height ``h(X) = n . X + d`` (m, positive on the camera's side).
 Depth arrays are (H, W) float32 in metres, 0 = no reading.

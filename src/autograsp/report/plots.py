@@ -6,7 +6,7 @@ Vega from a CDN and stays blank offline; these PNGs need nothing.
 - :func:`valid_curve_figure`: the detector's valid rate and rectangle precision against the score
   threshold (``reports/plots/valid_vs_threshold.csv``), with the number of candidates.
 
-Figures are drawn with the deterministic Agg setup of :func:`autograsp.viz._plt` and saved without a
+Figures are drawn with the deterministic Agg setup of :func:`autograsp.report.viz._plt` and saved without a
 timestamp or software tag, so the same data gives the same bytes; each PNG is written to a temporary file
 in the same folder and renamed.
 """
@@ -64,7 +64,7 @@ def _save(fig, out_png, dpi: int) -> None:
 def loss_curves_figure(out_png, curves: dict[str, pd.DataFrame], smooth_share: float = 0.02) -> None:
     """One panel per loss curve: the raw values (thin) and a trailing moving mean over ``smooth_share`` of
     the steps (thick). ``curves``: :func:`read_dvclive_tsvs`. No curves: a panel saying so."""
-    from autograsp.viz import _plt
+    from autograsp.report.viz import _plt
 
     plt = _plt()
     names = list(curves)
@@ -93,7 +93,7 @@ def valid_curve_figure(out_png, curve: pd.DataFrame, score_threshold: float) -> 
     """Valid rate (and rectangle precision, when present) against the score threshold, candidates on a
     second axis, the params' threshold marked. ``curve``: the table of reports/plots/valid_vs_threshold.csv
     (threshold, valid_rate, rect_precision, n_candidates, ...)."""
-    from autograsp.viz import _plt
+    from autograsp.report.viz import _plt
 
     for col in ("threshold", "valid_rate", "n_candidates"):
         if col not in curve.columns:
@@ -130,7 +130,7 @@ def finetune_curve_figure(out_png, curve: pd.DataFrame, auto_rate: float | None 
     ``ci_low``, ``ci_high``: shares). ``auto_rate`` / ``manual_rate``: the auto-only and manual-only
     detectors, drawn as horizontal lines.
     """
-    from autograsp.viz import _plt
+    from autograsp.report.viz import _plt
 
     for col in ("frames_used", "valid_rate", "ci_low", "ci_high"):
         if col not in curve.columns:

@@ -16,7 +16,7 @@ every pixel, nearest neighbour. The reference surface at a sample is the median 
 **A thin object** (``height``, the ``inference.covered_end: support`` param): an object thinner than ``fall_m`` never
 falls back by that much, so its scan runs on over the support to whatever lies next along the line (another
 object, a bin's wall) and meets a rise that is not on it. Given the height of every reading above the support
-plane (:func:`autograsp.height.height_map`), the object also ends where its height drops below ``end_share`` of
+plane (:func:`autograsp.scene.height.height_map`), the object also ends where its height drops below ``end_share`` of
 the height at the grasp centre for ``persist`` samples in a row: the scan has reached what it lies on. A log
 with another one across it stays above that share until the other log, so what it catches stays caught.
 
@@ -52,7 +52,7 @@ def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: 
     window : int
         Samples (px) behind each one whose median readings make its reference.
     height : (H, W) float, optional
-        Height of each reading above the support, m (NaN = unknown), as :func:`autograsp.height.height_map`
+        Height of each reading above the support, m (NaN = unknown), as :func:`autograsp.scene.height.height_map`
         gives it. With it, the object also ends where the height stays below ``end_share`` times the centre's
         (the median over the first ``window`` readings) for ``persist`` samples; None: only ``fall_m`` ends it.
     end_share : float

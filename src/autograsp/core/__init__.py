@@ -1,0 +1,1 @@
+"""Geometry core: grasp rectangles, frame keys, seeded generators, exact arithmetic, the view transforms."""

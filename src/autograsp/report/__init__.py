@@ -1,0 +1,1 @@
+"""What people look at: figures, the QA page and its review server, the Rerun export."""
