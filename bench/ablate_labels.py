@@ -40,21 +40,26 @@ def main(split: str = "train", open_margin: str = "") -> None:
     manual = read_table(ROOT / P.MANUAL, schemas.MANUAL)
     if split != "all":
         pairs = pairs[pairs["split"] == split].reset_index(drop=True)
-    print(f"label-level ablation on the {split} pairs ({len(pairs)}), default params, propagate "
-          f"{p.grasps.propagate}, open_margin {p.grasps.open_margin}")
+    print(
+        f"label-level ablation on the {split} pairs ({len(pairs)}), default params, propagate "
+        f"{p.grasps.propagate}, open_margin {p.grasps.open_margin}"
+    )
     print("| ablate | pairs kept | labels | label valid | off log | angle | too small | too big | covered | s |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     for what in ABLATIONS:
         t0 = time.perf_counter()
-        rects, spines = label_grasps(pairs, frames, ROOT, p.diff, dataclasses.replace(p.grasps, ablate=what),
-                                     workers=p.workers)
+        rects, spines = label_grasps(
+            pairs, frames, ROOT, p.diff, dataclasses.replace(p.grasps, ablate=what), workers=p.workers
+        )
         qa = label_qa(pairs, spines, p.qa, None, what)
         m = labels_metrics(pairs, qa, rects, manual, frames, ROOT, p.validity, p.qa.bad_iou)
         f = m["label_fail_share"]
-        print(f"| {what} | {m['kept']} | {m['auto_rects']} | {m['label_valid_rate']:.3f} | "
-              f"{f.get('off_log', 0):.3f} | {f.get('angle', 0):.3f} | {f.get('too_small', 0):.3f} | "
-              f"{f.get('too_big', 0):.3f} | {f.get('log_covered', 0):.3f} | {time.perf_counter() - t0:.0f} |",
-              flush=True)
+        print(
+            f"| {what} | {m['kept']} | {m['auto_rects']} | {m['label_valid_rate']:.3f} | "
+            f"{f.get('off_log', 0):.3f} | {f.get('angle', 0):.3f} | {f.get('too_small', 0):.3f} | "
+            f"{f.get('too_big', 0):.3f} | {f.get('log_covered', 0):.3f} | {time.perf_counter() - t0:.0f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -22,10 +22,15 @@ def main(n_sources: int = 20, factor: int = 20) -> None:
     if not all((ROOT / f"data/{n}.parquet").is_file() for n in need):
         sys.exit("bench/augment.py: run `make demo` (or `dvc repro qa`) first")
     t = {n: read_table(ROOT / f"data/{n}.parquet") for n in need}
-    jobs = [j for j in augment_jobs(t["frames"], t["pairs"], t["qa"], t["grasps"], t["manual"], ROOT, factor)
-            if j["split"] == "train"][:n_sources]
-    print(f"{'workers':>7} {'images':>7} {'seconds':>8} {'images/s':>9}   ({len(jobs)} sources x {factor}, "
-          f"{p.augment.size}x{p.augment.size}, depth {'on' if p.augment.with_depth else 'off'})")
+    jobs = [
+        j
+        for j in augment_jobs(t["frames"], t["pairs"], t["qa"], t["grasps"], t["manual"], ROOT, factor)
+        if j["split"] == "train"
+    ][:n_sources]
+    print(
+        f"{'workers':>7} {'images':>7} {'seconds':>8} {'images/s':>9}   ({len(jobs)} sources x {factor}, "
+        f"{p.augment.size}x{p.augment.size}, depth {'on' if p.augment.with_depth else 'off'})"
+    )
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()

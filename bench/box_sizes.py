@@ -22,7 +22,13 @@ Q = (2, 10, 50, 90, 98)
 
 
 def main(n_shards: str = "3") -> None:
-    print("| split | labels | rectangles | sqrt(w h) px, p" + "/".join(map(str, Q)) + " | w / h, p" + "/".join(map(str, Q)) + " |")
+    print(
+        "| split | labels | rectangles | sqrt(w h) px, p"
+        + "/".join(map(str, Q))
+        + " | w / h, p"
+        + "/".join(map(str, Q))
+        + " |"
+    )
     print("|---|---|---|---|---|")
     for split in ("train", "test"):
         files = sorted((ROOT / P.AUGMENTED / split).glob("*.parquet"))[: int(n_shards)]
@@ -34,9 +40,11 @@ def main(n_shards: str = "3") -> None:
             if not len(r):
                 continue
             size, ratio = np.sqrt(r[:, 3] * r[:, 4]), r[:, 3] / r[:, 4]
-            print(f"| {split} | {col.split('_')[0]} | {len(r)} | "
-                  f"{' / '.join(f'{v:.1f}' for v in np.percentile(size, Q))} | "
-                  f"{' / '.join(f'{v:.2f}' for v in np.percentile(ratio, Q))} |")
+            print(
+                f"| {split} | {col.split('_')[0]} | {len(r)} | "
+                f"{' / '.join(f'{v:.1f}' for v in np.percentile(size, Q))} | "
+                f"{' / '.join(f'{v:.2f}' for v in np.percentile(ratio, Q))} |"
+            )
 
 
 if __name__ == "__main__":

@@ -71,11 +71,16 @@ def profile_rises(p, sensor: str, piles: int, split: str, tmp: Path) -> pd.DataF
 
 def main(piles: int = 6, split: str = "test", overrides=()) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
-    print(f"{piles} {split} piles per profile, no faults; inference.covered_scan_m={p.inference.covered_scan_m}, "
-          f"covered_end={p.inference.covered_end}; "
-          f"overrides: {' '.join(overrides) or 'none'}")
-    print("| sensor | rectangles on covered / free logs | " + " | ".join(
-        f"rise > {r} m: covered caught / free dropped" for r in RISES) + " | s |")
+    print(
+        f"{piles} {split} piles per profile, no faults; inference.covered_scan_m={p.inference.covered_scan_m}, "
+        f"covered_end={p.inference.covered_end}; "
+        f"overrides: {' '.join(overrides) or 'none'}"
+    )
+    print(
+        "| sensor | rectangles on covered / free logs | "
+        + " | ".join(f"rise > {r} m: covered caught / free dropped" for r in RISES)
+        + " | s |"
+    )
     print("|---|---|" + "---|" * len(RISES) + "---|")
     worst = {r: (1.0, 0.0) for r in RISES}
     with tempfile.TemporaryDirectory() as tmp:
@@ -88,8 +93,10 @@ def main(piles: int = 6, split: str = "test", overrides=()) -> None:
                 c, fr = float((cov["rise"] > r).mean()), float((free["rise"] > r).mean())
                 worst[r] = (min(worst[r][0], c), max(worst[r][1], fr))
                 cells.append(f"{c:.3f} / {fr:.3f}")
-            print(f"| {sensor} | {len(cov)} / {len(free)} | " + " | ".join(cells) +
-                  f" | {time.perf_counter() - t:.0f} |", flush=True)
+            print(
+                f"| {sensor} | {len(cov)} / {len(free)} | " + " | ".join(cells) + f" | {time.perf_counter() - t:.0f} |",
+                flush=True,
+            )
     r = p.inference.covered_rise_m
     if r in worst:
         print(f"worst free_dropped={worst[r][1]:.3f} at rise_m={r} worst covered_caught={worst[r][0]:.3f}")

@@ -44,12 +44,17 @@ def pile_row(cfgs: dict, seq: str, record: bool) -> dict:
     try:
         on = pile.rests_on()
         d_max = 2 * max(s.radius for s in pile.specs.values())
-        row = dict(logs=len(pile.present), resting=resting_share(on), layers=max(pile.layers().values()),
-                   top=max(pile.pose(i)[0][2] for i in pile.present) / d_max,
-                   seen_train=seen_whole(pile, cfgs["train"].camera()),
-                   seen_test=seen_whole(pile, cfgs["test"].camera()),
-                   steepest=max(np.rad2deg(np.arcsin(min(1.0, abs(pile.rotation(i)[2, 2])))) for i in pile.present),
-                   build_s=build_s, attempts=pile.attempts)
+        row = dict(
+            logs=len(pile.present),
+            resting=resting_share(on),
+            layers=max(pile.layers().values()),
+            top=max(pile.pose(i)[0][2] for i in pile.present) / d_max,
+            seen_train=seen_whole(pile, cfgs["train"].camera()),
+            seen_test=seen_whole(pile, cfgs["test"].camera()),
+            steepest=max(np.rad2deg(np.arcsin(min(1.0, abs(pile.rotation(i)[2, 2])))) for i in pile.present),
+            build_s=build_s,
+            attempts=pile.attempts,
+        )
     finally:
         pile.close()
     if record:
@@ -62,8 +67,9 @@ def pile_row(cfgs: dict, seq: str, record: bool) -> dict:
 
 def main(n_piles: int = 6, record: bool = False) -> None:
     p = load_params(ROOT / "params.yaml")
-    cols = ["logs", "resting", "layers", "top", "seen_train", "seen_test", "steepest", "build_s", "attempts"] + \
-        (["record_s", "frames"] if record else [])
+    cols = ["logs", "resting", "layers", "top", "seen_train", "seen_test", "steepest", "build_s", "attempts"] + (
+        ["record_s", "frames"] if record else []
+    )
     print(f"{'pile':>7} {'seq':>7} " + " ".join(f"{c:>10}" for c in cols))
     for kind in ("scatter", "heap"):
         sim = dataclasses.replace(p.sim, pile=kind)
@@ -74,8 +80,10 @@ def main(n_piles: int = 6, record: bool = False) -> None:
         mean = {c: float(np.mean([r[c] for r in rows])) for c in cols}
         print(f"{kind:>7} {'mean':>7} " + " ".join(f"{mean[c]:>10.2f}" for c in cols))
         print(f"{kind:>7} {'min':>7} " + " ".join(f"{min(r[c] for r in rows):>10.2f}" for c in cols))
-    print("resting: share on another log in frame 0; top: highest centre / largest diameter; seen_*: share of "
-          "logs with both ends in the 640x480 image; steepest: deg; times in s (1 process)")
+    print(
+        "resting: share on another log in frame 0; top: highest centre / largest diameter; seen_*: share of "
+        "logs with both ends in the 640x480 image; steepest: deg; times in s (1 process)"
+    )
 
 
 if __name__ == "__main__":

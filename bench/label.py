@@ -47,8 +47,10 @@ def main(repeat: int = 4) -> None:
             dt = time.perf_counter() - t
         ru1 = [resource.getrusage(w) for w in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)]
         cpu = sum(b.ru_utime + b.ru_stime - a.ru_utime - a.ru_stime for a, b in zip(ru0, ru1))
-        print(f"masks+grasps+propagate+qa, {workers} worker(s): {len(labels.grasps)} rectangles in {dt:.2f} s, "
-              f"{1e3 * cpu / n_pairs:.0f} CPU ms/pair (load {os.getloadavg()[0]:.1f}), {n_pairs / dt:.1f} pairs/s")
+        print(
+            f"masks+grasps+propagate+qa, {workers} worker(s): {len(labels.grasps)} rectangles in {dt:.2f} s, "
+            f"{1e3 * cpu / n_pairs:.0f} CPU ms/pair (load {os.getloadavg()[0]:.1f}), {n_pairs / dt:.1f} pairs/s"
+        )
 
 
 if __name__ == "__main__":

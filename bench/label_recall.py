@@ -57,8 +57,15 @@ def main(split: str = "train", margin: str = "", min_px: str = "200", overrides=
     qa = read_table(ROOT / P.QA, schemas.QA)
     if margin or any(o.startswith("grasps.propagate") for o in overrides):
         g0 = grasps[grasps["removal_rank"] == 0].drop(columns="removal_rank")
-        grasps = propagate(g0, pairs, frames, ROOT, p.diff, dataclasses.replace(p.grasps, propagate_margin_m=margin_m),
-                           workers=p.workers)
+        grasps = propagate(
+            g0,
+            pairs,
+            frames,
+            ROOT,
+            p.diff,
+            dataclasses.replace(p.grasps, propagate_margin_m=margin_m),
+            workers=p.workers,
+        )
     keep = dict(zip(qa["pair_id"], qa["keep"]))
     why = dict(zip(qa["pair_id"], qa["reasons"]))
     grasps = grasps[(grasps["split"] == split) & grasps["pair_id"].map(keep).fillna(False).astype(bool)]
@@ -77,9 +84,12 @@ def main(split: str = "train", margin: str = "", min_px: str = "200", overrides=
                 depths.append(read_depth(ROOT / f.depth_path, f.depth_scale_m, f.depth_offset_m))
             except BadInput:
                 depths.append(None)
-        changes = [change_mask(a, b, p.diff, p.grasps.propagate_noise_px)
-                   if a is not None and b is not None and a.shape == b.shape else None
-                   for a, b in zip(depths[:-1], depths[1:])]
+        changes = [
+            change_mask(a, b, p.diff, p.grasps.propagate_noise_px)
+            if a is not None and b is not None and a.shape == b.shape
+            else None
+            for a, b in zip(depths[:-1], depths[1:])
+        ]
         gseq = grasps[grasps["sequence"] == seq]
         for j, fr in sf.iterrows():
             seg = truth.seg(fr)
@@ -106,25 +116,35 @@ def main(split: str = "train", margin: str = "", min_px: str = "200", overrides=
                     pr = pairs[pairs["pair_id"] == pid].iloc[0]
                     m = cv2.imread(str(ROOT / pr["mask_path"]), cv2.IMREAD_GRAYSCALE) > 0
                     band = guarded_region(m.astype(np.uint8), margin_px_at(margin_m, float(fr["fx"]), depths[k], m)) > 0
-                    hit = next((i for i in range(k - 1, j - 1, -1)
-                                if changes[i] is None or (changes[i] & band).any()), None)
+                    hit = next(
+                        (i for i in range(k - 1, j - 1, -1) if changes[i] is None or (changes[i] & band).any()), None
+                    )
                     if hit is None:
                         reasons["propagation stopped: no change found (a depth frame unreadable?)"] += 1
                         continue
                     fault = str(steps.loc[int(sf["frame"].iloc[hit + 1]), "fault"]) if steps is not None else ""
-                    where = ("unreadable depth" if changes[hit] is None else
-                             "on its mask" if (changes[hit] & m).sum() > 20 else "in the guard band only")
+                    where = (
+                        "unreadable depth"
+                        if changes[hit] is None
+                        else "on its mask"
+                        if (changes[hit] & m).sum() > 20
+                        else "in the guard band only"
+                    )
                     reasons[f"propagation stopped: step fault {fault or 'none'}, change {where}"] += 1
-    print(f"free-log label recall, {split} split, guard band {margin_m} m, free logs with >= {min_px} px visible; "
-          f"overrides: {' '.join(overrides) or 'none'}")
+    print(
+        f"free-log label recall, {split} split, guard band {margin_m} m, free logs with >= {min_px} px visible; "
+        f"overrides: {' '.join(overrides) or 'none'}"
+    )
     print("| | logs | share |")
     print("|---|---|---|")
     print(f"| free visible logs in the frames | {n_free} | 1.000 |")
     print(f"| labelled | {n_lab} | {n_lab / max(n_free, 1):.3f} |")
     for r, n in reasons.most_common():
         print(f"| not labelled: {r} | {n} | {n / max(n_free, 1):.3f} |")
-    print(f"\nlabelled logs (source pair x frame): {n_logs}, on a log that is not free: {n_wrong} "
-          f"({n_wrong / max(n_logs, 1):.3f})")
+    print(
+        f"\nlabelled logs (source pair x frame): {n_logs}, on a log that is not free: {n_wrong} "
+        f"({n_wrong / max(n_logs, 1):.3f})"
+    )
 
 
 if __name__ == "__main__":

@@ -57,21 +57,33 @@ def main(n_seq: int = 5) -> None:
             rb = timed("decode RGB, both frames", lambda: read_rgb(ROOT / b.rgb_path))
             ra = timed("decode RGB, both frames", lambda: read_rgb(ROOT / a.rgb_path))
             ch = timed("change: noise + difference + fill", lambda: pair_change(db, da, p.diff))
-            rm, st = timed("mask: refinement + statistics",
-                           lambda: mask_pair(db, da, p.diff, p.refine, float(b.fx), float(b.fy), change=ch))
+            rm, st = timed(
+                "mask: refinement + statistics",
+                lambda: mask_pair(db, da, p.diff, p.refine, float(b.fx), float(b.fy), change=ch),
+            )
 
             def register():
                 mx, my = margin_px(st["z_median_m"], float(b.fx), float(b.fy))
                 return register_pair(rb, ra, db, da, ch[2], grown_region(rm.refined > 0, mx, my), ch[0])
 
             timed("registration + depth check", register)
-            timed("encode mask + change PNG", lambda: (encode_png(rm.mask * 255), encode_png(
-                (ch[0].grew | ch[0].shrank).view(np.uint8) * np.uint8(255))))
+            timed(
+                "encode mask + change PNG",
+                lambda: (
+                    encode_png(rm.mask * 255),
+                    encode_png((ch[0].grew | ch[0].shrank).view(np.uint8) * np.uint8(255)),
+                ),
+            )
             timed("truth (simulation only)", lambda: pair_truth(truth, b, rm.mask))
             timed("grasps: spine + rectangles", lambda: grasp_pair(rm.mask, rm.bbox, db, float(b.fx), p.grasps))
             png = encode_png(rm.mask * 255)
-            timed("decoded again: depth + mask (grasps), mask + change (propagation)", lambda: (
-                depth(b), [cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_GRAYSCALE) for _ in range(3)]))
+            timed(
+                "decoded again: depth + mask (grasps), mask + change (propagation)",
+                lambda: (
+                    depth(b),
+                    [cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_GRAYSCALE) for _ in range(3)],
+                ),
+            )
     print(f"{n} pairs of {len(seqs)} sequences, load {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print("| step | CPU ms per pair |\n|---|---|")
     for step, s in cost.items():
@@ -80,12 +92,21 @@ def main(n_seq: int = 5) -> None:
     print(f"| total (each frame decoded once per pair here; the chain shares it between two pairs) | {total:.1f} |")
     # what the PNG files alone cost a pair in the chain: one frame's depth and RGB decoded (a frame is the
     # later one of a pair and the earlier one of the next), the two PNGs written, the re-reads of the later steps
-    io = 1e3 * (cost["decode depth, both frames"] / 2 + cost["decode RGB, both frames"] / 2
-                + cost["encode mask + change PNG"]
-                + cost["decoded again: depth + mask (grasps), mask + change (propagation)"]) / n
+    io = (
+        1e3
+        * (
+            cost["decode depth, both frames"] / 2
+            + cost["decode RGB, both frames"] / 2
+            + cost["encode mask + change PNG"]
+            + cost["decoded again: depth + mask (grasps), mask + change (propagation)"]
+        )
+        / n
+    )
     workers = os.cpu_count() or 1
-    print(f"PNG reading and writing alone: {io:.1f} CPU ms a pair in the chain, so at most "
-          f"{1e3 * workers / io:.0f} pairs/s on {workers} workers with every computation free")
+    print(
+        f"PNG reading and writing alone: {io:.1f} CPU ms a pair in the chain, so at most "
+        f"{1e3 * workers / io:.0f} pairs/s on {workers} workers with every computation free"
+    )
     print(f"cpu_ms_per_pair={total:.1f} png_io_ms_per_pair={io:.1f}")
 
 

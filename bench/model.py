@@ -58,10 +58,17 @@ def table(n: int, size: int) -> pd.DataFrame:
     rows = []
     for _ in range(n):
         img = (rng.random((size, size, 3)) * 255).astype(np.uint8)
-        rects = [[rng.uniform(40, size - 40), rng.uniform(40, size - 40), rng.uniform(-90, 90), 6.0, 22.0]
-                 for _ in range(8)]
-        rows.append(dict(rgb_png=encode_png(img), depth_png=encode_png(synthetic_depth(rng, size, size)),
-                         auto_rects=rects, manual_rects=rects))
+        rects = [
+            [rng.uniform(40, size - 40), rng.uniform(40, size - 40), rng.uniform(-90, 90), 6.0, 22.0] for _ in range(8)
+        ]
+        rows.append(
+            dict(
+                rgb_png=encode_png(img),
+                depth_png=encode_png(synthetic_depth(rng, size, size)),
+                auto_rects=rects,
+                manual_rects=rects,
+            )
+        )
     return pd.DataFrame(rows)
 
 
@@ -87,21 +94,44 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
     frame = (rng.random((FRAME_H, FRAME_W, 3)) * 255).astype(np.uint8)
     frame_d = synthetic_depth(rng, FRAME_H, FRAME_W) * 0.001
     logging.getLogger("autograsp.predict").setLevel(logging.ERROR)  # random-init: no grasp, every call
-    print(f"{'network':>9} {'settings':>22} {'params M':>8} {'batch':>5} {'train img/s':>12} {'runtime':>11} "
-          f"{'view ms':>8} {'centre ms':>9} {'frame ms':>9} {'views':>5}  (device {dev}, "
-          f"{torch.get_num_threads()} threads, input {p.model.input}, view {size}x{size}, frame {FRAME_W}x{FRAME_H})")
+    print(
+        f"{'network':>9} {'settings':>22} {'params M':>8} {'batch':>5} {'train img/s':>12} {'runtime':>11} "
+        f"{'view ms':>8} {'centre ms':>9} {'frame ms':>9} {'views':>5}  (device {dev}, "
+        f"{torch.get_num_threads()} threads, input {p.model.input}, view {size}x{size}, frame {FRAME_W}x{FRAME_H})"
+    )
     rows = [(bb, "params.yaml", {}) for bb in backbones] + [(backbones[0], "128/sampling 2/600-300", HEAVY_ROI)]
-    rows += [("grconv", f"width {w}, {b} blocks", dict(family="grconv", grconv_width=w, grconv_blocks=b))
-             for w, b in ((p.model.grconv_width, p.model.grconv_blocks), (32, 5))]
+    rows += [
+        ("grconv", f"width {w}, {b} blocks", dict(family="grconv", grconv_width=w, grconv_blocks=b))
+        for w, b in ((p.model.grconv_width, p.model.grconv_blocks), (32, 5))
+    ]
     for bb, label, extra in rows:
         batch = p.train.batch_size
-        cfg = DetectorConfig.from_dict({**DetectorConfig.from_params(p.model, p.augment, 0.001).to_dict(),
-                                        **({} if bb == "grconv" else {"backbone": bb}), **extra})
+        cfg = DetectorConfig.from_dict(
+            {
+                **DetectorConfig.from_params(p.model, p.augment, 0.001).to_dict(),
+                **({} if bb == "grconv" else {"backbone": bb}),
+                **extra,
+            }
+        )
         with tempfile.TemporaryDirectory() as tmp:
-            run = TrainParams(labels="auto", iterations=steps + 2, batch_size=batch, lr=1e-4, schedule="constant",
-                              warmup_steps=0, device=dev)
-            s = train(table(batch * steps, size), cfg, run, 0, out_path=Path(tmp) / "d.pt", progress=False,
-                      log=lambda *_: None)
+            run = TrainParams(
+                labels="auto",
+                iterations=steps + 2,
+                batch_size=batch,
+                lr=1e-4,
+                schedule="constant",
+                warmup_steps=0,
+                device=dev,
+            )
+            s = train(
+                table(batch * steps, size),
+                cfg,
+                run,
+                0,
+                out_path=Path(tmp) / "d.pt",
+                progress=False,
+                log=lambda *_: None,
+            )
             dets = {"torch": Detector.load(Path(tmp) / "d.pt", device=dev)}
             export_onnx(dets["torch"], Path(tmp) / "d.onnx")
             dets["onnxruntime"] = Detector.load(Path(tmp) / "d.onnx")  # CPU, train.threads intra-op threads
@@ -119,8 +149,10 @@ def main(backbones=("resnet18", "resnet50"), steps: int = 12) -> None:
             c_ms = ms_per_call(lambda: det.predict(frame, d_frame))
             f_ms = ms_per_call(lambda: det.predict(frame, d_frame, view="frame"))
             ips = s["timing"]["images_per_s"]
-            print(f"{bb:>9} {label:>22} {n_par:>8.2f} {batch:>5} {ips:>12.2f} {rt:>11} {v_ms:>8.1f} "
-                  f"{c_ms:>9.1f} {f_ms:>9.1f} {n_views:>5}")
+            print(
+                f"{bb:>9} {label:>22} {n_par:>8.2f} {batch:>5} {ips:>12.2f} {rt:>11} {v_ms:>8.1f} "
+                f"{c_ms:>9.1f} {f_ms:>9.1f} {n_views:>5}"
+            )
 
 
 def trained(n_frames: int = 20) -> None:
@@ -139,20 +171,30 @@ def trained(n_frames: int = 20) -> None:
     frames = frames[frames["frame"] < frames.groupby("sequence")["frame"].transform("max")]  # not the bare floor
     logging.getLogger("autograsp.predict").setLevel(logging.ERROR)
     frames = frames.iloc[:: max(1, len(frames) // n_frames)][:n_frames]
-    ims = [(read_rgb(ROOT / r.rgb_path), read_depth(ROOT / r.depth_path, r.depth_scale_m, r.depth_offset_m),
-            Camera(fx=r.fx, fy=r.fy, cx=r.cx, cy=r.cy, width=int(r.width), height=int(r.height)))
-           for r in frames.itertuples()]
+    ims = [
+        (
+            read_rgb(ROOT / r.rgb_path),
+            read_depth(ROOT / r.depth_path, r.depth_scale_m, r.depth_offset_m),
+            Camera(fx=r.fx, fy=r.fy, cx=r.cx, cy=r.cy, width=int(r.width), height=int(r.height)),
+        )
+        for r in frames.itertuples()
+    ]
     torch_det = Detector.load(ckpt)
     cfg = torch_det.cfg
-    print(f"\nmodels/detector.pt ({cfg.family}, {cfg.backbone}, {cfg.rpn_post_nms_test} proposals) on {len(ims)} "
-          f"test frames {ims[0][0].shape[1]}x{ims[0][0].shape[0]}, median ms per call:")
+    print(
+        f"\nmodels/detector.pt ({cfg.family}, {cfg.backbone}, {cfg.rpn_post_nms_test} proposals) on {len(ims)} "
+        f"test frames {ims[0][0].shape[1]}x{ims[0][0].shape[0]}, median ms per call:"
+    )
     print(f"{'runtime':>11} {'view ms':>8} {'centre ms':>9} {'frame ms':>9} {'views':>5}")
     with tempfile.TemporaryDirectory() as tmp:
         export_onnx(torch_det, Path(tmp) / "d.onnx")
         cal = calibration_images(ROOT / "data/augmented/train", 32, cfg.input)
         export_onnx(torch_det, Path(tmp) / "q.onnx", calibration=cal)
-        dets = {"torch": torch_det, "onnxruntime": Detector.load(Path(tmp) / "d.onnx"),
-                "ort int8": Detector.load(Path(tmp) / "q.onnx")}
+        dets = {
+            "torch": torch_det,
+            "onnxruntime": Detector.load(Path(tmp) / "d.onnx"),
+            "ort int8": Detector.load(Path(tmp) / "q.onnx"),
+        }
     for rt, det in dets.items():
         tf = det.views(*ims[0][0].shape[1::-1], ims[0][1], ims[0][2], view="frame")[0]
         row = [rt]
@@ -161,8 +203,10 @@ def trained(n_frames: int = 20) -> None:
             for rgb, d, cam in ims:
                 if view == "view":
                     c = centre_transform(cam.width, cam.height, cfg.size, cfg.crop_px)
-                    args = (warp_image(rgb, c, cfg.size), warp_image(depth_units(d, cfg.depth_scale_m), c, cfg.size,
-                                                                     nearest=True))
+                    args = (
+                        warp_image(rgb, c, cfg.size),
+                        warp_image(depth_units(d, cfg.depth_scale_m), c, cfg.size, nearest=True),
+                    )
                     call = lambda: det.predict_resized(*args)  # noqa: E731
                 else:
                     call = lambda: det.predict(rgb, d, cam, view=view)  # noqa: E731

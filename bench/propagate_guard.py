@@ -102,13 +102,22 @@ def crossings(root: Path, frames: pd.DataFrame, pairs: pd.DataFrame, sources: se
                     break
                 before, after = depths[i], depths[i + 1]
                 beside = beside_only(c, m, reg, before, after, mpx, g.propagate_above_m)
-                rows.append(dict(split=split, sequence=seq, pair_id=pr.pair_id, i=i, log=a, fault=fault,
-                                 rested=(not free[(fb, a)]) and free[(fa, a)], free=free[(fb, a)],
-                                 beside=bool(beside)))
+                rows.append(
+                    dict(
+                        split=split,
+                        sequence=seq,
+                        pair_id=pr.pair_id,
+                        i=i,
+                        log=a,
+                        fault=fault,
+                        rested=(not free[(fb, a)]) and free[(fa, a)],
+                        free=free[(fb, a)],
+                        beside=bool(beside),
+                    )
+                )
                 if not free[(fb, a)]:
                     break
-    return pd.DataFrame(rows, columns=["split", "sequence", "pair_id", "i", "log", "fault", "rested", "free",
-                                       "beside"])
+    return pd.DataFrame(rows, columns=["split", "sequence", "pair_id", "i", "log", "fault", "rested", "free", "beside"])
 
 
 def fresh(p, sensor: str, piles: int, rate: float, split: str, tmp: Path, seed_offset: int = 1000) -> pd.DataFrame:
@@ -134,20 +143,32 @@ def row(name: str, c: pd.DataFrame) -> dict:
     return out
 
 
-def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), profiles=PROFILES,
-         default: bool = True, seed_offset: int = 1000) -> None:
+def main(
+    piles: int = 6,
+    rate: float = 0.10,
+    split: str = "both",
+    overrides=(),
+    profiles=PROFILES,
+    default: bool = True,
+    seed_offset: int = 1000,
+) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
     g = p.grasps
-    print(f"the guard against the truth; band {g.propagate_margin_m} m, beside above_m {g.propagate_above_m}; "
-          f"overrides: {' '.join(overrides) or 'none'}; fresh piles' seed: params seed + {seed_offset}")
+    print(
+        f"the guard against the truth; band {g.propagate_margin_m} m, beside above_m {g.propagate_above_m}; "
+        f"overrides: {' '.join(overrides) or 'none'}; fresh piles' seed: params seed + {seed_offset}"
+    )
     print("| data | crossings | rests | rests passed | free | free stopped | s |")
     print("|---|---|---|---|---|---|---|")
     rows = []
     splits = ("train", "test") if split == "both" else (split,)
 
     def show(r, s):
-        print(f"| {r['name']} | {r['n']} | {r['rests']} | {r['passed_beside']} | {r['free']} "
-              f"| {r['stopped_beside']} | {s:.0f} |", flush=True)
+        print(
+            f"| {r['name']} | {r['n']} | {r['rests']} | {r['passed_beside']} | {r['free']} "
+            f"| {r['stopped_beside']} | {s:.0f} |",
+            flush=True,
+        )
 
     if default and (ROOT / P.PAIRS).is_file():
         t = time.perf_counter()
@@ -168,8 +189,10 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "both", overrides=(), 
                 show(rows[-1], time.perf_counter() - t)
     tot = pd.DataFrame(rows).sum(numeric_only=True)
     fr = max(int(tot["free"]), 1)
-    print(f"rests={int(tot['rests'])} rests_passed_beside={int(tot['passed_beside'])} free={int(tot['free'])} "
-          f"free_stopped_beside={tot['stopped_beside'] / fr:.3f}")
+    print(
+        f"rests={int(tot['rests'])} rests_passed_beside={int(tot['passed_beside'])} free={int(tot['free'])} "
+        f"free_stopped_beside={tot['stopped_beside'] / fr:.3f}"
+    )
 
 
 if __name__ == "__main__":
@@ -191,5 +214,12 @@ if __name__ == "__main__":
     pos = [a for a in args if "=" not in a]
     if len(pos) > 2 and pos[2] not in ("train", "test", "both"):
         raise SystemExit(f"split {pos[2]!r}: train, test or both")
-    main(*([int(pos[0])] if pos else []), *([float(pos[1])] if len(pos) > 1 else []), *pos[2:3],
-         overrides=[a for a in args if "=" in a], profiles=tuple(chosen) or PROFILES, default=use_default, seed_offset=offset)
+    main(
+        *([int(pos[0])] if pos else []),
+        *([float(pos[1])] if len(pos) > 1 else []),
+        *pos[2:3],
+        overrides=[a for a in args if "=" in a],
+        profiles=tuple(chosen) or PROFILES,
+        default=use_default,
+        seed_offset=offset,
+    )

@@ -57,13 +57,14 @@ from autograsp.sim.sensor import SENSORS
 
 ROOT = Path(__file__).resolve().parents[1]
 EDGE_JUMP_M = 0.01  # a 3x3 depth range above this (m) is a depth edge (sim d435.edge_jump_m)
-EDGE_BAND_PX = 2    # flicker within this many px of an edge (sim d435.edge_band_px)
-FLICKER = 0.03      # share of the readings (and of the holes) near edges that flicker per frame
+EDGE_BAND_PX = 2  # flicker within this many px of an edge (sim d435.edge_band_px)
+FLICKER = 0.03  # share of the readings (and of the holes) near edges that flicker per frame
 SPINE_COLS = ("spine_length_cm", "elongation", "n_rects", "h_median_px")
 
 
-def perturb(raw: np.ndarray, scale_m: float, offset_m: float, noise, rng: np.random.Generator,
-            flicker: float = FLICKER) -> np.ndarray:
+def perturb(
+    raw: np.ndarray, scale_m: float, offset_m: float, noise, rng: np.random.Generator, flicker: float = FLICKER
+) -> np.ndarray:
     """A depth frame as stored (``raw``: integer values, 0 = no reading; metres = value * ``scale_m`` +
     ``offset_m``) with the pair's own noise added, decoded to float32 metres as ``read_depth`` decodes it:
     N(0, sigma(z)) rounded to whole quanta (``noise.quantum_m``, at least one stored step) on every reading,
@@ -168,8 +169,16 @@ def score(trials: pd.DataFrame, qa_params) -> dict:
                 for r in a ^ b:
                     if r in per_rule:
                         per_rule[r] += 1
-    out = dict(pairs=len(base), trials=n_trials, flips=flips, rate=100.0 * flips / max(n_trials, 1),
-               flipped_pairs=len(flipped), per_rule=per_rule, examples=examples, qa=qa0.reset_index())
+    out = dict(
+        pairs=len(base),
+        trials=n_trials,
+        flips=flips,
+        rate=100.0 * flips / max(n_trials, 1),
+        flipped_pairs=len(flipped),
+        per_rule=per_rule,
+        examples=examples,
+        qa=qa0.reset_index(),
+    )
     if "truth_fault" in base:
         tp = base.assign(truth_fault=base["truth_fault"].fillna("").astype(str))
         out["fault"] = fault_scores(tp, out["qa"], qa_params.bad_iou)
@@ -179,6 +188,7 @@ def score(trials: pd.DataFrame, qa_params) -> dict:
 def _simulate(raw: Path, p, sensor: str, piles: int, rate: float, seed: int) -> None:
     from autograsp.sim.pipeline import config_from_params
     from autograsp.sim.record import simulate_sequence
+
     sim = p.sim.replace(sensor=sensor, faults=FaultParams(rate, rate, rate))
     cfg = config_from_params(sim, seed + 2000, "train")
     for i in range(piles):
@@ -212,8 +222,10 @@ def main(argv=None) -> float:
     a = ap.parse_args(argv)
     p = load_params(ROOT / "params.yaml")
     only = set(filter(None, a.only.split(",")))
-    print(f"K={a.k} trials per pair, seed {a.seed}, flicker {FLICKER:.0%} within {EDGE_BAND_PX} px of edges; "
-          f"{a.piles} piles per profile, faults at {a.rate:.2f}; diff.method={p.diff.method} k={p.diff.k}")
+    print(
+        f"K={a.k} trials per pair, seed {a.seed}, flicker {FLICKER:.0%} within {EDGE_BAND_PX} px of edges; "
+        f"{a.piles} piles per profile, faults at {a.rate:.2f}; diff.method={p.diff.method} k={p.diff.k}"
+    )
     rules = [r for r in REASONS if r != "unreadable"]
     short = {r: "".join(w[0] for w in r.split("_")) for r in rules}
     results = {}
@@ -230,15 +242,19 @@ def main(argv=None) -> float:
                     trials.to_parquet(cache)
             results[name] = score(trials, p.qa)
     print()
-    print("| data | pairs | trials | keep flips | flip rate % | pairs flipped | recall | false rejects | "
-          "reason changes per rule |")
+    print(
+        "| data | pairs | trials | keep flips | flip rate % | pairs flipped | recall | false rejects | "
+        "reason changes per rule |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for name, r in results.items():
         f = r.get("fault", {})
         rc = " ".join(f"{short[k]}={v}" for k, v in r["per_rule"].items() if v) or "-"
-        print(f"| {name} | {r['pairs']} | {r['trials']} | {r['flips']} | {r['rate']:.2f} | {r['flipped_pairs']} | "
-              f"{f.get('qa_fault_recall', float('nan')):.2f} ({f.get('qa_faults', 0)}) | "
-              f"{f.get('qa_false_reject_rate', float('nan')):.3f} of {f.get('qa_clean_pairs', 0)} | {rc} |")
+        print(
+            f"| {name} | {r['pairs']} | {r['trials']} | {r['flips']} | {r['rate']:.2f} | {r['flipped_pairs']} | "
+            f"{f.get('qa_fault_recall', float('nan')):.2f} ({f.get('qa_faults', 0)}) | "
+            f"{f.get('qa_false_reject_rate', float('nan')):.3f} of {f.get('qa_clean_pairs', 0)} | {rc} |"
+        )
     print("rules: " + ", ".join(f"{v}={k}" for k, v in short.items()))
     if a.examples:
         for name, r in results.items():

@@ -63,8 +63,10 @@ def arc_frames():
     for n in (0, 1):
         K = np.loadtxt(d / f"camera-{n}.intrinsics.txt")
         rgb, bg_rgb = _rgb(d / f"input-{n}.color.png"), _rgb(d / f"background-{n}.color.png")
-        depth, bg = (cv2.imread(str(d / f"{k}-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * ARC_SCALE_M
-                     for k in ("input", "background"))
+        depth, bg = (
+            cv2.imread(str(d / f"{k}-{n}.depth.png"), cv2.IMREAD_UNCHANGED).astype(np.float32) * ARC_SCALE_M
+            for k in ("input", "background")
+        )
         H, W = depth.shape
         cam = Camera(W, H, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]), ARC_SCALE_M)
         m = ((depth > 0) & (bg > 0) & (bg - depth >= OBJECT_ABOVE_M)).astype(np.uint8)
@@ -78,8 +80,15 @@ def gqcnn_frames(sensor: str):
     """(name, rgb, depth_m, camera, object mask) of the five gqcnn-clutter frames of ``sensor``."""
     d = REAL / "gqcnn-clutter" / sensor
     intr = json.loads((d / f"{sensor}.intr").read_text())
-    cam = Camera(int(intr["_width"]), int(intr["_height"]), float(intr["_fx"]), float(intr["_fy"]),
-                 float(intr["_cx"]), float(intr["_cy"]), 0.001)
+    cam = Camera(
+        int(intr["_width"]),
+        int(intr["_height"]),
+        float(intr["_fx"]),
+        float(intr["_fy"]),
+        float(intr["_cx"]),
+        float(intr["_cy"]),
+        0.001,
+    )
     out = []
     for n in range(5):
         depth = np.load(d / f"depth_{n}.npy")[..., 0].astype(np.float32)
@@ -140,8 +149,10 @@ def load_detector(argv, p, overrides):
     det.settings = run_settings(det, p, overrides).overridden(view="frame", top_k=10)
     thr = float(argv[1]) if len(argv) > 1 else det.settings.score_threshold
     s = det.settings
-    print(f"detector {model}: threshold {thr:g}; workspace {s.workspace}, covered end {s.covered_end}, view scales "
-          f"{list(s.view_scales)}")
+    print(
+        f"detector {model}: threshold {thr:g}; workspace {s.workspace}, covered end {s.covered_end}, view scales "
+        f"{list(s.view_scales)}"
+    )
     return det, thr
 
 
@@ -175,8 +186,10 @@ def bench_set(name, det, thr, p, fig_panels) -> list[str]:
             continue
         n, on, ok = (np.array(v) for v in zip(*r))
         meet = int(np.sum((n >= GOAL["grasps"]) & (on >= GOAL["on_object"]) & (ok >= GOAL["in_stroke"])))
-        lines.append(f"{name} {m} frames={len(r)} worst_grasps={n.min()} worst_on_object={on.min():.2f} "
-                     f"worst_in_stroke={ok.min():.2f} frames_meeting={meet}")
+        lines.append(
+            f"{name} {m} frames={len(r)} worst_grasps={n.min()} worst_on_object={on.min():.2f} "
+            f"worst_in_stroke={ok.min():.2f} frames_meeting={meet}"
+        )
     return lines
 
 
@@ -184,10 +197,10 @@ def main(argv: list[str]) -> int:
     fig = sets = None
     if "--figure" in argv:
         i = argv.index("--figure")
-        fig, argv = argv[i + 1], argv[:i] + argv[i + 2:]
+        fig, argv = argv[i + 1], argv[:i] + argv[i + 2 :]
     if "--sets" in argv:
         i = argv.index("--sets")
-        sets, argv = argv[i + 1].split(","), argv[:i] + argv[i + 2:]
+        sets, argv = argv[i + 1].split(","), argv[:i] + argv[i + 2 :]
     overrides = [a for a in argv if "=" in a]
     argv = [a for a in argv if "=" not in a]
     if not REAL.is_dir():
@@ -202,9 +215,14 @@ def main(argv: list[str]) -> int:
     print()
     print("\n".join(summary))
     if fig and panels:
-        rows = [np.hstack(panels[i:i + 4]) if len(panels[i:i + 4]) == 4 else
-                np.hstack(panels[i:i + 4] + [np.zeros((240, panels[0].shape[1] * (4 - len(panels[i:i + 4])), 3),
-                                                      np.uint8)]) for i in range(0, len(panels), 4)]
+        rows = [
+            np.hstack(panels[i : i + 4])
+            if len(panels[i : i + 4]) == 4
+            else np.hstack(
+                panels[i : i + 4] + [np.zeros((240, panels[0].shape[1] * (4 - len(panels[i : i + 4])), 3), np.uint8)]
+            )
+            for i in range(0, len(panels), 4)
+        ]
         width = max(r.shape[1] for r in rows)
         rows = [np.pad(r, ((0, 0), (0, width - r.shape[1]), (0, 0))) for r in rows]
         cv2.imwrite(fig, np.vstack(rows))

@@ -27,15 +27,16 @@ def main(model: str | None = None) -> None:
         out = Path(tmp) / "labels.rrd"
         cmd = [str(cli), "export", "rerun", "--out", str(out)] + (["--model", model] if model else [])
         t0, c0 = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
-        res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True,
-                             env={**os.environ, "PYTHONHASHSEED": "0"})
+        res = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env={**os.environ, "PYTHONHASHSEED": "0"})
         wall, c1 = time.perf_counter() - t0, resource.getrusage(resource.RUSAGE_CHILDREN)
         if res.returncode:
             sys.exit(f"{' '.join(cmd)} failed ({res.returncode}):\n{res.stdout}{res.stderr}")
         print(res.stdout.strip())
         cpu = (c1.ru_utime - c0.ru_utime) + (c1.ru_stime - c0.ru_stime)
-        print(f"export rerun{' --model ' + model if model else ''}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
-              f"{out.stat().st_size / 1e6:.1f} MB ({out.stat().st_size} bytes)")
+        print(
+            f"export rerun{' --model ' + model if model else ''}: {wall:.1f} s wall, {cpu:.1f} s CPU, "
+            f"{out.stat().st_size / 1e6:.1f} MB ({out.stat().st_size} bytes)"
+        )
 
 
 if __name__ == "__main__":

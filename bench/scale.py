@@ -49,8 +49,9 @@ def _frames() -> pd.DataFrame:
 
 
 def _replicate(frames: pd.DataFrame, times: int, tag: str = "r") -> pd.DataFrame:
-    return pd.concat([frames.assign(sequence=frames["sequence"] + f"_{tag}{i}") for i in range(times)],
-                     ignore_index=True)
+    return pd.concat(
+        [frames.assign(sequence=frames["sequence"] + f"_{tag}{i}") for i in range(times)], ignore_index=True
+    )
 
 
 def _pairs(frames: pd.DataFrame) -> int:
@@ -87,21 +88,28 @@ def bench_add_one(p) -> dict:
     one = base[(base["split"] == "train") & (base["sequence"] == sorted(base["sequence"].unique())[0])]
     grown = pd.concat([base, one.assign(sequence=one["sequence"] + "_new")], ignore_index=True)
     with tempfile.TemporaryDirectory() as cache:
-        _label(base, p, cache)                      # the memo of the 17 recordings
-        add, _ = _label(grown, p, cache)            # the 18th added
-    full, _ = _label(grown, p, "off")               # all 18 from nothing
+        _label(base, p, cache)  # the memo of the 17 recordings
+        add, _ = _label(grown, p, cache)  # the 18th added
+    full, _ = _label(grown, p, "off")  # all 18 from nothing
     return dict(what="add one to 17", add_one_s=add, add_one_full_s=full, share=add / full)
 
 
 def bench_train() -> dict:
-    out = subprocess.run([sys.executable, str(ROOT / "bench/stream.py"), "--kinds", "train"], capture_output=True,
-                         text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, str(ROOT / "bench/stream.py"), "--kinds", "train"], capture_output=True, text=True, check=True
+    ).stdout
     print(out, file=sys.stderr)
     last = dict(kv.split("=") for kv in out.strip().splitlines()[-1].split())
     rss = re.findall(r"^train\s+stream\s+(\d+)x\s+\d+\s+[\d.]+\s+(\d+)\s+([\d.]+)", out, re.M)
     by = {int(f): (float(r), float(v)) for f, r, v in rss}
-    return dict(what="train (stream)", rss_1x_mb=by[1][0], rss_10x_mb=by[10][0], images_per_s_1x=by[1][1],
-                images_per_s_10x=by[10][1], ratio=float(last["train_stream_rss_ratio_10x"]))
+    return dict(
+        what="train (stream)",
+        rss_1x_mb=by[1][0],
+        rss_10x_mb=by[10][0],
+        images_per_s_1x=by[1][1],
+        images_per_s_10x=by[10][1],
+        ratio=float(last["train_stream_rss_ratio_10x"]),
+    )
 
 
 def bench_status(n_rec: int = 1000, frames: int = 11) -> dict:
@@ -117,8 +125,10 @@ def bench_status(n_rec: int = 1000, frames: int = 11) -> dict:
             for k in range(frames):
                 cv2.imwrite(str(seq / "rgb" / f"{k:04d}.png"), rng.integers(0, 255, (48, 64, 3), dtype=np.uint8))
                 cv2.imwrite(str(seq / "depth" / f"{k:04d}.png"), rng.integers(700, 900, (48, 64), dtype=np.uint16))
-        (work / "dvc.yaml").write_text("stages:\n  ingest:\n    cmd: python -c \"open('frames.txt', 'w').write('x')\"\n"
-                                       "    deps:\n      - raw\n    outs:\n      - frames.txt\n")
+        (work / "dvc.yaml").write_text(
+            "stages:\n  ingest:\n    cmd: python -c \"open('frames.txt', 'w').write('x')\"\n"
+            "    deps:\n      - raw\n    outs:\n      - frames.txt\n"
+        )
         run = lambda *a: subprocess.run([dvc, *a], cwd=work, env=env, capture_output=True, text=True, check=True)  # noqa: E731
         run("init", "--no-scm")
         run("config", "core.analytics", "false")
@@ -130,8 +140,13 @@ def bench_status(n_rec: int = 1000, frames: int = 11) -> dict:
         t = time.perf_counter()
         out = run("status").stdout
         warm = time.perf_counter() - t
-    return dict(what=f"dvc status, {n_rec} recordings", files=n_rec * frames * 2, repro_s=first, status_s=warm,
-                up_to_date="up to date" in out)
+    return dict(
+        what=f"dvc status, {n_rec} recordings",
+        files=n_rec * frames * 2,
+        repro_s=first,
+        status_s=warm,
+        up_to_date="up to date" in out,
+    )
 
 
 def main() -> None:
@@ -153,20 +168,30 @@ def main() -> None:
     print(f"load average at the end: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; workers={p.workers}")
     print(f"{'measure':34} {'value':>40}")
     for r in label:
-        print(f"{r['what']:34} {r['n']:>7d} pairs in {r['wall_s']:6.1f} s: {r['per_s']:5.1f} pairs/s, "
-              f"{r['cpu_ms_per_pair']:4.0f} CPU ms/pair")
-    print(f"{add['what']:34} {add['add_one_s']:6.1f} s vs all again {add['add_one_full_s']:6.1f} s "
-          f"({100 * add['share']:.0f} %)")
+        print(
+            f"{r['what']:34} {r['n']:>7d} pairs in {r['wall_s']:6.1f} s: {r['per_s']:5.1f} pairs/s, "
+            f"{r['cpu_ms_per_pair']:4.0f} CPU ms/pair"
+        )
+    print(
+        f"{add['what']:34} {add['add_one_s']:6.1f} s vs all again {add['add_one_full_s']:6.1f} s "
+        f"({100 * add['share']:.0f} %)"
+    )
     if train:
-        print(f"{train['what']:34} peak RSS {train['rss_1x_mb']:.0f} MB at 1x, {train['rss_10x_mb']:.0f} MB at 10x "
-              f"({train['ratio']:.2f}x); {train['images_per_s_1x']:.1f} / {train['images_per_s_10x']:.1f} images/s")
+        print(
+            f"{train['what']:34} peak RSS {train['rss_1x_mb']:.0f} MB at 1x, {train['rss_10x_mb']:.0f} MB at 10x "
+            f"({train['ratio']:.2f}x); {train['images_per_s_1x']:.1f} / {train['images_per_s_10x']:.1f} images/s"
+        )
     if status:
-        print(f"{status['what']:34} {status['files']} files: status {status['status_s']:.1f} s "
-              f"(first repro {status['repro_s']:.1f} s), up to date: {status['up_to_date']}")
-    print(f"label_pairs_per_s={label[0]['per_s']:.1f} add_one_s={add['add_one_s']:.1f} "
-          f"add_one_full_s={add['add_one_full_s']:.1f} "
-          f"train_rss_ratio_10x={train['ratio'] if train else float('nan'):.2f} "
-          f"status_s_1000={status['status_s'] if status else float('nan'):.1f}")
+        print(
+            f"{status['what']:34} {status['files']} files: status {status['status_s']:.1f} s "
+            f"(first repro {status['repro_s']:.1f} s), up to date: {status['up_to_date']}"
+        )
+    print(
+        f"label_pairs_per_s={label[0]['per_s']:.1f} add_one_s={add['add_one_s']:.1f} "
+        f"add_one_full_s={add['add_one_full_s']:.1f} "
+        f"train_rss_ratio_10x={train['ratio'] if train else float('nan'):.2f} "
+        f"status_s_1000={status['status_s'] if status else float('nan'):.1f}"
+    )
 
 
 if __name__ == "__main__":

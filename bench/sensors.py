@@ -48,8 +48,9 @@ def _sim(args):
     simulate_sequence(Path(raw) / split / name, cfg, split, name, faults=split == "train")
 
 
-def run_profile(p, sensor: str, piles: int, rate: float, tmp: Path, split: str = "train"
-                ) -> tuple[dict, Counter, Counter]:
+def run_profile(
+    p, sensor: str, piles: int, rate: float, tmp: Path, split: str = "train"
+) -> tuple[dict, Counter, Counter]:
     sim = p.sim.replace(sensor=sensor, faults=FaultParams(rate, rate, rate))
     cfg = config_from_params(sim, p.seed + 1000, split)
     raw = tmp / sensor
@@ -110,33 +111,45 @@ def _f(v, fmt: str) -> str:
     return "n/a" if v is None else format(v, fmt)
 
 
-def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=(), profiles=PROFILES,
-         out: str | None = None) -> None:
+def main(
+    piles: int = 6, rate: float = 0.10, split: str = "train", overrides=(), profiles=PROFILES, out: str | None = None
+) -> None:
     p = load_params(ROOT / "params.yaml", overrides)
-    print(f"{piles} {split} piles per profile, faults at {rate if split == 'train' else 0:.2f} per kind, "
-          f"diff.method={p.diff.method} k={p.diff.k}, qa.objects={p.qa.objects}, sim.pile={p.sim.pile}, "
-          f"grasps.border={p.grasps.border}, sim.objects={p.sim.objects}; overrides: {' '.join(overrides) or 'none'}")
-    head = (f"| {'sensor':<11} | pairs | faults | mask IoU median / p10 | QA fault recall | false rejects "
-            f"| label valid rate | free-log recall | s |")
+    print(
+        f"{piles} {split} piles per profile, faults at {rate if split == 'train' else 0:.2f} per kind, "
+        f"diff.method={p.diff.method} k={p.diff.k}, qa.objects={p.qa.objects}, sim.pile={p.sim.pile}, "
+        f"grasps.border={p.grasps.border}, sim.objects={p.sim.objects}; overrides: {' '.join(overrides) or 'none'}"
+    )
+    head = (
+        f"| {'sensor':<11} | pairs | faults | mask IoU median / p10 | QA fault recall | false rejects "
+        f"| label valid rate | free-log recall | s |"
+    )
     print(head)
     print("|---|---|---|---|---|---|---|---|---|")
     worst = dict(recall=1.0, false=0.0, iou=1.0, valid=1.0)
     catches, falses = {}, {}
-    with (contextlib.nullcontext(out) if out else tempfile.TemporaryDirectory()) as tmp:
+    with contextlib.nullcontext(out) if out else tempfile.TemporaryDirectory() as tmp:
         for sensor in profiles:
             t = time.perf_counter()
             m, uc, uf = run_profile(p, sensor, piles, rate, Path(tmp), split)
             catches[sensor], falses[sensor] = uc, uf
             fs = m["label_fail_share"]
-            print(f"| {sensor:<11} | {m['pairs']} | {m['qa_faults']} | {m['mask_iou_median']:.3f} / "
-                  f"{m['mask_iou_p10']:.3f} | {_f(m['qa_fault_recall'], '.2f')} | {m['qa_false_reject_rate']:.3f} "
-                  f"({round(m['qa_false_reject_rate'] * m['qa_clean_pairs'])} of {m['qa_clean_pairs']}) | "
-                  f"{m['label_valid_rate']:.3f} (too small {fs.get('too_small', 0):.3f}, on covered "
-                  f"{fs.get('log_covered', 0):.3f}) | {_f(m['free_log_recall'], '.3f')} | "
-                  f"{time.perf_counter() - t:.0f} |", flush=True)
+            print(
+                f"| {sensor:<11} | {m['pairs']} | {m['qa_faults']} | {m['mask_iou_median']:.3f} / "
+                f"{m['mask_iou_p10']:.3f} | {_f(m['qa_fault_recall'], '.2f')} | {m['qa_false_reject_rate']:.3f} "
+                f"({round(m['qa_false_reject_rate'] * m['qa_clean_pairs'])} of {m['qa_clean_pairs']}) | "
+                f"{m['label_valid_rate']:.3f} (too small {fs.get('too_small', 0):.3f}, on covered "
+                f"{fs.get('log_covered', 0):.3f}) | {_f(m['free_log_recall'], '.3f')} | "
+                f"{time.perf_counter() - t:.0f} |",
+                flush=True,
+            )
             if "label_valid_by_kind" in m:
-                print("|   by kind | " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(m["label_valid_by_kind"].items()))
-                      + " | | | | | | | |", flush=True)
+                print(
+                    "|   by kind | "
+                    + ", ".join(f"{k} {v:.3f}" for k, v in sorted(m["label_valid_by_kind"].items()))
+                    + " | | | | | | | |",
+                    flush=True,
+                )
             if m["qa_fault_recall"] is not None:
                 worst["recall"] = min(worst["recall"], m["qa_fault_recall"])
             worst["false"] = max(worst["false"], m["qa_false_reject_rate"])
@@ -147,8 +160,10 @@ def main(piles: int = 6, rate: float = 0.10, split: str = "train", overrides=(),
     for rule in REASONS:
         cells = " ".join(f"{s}={catches[s][rule]}/{falses[s][rule]}" for s in profiles)
         print(f"  {rule:<17} {cells}")
-    print(f"worst recall={worst['recall']:.3f} worst false_rejects={worst['false']:.3f} "
-          f"worst iou_median={worst['iou']:.3f} worst label_valid={worst['valid']:.3f}")
+    print(
+        f"worst recall={worst['recall']:.3f} worst false_rejects={worst['false']:.3f} "
+        f"worst iou_median={worst['iou']:.3f} worst label_valid={worst['valid']:.3f}"
+    )
 
 
 if __name__ == "__main__":
@@ -165,5 +180,11 @@ if __name__ == "__main__":
         else:
             args.append(a)
     pos = [a for a in args if "=" not in a]
-    main(*([int(pos[0])] if pos else []), *([float(pos[1])] if len(pos) > 1 else []), *pos[2:3],
-         overrides=[a for a in args if "=" in a], profiles=tuple(chosen) or PROFILES, out=out_dir)
+    main(
+        *([int(pos[0])] if pos else []),
+        *([float(pos[1])] if len(pos) > 1 else []),
+        *pos[2:3],
+        overrides=[a for a in args if "=" in a],
+        profiles=tuple(chosen) or PROFILES,
+        out=out_dir,
+    )

@@ -26,8 +26,10 @@ def main(n_piles: int = 2) -> None:
     for i, (logs, frames, dt) in enumerate(rows):
         print(f"{i:>4} {logs:>5} {frames:>7} {dt:>8.2f} {dt / frames:>8.3f}")
     tot = sum(r[2] for r in rows)
-    print(f"mean: {tot / len(rows):.2f} s per pile, {tot / sum(r[1] for r in rows):.3f} s per frame "
-          "(build, settle, render 640x480 with ER_TINY_RENDERER, noise, PNG writes; 1 process)")
+    print(
+        f"mean: {tot / len(rows):.2f} s per pile, {tot / sum(r[1] for r in rows):.3f} s per frame "
+        "(build, settle, render 640x480 with ER_TINY_RENDERER, noise, PNG writes; 1 process)"
+    )
 
 
 if __name__ == "__main__":

@@ -60,9 +60,20 @@ def synthetic_row(k: int, rng: np.random.Generator) -> dict:
         rects.append([x, y, a, 10.0, 18.0])
     rgb = np.clip(rgb + rng.normal(0, 4, rgb.shape), 0, 255).astype(np.uint8)
     depth = (depth + rng.normal(0, 2, depth.shape)).astype(np.uint16)
-    return dict(image_id=f"train/b/{k:04d}#000", split="train", frame_key=f"train/b/{k:04d}", source_pair="b",
-                variant=0, rgb_png=encode_png(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)), depth_png=encode_png(depth),
-                auto_rects=rects, manual_rects=[], transform=[1.0, 0, 0, 0, 1.0, 0], angle_deg=0.0, scale=1.0)
+    return dict(
+        image_id=f"train/b/{k:04d}#000",
+        split="train",
+        frame_key=f"train/b/{k:04d}",
+        source_pair="b",
+        variant=0,
+        rgb_png=encode_png(cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)),
+        depth_png=encode_png(depth),
+        auto_rects=rects,
+        manual_rects=[],
+        transform=[1.0, 0, 0, 0, 1.0, 0],
+        angle_deg=0.0,
+        scale=1.0,
+    )
 
 
 def make_shards(folder: Path, shards: int, rows: int, distinct: int) -> None:
@@ -101,10 +112,21 @@ def child(kind: str, mode: str, folder: str, batches: int, steps: int, buffer: i
         from autograsp.model.train import train
 
         with tempfile.TemporaryDirectory() as tmp:
-            run = TrainParams(labels="auto", iterations=steps, batch_size=4, lr=1e-4, schedule="constant",
-                              warmup_steps=0, device="cpu", data=mode, shuffle_buffer=buffer, loader_workers=workers)
-            s = train(folder, DetectorConfig(), run, 0, out_path=Path(tmp) / "d.pt", progress=False,
-                      log=lambda *_: None)
+            run = TrainParams(
+                labels="auto",
+                iterations=steps,
+                batch_size=4,
+                lr=1e-4,
+                schedule="constant",
+                warmup_steps=0,
+                device="cpu",
+                data=mode,
+                shuffle_buffer=buffer,
+                loader_workers=workers,
+            )
+            s = train(
+                folder, DetectorConfig(), run, 0, out_path=Path(tmp) / "d.pt", progress=False, log=lambda *_: None
+            )
         images, seconds = s["steps"] * 4, s["timing"]["seconds"]
         setup = time.perf_counter() - t0 - seconds
     else:
@@ -114,8 +136,14 @@ def child(kind: str, mode: str, folder: str, batches: int, steps: int, buffer: i
         else:
             index = ShardIndex.build(folder, "auto")
             stream_fingerprint(index)
-            it = iter(torch.utils.data.DataLoader(ShardStream(index, 4, 0, 19, "rgd", buffer), batch_size=None,
-                                                  num_workers=workers, collate_fn=lambda b: b))
+            it = iter(
+                torch.utils.data.DataLoader(
+                    ShardStream(index, 4, 0, 19, "rgd", buffer),
+                    batch_size=None,
+                    num_workers=workers,
+                    collate_fn=lambda b: b,
+                )
+            )
         setup = time.perf_counter() - t0
         t1 = time.perf_counter()
         images = sum(len(next(it)[0]) for _ in range(batches))
@@ -129,8 +157,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--shards", type=int, default=8, help="shard files at 1x (the default data: 8 of 1000 rows)")
     ap.add_argument("--rows", type=int, default=1000, help="rows per shard (augment.shard_size)")
-    ap.add_argument("--distinct", type=int, default=0, help="distinct synthetic images per shard (0: all; "
-                    "repeats would shrink the file: Parquet dictionary-encodes them)")
+    ap.add_argument(
+        "--distinct",
+        type=int,
+        default=0,
+        help="distinct synthetic images per shard (0: all; "
+        "repeats would shrink the file: Parquet dictionary-encodes them)",
+    )
     ap.add_argument("--kinds", default="data,train")
     ap.add_argument("--batches", type=int, default=300, help="data rows: batches of 4 read")
     ap.add_argument("--steps", type=int, default=8, help="train rows: training steps of 4 images")
@@ -154,17 +187,43 @@ def main() -> None:
                 if mode == "memory" and factor == 10 and not a.memory_10x:
                     continue
                 folder = one if factor == 1 else ten
-                cmd = [sys.executable, __file__, "--child", kind, mode, str(folder), "--batches", str(a.batches),
-                       "--steps", str(a.steps), "--buffer", str(a.buffer), "--workers", str(a.workers)]
+                cmd = [
+                    sys.executable,
+                    __file__,
+                    "--child",
+                    kind,
+                    mode,
+                    str(folder),
+                    "--batches",
+                    str(a.batches),
+                    "--steps",
+                    str(a.steps),
+                    "--buffer",
+                    str(a.buffer),
+                    "--workers",
+                    str(a.workers),
+                ]
                 out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.strip().splitlines()
-                rows.append(dict(kind=kind, data=mode, factor=factor, images=a.shards * a.rows * factor,
-                                 shards_gb=gb[factor], **json.loads(out[-1])))
+                rows.append(
+                    dict(
+                        kind=kind,
+                        data=mode,
+                        factor=factor,
+                        images=a.shards * a.rows * factor,
+                        shards_gb=gb[factor],
+                        **json.loads(out[-1]),
+                    )
+                )
                 print(rows[-1], file=sys.stderr)
-    print(f"{'kind':6} {'data':7} {'shards':>6} {'images':>7} {'GB':>6} {'peak RSS MB':>12} {'images/s':>9} "
-          f"{'setup s':>8}")
+    print(
+        f"{'kind':6} {'data':7} {'shards':>6} {'images':>7} {'GB':>6} {'peak RSS MB':>12} {'images/s':>9} "
+        f"{'setup s':>8}"
+    )
     for r in rows:
-        print(f"{r['kind']:6} {r['data']:7} {str(r['factor']) + 'x':>6} {r['images']:7d} {r['shards_gb']:6.2f} "
-              f"{r['rss_mb']:12.0f} {r['images_per_s']:9.1f} {r['setup_s']:8.1f}")
+        print(
+            f"{r['kind']:6} {r['data']:7} {str(r['factor']) + 'x':>6} {r['images']:7d} {r['shards_gb']:6.2f} "
+            f"{r['rss_mb']:12.0f} {r['images_per_s']:9.1f} {r['setup_s']:8.1f}"
+        )
     get = {(r["kind"], r["data"], r["factor"]): r for r in rows}
     summary = []
     for kind in a.kinds.split(","):

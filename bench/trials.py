@@ -40,8 +40,13 @@ def main(n_piles: int = 1, max_frames: int = 8) -> None:
         tmp = Path(tmp)
         t = time.perf_counter()
         for i in range(n_piles):
-            simulate_sequence(tmp / "raw" / "test" / f"pile{i:02d}", config_from_params(p.sim, p.seed, "test"),
-                              "test", f"pile{i:02d}", faults=False)
+            simulate_sequence(
+                tmp / "raw" / "test" / f"pile{i:02d}",
+                config_from_params(p.sim, p.seed, "test"),
+                "test",
+                f"pile{i:02d}",
+                faults=False,
+            )
         print(f"simulated {n_piles} test pile(s) in {time.perf_counter() - t:.1f} s")
         res = scan_recordings(tmp / "raw", root=tmp)
         sel = select_frames(res.frames, res.manual, tp.max_frames)
@@ -57,7 +62,9 @@ def main(n_piles: int = 1, max_frames: int = 8) -> None:
             n = 0
             ok = 0
             for i in range(n_piles):
-                c = clear_pile(tmp / "raw" / "test" / f"pile{i:02d}", "test", f"pile{i:02d}", name, pol, tp, p.seed, dyn)
+                c = clear_pile(
+                    tmp / "raw" / "test" / f"pile{i:02d}", "test", f"pile{i:02d}", name, pol, tp, p.seed, dyn
+                )
                 n += len(c)
                 ok += int(c["success"].sum())
                 logs += int(c["n_logs"].iloc[0]) if name == "detector" and len(c) else 0
@@ -68,9 +75,11 @@ def main(n_piles: int = 1, max_frames: int = 8) -> None:
     per_frame = sum(dt / max(n, 1) for mode, _, n, dt, _ in rows if mode == "frame")
     per_pile = sum(dt / n_piles for mode, _, _, dt, _ in rows if mode == "clearing")
     est = p.trials.max_frames * per_frame + p.trials.clearing_piles * per_pile
-    print(f"estimate for params.yaml's budget (trials.max_frames={p.trials.max_frames}, "
-          f"trials.clearing_piles={p.trials.clearing_piles}; clearing as long as here, an untrained detector "
-          f"fails fast, a trained one picks longer): {est:.0f} s, plus loading")
+    print(
+        f"estimate for params.yaml's budget (trials.max_frames={p.trials.max_frames}, "
+        f"trials.clearing_piles={p.trials.clearing_piles}; clearing as long as here, an untrained detector "
+        f"fails fast, a trained one picks longer): {est:.0f} s, plus loading"
+    )
 
 
 if __name__ == "__main__":

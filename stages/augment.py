@@ -18,9 +18,16 @@ def main() -> None:
     log = logger("augment")
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     channel = "height" if p.model.input == "rgh" else "depth"
-    jobs = augment_jobs(frames, read_table(path(P.PAIRS), schemas.PAIRS),
-                        read_table(path(P.QA), schemas.QA), read_table(path(P.GRASPS), schemas.GRASPS),
-                        read_table(path(P.MANUAL), schemas.MANUAL), ROOT, p.augment.factor, channel=channel)
+    jobs = augment_jobs(
+        frames,
+        read_table(path(P.PAIRS), schemas.PAIRS),
+        read_table(path(P.QA), schemas.QA),
+        read_table(path(P.GRASPS), schemas.GRASPS),
+        read_table(path(P.MANUAL), schemas.MANUAL),
+        ROOT,
+        p.augment.factor,
+        channel=channel,
+    )
     jobs += cleared_jobs(frames, ROOT, p.augment.cleared_views, channel, log=log.warning)
     out = path(P.AUGMENTED)
     if out.exists():
@@ -29,8 +36,10 @@ def main() -> None:
         counts = write_shards(jobs, p.augment, p.seed, out, workers=p.workers, progress=bar.update)
     out.mkdir(parents=True, exist_ok=True)  # the DVC output exists even when there is nothing to augment
     log.info("augmented images per split: %s", counts)
-    for split, why in (("train", "no train frame has an auto label of a QA-kept pair"),
-                       ("test", "no test frame (a test sequence with manual labels contributes its labelled frames)")):
+    for split, why in (
+        ("train", "no train frame has an auto label of a QA-kept pair"),
+        ("test", "no test frame (a test sequence with manual labels contributes its labelled frames)"),
+    ):
         if not counts.get(split):
             log.warning("%s/%s: no images: %s", P.AUGMENTED, split, why)
 

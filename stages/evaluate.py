@@ -33,15 +33,31 @@ def main() -> None:
         test = read_shards(test_dir)
     else:
         test = schemas.SHARD.empty_table().to_pandas()
-        log.warning("%s: no test images (no test frame was augmented): metrics say so, figures are empty",
-                    P.AUGMENTED + "/test")
+        log.warning(
+            "%s: no test images (no test frame was augmented): metrics say so, figures are empty", P.AUGMENTED + "/test"
+        )
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     manual = read_table(path(P.MANUAL), schemas.MANUAL)
     auto = kept_auto_rects(read_table(path(P.GRASPS), schemas.GRASPS), read_table(path(P.QA), schemas.QA))
-    source = p.train.labels if p.finetune.frames == 0 else \
-        f"{p.train.labels}, fine-tuned on {'all' if p.finetune.frames < 0 else p.finetune.frames} manual frames"
-    metrics, chosen, curve = evaluate(det, test, frames, manual, ROOT, p.evaluate, p.validity, source,
-                                      p.sim.jaw_width_m, p.sim.manual_open_factor, p.seed, auto=auto)
+    source = (
+        p.train.labels
+        if p.finetune.frames == 0
+        else f"{p.train.labels}, fine-tuned on {'all' if p.finetune.frames < 0 else p.finetune.frames} manual frames"
+    )
+    metrics, chosen, curve = evaluate(
+        det,
+        test,
+        frames,
+        manual,
+        ROOT,
+        p.evaluate,
+        p.validity,
+        source,
+        p.sim.jaw_width_m,
+        p.sim.manual_open_factor,
+        p.seed,
+        auto=auto,
+    )
     write_json(path(P.METRICS), metrics)
     write_table(path(P.EVAL_DIR) / "candidates.parquet", chosen.drop(columns=["match_auto"]), schemas.CANDIDATES)
     with atomic_path(path(P.VALID_CURVE)) as tmp:
@@ -50,11 +66,19 @@ def main() -> None:
     loss_curves_figure(path(P.LOSS_FIGURE), read_dvclive_tsvs(path(P.TRAIN_PLOTS)))
     valid_curve_figure(path(P.VALID_CURVE_FIGURE), curve, det.settings.score_threshold)
     m = metrics
-    log.info("%d candidates on %d test images (%s per image, median score %s)", m["n_candidates"],
-             m["n_test_images"], _num(m["candidates_per_image"]), _num(m["score_p50"]))
-    for key, what in (("valid_rate", "valid rate"), ("rect_top1_accuracy", "rect top-1 vs manual labels"),
-                      ("rect_top1_accuracy_free", "rect top-1 vs every free log"),
-                      ("auto_agreement_top1", "top-1 agreement with the QA-kept auto labels")):
+    log.info(
+        "%d candidates on %d test images (%s per image, median score %s)",
+        m["n_candidates"],
+        m["n_test_images"],
+        _num(m["candidates_per_image"]),
+        _num(m["score_p50"]),
+    )
+    for key, what in (
+        ("valid_rate", "valid rate"),
+        ("rect_top1_accuracy", "rect top-1 vs manual labels"),
+        ("rect_top1_accuracy_free", "rect top-1 vs every free log"),
+        ("auto_agreement_top1", "top-1 agreement with the QA-kept auto labels"),
+    ):
         if m[key] is None:
             log.info("%s: null (%s)", what, m[f"{key}_reason"])
         else:

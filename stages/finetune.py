@@ -25,9 +25,20 @@ def main() -> None:
         return
     torch.set_num_threads(tr.threads)
     table = read_shards(path(P.AUGMENTED) / "train")
-    summary = finetune(table, path(P.MODEL), ft.frames, ft.iterations, tr.batch_size, ft.lr, p.seed + tr.seed,
-                       schedule=ft.schedule, warmup_steps=ft.warmup_steps, device=tr.device, out_path=out,
-                       log=log.info)
+    summary = finetune(
+        table,
+        path(P.MODEL),
+        ft.frames,
+        ft.iterations,
+        tr.batch_size,
+        ft.lr,
+        p.seed + tr.seed,
+        schedule=ft.schedule,
+        warmup_steps=ft.warmup_steps,
+        device=tr.device,
+        out_path=out,
+        log=log.info,
+    )
     release_checkpoint(out, out, p.inference)
     summary.pop("timing")
     write_json(path(P.FINETUNE_REPORT), summary)

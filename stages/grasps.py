@@ -27,8 +27,13 @@ def main() -> None:
     write_table(path(P.GRASPS), rects, schemas.GRASPS)
     write_table(path(P.SPINES), spines, schemas.SPINES)
     per = labels_per_frame(rects) if len(rects) else None
-    log.info("%d rectangles of %d pairs on %d frames (%.2f logs per frame)", len(rects), n_pairs,
-             0 if per is None else len(per), 0.0 if per is None else per["logs"].mean())
+    log.info(
+        "%d rectangles of %d pairs on %d frames (%.2f logs per frame)",
+        len(rects),
+        n_pairs,
+        0 if per is None else len(per),
+        0.0 if per is None else per["logs"].mean(),
+    )
 
 
 if __name__ == "__main__":

@@ -23,16 +23,23 @@ def main() -> None:
     write_table(path(P.FRAMES), res.frames, schemas.FRAMES)
     write_table(path(P.MANUAL), res.manual, schemas.MANUAL)
     counts = res.frames.groupby("split").agg(sequences=("sequence", "nunique"), frames=("frame", "size"))
-    write_json(path(P.INGEST_REPORT), {
-        "sequences": int(res.frames.groupby(["split", "sequence"]).ngroups),
-        "frames": int(len(res.frames)),
-        "manual_rects": int(len(res.manual)),
-        "per_split": {k: {c: int(v) for c, v in row.items()} for k, row in counts.iterrows()},
-        "skipped": res.skipped,
-        "warnings": res.warnings,
-    })
-    log.info("%d frames in %d sequences, %d skipped", len(res.frames),
-             res.frames.groupby(["split", "sequence"]).ngroups, len(res.skipped))
+    write_json(
+        path(P.INGEST_REPORT),
+        {
+            "sequences": int(res.frames.groupby(["split", "sequence"]).ngroups),
+            "frames": int(len(res.frames)),
+            "manual_rects": int(len(res.manual)),
+            "per_split": {k: {c: int(v) for c, v in row.items()} for k, row in counts.iterrows()},
+            "skipped": res.skipped,
+            "warnings": res.warnings,
+        },
+    )
+    log.info(
+        "%d frames in %d sequences, %d skipped",
+        len(res.frames),
+        res.frames.groupby(["split", "sequence"]).ngroups,
+        len(res.skipped),
+    )
 
 
 if __name__ == "__main__":

@@ -24,8 +24,10 @@ from autograsp.model.distributed import from_env
 from autograsp.model.tiles import training_input_m_per_px_of_shards
 from autograsp.model.train import save_checkpoint, train
 
-NO_IMAGES = ("no train image has a {labels} label: QA kept no train pair (reports/labels.json train_kept, "
-             "train_reasons; reports/qa/index.html), or no train frame has manual labels")
+NO_IMAGES = (
+    "no train image has a {labels} label: QA kept no train pair (reports/labels.json train_kept, "
+    "train_reasons; reports/qa/index.html), or no train frame has manual labels"
+)
 
 
 def write_untrained(cfg: DetectorConfig, labels: str, seed: int, log) -> None:
@@ -35,13 +37,30 @@ def write_untrained(cfg: DetectorConfig, labels: str, seed: int, log) -> None:
 
     why = NO_IMAGES.format(labels=labels)
     torch.manual_seed(seed)
-    save_checkpoint(path(P.MODEL), build_detector(cfg, log=log.info), None, 0, cfg,
-                    dict(labels=labels, iterations=0, seed=seed, data=""), [])
+    save_checkpoint(
+        path(P.MODEL),
+        build_detector(cfg, log=log.info),
+        None,
+        0,
+        cfg,
+        dict(labels=labels, iterations=0, seed=seed, data=""),
+        [],
+    )
     path(P.TRAIN_PLOTS).mkdir(parents=True, exist_ok=True)
     write_json(path(P.TRAIN_METRICS), {"step": 0, "loss": None, "loss_reason": why})
-    write_json(path(P.TRAIN_SUMMARY), {"images": 0, "steps": 0, "labels": labels, "trained": False,
-                                       "loss_first_10pct": None, "loss_first_10pct_reason": why,
-                                       "loss_last_10pct": None, "loss_last_10pct_reason": why})
+    write_json(
+        path(P.TRAIN_SUMMARY),
+        {
+            "images": 0,
+            "steps": 0,
+            "labels": labels,
+            "trained": False,
+            "loss_first_10pct": None,
+            "loss_first_10pct_reason": why,
+            "loss_last_10pct": None,
+            "loss_last_10pct_reason": why,
+        },
+    )
     log.warning("nothing to train: %s; %s is the untrained network (evaluate and trials run it)", why, P.MODEL)
 
 
@@ -52,25 +71,49 @@ def main() -> None:
     model_p, tr = p.effective_model_train()
     if tr.processes > 1 and dist.world == 1:
         log.info("train.processes %d: torchrun --standalone --nproc_per_node %d", tr.processes, tr.processes)
-        sys.exit(subprocess.call([sys.executable, "-m", "torch.distributed.run", "--standalone",
-                                  "--nproc_per_node", str(tr.processes), __file__]))
+        sys.exit(
+            subprocess.call(
+                [
+                    sys.executable,
+                    "-m",
+                    "torch.distributed.run",
+                    "--standalone",
+                    "--nproc_per_node",
+                    str(tr.processes),
+                    __file__,
+                ]
+            )
+        )
     torch.set_num_threads(tr.threads)
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     scales = sorted(set(frames.loc[frames["split"] == "train", "depth_scale_m"]))
     if model_p.input == "rgd" and len(scales) > 1:
         sys.exit(f"train: model.input rgd needs one depth scale, the train recordings have {scales}")
-    cfg = DetectorConfig.from_params(model_p, p.augment, scales[0] if scales else 0.001,  # + metres per pixel:
-                                     training_input_m_per_px_of_shards(
-                                         path(P.AUGMENTED) / "train", frames,
-                                         root=ROOT if model_p.input == "rgh" else None))
+    cfg = DetectorConfig.from_params(
+        model_p,
+        p.augment,
+        scales[0] if scales else 0.001,  # + metres per pixel:
+        training_input_m_per_px_of_shards(
+            path(P.AUGMENTED) / "train", frames, root=ROOT if model_p.input == "rgh" else None
+        ),
+    )
     if not len(shard_rects(path(P.AUGMENTED) / "train", tr.labels)):
         if dist.main:
             write_untrained(cfg, tr.labels, p.seed + tr.seed, log)
         return
     cfg = with_fitted_anchors(cfg, path(P.AUGMENTED) / "train", tr.labels, log=log.info)
-    summary = train(path(P.AUGMENTED) / "train", cfg, tr, p.seed + tr.seed, out_path=path(P.MODEL),
-                    resume_path=path(P.CHECKPOINTS) / "last.pt", live_dir=path(P.TRAIN_LIVE), log=log.info,
-                    dist=dist, background=path(P.AUGMENTED) / "background")
+    summary = train(
+        path(P.AUGMENTED) / "train",
+        cfg,
+        tr,
+        p.seed + tr.seed,
+        out_path=path(P.MODEL),
+        resume_path=path(P.CHECKPOINTS) / "last.pt",
+        live_dir=path(P.TRAIN_LIVE),
+        log=log.info,
+        dist=dist,
+        background=path(P.AUGMENTED) / "background",
+    )
     if not dist.main:
         return
     timing = summary.pop("timing")

@@ -23,15 +23,29 @@ def main() -> None:
     det = Detector.load(path(P.FINAL_MODEL))
     frames = read_table(path(P.FRAMES), schemas.FRAMES)
     manual = read_table(path(P.MANUAL), schemas.MANUAL)
-    table, summary, figure = run_trials(frames, manual, ROOT, p.trials, p.seed, det, log=log.info,
-                                        detector_path=path(P.FINAL_MODEL), workers=p.trials.workers)
+    table, summary, figure = run_trials(
+        frames,
+        manual,
+        ROOT,
+        p.trials,
+        p.seed,
+        det,
+        log=log.info,
+        detector_path=path(P.FINAL_MODEL),
+        workers=p.trials.workers,
+    )
     write_table(path(P.TRIALS), table, schemas.TRIAL_OUTCOMES)
     write_summary_json(path(P.TRIALS_REPORT), summary)
     trials_figure(path(P.TRIALS_FIGURE), figure)
     if summary["n_trials"]:
-        log.info("%d trials on %d frames: detector %s, oracle %s, naive %s", summary["n_trials"],
-                 summary["n_frames"], summary["grasp_success_rate"], summary["oracle_success_rate"],
-                 summary["naive_success_rate"])
+        log.info(
+            "%d trials on %d frames: detector %s, oracle %s, naive %s",
+            summary["n_trials"],
+            summary["n_frames"],
+            summary["grasp_success_rate"],
+            summary["oracle_success_rate"],
+            summary["naive_success_rate"],
+        )
     else:
         log.info("no frame trials: %s", summary["grasp_success_rate_reason"])
     if summary["clearance_rate"] is None:

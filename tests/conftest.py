@@ -36,8 +36,18 @@ REALDATA = REPO.parent / "shared" / "realdata" / "arc-bin-pairs"
 def small_config(**kw) -> SimConfig:
     """A 320x240 camera over a pile of 5 logs, the ideal sensor and no faults unless ``kw`` says otherwise:
     the default train split's physics, a quarter of the pixels."""
-    base = dict(logs_min=5, logs_max=5, width=320, height=240, fx=307.5, fy=307.5, sensor="ideal",
-                p_two_removed=0.0, p_nothing_removed=0.0, p_camera_bumped=0.0)
+    base = dict(
+        logs_min=5,
+        logs_max=5,
+        width=320,
+        height=240,
+        fx=307.5,
+        fy=307.5,
+        sensor="ideal",
+        p_two_removed=0.0,
+        p_nothing_removed=0.0,
+        p_camera_bumped=0.0,
+    )
     base.update(kw)
     return config_from_params(seed=base.pop("seed", 7), **base)
 
@@ -46,15 +56,17 @@ def small_config(**kw) -> SimConfig:
 PYBULLET_FIXTURES = {"sim_raw": None, "profile_recordings": "test_calibrate", "heap": "test_sim_heap"}
 
 
-@pytest.hookimpl(tryfirst=True)   # before -m deselects: `pytest -m 'not slow'` leaves these out
+@pytest.hookimpl(tryfirst=True)  # before -m deselects: `pytest -m 'not slow'` leaves these out
 def pytest_collection_modifyitems(config, items):
     """A test that takes a fixture of :data:`PYBULLET_FIXTURES` runs pybullet: it is marked slow, so the fast
     subset (``make test-fast``) never builds those fixtures. Tests that run pybullet or train a network
     themselves carry ``@pytest.mark.slow``."""
     for item in items:
         module = getattr(getattr(item, "module", None), "__name__", None)
-        if any(name in getattr(item, "fixturenames", ()) and where in (None, module)
-               for name, where in PYBULLET_FIXTURES.items()):
+        if any(
+            name in getattr(item, "fixturenames", ()) and where in (None, module)
+            for name, where in PYBULLET_FIXTURES.items()
+        ):
             item.add_marker(pytest.mark.slow)
         # xdist (make test-fast, --dist loadgroup): every test marked ``torch`` runs on one worker, so the other
         # never imports torch (about 8 s of CPU per process; tests/lazy.py); the rest go test by test to

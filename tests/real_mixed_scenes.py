@@ -54,7 +54,7 @@ def _draw(z: np.ndarray, rgb: np.ndarray, o: dict) -> None:
         d = _axis_distance(o["axis"][:2], o["axis"][2:])
         on = d < o["r"]
         r_m, d_m = o["r"] * TABLE_M / FX, d * TABLE_M / FX
-        top = TABLE_M - r_m - np.sqrt(np.clip(r_m ** 2 - d_m ** 2, 0, None))
+        top = TABLE_M - r_m - np.sqrt(np.clip(r_m**2 - d_m**2, 0, None))
         shade = np.sqrt(np.clip(1 - (d / o["r"]) ** 2, 0, 1))
     elif o["kind"] == "box":
         x0, y0, x1, y1 = o["rect"]
@@ -124,8 +124,12 @@ def render_boxes(table_m: float, boxes, tilt_deg: float = 0.0) -> np.ndarray:
             s = top / dz
             hit = (dz > 0) & (dx * s >= x0) & (dx * s <= x1) & (dy * s >= y0) & (dy * s <= y1)
             best = np.where(hit & (s < best), s, best)
-            for f, a, b, lo, hi in ((x0, dx, dy, y0, y1), (x1, dx, dy, y0, y1), (y0, dy, dx, x0, x1),
-                                    (y1, dy, dx, x0, x1)):
+            for f, a, b, lo, hi in (
+                (x0, dx, dy, y0, y1),
+                (x1, dx, dy, y0, y1),
+                (y0, dy, dx, x0, x1),
+                (y1, dy, dx, x0, x1),
+            ):
                 s = f / a
                 hit = (s > 0) & (dz * s >= top) & (dz * s <= table_m) & (b * s >= lo) & (b * s <= hi)
                 best = np.where(hit & (s < best), s, best)
@@ -152,5 +156,8 @@ def sensed_pair(profile: str, table_m: float, boxes_before, boxes_after, tilt_de
         rng = np.random.default_rng(s)
         return apply_d435(z, rgb, PFX, D435Params(), rng) if profile == "d435" else apply_tof(z, rgb, ToFParams(), rng)
 
-    return (sense(render_boxes(table_m, boxes_before, tilt_deg), seed),
-            sense(render_boxes(table_m, boxes_after, tilt_deg), seed + 1), rgb)
+    return (
+        sense(render_boxes(table_m, boxes_before, tilt_deg), seed),
+        sense(render_boxes(table_m, boxes_after, tilt_deg), seed + 1),
+        rgb,
+    )

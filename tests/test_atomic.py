@@ -93,7 +93,7 @@ def test_staged_dir_swaps_a_whole_folder(tmp_path):
         (tmp / "a.txt").write_text("1")
         assert not out.exists()
     assert _names(out) == ["a.txt"]
-    assert stat.S_IMODE(out.stat().st_mode) == A.DIR_MODE   # not mkdtemp's 0o700
+    assert stat.S_IMODE(out.stat().st_mode) == A.DIR_MODE  # not mkdtemp's 0o700
     with pytest.raises(BadInput, match="seq: folder is not empty; use --force"):
         with A.staged_dir(out, force=False):
             pass

@@ -6,7 +6,14 @@ import pytest
 
 from autograsp.core import rect as R
 from autograsp.augment import write_shards
-from autograsp.core.views import centre_transform, make_transform, random_transform, unwarp_rects, warp_image, warp_rects
+from autograsp.core.views import (
+    centre_transform,
+    make_transform,
+    random_transform,
+    unwarp_rects,
+    warp_image,
+    warp_rects,
+)
 
 
 def _drawn(rect, shape=(480, 640)):
@@ -59,8 +66,9 @@ def test_a_zoomed_view_moves_rectangles_exactly_at_its_own_scale(seed):
 
 
 def test_zoom_spreads_the_views_scales_log_uniformly_and_validates():
-    s = np.array([random_transform(np.random.default_rng(i), 640, 480, 227, 480, 60, (0.5, 1.0)).scale
-                  for i in range(400)])
+    s = np.array(
+        [random_transform(np.random.default_rng(i), 640, 480, 227, 480, 60, (0.5, 1.0)).scale for i in range(400)]
+    )
     f = np.log(227 / 480 / s)  # log of the crop factor: uniform in [log 0.5, 0]
     assert f.min() >= np.log(0.5) - 1e-12 and f.max() <= 1e-12
     # log-uniform: median and halves at the log-midpoint (a uniform draw of the factor gives about -0.29 and 0.41)
@@ -100,9 +108,19 @@ def test_shards_deterministic_whatever_the_workers(tmp_path):
         rgb = (rng.random((480, 640, 3)) * 255).astype(np.uint8)
         write_rgb(tmp_path / f"rgb{i}.png", rgb)
         write_depth(tmp_path / f"d{i}.png", np.full((480, 640), 1.0, np.float32), 0.001)
-        jobs.append(dict(split="train", frame_key=f"train/s/{i:04d}", source_pair=f"train/s/{i:04d}", random=True,
-                         factor=4, rgb_path=str(tmp_path / f"rgb{i}.png"), depth_path=str(tmp_path / f"d{i}.png"),
-                         auto=np.array([[320, 240, 0, 10, 30.0]]), manual=np.zeros((0, 5))))
+        jobs.append(
+            dict(
+                split="train",
+                frame_key=f"train/s/{i:04d}",
+                source_pair=f"train/s/{i:04d}",
+                random=True,
+                factor=4,
+                rgb_path=str(tmp_path / f"rgb{i}.png"),
+                depth_path=str(tmp_path / f"d{i}.png"),
+                auto=np.array([[320, 240, 0, 10, 30.0]]),
+                manual=np.zeros((0, 5)),
+            )
+        )
     from autograsp.config import AugmentParams
 
     cfg = AugmentParams(size=64, crop_px=480, max_shift_px=60, shard_size=5, with_depth=True)
@@ -124,9 +142,17 @@ def test_workspace_share_blanks_a_box_around_the_labels_and_leaves_the_draws_as_
     write_rgb(tmp_path / "rgb.png", (rng.integers(1, 256, (480, 640, 3))).astype(np.uint8))
     write_depth(tmp_path / "d.png", np.full((480, 640), 1.0, np.float32), 0.001)
     labels = np.array([[300.0, 220, 0, 10, 30], [350.0, 260, 40, 10, 30]])
-    job = dict(split="train", frame_key="train/s/0000", source_pair="train/s/0000", random=True, factor=40,
-               rgb_path=str(tmp_path / "rgb.png"), depth_path=str(tmp_path / "d.png"), auto=labels,
-               manual=np.zeros((0, 5)))
+    job = dict(
+        split="train",
+        frame_key="train/s/0000",
+        source_pair="train/s/0000",
+        random=True,
+        factor=40,
+        rgb_path=str(tmp_path / "rgb.png"),
+        depth_path=str(tmp_path / "d.png"),
+        auto=labels,
+        manual=np.zeros((0, 5)),
+    )
     base = augment_image((job, AugmentParams(size=64, crop_px=200, max_shift_px=20), 0))
     half = augment_image((job, AugmentParams(size=64, crop_px=200, max_shift_px=20, workspace_share=0.5), 0))
     blanked = 0
@@ -140,7 +166,7 @@ def test_workspace_share_blanks_a_box_around_the_labels_and_leaves_the_draws_as_
         kept = (ib > 0).any(axis=2)
         ys, xs = np.nonzero(kept)
         # what is left is the view itself inside one box; black and no depth reading outside it
-        assert np.array_equal(ib[kept], ia[kept]) and kept[ys.min():ys.max() + 1, xs.min():xs.max() + 1].all()
+        assert np.array_equal(ib[kept], ia[kept]) and kept[ys.min() : ys.max() + 1, xs.min() : xs.max() + 1].all()
         assert (db[~kept] == 0).all() and np.array_equal(db[kept], da[kept])
         for x, y, *_ in b["auto_rects"]:  # every label's centre inside the box
             assert xs.min() <= x <= xs.max() and ys.min() <= y <= ys.max()
@@ -171,8 +197,16 @@ def test_cleared_frames_give_background_views_with_no_rectangle(tmp_path):
             if fno < 2 or left:
                 seg[40:60, 50:90] = left or 3
             cv2.imwrite(str(tmp_path / f"{base}.seg.png"), seg)
-            rows.append(dict(split=split, sequence=seq, frame=fno, rgb_path=f"{base}.png", depth_path=f"{base}.d.png",
-                             seg_path=f"{base}.seg.png"))
+            rows.append(
+                dict(
+                    split=split,
+                    sequence=seq,
+                    frame=fno,
+                    rgb_path=f"{base}.png",
+                    depth_path=f"{base}.d.png",
+                    seg_path=f"{base}.seg.png",
+                )
+            )
     frames = pd.DataFrame(rows)
     said = []
     jobs = cleared_jobs(frames, tmp_path, 20, log=said.append)

@@ -188,10 +188,13 @@ def test_rgb_detector_needs_no_scale(models):
     assert isinstance(det.predict(np.zeros((C.H, C.W, 3), np.uint8), score_threshold=0.0), list)
 
 
-@pytest.mark.parametrize("depth_shape,cam_size,match", [
-    ((24, 32), (C.W, C.H), "depth is 32x24 but the RGB image is 64x48"),
-    ((C.H, C.W), (2 * C.W, 2 * C.H), "camera is 128x96 but the RGB image is 64x48"),
-])
+@pytest.mark.parametrize(
+    "depth_shape,cam_size,match",
+    [
+        ((24, 32), (C.W, C.H), "depth is 32x24 but the RGB image is 64x48"),
+        ((C.H, C.W), (2 * C.W, 2 * C.H), "camera is 128x96 but the RGB image is 64x48"),
+    ],
+)
 def test_library_predict_refuses_other_sizes(depth_shape, cam_size, match, rgb_net):
     det = mpred.Detector(rgb_net, mdet.DetectorConfig(**C.SMALL))
     cam = Camera(*cam_size, 60, 60, 31.5, 23.5, 0.001)

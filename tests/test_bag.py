@@ -35,8 +35,17 @@ TABLE_RGB = (120, 120, 120)
 ARM_RGB = (205, 150, 120)
 ARM_Z = 0.35
 # timeline: ("state", k, n frames) or ("arm", k_before, k_after, n frames)
-TIMELINE = [("state", 0, 20), ("arm", 0, 1, 8), ("state", 1, 15), ("arm", 1, 1, 6), ("state", 1, 15),
-            ("arm", 1, 2, 8), ("state", 2, 20), ("arm", 2, 3, 8), ("state", 3, 20)]
+TIMELINE = [
+    ("state", 0, 20),
+    ("arm", 0, 1, 8),
+    ("state", 1, 15),
+    ("arm", 1, 1, 6),
+    ("state", 1, 15),
+    ("arm", 1, 2, 8),
+    ("state", 2, 20),
+    ("arm", 2, 3, 8),
+    ("state", 3, 20),
+]
 
 
 def render(K, size, origin, objects, with_rgb=False):
@@ -86,7 +95,7 @@ def pile_frames(seed=0):
                 k = k0 if i < n // 2 else k1
                 d, rgb = clean[k][0].copy(), clean[k][1].copy()
                 ax, ay = 30 + 100 * i / max(n - 1, 1), 40 + 30 * i / max(n - 1, 1)
-                arm = (xx - ax) ** 2 + (yy - ay) ** 2 <= 18 ** 2
+                arm = (xx - ax) ** 2 + (yy - ay) ** 2 <= 18**2
                 d[arm], rgb[arm] = ARM_Z, ARM_RGB
                 frames.append((rgb, d))
                 state_of.append(-1)
@@ -122,8 +131,15 @@ def _image(ts, ros, t_ns, arr, encoding):
     Img = ts.types["sensor_msgs/msg/Image"]
     arr = np.ascontiguousarray(arr)
     h, w = arr.shape[:2]
-    return Img(header=_header(ts, ros, t_ns), height=h, width=w, encoding=encoding, is_bigendian=0,
-               step=arr.nbytes // h, data=np.frombuffer(arr.tobytes(), np.uint8))
+    return Img(
+        header=_header(ts, ros, t_ns),
+        height=h,
+        width=w,
+        encoding=encoding,
+        is_bigendian=0,
+        step=arr.nbytes // h,
+        data=np.frombuffer(arr.tobytes(), np.uint8),
+    )
 
 
 def _info(ts, ros, t_ns, K, size):
@@ -133,8 +149,16 @@ def _info(ts, ros, t_ns, K, size):
     mats = dict(D=np.zeros(5), K=K.ravel().astype(float), R=np.eye(3).ravel(), P=P)
     if ros == 2:
         mats = {k.lower(): v for k, v in mats.items()}
-    return CI(header=_header(ts, ros, t_ns), height=size[1], width=size[0], distortion_model="plumb_bob",
-              binning_x=0, binning_y=0, roi=roi, **mats)
+    return CI(
+        header=_header(ts, ros, t_ns),
+        height=size[1],
+        width=size[0],
+        distortion_model="plumb_bob",
+        binning_x=0,
+        binning_y=0,
+        roi=roi,
+        **mats,
+    )
 
 
 class BagWriter:
@@ -189,8 +213,9 @@ def write_pile_bag(path, ros, frames, topics, depth_enc, color_enc, extra_depth=
                 bw.write("/camera/depth/image_rect_raw", td, _image(ts, ros, td, dd[::2, ::2].copy(), depth_enc))
 
 
-ROS1_TOPICS = dict(rgb="/camera/color/image_raw", depth="/camera/aligned_depth_to_color/image_raw",
-                   info="/camera/color/camera_info")
+ROS1_TOPICS = dict(
+    rgb="/camera/color/image_raw", depth="/camera/aligned_depth_to_color/image_raw", info="/camera/color/camera_info"
+)
 ROS2_TOPICS = dict(rgb="/rgb/image", depth="/depth/image", info="/rgb/camera_info")
 
 
@@ -260,15 +285,15 @@ def test_register_identity_is_unchanged():
 def test_register_translation_shifts_by_fx_tx_over_z_and_keeps_nearest():
     K = np.array([[100.0, 0, 39.5], [0, 100.0, 29.5], [0, 0, 1]])
     d = np.ones((60, 80))
-    d[:, 40:60] = 0.5                     # a near box over a plane at 1 m
+    d[:, 40:60] = 0.5  # a near box over a plane at 1 m
     T = np.eye(4)
-    T[0, 3] = 0.05                        # plane shifts 100 * 0.05 / 1 = 5 px, box 10 px
+    T[0, 3] = 0.05  # plane shifts 100 * 0.05 / 1 = 5 px, box 10 px
     out = B.register_depth_to_color(d, K, K, T, (80, 60))
     row = np.zeros(80)
-    row[5:45] = 1.0                       # plane from depth columns 0..39
-    row[45:50] = 0.0                      # the box's shadow: seen by nobody
-    row[50:70] = 0.5                      # the box, nearer, hides the plane behind it (z-buffer)
-    row[70:80] = 1.0                      # plane from depth columns 65..74
+    row[5:45] = 1.0  # plane from depth columns 0..39
+    row[45:50] = 0.0  # the box's shadow: seen by nobody
+    row[50:70] = 0.5  # the box, nearer, hides the plane behind it (z-buffer)
+    row[70:80] = 1.0  # plane from depth columns 65..74
     np.testing.assert_array_equal(out, np.tile(row, (60, 1)).astype(np.float32))
 
 
@@ -312,9 +337,9 @@ def test_import_bag_writes_the_stable_states(tmp_path, bags, pile, which):
     for k in range(4):
         d = read_depth(seq / "depth" / f"{k:04d}.png", 0.001)
         rgb = read_rgb(seq / "rgb" / f"{k:04d}.png")
-        np.testing.assert_array_equal(rgb, clean[k][1])      # colour order right, the arm absent
+        np.testing.assert_array_equal(rgb, clean[k][1])  # colour order right, the arm absent
         valid = d > 0
-        assert 0.8 < valid.mean() < 0.995                     # one sensor frame: its holes kept, no more
+        assert 0.8 < valid.mean() < 0.995  # one sensor frame: its holes kept, no more
         errs = [np.abs(d[valid] - c[0][valid]) for c in clean]
         assert np.median(errs[k]) < 0.0015 and np.mean(errs[k] < 0.005) > 0.99
         assert int(np.argmin([np.mean(e > 0.01) for e in errs])) == k
@@ -333,10 +358,14 @@ def test_read_bag_streams_detects_topics_and_pairs_frames(bags, pile):
         np.testing.assert_array_equal(rgb, rgbe)
         np.testing.assert_array_equal(d, np.round(de * 1000).astype(np.float32) * np.float32(0.001))
     s2 = B.read_bag_streams(bags["ros2"])
-    assert (s2.rgb_topic, s2.depth_topic, s2.info_topic) == (ROS2_TOPICS["rgb"], ROS2_TOPICS["depth"], ROS2_TOPICS["info"])
+    assert (s2.rgb_topic, s2.depth_topic, s2.info_topic) == (
+        ROS2_TOPICS["rgb"],
+        ROS2_TOPICS["depth"],
+        ROS2_TOPICS["info"],
+    )
     _, rgb, d = next(iter(s2.frames()))
     np.testing.assert_array_equal(rgb, frames[0][1])
-    np.testing.assert_array_equal(d, frames[0][2])            # 32FC1 metres, NaN holes -> 0
+    np.testing.assert_array_equal(d, frames[0][2])  # 32FC1 metres, NaN holes -> 0
     # a pairing tolerance below the 3 ms colour/depth offset pairs nothing
     with pytest.raises(BadInput, match="within"):
         B.read_bag_streams(bags["ros1"], max_pair_dt_s=0.001)
@@ -389,12 +418,28 @@ def test_cli_import_bag(tmp_path, bags, pile):
     out = tmp_path / "test" / "s1"
     r = runner.invoke(app, ["import", "bag", str(bags["ros1"]), "--out", str(out)])
     assert r.exit_code == 0, r.output
-    assert len(list((out / "rgb").glob("*.png"))) == len(frames)   # no --settle: every pair
+    assert len(list((out / "rgb").glob("*.png"))) == len(frames)  # no --settle: every pair
     r = runner.invoke(app, ["import", "bag", str(bags["ros1"]), "--out", str(out), "--settle", "1"])
     assert r.exit_code == 2 and "error:" in r.stderr and "--force" in r.stderr
-    r = runner.invoke(app, ["import", "bag", str(bags["ros1"]), "--out", str(out), "--settle", "1", "--force",
-                            "--rgb-topic", ROS1_TOPICS["rgb"], "--depth-topic", ROS1_TOPICS["depth"],
-                            "--info-topic", ROS1_TOPICS["info"]])
+    r = runner.invoke(
+        app,
+        [
+            "import",
+            "bag",
+            str(bags["ros1"]),
+            "--out",
+            str(out),
+            "--settle",
+            "1",
+            "--force",
+            "--rgb-topic",
+            ROS1_TOPICS["rgb"],
+            "--depth-topic",
+            ROS1_TOPICS["depth"],
+            "--info-topic",
+            ROS1_TOPICS["info"],
+        ],
+    )
     assert r.exit_code == 0, r.output
     assert len(list((out / "rgb").glob("*.png"))) == 4
     assert scan_recordings(tmp_path).skipped == []
@@ -408,8 +453,8 @@ def test_cli_import_bag(tmp_path, bags, pile):
 
 K_DEPTH = np.array([[110.0, 0, 63.5], [0, 110.0, 47.5], [0, 0, 1]])
 DEPTH_SIZE = (128, 96)
-DEPTH_ORIGIN = (-0.025, 0.004, 0.0)   # depth camera centre in the colour camera's frame, m
-DEPTH_UNITS = 0.0001                  # 100 um per unit, the "Depth Units" option
+DEPTH_ORIGIN = (-0.025, 0.004, 0.0)  # depth camera centre in the colour camera's frame, m
+DEPTH_UNITS = 0.0001  # 100 um per unit, the "Depth Units" option
 
 
 def test_realsense_bag_depth_is_registered_to_colour(tmp_path):
@@ -427,8 +472,11 @@ def test_realsense_bag_depth_is_registered_to_colour(tmp_path):
         bw.write(f"{col}/info/camera_info", T0_NS, _info(ts, 1, T0_NS, K_COLOR, (W, H)))
         # extrinsics to the group's reference stream (depth): T_depth_depth = I, T_depth_color
         bw.write(f"{dep}/tf/0", T0_NS, Tf(translation=V3(x=0.0, y=0.0, z=0.0), rotation=ident))
-        bw.write(f"{col}/tf/0", T0_NS, Tf(translation=V3(x=-DEPTH_ORIGIN[0], y=-DEPTH_ORIGIN[1], z=-DEPTH_ORIGIN[2]),
-                                          rotation=ident))
+        bw.write(
+            f"{col}/tf/0",
+            T0_NS,
+            Tf(translation=V3(x=-DEPTH_ORIGIN[0], y=-DEPTH_ORIGIN[1], z=-DEPTH_ORIGIN[2]), rotation=ident),
+        )
         for i in range(4):
             tn = T0_NS + i * 33_333_333
             bw.write(f"{col}/image/data", tn, _image(ts, 1, tn, rgb, "rgb8"))
@@ -464,18 +512,31 @@ def test_compressed_streams_in_an_mcap_ros2_bag(tmp_path, pile):
     CImg = ts.types["sensor_msgs/msg/CompressedImage"]
     path = tmp_path / "compressed"
     with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
-        cons = {t: w.add_connection(t, mt, typestore=ts) for t, mt in (
-            ("/c/image/compressed", CImg.__msgtype__), ("/d/image/compressedDepth", CImg.__msgtype__),
-            ("/c/camera_info", "sensor_msgs/msg/CameraInfo"))}
-        w.write(cons["/c/camera_info"], T0_NS, ts.serialize_cdr(_info(ts, 2, T0_NS, K_COLOR, (W, H)),
-                                                                "sensor_msgs/msg/CameraInfo"))
+        cons = {
+            t: w.add_connection(t, mt, typestore=ts)
+            for t, mt in (
+                ("/c/image/compressed", CImg.__msgtype__),
+                ("/d/image/compressedDepth", CImg.__msgtype__),
+                ("/c/camera_info", "sensor_msgs/msg/CameraInfo"),
+            )
+        }
+        w.write(
+            cons["/c/camera_info"],
+            T0_NS,
+            ts.serialize_cdr(_info(ts, 2, T0_NS, K_COLOR, (W, H)), "sensor_msgs/msg/CameraInfo"),
+        )
         for t, rgb, d in frames[:3]:
             tn = T0_NS + int(round(t * 1e9))
             png = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))[1]
             dpng = cv2.imencode(".png", np.round(d * 1000).astype(np.uint16))[1]
-            for topic, fmt, data in (("/c/image/compressed", "rgb8; png compressed bgr8", png),
-                                     ("/d/image/compressedDepth", "16UC1; compressedDepth png",
-                                      np.concatenate([np.zeros(12, np.uint8), dpng]))):
+            for topic, fmt, data in (
+                ("/c/image/compressed", "rgb8; png compressed bgr8", png),
+                (
+                    "/d/image/compressedDepth",
+                    "16UC1; compressedDepth png",
+                    np.concatenate([np.zeros(12, np.uint8), dpng]),
+                ),
+            ):
                 msg = CImg(header=_header(ts, 2, tn), format=fmt, data=np.asarray(data, np.uint8).ravel())
                 w.write(cons[topic], tn, ts.serialize_cdr(msg, CImg.__msgtype__))
     s = B.read_bag_streams(path)
@@ -517,8 +578,9 @@ def test_an_imported_bag_is_labelled_by_the_unchanged_pipeline(tmp_path, bags):
 
     seq = tmp_path / "raw" / "train" / "seq01"
     B.import_bag(bags["ros1"], seq, settle_s=SETTLE_S)
-    res = CliRunner().invoke(app, ["label", str(seq), "--out", str(tmp_path / "labels"),
-                                   "--params", str(tmp_path / "absent.yaml")])
+    res = CliRunner().invoke(
+        app, ["label", str(seq), "--out", str(tmp_path / "labels"), "--params", str(tmp_path / "absent.yaml")]
+    )
     assert res.exit_code == 0, res.output
     qa = read_table(tmp_path / "labels/qa.parquet")
     grasps = read_table(tmp_path / "labels/grasps.parquet")
@@ -541,12 +603,15 @@ def test_decode_drops_row_padding_and_reads_big_endian_depth():
 
     rgb = np.arange(2 * 3 * 3, dtype=np.uint8).reshape(2, 3, 3)
     bgr_rows = np.ascontiguousarray(rgb[..., ::-1]).reshape(2, 9)
-    padded = np.concatenate([bgr_rows, np.full((2, 7), 255, np.uint8)], axis=1)   # 7 bytes of row padding
+    padded = np.concatenate([bgr_rows, np.full((2, 7), 255, np.uint8)], axis=1)  # 7 bytes of row padding
     m = _msg(height=2, width=3, step=16, encoding="bgr8", data=padded.ravel())
-    np.testing.assert_array_equal(D.decode_color(m, D.IMAGE, "x"), rgb)   # sheared if step were ignored
+    np.testing.assert_array_equal(D.decode_color(m, D.IMAGE, "x"), rgb)  # sheared if step were ignored
     mm = np.array([[1000, 2000], [0, 65535]], ">u2")
-    d = D.decode_depth(_msg(height=2, width=2, step=4, encoding="16UC1", is_bigendian=1,
-                            data=np.frombuffer(mm.tobytes(), np.uint8)), D.IMAGE, "x")
+    d = D.decode_depth(
+        _msg(height=2, width=2, step=4, encoding="16UC1", is_bigendian=1, data=np.frombuffer(mm.tobytes(), np.uint8)),
+        D.IMAGE,
+        "x",
+    )
     np.testing.assert_array_equal(d, np.array([[1.0, 2.0], [0.0, 65.535]], np.float32))
     with pytest.raises(BadInput, match="x: image of 3x2 with step 8 has 18 bytes"):
         D.decode_color(_msg(height=2, width=3, step=8, encoding="rgb8", data=np.zeros(18, np.uint8)), D.IMAGE, "x")
@@ -558,10 +623,20 @@ def test_topics_are_found_from_the_topic_table_alone():
     from autograsp.io.bag import topics as TP
 
     IMG, INFO = "sensor_msgs/msg/Image", "sensor_msgs/msg/CameraInfo"
-    table = {"/cam/color/image_raw": IMG, "/cam/infra1/image_raw": IMG, "/cam/aligned_depth_to_color/image_raw": IMG,
-             "/cam/depth/image_rect_raw": IMG, "/cam/color/camera_info": INFO, "/cam/depth/camera_info": INFO}
-    enc = {"/cam/color/image_raw": "rgb8", "/cam/infra1/image_raw": "mono8",
-           "/cam/aligned_depth_to_color/image_raw": "16UC1", "/cam/depth/image_rect_raw": "16UC1"}
+    table = {
+        "/cam/color/image_raw": IMG,
+        "/cam/infra1/image_raw": IMG,
+        "/cam/aligned_depth_to_color/image_raw": IMG,
+        "/cam/depth/image_rect_raw": IMG,
+        "/cam/color/camera_info": INFO,
+        "/cam/depth/camera_info": INFO,
+    }
+    enc = {
+        "/cam/color/image_raw": "rgb8",
+        "/cam/infra1/image_raw": "mono8",
+        "/cam/aligned_depth_to_color/image_raw": "16UC1",
+        "/cam/depth/image_rect_raw": "16UC1",
+    }
     first = lambda t: (IMG, _msg(encoding=enc[t]))  # noqa: E731
     assert TP.image_topics("b", table, first) == ("/cam/color/image_raw", "/cam/aligned_depth_to_color/image_raw")
     assert TP.info_topic_for("b", table, "/cam/color/image_raw") == "/cam/color/camera_info"
@@ -578,12 +653,12 @@ def test_frame_times_use_one_clock_for_both_streams():
 
     hdr = [(np.array([10, 20]), np.array([1, 2])), (np.array([11, 21]), np.array([3, 4]))]
     assert [t.tolist() for t in frame_times(hdr)] == [[10, 20], [11, 21]]
-    hdr[1] = (np.array([11, 0]), np.array([3, 4]))                       # one unset stamp: record times
+    hdr[1] = (np.array([11, 0]), np.array([3, 4]))  # one unset stamp: record times
     assert [t.tolist() for t in frame_times(hdr)] == [[1, 2], [3, 4]]
 
 
 def test_quaternion_matrix_normalises_and_refuses_zero():
-    R = B.quaternion_matrix(0.0, 0.0, 2.0, 2.0)                          # 90 degrees about z, not unit
+    R = B.quaternion_matrix(0.0, 0.0, 2.0, 2.0)  # 90 degrees about z, not unit
     np.testing.assert_allclose(R, [[0, -1, 0], [1, 0, 0], [0, 0, 1]], atol=1e-12)
     with pytest.raises(ValueError, match="quaternion"):
         B.quaternion_matrix(0.0, 0.0, 0.0, 0.0)

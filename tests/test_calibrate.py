@@ -89,8 +89,10 @@ def test_calibrate_finds_the_bumped_pairs(tmp_path):
     from autograsp.label.pair import label_pair
 
     frames, fx = read_sequence_frames(seq)
-    qa_motion = [label_pair(a[1], b[1], a[0], b[0], DiffParams(k=4.0), RefineParams(), fx)[2]["motion_px"]
-                 for a, b in zip(frames[:-1], frames[1:])]
+    qa_motion = [
+        label_pair(a[1], b[1], a[0], b[0], DiffParams(k=4.0), RefineParams(), fx)[2]["motion_px"]
+        for a, b in zip(frames[:-1], frames[1:])
+    ]
     assert list(cal.motion_px) == qa_motion
 
 
@@ -193,8 +195,10 @@ def _plane_frames(sigma_m, n=3, seed=0):
     """``n`` frames of a still camera over a textured plane at 0.8 m with Gaussian depth noise ``sigma_m``."""
     rng = np.random.default_rng(seed)
     rgb = cv2.GaussianBlur(rng.integers(0, 256, (120, 160, 3), dtype=np.uint8), (5, 5), 1.5)
-    return [(rgb, np.round((0.8 + rng.normal(0, sigma_m, (120, 160))) / 1e-4).astype(np.float32) * np.float32(1e-4))
-            for _ in range(n)]
+    return [
+        (rgb, np.round((0.8 + rng.normal(0, sigma_m, (120, 160))) / 1e-4).astype(np.float32) * np.float32(1e-4))
+        for _ in range(n)
+    ]
 
 
 def test_pooled_k_keeps_the_margin_on_the_noisier_sequence():
@@ -227,8 +231,9 @@ def test_motion_is_the_verified_one_qa_reads_on_a_real_static_pair(realdata, tmp
     (seq / "depth").mkdir()
     for k, name in enumerate(("background", "input")):
         cv2.imwrite(str(seq / "rgb" / f"{k:04d}.png"), cv2.imread(str(realdata / f"{name}-0.color.png")))
-        cv2.imwrite(str(seq / "depth" / f"{k:04d}.png"),
-                    cv2.imread(str(realdata / f"{name}-0.depth.png"), cv2.IMREAD_UNCHANGED))
+        cv2.imwrite(
+            str(seq / "depth" / f"{k:04d}.png"), cv2.imread(str(realdata / f"{name}-0.depth.png"), cv2.IMREAD_UNCHANGED)
+        )
     fx, fy, cx, cy = read_intrinsics_txt(realdata / "camera-0.intrinsics.txt")
     write_camera(seq / "camera.json", Camera(640, 480, fx, fy, cx, cy, 1e-4))
     cal = calibrate_recording(seq, k=4.0, min_change_m=0.02)["cam0"]

@@ -63,9 +63,16 @@ def test_inference_settings_refuse_what_no_caller_could_run():
     """Every bad inference value is refused by name: from params.yaml, from a model file, from an argument."""
     from autograsp.config.inference import LEGACY, InferenceParams, settings_from
 
-    for key, bad in (("score_threshold", float("nan")), ("score_threshold", 1.5), ("top_k", 0), ("nms_iou", 0.0),
-                     ("covered_rise_m", -0.01), ("covered_scan_m", float("inf")), ("view", "tiles"),
-                     ("view_scales", [1.0, float("nan")])):
+    for key, bad in (
+        ("score_threshold", float("nan")),
+        ("score_threshold", 1.5),
+        ("top_k", 0),
+        ("nms_iou", 0.0),
+        ("covered_rise_m", -0.01),
+        ("covered_scan_m", float("inf")),
+        ("view", "tiles"),
+        ("view_scales", [1.0, float("nan")]),
+    ):
         d = to_dict(Params())
         d["inference"][key] = bad
         with pytest.raises(ParamsError, match=rf"inference\.{key}"):
@@ -152,15 +159,37 @@ def test_sub_block_checks_name_the_keys():
         SimParams.from_dict(d)
     with pytest.raises(ParamsError, match=r"^trials\.gripper\.lift_m: must be positive"):
         GripperParams.from_dict({**GripperParams().to_dict(), "lift_m": 0.0})
-    with pytest.raises(ValueError, match=r"^max_opening_m: must be positive"):   # built in code: no block path
+    with pytest.raises(ValueError, match=r"^max_opening_m: must be positive"):  # built in code: no block path
         GripperParams(max_opening_m=0.0)
 
 
 # every name the one-module config.py gave, still importable from autograsp.config
-OLD_NAMES = ("ParamsError", "to_dict", "FaultParams", "D435Params", "ToFParams", "Normalised8Params", "RGBDriftParams",
-             "HeapParams", "SimParams", "IngestParams", "DiffParams", "RefineParams", "GraspParams",
-             "QAParams", "ValidityParams", "AugmentParams", "ModelParams", "TrainParams", "FinetuneParams",
-             "EvaluateParams", "GripperParams", "TrialsParams", "Params", "load_params")
+OLD_NAMES = (
+    "ParamsError",
+    "to_dict",
+    "FaultParams",
+    "D435Params",
+    "ToFParams",
+    "Normalised8Params",
+    "RGBDriftParams",
+    "HeapParams",
+    "SimParams",
+    "IngestParams",
+    "DiffParams",
+    "RefineParams",
+    "GraspParams",
+    "QAParams",
+    "ValidityParams",
+    "AugmentParams",
+    "ModelParams",
+    "TrainParams",
+    "FinetuneParams",
+    "EvaluateParams",
+    "GripperParams",
+    "TrialsParams",
+    "Params",
+    "load_params",
+)
 
 
 def test_every_name_imports_from_the_package_and_only_its_module_runs():
@@ -173,8 +202,10 @@ def test_every_name_imports_from_the_package_and_only_its_module_runs():
     for name in C.__all__:
         assert getattr(C, name).__module__.startswith("autograsp.config.")
     # what dvc.yaml's config deps assume: importing one block's name loads its module (and the core) only
-    code = ("import sys; from autograsp.config import TrialsParams; "
-            "print(sorted(m for m in sys.modules if m.startswith('autograsp.config.')))")
+    code = (
+        "import sys; from autograsp.config import TrialsParams; "
+        "print(sorted(m for m in sys.modules if m.startswith('autograsp.config.')))"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['autograsp.config.core', 'autograsp.config.trials']"
 

@@ -19,8 +19,17 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: the distributions whose version can change a recorded output's bytes (Parquet, PNG, figures, the simulation)
-BYTE_SHAPING = ("pyarrow", "pandas", "numpy", "opencv-python-headless", "pybullet", "scikit-image", "scipy",
-                "shapely", "matplotlib")
+BYTE_SHAPING = (
+    "pyarrow",
+    "pandas",
+    "numpy",
+    "opencv-python-headless",
+    "pybullet",
+    "scikit-image",
+    "scipy",
+    "shapely",
+    "matplotlib",
+)
 
 
 def pins(text: str) -> dict[str, str]:
@@ -51,8 +60,11 @@ def test_every_byte_shaping_library_is_pinned_and_installed_at_its_pin():
             continue
         if have != got[name]:
             wrong.append(f"{name} {have} installed, constraints.txt pins {got[name]}")
-    assert not wrong, ("this environment is not the one dvc.lock's outputs were made with: " + "; ".join(wrong)
-                       + ". `make venv` installs the pins (a new pin: change constraints.txt, dvc repro, commit both)")
+    assert not wrong, (
+        "this environment is not the one dvc.lock's outputs were made with: "
+        + "; ".join(wrong)
+        + ". `make venv` installs the pins (a new pin: change constraints.txt, dvc repro, commit both)"
+    )
 
 
 def test_a_parquet_file_carries_its_writers_version():

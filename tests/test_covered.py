@@ -54,7 +54,7 @@ def _rise_one(v, fall_m=0.03, persist=3, window=9, stop=None):
     readings' rises."""
     best = 0.0
     for j in range(1, len(v) if stop is None else stop):
-        ref = float(np.median(([v[0]] * window + list(v))[j:j + window]))
+        ref = float(np.median(([v[0]] * window + list(v))[j : j + window]))
         if v[j] - ref > fall_m:
             break
         if j + persist <= len(v):
@@ -78,10 +78,17 @@ def _scan_pixels(rect, shape, max_len):
 def test_the_scan_of_every_candidate_follows_the_rule_reading_by_reading():
     rng = np.random.default_rng(3)
     z = _scene(noise_m=0.003, seed=3)
-    z[rng.random(z.shape) < 0.05] = 0.0     # holes: skipped
+    z[rng.random(z.shape) < 0.05] = 0.0  # holes: skipped
     z[rng.random(z.shape) < 0.02] = np.nan  # no reading either
-    rects = np.column_stack([rng.uniform(-5, 145, 40), rng.uniform(-5, 95, 40), rng.uniform(-90, 90, 40),
-                             np.full(40, 6.0), np.full(40, 14.0)])
+    rects = np.column_stack(
+        [
+            rng.uniform(-5, 145, 40),
+            rng.uniform(-5, 95, 40),
+            rng.uniform(-90, 90, 40),
+            np.full(40, 6.0),
+            np.full(40, 14.0),
+        ]
+    )
     got = ridge_rise(z, rects, 60)
     for i, rect in enumerate(rects):
         want = 0.0
@@ -99,7 +106,6 @@ def test_a_scan_shorter_than_the_persistence_holds_no_rise():
     assert ridge_rise(z, np.array([[1.0, 2.0, 90.0, 2.0, 2.0]]), 10, persist=5).tolist() == [0.0]
 
 
-
 def _rise_one_support(v, h, end_share=0.5, fall_m=0.03, persist=3, window=9):
     """:func:`_rise_one` with the support end written out: the scan also ends at the first reading from which
     ``persist`` heights in a row (NaN: unknown, never low) lie below ``end_share`` of the median of the first
@@ -107,11 +113,12 @@ def _rise_one_support(v, h, end_share=0.5, fall_m=0.03, persist=3, window=9):
     h0 = float(np.nanmedian(h[:window])) if np.isfinite(h[:window]).any() else np.nan
     stop = len(v)
     for j in range(len(v) - persist + 1):
-        run = h[j:j + persist]
+        run = h[j : j + persist]
         if h0 > 0 and not np.isnan(run).any() and run.max() < end_share * h0:
             stop = j
             break
     return _rise_one(v, fall_m, persist, window, stop=stop)
+
 
 def _tilted_table(shape=(120, 200), f=300.0, tilt_deg=25.0, z0=0.8):
     """Depth of a plane seen by a camera tilted by ``tilt_deg`` about x, and the backprojection helpers."""
@@ -143,7 +150,7 @@ def test_a_thin_object_ends_on_its_support_with_the_height_and_a_covered_log_sta
     fall = ridge_rise(scene, r, 150)
     sup = ridge_rise(scene, r, 150, height=h)
     assert fall[0] > 0.04 and sup[0] < 0.005  # depth alone runs on to the box; the height stops at the handle's end
-    assert fall[1] > 0.04 and sup[1] > 0.04   # the log with another across it is covered either way
+    assert fall[1] > 0.04 and sup[1] > 0.04  # the log with another across it is covered either way
     assert covered(scene, r, 150, 0.015, height=h).tolist() == [False, True]
 
 
@@ -151,10 +158,11 @@ def test_the_support_end_follows_the_rule_reading_by_reading():
     rng = np.random.default_rng(5)
     z = _scene(noise_m=0.002, seed=5)
     z[rng.random(z.shape) < 0.04] = 0.0
-    h = np.where(z > 0, GROUND - z, np.nan)           # a camera straight above the ground
-    h[rng.random(z.shape) < 0.02] = np.nan            # a reading whose height is unknown
-    rects = np.column_stack([rng.uniform(0, 140, 40), rng.uniform(0, 90, 40), rng.uniform(-90, 90, 40),
-                             np.full(40, 6.0), np.full(40, 14.0)])
+    h = np.where(z > 0, GROUND - z, np.nan)  # a camera straight above the ground
+    h[rng.random(z.shape) < 0.02] = np.nan  # a reading whose height is unknown
+    rects = np.column_stack(
+        [rng.uniform(0, 140, 40), rng.uniform(0, 90, 40), rng.uniform(-90, 90, 40), np.full(40, 6.0), np.full(40, 14.0)]
+    )
     got = ridge_rise(z, rects, 60, height=h)
     for i, rect in enumerate(rects):
         want = 0.0

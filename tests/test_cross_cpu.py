@@ -51,8 +51,10 @@ def _has_avx2() -> bool:
 
 
 @pytest.mark.slow  # two subprocesses that import the labeller (a few seconds)
-@pytest.mark.skipif(platform.machine() != "x86_64" or not _has_avx2(),
-                    reason="needs an x86-64 CPU with AVX2 (OpenBLAS's Haswell kernel) and /proc/cpuinfo")
+@pytest.mark.skipif(
+    platform.machine() != "x86_64" or not _has_avx2(),
+    reason="needs an x86-64 CPU with AVX2 (OpenBLAS's Haswell kernel) and /proc/cpuinfo",
+)
 def test_labels_do_not_depend_on_the_blas_kernel():
     out = {}
     for core in ("Nehalem", "Haswell"):

@@ -34,10 +34,21 @@ torch = lazy("torch")
 pytestmark = pytest.mark.torch  # its tests share the one xdist worker that imports torch (conftest.py)
 mdet = lazy("autograsp.model.detector")
 
-CFG = dict(size=64, crop_px=64, head_width=32, roi_batch=64, rpn_pre_nms_train=40,
-           rpn_post_nms_train=12, rpn_pre_nms_test=40, rpn_post_nms_test=12, input="rgb")
+CFG = dict(
+    size=64,
+    crop_px=64,
+    head_width=32,
+    roi_batch=64,
+    rpn_pre_nms_train=40,
+    rpn_post_nms_train=12,
+    rpn_pre_nms_test=40,
+    rpn_post_nms_test=12,
+    input="rgb",
+)
 RUN = dict(progress=False, log=lambda *_: None)
-TRAIN = dict(labels="auto", iterations=6, batch_size=4, lr=1e-3, schedule="constant", warmup_steps=0, checkpoint_every=3)
+TRAIN = dict(
+    labels="auto", iterations=6, batch_size=4, lr=1e-3, schedule="constant", warmup_steps=0, checkpoint_every=3
+)
 TOL = 0.02  # the largest relative difference of a step's loss, 2 processes against 1 (measured: 3e-6 at
 # steps 1-2, 0.4 % at step 6, as each process's RPN / RoI sampling draws its own samples)
 
@@ -49,9 +60,15 @@ def _table(n=8, size=64):
     for _ in range(n):
         img = np.full((size, size, 3), 30, np.uint8)
         y = int(rng.integers(16, 48))
-        img[y - 5:y + 5, 8:56] = (200, 150, 90)
-        rows.append(dict(rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)), depth_png=b"",
-                         auto_rects=[[31.5, y - 0.5, -90.0, 6.0, 14.0]], manual_rects=[]))
+        img[y - 5 : y + 5, 8:56] = (200, 150, 90)
+        rows.append(
+            dict(
+                rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
+                depth_png=b"",
+                auto_rects=[[31.5, y - 0.5, -90.0, 6.0, 14.0]],
+                manual_rects=[],
+            )
+        )
     return pd.DataFrame(rows)
 
 
@@ -63,8 +80,21 @@ def _free_port() -> int:
 
 def _torchrun(out: Path, nproc: int = 2) -> list[dict]:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(Path(__file__).resolve().parents[1] / "src")}
-    cmd = [sys.executable, "-m", "torch.distributed.run", "--nnodes", "1", "--nproc_per_node", str(nproc),
-           "--master_addr", "127.0.0.1", "--master_port", str(_free_port()), __file__, str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "torch.distributed.run",
+        "--nnodes",
+        "1",
+        "--nproc_per_node",
+        str(nproc),
+        "--master_addr",
+        "127.0.0.1",
+        "--master_port",
+        str(_free_port()),
+        __file__,
+        str(out),
+    ]
     r = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     return [json.loads((out / f"rank{k}.json").read_text()) for k in range(nproc)]
@@ -93,10 +123,20 @@ def _worker(out: Path) -> None:
         return rec
 
     T._step = step
-    s = T.train(_table(), mdet.DetectorConfig(**CFG), TrainParams(**TRAIN), 0, out_path=out / "d.pt",
-                resume_path=out / "last.pt", live_dir=out / "live", **RUN)
+    s = T.train(
+        _table(),
+        mdet.DetectorConfig(**CFG),
+        TrainParams(**TRAIN),
+        0,
+        out_path=out / "d.pt",
+        resume_path=out / "last.pt",
+        live_dir=out / "live",
+        **RUN,
+    )
     rank = int(os.environ["RANK"])
-    (out / f"rank{rank}.json").write_text(json.dumps(dict(calls=calls, steps=s["steps"], steps_run=s["timing"]["steps_run"], weights=weights)))
+    (out / f"rank{rank}.json").write_text(
+        json.dumps(dict(calls=calls, steps=s["steps"], steps_run=s["timing"]["steps_run"], weights=weights))
+    )
 
 
 @pytest.mark.slow  # two torchrun launches of 2 processes each: about a minute of CPU

@@ -29,11 +29,26 @@ SRC = REPO / "src" / "autograsp"
 FLAGS = doctest.NORMALIZE_WHITESPACE | doctest.ELLIPSIS
 
 # modules whose examples must exist (attempted > 0) and pass; the others must pass when they have some
-WITH_EXAMPLES = ["autograsp.core.rect", "autograsp.core.keys", "autograsp.judge.validity", "autograsp.label.diff",
-                 "autograsp.label.refine", "autograsp.label.spine", "autograsp.label.proposals"]
-MAY_HAVE_EXAMPLES = ["autograsp.io.rejects", "autograsp.config", "autograsp.qa", "autograsp.label.batch",
-                     "autograsp.io.schemas", "autograsp.paths", "autograsp.label.propagate", "autograsp.judge.shapes",
-                 "autograsp.judge.reference"]
+WITH_EXAMPLES = [
+    "autograsp.core.rect",
+    "autograsp.core.keys",
+    "autograsp.judge.validity",
+    "autograsp.label.diff",
+    "autograsp.label.refine",
+    "autograsp.label.spine",
+    "autograsp.label.proposals",
+]
+MAY_HAVE_EXAMPLES = [
+    "autograsp.io.rejects",
+    "autograsp.config",
+    "autograsp.qa",
+    "autograsp.label.batch",
+    "autograsp.io.schemas",
+    "autograsp.paths",
+    "autograsp.label.propagate",
+    "autograsp.judge.shapes",
+    "autograsp.judge.reference",
+]
 
 
 # --- doctests -------------------------------------------------------------------------------------------
@@ -73,8 +88,10 @@ def gen_stages() -> str:
     rows = ["| stage | reads (data) | writes | params |", "|---|---|---|---|"]
     for stage, (deps, outs) in P.STAGE_IO.items():
         params = dvc[stage].get("params", [])
-        rows.append(f"| {stage} | {', '.join(map(_code, deps)) or '—'} | {', '.join(map(_code, outs))} | "
-                    f"{', '.join(_code(str(k)) for k in params) or '—'} |")
+        rows.append(
+            f"| {stage} | {', '.join(map(_code, deps)) or '—'} | {', '.join(map(_code, outs))} | "
+            f"{', '.join(_code(str(k)) for k in params) or '—'} |"
+        )
     return "\n".join(rows)
 
 
@@ -124,8 +141,11 @@ def gen_params() -> str:
     rows = ["| block | dataclass | keys (type = default) | listed by stages |", "|---|---|---|---|"]
     for f in dataclasses.fields(C.Params):
         tp = hints[f.name]
-        users = [s for s, d in dvc.items() if any(str(k) == f.name or str(k).startswith(f.name + ".")
-                                                 for k in d.get("params", []))]
+        users = [
+            s
+            for s, d in dvc.items()
+            if any(str(k) == f.name or str(k).startswith(f.name + ".") for k in d.get("params", []))
+        ]
         if dataclasses.is_dataclass(tp):
             sub = typing.get_type_hints(tp)
             keys = []
@@ -188,13 +208,16 @@ def test_doc_generated_part_is_current(name):
     blocks = doc_blocks(DOC.read_text())
     assert blocks.get(name) == GENERATORS[name](), (
         f"docs/design.md, part {name!r}, differs from the code: run `.venv/bin/python tests/test_doctests.py "
-        f"--write` and review the diff")
+        f"--write` and review the diff"
+    )
 
 
 def test_doc_module_map_lists_every_module():
     listed = set(re.findall(r"^\| `([^`]+\.py)` \|", doc_blocks(DOC.read_text()).get("modules", ""), re.M))
-    assert listed == set(modules()), (f"docs/design.md module map: missing {sorted(set(modules()) - listed)}, "
-                                      f"stale {sorted(listed - set(modules()))}; run tests/test_doctests.py --write")
+    assert listed == set(modules()), (
+        f"docs/design.md module map: missing {sorted(set(modules()) - listed)}, "
+        f"stale {sorted(listed - set(modules()))}; run tests/test_doctests.py --write"
+    )
 
 
 def test_doc_column_lists_equal_the_schemas():
@@ -218,8 +241,16 @@ def test_the_drift_check_can_fail():
 
 # --- the rules docs/design.md section 2 states -----------------------------------------------------------
 
-CORE = ("core/rect.py", "core/views.py", "label/diff.py", "label/refine.py", "label/spine.py", "label/proposals.py",
-        "judge/validity.py", "qa.py")
+CORE = (
+    "core/rect.py",
+    "core/views.py",
+    "label/diff.py",
+    "label/refine.py",
+    "label/spine.py",
+    "label/proposals.py",
+    "judge/validity.py",
+    "qa.py",
+)
 IO_MAY_IMPORT = ("autograsp.io", "autograsp.core", "autograsp.config")  # core: the geometry types, no I/O
 
 
@@ -239,8 +270,10 @@ def _autograsp_modules(names: set[str]) -> set[str]:
     """The imported names that are autograsp modules (``from autograsp.core import rect`` -> autograsp.core.rect)."""
     found = set()
     for n in names:
-        if n.startswith("autograsp.") and ((SRC.parent / Path(*n.split("."))).with_suffix(".py").is_file()
-                                          or (SRC.parent / Path(*n.split(".")) / "__init__.py").is_file()):
+        if n.startswith("autograsp.") and (
+            (SRC.parent / Path(*n.split("."))).with_suffix(".py").is_file()
+            or (SRC.parent / Path(*n.split(".")) / "__init__.py").is_file()
+        ):
             found.add(n)
     return found
 
@@ -259,7 +292,9 @@ def test_only_config_and_the_cli_read_params_yaml():
                 name = f.attr if isinstance(f, ast.Attribute) else getattr(f, "id", "")
                 if name in ("load_params", "safe_load"):
                     readers.add(m)
-    assert readers <= {"config/params.py", "cli.py"}, f"params read inside the library: {sorted(readers - {'config/params.py', 'cli.py'})}"
+    assert readers <= {"config/params.py", "cli.py"}, (
+        f"params read inside the library: {sorted(readers - {'config/params.py', 'cli.py'})}"
+    )
 
 
 def test_io_imports_only_io_and_the_core_types():
@@ -277,8 +312,11 @@ def test_core_modules_do_no_io(module):
     names = _imports(SRC / module)
     io_mods = sorted(n for n in _autograsp_modules(names) if n.startswith("autograsp.io"))
     assert not io_mods, f"{module} imports {io_mods}: the core takes arrays, io/ reads files"
-    calls = {node.func.id for node in ast.walk(ast.parse((SRC / module).read_text()))
-             if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)}
+    calls = {
+        node.func.id
+        for node in ast.walk(ast.parse((SRC / module).read_text()))
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+    }
     assert "open" not in calls, f"{module} opens a file"
 
 

@@ -22,8 +22,10 @@ def _recorded_camera(out):
     from autograsp.io.camera import Camera
 
     cam = json.loads((out / "camera.json").read_text())
-    return cam, SimCamera(Camera(cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"], 0.001),
-                          np.array(cam["T_world_camera"]))
+    return cam, SimCamera(
+        Camera(cam["width"], cam["height"], cam["fx"], cam["fy"], cam["cx"], cam["cy"], 0.001),
+        np.array(cam["T_world_camera"]),
+    )
 
 
 def test_only_the_train_split_draws_a_look_and_the_draws_are_the_seeds():
@@ -47,9 +49,11 @@ def test_every_draw_is_within_its_range():
         assert d.fx_scale[0] <= lk.fx_scale <= d.fx_scale[1]
         assert lk.tray is None or (lk.tray[0] >= 0.11 + d.tray_margin_m[0] and d.tray_height_m[0] <= lk.tray[2])
     # the shares come out near what they say (200 piles: within about 4 standard errors)
-    for share, got in ((d.plain_ground_share, np.mean([lk.ground_rgb is not None for lk in looks])),
-                       (d.tray_share, np.mean([lk.tray is not None for lk in looks])),
-                       (0.5, np.mean([lk.sensor == "tof" for lk in looks]))):
+    for share, got in (
+        (d.plain_ground_share, np.mean([lk.ground_rgb is not None for lk in looks])),
+        (d.tray_share, np.mean([lk.tray is not None for lk in looks])),
+        (0.5, np.mean([lk.sensor == "tof" for lk in looks])),
+    ):
         assert abs(got - share) < 0.14, (share, got)
 
 
@@ -64,9 +68,17 @@ def test_a_bad_range_or_profile_is_refused_by_name(tmp_path):
 def test_a_randomised_pile_is_seen_by_its_drawn_camera_in_its_tray_on_its_ground(tmp_path):
     """Every part of the look reaches the recording: camera.json holds the drawn camera, the tray's walls
     stand still and are background, the support has the drawn hue, and truth/look.json says what was drawn."""
-    d = DomainParams(randomise=True, plain_ground_share=1.0, tray_share=1.0, height_m=(0.9, 1.0),
-                     tilt_deg=(0.0, 10.0), ground_saturation=(0.7, 0.8), ground_value=(0.6, 0.7),
-                     sensors=("tof",), tray_margin_m=(0.12, 0.13))
+    d = DomainParams(
+        randomise=True,
+        plain_ground_share=1.0,
+        tray_share=1.0,
+        height_m=(0.9, 1.0),
+        tilt_deg=(0.0, 10.0),
+        ground_saturation=(0.7, 0.8),
+        ground_value=(0.6, 0.7),
+        sensors=("tof",),
+        tray_margin_m=(0.12, 0.13),
+    )
     cfg = small_config(domain=d, sensor="ideal")
     out = tmp_path / "s"
     simulate_sequence(out, cfg, "train", "pile00", faults=False)
@@ -86,8 +98,11 @@ def test_a_randomised_pile_is_seen_by_its_drawn_camera_in_its_tray_on_its_ground
     uv, z = sc.project(tops)
     seg0, seg1 = (read_depth_raw(out / f"truth/seg/000{i}.png", allow_8bit=False) for i in (0, 1))
     d0, d1 = (read_depth(out / f"depth/000{i}.png", 0.001) for i in (0, 1))
-    inside = [(int(round(u)), int(round(v)), zz) for (u, v), zz in zip(uv, z)
-              if 2 <= u < cam["width"] - 2 and 2 <= v < cam["height"] - 2]
+    inside = [
+        (int(round(u)), int(round(v)), zz)
+        for (u, v), zz in zip(uv, z)
+        if 2 <= u < cam["width"] - 2 and 2 <= v < cam["height"] - 2
+    ]
     assert inside, "no wall top in view"
     for u, v, zz in inside:
         assert seg0[v, u] == 0 and seg1[v, u] == 0
@@ -108,13 +123,23 @@ def test_surroundings_stand_beyond_the_tray_still_and_in_their_own_colour(tmp_pa
     """sim.domain.surround_share: blocks of the drawn size and hue stand beyond the tray's walls; they are
     background (id 0), do not move between frames and rise to their drawn height; a look without them
     draws the same camera, tray and colours as before they existed (their draws come last)."""
-    d = DomainParams(randomise=True, plain_ground_share=1.0, tray_share=1.0, height_m=(0.9, 1.0),
-                     tilt_deg=(0.0, 5.0), surround_share=1.0, surround_reach_m=(0.0, 0.05),
-                     surround_size_m=(0.1, 0.12), surround_height_m=(0.1, 0.2), tray_margin_m=(0.12, 0.13))
+    d = DomainParams(
+        randomise=True,
+        plain_ground_share=1.0,
+        tray_share=1.0,
+        height_m=(0.9, 1.0),
+        tilt_deg=(0.0, 5.0),
+        surround_share=1.0,
+        surround_reach_m=(0.0, 0.05),
+        surround_size_m=(0.1, 0.12),
+        surround_height_m=(0.1, 0.2),
+        tray_margin_m=(0.12, 0.13),
+    )
     cfg = small_config(domain=d, sensor="ideal")
     look = pile_look(cfg, "train", "pile00")
-    plain = pile_look(small_config(domain=dataclasses.replace(d, surround_share=0.0), sensor="ideal"), "train",
-                      "pile00")
+    plain = pile_look(
+        small_config(domain=dataclasses.replace(d, surround_share=0.0), sensor="ideal"), "train", "pile00"
+    )
     assert look.surround and not plain.surround
     assert dataclasses.replace(look, surround=()) == plain
     hx, hy, _ = look.tray
@@ -129,7 +154,7 @@ def test_surroundings_stand_beyond_the_tray_still_and_in_their_own_colour(tmp_pa
     rgb = read_rgb(out / "rgb/0000.png")
     seen = 0
     for cx, cy, bx, by, h, *alb in look.surround:
-        (u, v), = np.round(sc.project(np.array([[cx, cy, h]]))[0]).astype(int)
+        ((u, v),) = np.round(sc.project(np.array([[cx, cy, h]]))[0]).astype(int)
         zz = float(sc.project(np.array([[cx, cy, h]]))[1][0])
         if not (3 <= u < cam["width"] - 3 and 3 <= v < cam["height"] - 3):
             continue
@@ -138,7 +163,7 @@ def test_surroundings_stand_beyond_the_tray_still_and_in_their_own_colour(tmp_pa
         if abs(float(d0[v, u]) - zz) > 0.01:
             continue
         seen += 1
-        got = colorsys.rgb_to_hsv(*(rgb[v - 2:v + 3, u - 2:u + 3].reshape(-1, 3).mean(0) / 255))[0]
+        got = colorsys.rgb_to_hsv(*(rgb[v - 2 : v + 3, u - 2 : u + 3].reshape(-1, 3).mean(0) / 255))[0]
         want = colorsys.rgb_to_hsv(*alb)[0]
         if colorsys.rgb_to_hsv(*alb)[1] > 0.3:  # a hue only where the colour has one
             assert min(abs(got - want), 1 - abs(got - want)) < 0.05, (got, want)

@@ -123,11 +123,19 @@ def params_read(script: Path) -> set[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "p":
             keys.update(PARAMS_METHODS.get(node.attr, (node.attr,)))
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Attribute) and \
-                isinstance(node.value.value, ast.Name) and node.value.value.id == "p":
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Attribute)
+            and isinstance(node.value.value, ast.Name)
+            and node.value.value.id == "p"
+        ):
             keys.add(f"{node.value.attr}.{node.attr}")
-        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "P" and \
-                node.attr in PATH_PARAMS:
+        if (
+            isinstance(node, ast.Attribute)
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "P"
+            and node.attr in PATH_PARAMS
+        ):
             keys.add(PATH_PARAMS[node.attr])
     # a block read as p.block.key is covered by listing block.key; drop the bare 'block' added by the walk
     blocks_with_keys = {k.split(".")[0] for k in keys if "." in k}
@@ -141,8 +149,13 @@ def _passed_whole(tree, block: str) -> bool:
         for ch in ast.iter_child_nodes(node):
             parents[ch] = node
     for node in ast.walk(tree):
-        if isinstance(node, ast.Attribute) and node.attr == block and isinstance(node.value, ast.Name) and \
-                node.value.id == "p" and not isinstance(parents.get(node), ast.Attribute):
+        if (
+            isinstance(node, ast.Attribute)
+            and node.attr == block
+            and isinstance(node.value, ast.Name)
+            and node.value.id == "p"
+            and not isinstance(parents.get(node), ast.Attribute)
+        ):
             return True
     return False
 
@@ -160,13 +173,20 @@ def test_stage_params_listed(stage):
 def test_the_walk_finds_a_transitive_import():
     # masks -> autograsp.label.batch -> autograsp.io.truth, autograsp.core.rect (through batch and schemas)
     files = {f.relative_to(REPO).as_posix() for f in imported_files(REPO / "stages" / "masks.py")}
-    assert {"src/autograsp/io/truth.py", "src/autograsp/core/rect.py", "src/autograsp/config/label.py",
-            "src/autograsp/config/__init__.py", "src/autograsp/config/params.py", "stages/_common.py",
-            "src/autograsp/label/__init__.py"} <= files
+    assert {
+        "src/autograsp/io/truth.py",
+        "src/autograsp/core/rect.py",
+        "src/autograsp/config/label.py",
+        "src/autograsp/config/__init__.py",
+        "src/autograsp/config/params.py",
+        "stages/_common.py",
+        "src/autograsp/label/__init__.py",
+    } <= files
     # the lazy re-export resolves to the block's module only; the assembly's imports are not followed
     assert "src/autograsp/config/trials.py" not in files
-    assert "src/autograsp/config/trials.py" in {f.relative_to(REPO).as_posix() for f in
-                                                imported_files(REPO / "stages" / "masks.py", through_assembly=True)}
+    assert "src/autograsp/config/trials.py" in {
+        f.relative_to(REPO).as_posix() for f in imported_files(REPO / "stages" / "masks.py", through_assembly=True)
+    }
 
 
 # --- config deps follow the blocks a stage reads -----------------------------------------------------------
@@ -213,8 +233,10 @@ def config_deps_listed(stage: str) -> set[str]:
 @pytest.mark.parametrize("stage", sorted(DVC))
 def test_stage_config_deps_are_the_blocks_it_reads(stage):
     needed, listed = config_deps_needed(stage), config_deps_listed(stage)
-    assert listed == needed, (f"dvc.yaml stage {stage!r}: config modules missing {sorted(needed - listed)}, "
-                              f"not read {sorted(listed - needed)}")
+    assert listed == needed, (
+        f"dvc.yaml stage {stage!r}: config modules missing {sorted(needed - listed)}, "
+        f"not read {sorted(listed - needed)}"
+    )
 
 
 def stages_listing(module: str) -> set[str]:
@@ -223,14 +245,14 @@ def stages_listing(module: str) -> set[str]:
 
 def test_a_new_key_makes_only_the_stages_reading_its_block_stale():
     # a changed code dep makes a stage stale: these are the stages a new key in each module reruns
-    assert stages_listing("sim") == {"simulate", "evaluate"}          # evaluate reads sim.jaw_width_m
+    assert stages_listing("sim") == {"simulate", "evaluate"}  # evaluate reads sim.jaw_width_m
     assert stages_listing("trials") == {"trials"}
-    assert stages_listing("finetune") == {"finetune", "evaluate"}     # evaluate reads finetune.frames
+    assert stages_listing("finetune") == {"finetune", "evaluate"}  # evaluate reads finetune.frames
     assert stages_listing("qa") == {"qa"}
     assert stages_listing("evaluate") == {"evaluate"}
     assert stages_listing("ingest") == {"ingest"}
     assert stages_listing("label") == {"masks", "grasps", "qa"}
-    assert stages_listing("sensor") == {"simulate", "evaluate", "trials"}   # trials: sim.rebuild runs sim.record
+    assert stages_listing("sensor") == {"simulate", "evaluate", "trials"}  # trials: sim.rebuild runs sim.record
     # every stage checks the whole file, so the core and the assembly are everyone's
     assert stages_listing("core") == stages_listing("params") == set(DVC)
 
@@ -258,8 +280,14 @@ def test_dvc_itself_reruns_only_the_readers_of_a_new_sim_key(tmp_path, monkeypat
     shutil.copytree(SRC, tmp_path / "src", ignore=shutil.ignore_patterns("__pycache__", "*.egg-info"))
     shutil.copytree(REPO / "stages", tmp_path / "stages", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copy(REPO / "params.yaml", tmp_path)
-    stages = {n: {"cmd": "true", "deps": [d for d in map(str, st["deps"]) if d.startswith(("src/", "stages/"))],
-                  "params": st.get("params", [])} for n, st in DVC.items()}
+    stages = {
+        n: {
+            "cmd": "true",
+            "deps": [d for d in map(str, st["deps"]) if d.startswith(("src/", "stages/"))],
+            "params": st.get("params", []),
+        }
+        for n, st in DVC.items()
+    }
     (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": stages}))
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("DVC_NO_ANALYTICS", "1")

@@ -24,8 +24,9 @@ pytestmark = pytest.mark.slow
 
 def _dvc(cwd: Path, *args: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-    return subprocess.run([str(Path(sys.executable).parent / "dvc"), *args], cwd=cwd, env=env, text=True,
-                          capture_output=True, timeout=300)
+    return subprocess.run(
+        [str(Path(sys.executable).parent / "dvc"), *args], cwd=cwd, env=env, text=True, capture_output=True, timeout=300
+    )
 
 
 def _recording(seq: Path, boxes: list[tuple[int, int, int, int]]) -> None:

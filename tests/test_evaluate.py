@@ -15,8 +15,22 @@ def _scene():
     rows = []
     for lid, v, free in ((1, 119.5, True), (2, 319.5, False)):
         # radius 0.0333 m at z = 1 m -> 40 px apparent diameter
-        rows.append(dict(frame=0, log_id=lid, u0_px=100.0, v0_px=v, u1_px=500.0, v1_px=v, z0_cam_m=1.0,
-                         z1_cam_m=1.0, radius0_m=40 / 2 / fx, radius1_m=40 / 2 / fx, axis_angle_deg=0.0, free=free))
+        rows.append(
+            dict(
+                frame=0,
+                log_id=lid,
+                u0_px=100.0,
+                v0_px=v,
+                u1_px=500.0,
+                v1_px=v,
+                z0_cam_m=1.0,
+                z1_cam_m=1.0,
+                radius0_m=40 / 2 / fx,
+                radius1_m=40 / 2 / fx,
+                axis_angle_deg=0.0,
+                free=free,
+            )
+        )
     return seg, pd.DataFrame(rows), fx
 
 
@@ -57,8 +71,16 @@ def test_rect_metric_known_iou_and_angles():
 def test_summarise_counts_top1_per_image():
     from autograsp.evaluate import summarise
 
-    scored = pd.DataFrame(dict(frame_key=["a", "a", "b"], rank=[0, 1, 0], valid=[True, False, True],
-                               match=[True, False, False], match_free=[True, False, True], fail=["", "angle", ""]))
+    scored = pd.DataFrame(
+        dict(
+            frame_key=["a", "a", "b"],
+            rank=[0, 1, 0],
+            valid=[True, False, True],
+            match=[True, False, False],
+            match_free=[True, False, True],
+            fail=["", "angle", ""],
+        )
+    )
     m = summarise(scored, ["a", "b", "c"], {"a", "b", "c"}, label_source="auto")
     assert m["valid_rate"] == pytest.approx(2 / 3)
     assert m["rect_precision"] == pytest.approx(1 / 3)
@@ -68,8 +90,15 @@ def test_summarise_counts_top1_per_image():
     assert m["images_without_candidates"] == 1 and m["fail_angle"] == pytest.approx(1 / 3)
     assert m["n_test_images"] == 3 and m["n_candidates"] == 3
     # an image without truth is judged by the manual labels only: out of the valid and _free denominators
-    nt = pd.concat([scored, pd.DataFrame(dict(frame_key=["d"], rank=[0], valid=[np.nan], match=[True],
-                                              match_free=[np.nan], fail=["no_truth"]))], ignore_index=True)
+    nt = pd.concat(
+        [
+            scored,
+            pd.DataFrame(
+                dict(frame_key=["d"], rank=[0], valid=[np.nan], match=[True], match_free=[np.nan], fail=["no_truth"])
+            ),
+        ],
+        ignore_index=True,
+    )
     m2 = summarise(nt, ["a", "b", "c", "d"], {"a", "b", "c"}, label_source="auto")
     assert m2["valid_rate"] == pytest.approx(2 / 3) and m2["rect_top1_accuracy_free"] == pytest.approx(2 / 3)
     assert m2["rect_top1_accuracy"] == pytest.approx(2 / 4) and m2["n_truth_images"] == 3
@@ -85,14 +114,36 @@ def _three_logs(tmp_path):
     seg = np.zeros((240, 320), np.uint16)
     rows = []
     for lid, v, free in ((1, 39.5, True), (2, 119.5, True), (3, 199.5, False)):
-        seg[int(v - 19.5):int(v + 20.5), 40:281] = lid
-        rows.append(dict(frame=0, log_id=lid, u0_px=40.0, v0_px=v, u1_px=280.0, v1_px=v, z0_cam_m=1.0, z1_cam_m=1.0,
-                         radius0_m=20 / fx, radius1_m=20 / fx, axis_angle_deg=0.0, free=free,
-                         removal_frame=1 if lid == 1 else -1))
+        seg[int(v - 19.5) : int(v + 20.5), 40:281] = lid
+        rows.append(
+            dict(
+                frame=0,
+                log_id=lid,
+                u0_px=40.0,
+                v0_px=v,
+                u1_px=280.0,
+                v1_px=v,
+                z0_cam_m=1.0,
+                z1_cam_m=1.0,
+                radius0_m=20 / fx,
+                radius1_m=20 / fx,
+                axis_angle_deg=0.0,
+                free=free,
+                removal_frame=1 if lid == 1 else -1,
+            )
+        )
     write_png(tmp_path / "truth/seg/0000.png", seg)
     write_table(tmp_path / "truth/objects.parquet", pd.DataFrame(rows))
-    frame = pd.Series(dict(split="test", sequence="s", frame=0, fx=fx, seg_path="truth/seg/0000.png",
-                           objects_path="truth/objects.parquet"))
+    frame = pd.Series(
+        dict(
+            split="test",
+            sequence="s",
+            frame=0,
+            fx=fx,
+            seg_path="truth/seg/0000.png",
+            objects_path="truth/objects.parquet",
+        )
+    )
     return seg, pd.DataFrame(rows), fx, frame
 
 
@@ -104,7 +155,9 @@ def test_free_log_rects_known_geometry(tmp_path):
     assert r.shape == (10, 5)  # logs 1 and 2, not the covered log 3
     assert np.allclose(r[:5, 1], 39.5) and np.allclose(r[5:, 1], 119.5)
     # centres between the 15 % and 85 % quantiles of the visible axis samples (all visible: 5 % .. 95 %)
-    assert r[0, 0] == pytest.approx(40 + 240 * (0.05 + 0.15 * 0.9)) and r[4, 0] == pytest.approx(40 + 240 * (0.05 + 0.85 * 0.9))
+    assert r[0, 0] == pytest.approx(40 + 240 * (0.05 + 0.15 * 0.9)) and r[4, 0] == pytest.approx(
+        40 + 240 * (0.05 + 0.85 * 0.9)
+    )
     assert np.allclose(r[:, 2], -90)  # normal to a horizontal axis
     assert np.allclose(r[:, 3], 0.04 * fx) and np.allclose(r[:, 4], 40 * 1.3)
     # axis samples every 3.6 px from x = 52: two visible give no rectangle, three give five on that stretch
@@ -136,8 +189,7 @@ def test_free_log_rects_are_the_simulated_manual_labels(sim_raw):
             continue
         obj = truth.objects(f)
         taken = obj[obj["removal_frame"] == f["frame"] + 1]
-        r = free_log_rects(taken, truth.seg(f), f["fx"], cfg.jaw_width_m, cfg.manual_open_factor,
-                           cfg.manual_per_object)
+        r = free_log_rects(taken, truth.seg(f), f["fx"], cfg.jaw_width_m, cfg.manual_open_factor, cfg.manual_per_object)
         m = R.from_frame(man[key])
         assert r.shape == m.shape
         assert np.allclose(r[:, [0, 1, 3, 4]], m[:, [0, 1, 3, 4]], atol=0.01)  # Cornell files keep 3 decimals
@@ -155,8 +207,17 @@ def test_a_grasp_on_another_free_log_is_not_a_miss(tmp_path):
     seg, obj, fx, frame = _three_logs(tmp_path)
     ev, val = EvaluateParams(), ValidityParams()
     manual = free_log_rects(obj[obj.log_id == 1], seg, fx, 0.04, 1.3, 5)
-    cands = pd.DataFrame(dict(frame_key="test/s/0000", x=[160.0, 160.0, 160.0], y=[119.5, 39.5, 199.5],
-                              theta=[90.0, 90.0, 90.0], w=[24.0] * 3, h=[52.0] * 3, score=[0.9, 0.8, 0.7]))
+    cands = pd.DataFrame(
+        dict(
+            frame_key="test/s/0000",
+            x=[160.0, 160.0, 160.0],
+            y=[119.5, 39.5, 199.5],
+            theta=[90.0, 90.0, 90.0],
+            w=[24.0] * 3,
+            h=[52.0] * 3,
+            score=[0.9, 0.8, 0.7],
+        )
+    )
     info = {"test/s/0000": dict(row=frame, fx=fx, manual=manual)}
     s = score_candidates(cands, info, tmp_path, ev, val, jaw_width_m=0.04, open_factor=1.3)
     assert list(s["valid"]) == [True, True, False] and s.loc[2, "fail"] == "log_covered"
@@ -197,8 +258,16 @@ def test_bootstrap_resamples_images_not_candidates():
 
     # image a: 9 valid of 9 candidates; image b: 0 valid of 1. Candidate-level resampling would give a
     # narrow interval around 0.9; per image, a resample is all-a (1.0), all-b (0.0) or mixed (0.9).
-    scored = pd.DataFrame(dict(frame_key=["a"] * 9 + ["b"], rank=list(range(9)) + [0], valid=[True] * 9 + [False],
-                               match=False, match_free=False, fail=[""] * 9 + ["angle"]))
+    scored = pd.DataFrame(
+        dict(
+            frame_key=["a"] * 9 + ["b"],
+            rank=list(range(9)) + [0],
+            valid=[True] * 9 + [False],
+            match=False,
+            match_free=False,
+            fail=[""] * 9 + ["angle"],
+        )
+    )
     c = image_counts(scored, ["a", "b"], {"a", "b"})
     assert c.loc["a", "n"] == 9 and c.loc["b", "n_valid"] == 0 and c["truth_image"].tolist() == [1, 1]
     lo, hi = bootstrap_intervals(c, 1000, np.random.default_rng(0))["valid_rate_ci"]
@@ -217,11 +286,18 @@ def test_plots_are_written_and_deterministic(tmp_path):
     rng = np.random.default_rng(0)
     for name in ("loss", "loss_classifier"):
         pd.DataFrame({"step": np.arange(200), name: np.exp(-np.arange(200) / 50) + rng.normal(0, 0.05, 200)}).to_csv(
-            d / f"{name}.tsv", sep="\t", index=False)
+            d / f"{name}.tsv", sep="\t", index=False
+        )
     curves = read_dvclive_tsvs(tmp_path / "plots")
     assert list(curves) == ["train/loss", "train/loss_classifier"] and len(curves["train/loss"]) == 200
-    curve = pd.DataFrame(dict(threshold=[0.1, 0.3, 0.5], valid_rate=[0.7, 0.8, 0.9], rect_precision=[0.2, 0.3, 0.3],
-                              n_candidates=[300, 200, 100]))
+    curve = pd.DataFrame(
+        dict(
+            threshold=[0.1, 0.3, 0.5],
+            valid_rate=[0.7, 0.8, 0.9],
+            rect_precision=[0.2, 0.3, 0.3],
+            n_candidates=[300, 200, 100],
+        )
+    )
     for out in ("a", "b"):
         loss_curves_figure(tmp_path / out / "loss.png", curves)
         valid_curve_figure(tmp_path / out / "valid.png", curve, 0.3)
@@ -243,6 +319,7 @@ class _Oracle:
         input = "rgb"
 
     from autograsp.config.inference import InferenceParams
+
     settings = InferenceParams(view="centre")
     del InferenceParams
 
@@ -267,7 +344,9 @@ def test_evaluate_counts_a_grasp_on_another_free_log(sim_raw, tmp_path):
     frames, manual = scan.frames, scan.manual
     none = schemas.empty(schemas.GRASPS)
     jobs = augment_jobs(frames, schemas.empty(schemas.PAIRS), schemas.empty(schemas.QA), none, manual, sim_raw, 1)
-    write_shards([j for j in jobs if j["split"] == "test"], AugmentParams(size=227, crop_px=240), 0, tmp_path / "aug", 1)
+    write_shards(
+        [j for j in jobs if j["split"] == "test"], AugmentParams(size=227, crop_px=240), 0, tmp_path / "aug", 1
+    )
     test = read_shards(tmp_path / "aug" / "test")
     truth = TruthCache(sim_raw)
     fr = frames.set_index(["split", "sequence", "frame"])
@@ -314,13 +393,14 @@ class _FrameOracle:
         self.calls = []
         self.settings = InferenceParams()  # the default block: view frame
 
-    def predict_with_info(self, rgb, depth, camera, score_threshold=None, top_k=None, nms_iou=None, view=None,
-                          **rest):
+    def predict_with_info(self, rgb, depth, camera, score_threshold=None, top_k=None, nms_iou=None, view=None, **rest):
         self.calls.append((rgb.shape, view, camera.width, camera.height, depth.shape))
         self.rest = rest  # evaluate leaves the ridge scan, workspace and scales to the model's own settings
         r = next(self.answers)
-        return [dict(x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=s, angle_class=0)
-                for g, s in zip(r, np.linspace(0.9, 0.5, len(r)))], {}
+        return [
+            dict(x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=s, angle_class=0)
+            for g, s in zip(r, np.linspace(0.9, 0.5, len(r)))
+        ], {}
 
 
 def test_evaluate_frame_view_reads_the_whole_frame_and_counts_logs_outside_the_centre(sim_raw, tmp_path):
@@ -340,7 +420,9 @@ def test_evaluate_frame_view_reads_the_whole_frame_and_counts_logs_outside_the_c
     none = schemas.empty(schemas.GRASPS)
     jobs = augment_jobs(frames, schemas.empty(schemas.PAIRS), schemas.empty(schemas.QA), none, manual, sim_raw, 1)
     crop = 80  # a small centre square: the logs of these 5-log piles reach beyond it
-    write_shards([j for j in jobs if j["split"] == "test"], AugmentParams(size=227, crop_px=crop), 0, tmp_path / "aug", 1)
+    write_shards(
+        [j for j in jobs if j["split"] == "test"], AugmentParams(size=227, crop_px=crop), 0, tmp_path / "aug", 1
+    )
     test = read_shards(tmp_path / "aug" / "test")
     truth = TruthCache(sim_raw)
     fr = frames.set_index(["split", "sequence", "frame"])

@@ -26,8 +26,8 @@ def test_targets_fill_the_centre_third_with_the_rectangle_values():
     assert np.allclose(m[:, 40, 48], [1.0, 0.5, np.sqrt(3) / 2, 36 / G.SCALE_PX, 8 / G.SCALE_PX], atol=1e-6)
     t = np.deg2rad(30.0)
     along = lambda d: (int(round(40 + d * np.sin(t))), int(round(48 + d * np.cos(t))))  # noqa: E731
-    assert m[0][along(4)] == 1.0        # within 36 / 6 = 6 px of the centre along the closing axis
-    assert m[0][along(10)] == 0.0       # beyond it: the outer thirds stay empty
+    assert m[0][along(4)] == 1.0  # within 36 / 6 = 6 px of the centre along the closing axis
+    assert m[0][along(10)] == 0.0  # beyond it: the outer thirds stay empty
     ys, xs = np.nonzero(m[0])
     assert abs(len(ys) - 12 * 8) <= 30  # about (36 / 3) x 8 px
     assert (m[1:, m[0] == 0] == 0).all()

@@ -10,10 +10,16 @@ import pybullet as pb
 import pytest
 
 from autograsp.io.images import BadInput
-from autograsp.sim.gripper import (GripperSpec, camera_grasp_to_world, execute_grasp, frame_from_axes,
-                                   quat_from_matrix)
-from autograsp.sim.rebuild import (PileDynamics, frame_rows, instance_iou, load_frame, rebuild_iou,
-                                   rebuild_scene, render_ids)
+from autograsp.sim.gripper import GripperSpec, camera_grasp_to_world, execute_grasp, frame_from_axes, quat_from_matrix
+from autograsp.sim.rebuild import (
+    PileDynamics,
+    frame_rows,
+    instance_iou,
+    load_frame,
+    rebuild_iou,
+    rebuild_scene,
+    render_ids,
+)
 from autograsp.sim.scene import frustum_mesh
 
 RADIUS, LENGTH = 0.03, 0.30
@@ -30,10 +36,23 @@ def one_log_world(yaw: float = 0.3):
     pb.changeDynamics(ground, -1, lateralFriction=0.9, physicsClientId=c)
     v, _, _ = frustum_mesh(RADIUS, RADIUS, LENGTH)
     col = pb.createCollisionShape(pb.GEOM_MESH, vertices=v.tolist(), physicsClientId=c)
-    b = pb.createMultiBody(float(np.pi * RADIUS ** 2 * LENGTH * 600), col, basePosition=[0, 0, RADIUS + 0.001],
-                           baseOrientation=pb.getQuaternionFromEuler([np.pi / 2, 0, yaw]), physicsClientId=c)
-    pb.changeDynamics(b, -1, lateralFriction=0.8, rollingFriction=0.002, spinningFriction=0.002,
-                      linearDamping=0.1, angularDamping=0.3, physicsClientId=c)
+    b = pb.createMultiBody(
+        float(np.pi * RADIUS**2 * LENGTH * 600),
+        col,
+        basePosition=[0, 0, RADIUS + 0.001],
+        baseOrientation=pb.getQuaternionFromEuler([np.pi / 2, 0, yaw]),
+        physicsClientId=c,
+    )
+    pb.changeDynamics(
+        b,
+        -1,
+        lateralFriction=0.8,
+        rollingFriction=0.002,
+        spinningFriction=0.002,
+        linearDamping=0.1,
+        angularDamping=0.3,
+        physicsClientId=c,
+    )
     for _ in range(240):
         pb.stepSimulation(physicsClientId=c)
     return c, {1: b}
@@ -140,8 +159,9 @@ def test_camera_grasp_to_world_follows_the_camera_ray():
     T = np.eye(4)
     T[:3, :3] = np.diag([1.0, -1.0, -1.0])  # looking straight down
     T[:3, 3] = [0.1, 0.0, 1.0]
-    c, axis, opening, ray = camera_grasp_to_world({"center_m": [0.0, 0.0, 0.9], "axis": [0.0, 1.0, 0.0],
-                                                   "opening_m": 0.05}, T)
+    c, axis, opening, ray = camera_grasp_to_world(
+        {"center_m": [0.0, 0.0, 0.9], "axis": [0.0, 1.0, 0.0], "opening_m": 0.05}, T
+    )
     assert np.allclose(c, [0.1, 0.0, 0.1]) and np.allclose(axis, [0, -1, 0]) and opening == 0.05
     assert np.allclose(ray, [0, 0, -1])
 

@@ -77,16 +77,27 @@ def test_augment_writes_the_height_channel_for_rgh(tmp_path):
     z, top = tilted_scene(0.6, 25.0)
     write_rgb(tmp_path / "rgb.png", np.full((H, W, 3), 120, np.uint8))
     write_depth(tmp_path / "d.png", z, 0.0001)
-    job = dict(split="test", frame_key="test/s/0000", source_pair="test/s/0000", random=False, factor=1,
-               rgb_path=str(tmp_path / "rgb.png"), depth_path=str(tmp_path / "d.png"),
-               auto=np.zeros((0, 5)), manual=np.zeros((0, 5)))
+    job = dict(
+        split="test",
+        frame_key="test/s/0000",
+        source_pair="test/s/0000",
+        random=False,
+        factor=1,
+        rgb_path=str(tmp_path / "rgb.png"),
+        depth_path=str(tmp_path / "d.png"),
+        auto=np.zeros((0, 5)),
+        manual=np.zeros((0, 5)),
+    )
     cfg = AugmentParams(size=H, crop_px=H, max_shift_px=0, shard_size=5, with_depth=True)
     raw = decode_png(augment_image((job, cfg, 0))[0]["depth_png"])
-    hgt = decode_png(augment_image(({**job, "channel": "height",
-                                      "camera": (FX, FX, (W - 1) / 2, (H - 1) / 2, 0.0001, 0.0)}, cfg, 0))[0]["depth_png"])
+    hgt = decode_png(
+        augment_image(
+            ({**job, "channel": "height", "camera": (FX, FX, (W - 1) / 2, (H - 1) / 2, 0.0001, 0.0)}, cfg, 0)
+        )[0]["depth_png"]
+    )
     # the centre square of the frame: the box's top reads 4 cm (400 units + 1) and the floor 0 (1), not depth
     x0 = (W - H) // 2
-    top_c = top[:, x0:x0 + H]
+    top_c = top[:, x0 : x0 + H]
     assert abs(float(np.median(hgt[top_c])) - 401) <= 10 and abs(float(np.median(hgt[~top_c])) - 1) <= 10
     assert float(np.median(raw[top_c])) > 4000
 
@@ -107,8 +118,9 @@ def test_an_rgh_detector_needs_the_camera_and_sees_the_height():
 
         def __call__(self, images):
             self.seen.append(images[0].clone())
-            return [{"boxes": torch.zeros((0, 4)), "labels": torch.zeros(0, dtype=torch.int64),
-                     "scores": torch.zeros(0)}]
+            return [
+                {"boxes": torch.zeros((0, 4)), "labels": torch.zeros(0, dtype=torch.int64), "scores": torch.zeros(0)}
+            ]
 
     z, top = tilted_scene(0.6, 25.0)
     rgb = np.full((H, W, 3), 120, np.uint8)
@@ -119,7 +131,7 @@ def test_an_rgh_detector_needs_the_camera_and_sees_the_height():
     det.predict(rgb, z, Camera(W, H, FX, FX, (W - 1) / 2, (H - 1) / 2, 0.0001), covered_rise_m=0)
     third = net.seen[0][2].numpy()
     x0 = (W - H) // 2
-    top_c = top[:, x0:x0 + H]
+    top_c = top[:, x0 : x0 + H]
     expect = NETWORK_FLOOR + (1 - NETWORK_FLOOR) * 0.04 / HEIGHT_SCALE_M
     assert abs(float(np.median(third[top_c])) - expect) < 0.01
     assert abs(float(np.median(third[~top_c])) - NETWORK_FLOOR) < 0.01
@@ -138,15 +150,37 @@ def test_the_training_scale_of_height_shards_comes_from_the_source_depth(tmp_pat
     z, _ = tilted_scene(0.6, 25.0)
     write_rgb(tmp_path / "rgb.png", np.full((H, W, 3), 120, np.uint8))
     write_depth(tmp_path / "d.png", z, 0.0001)
-    frames = pd.DataFrame(dict(split=["train"], sequence=["s"], frame=[0], fx=[FX], depth_scale_m=[0.0001],
-                               depth_offset_m=[0.0], depth_path=["d.png"]))
-    base = dict(split="train", frame_key="train/s/0000", source_pair="train/s/0000", random=True, factor=6,
-                rgb_path=str(tmp_path / "rgb.png"), depth_path=str(tmp_path / "d.png"),
-                auto=np.array([[160.0, 120.0, 0.0, 10.0, 30.0]]), manual=np.zeros((0, 5)))
+    frames = pd.DataFrame(
+        dict(
+            split=["train"],
+            sequence=["s"],
+            frame=[0],
+            fx=[FX],
+            depth_scale_m=[0.0001],
+            depth_offset_m=[0.0],
+            depth_path=["d.png"],
+        )
+    )
+    base = dict(
+        split="train",
+        frame_key="train/s/0000",
+        source_pair="train/s/0000",
+        random=True,
+        factor=6,
+        rgb_path=str(tmp_path / "rgb.png"),
+        depth_path=str(tmp_path / "d.png"),
+        auto=np.array([[160.0, 120.0, 0.0, 10.0, 30.0]]),
+        manual=np.zeros((0, 5)),
+    )
     cfg = AugmentParams(size=64, crop_px=200, max_shift_px=20, shard_size=10, with_depth=True)
     write_shards([base], cfg, 0, tmp_path / "depth", workers=1)
-    write_shards([{**base, "channel": "height", "camera": (FX, FX, (W - 1) / 2, (H - 1) / 2, 0.0001, 0.0)}],
-                 cfg, 0, tmp_path / "height", workers=1)
+    write_shards(
+        [{**base, "channel": "height", "camera": (FX, FX, (W - 1) / 2, (H - 1) / 2, 0.0001, 0.0)}],
+        cfg,
+        0,
+        tmp_path / "height",
+        workers=1,
+    )
     from_depth = training_input_m_per_px_of_shards(tmp_path / "depth" / "train", frames)
     assert from_depth == pytest.approx(float(np.median(z)) / (FX * 64 / 200), rel=0.1)
     got = training_input_m_per_px_of_shards(tmp_path / "height" / "train", frames, root=tmp_path)

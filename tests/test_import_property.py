@@ -26,14 +26,14 @@ EARLIER = "0.000 0.000\n10.000 0.000\n10.000 5.000\n0.000 5.000\n"  # labels_man
 
 # numbers as the files hold them: mostly plausible, some adversarial
 plausible = st.floats(-5, 70, allow_nan=False)
-adversarial = st.sampled_from([0.0, -0.0, 1e308, -1e308, 1e-308, float("nan"), float("inf"), -float("inf"), 1e20,
-                               -1.0, 10 ** 400, 2 ** 63])
+adversarial = st.sampled_from(
+    [0.0, -0.0, 1e308, -1e308, 1e-308, float("nan"), float("inf"), -float("inf"), 1e20, -1.0, 10**400, 2**63]
+)
 number = st.one_of(plausible, plausible, plausible, adversarial)
 # JSON values where a number belongs: numbers, and what must not pass for one
 json_value = st.one_of(number, number, st.sampled_from(["45", "", "abc", True, False, None, [1], {"a": 1}]))
 token = st.one_of(number.map(repr), number.map(str), st.sampled_from(["abc", "", "1e309", "0x10", "1_0", "١٢"]))
-frame = st.one_of(st.integers(0, 2), st.integers(0, 2), st.sampled_from([-1, 3, 10 ** 30, True, False, "1", 1.0,
-                                                                         None]))
+frame = st.one_of(st.integers(0, 2), st.integers(0, 2), st.sampled_from([-1, 3, 10**30, True, False, "1", 1.0, None]))
 
 
 def _rect():
@@ -58,8 +58,10 @@ def cornell_file(draw) -> str:
 
 @st.composite
 def jacquard_file(draw) -> str:
-    rows = [";".join(repr(float(v)) if draw(st.booleans()) else str(v) for v in (r[0], r[1], r[2], r[4], r[3]))
-            for r in draw(st.lists(_rect(), max_size=3))]
+    rows = [
+        ";".join(repr(float(v)) if draw(st.booleans()) else str(v) for v in (r[0], r[1], r[2], r[4], r[3]))
+        for r in draw(st.lists(_rect(), max_size=3))
+    ]
     if rows and draw(st.booleans()):
         rows[draw(st.integers(0, len(rows) - 1))] = ";".join(draw(st.lists(token, min_size=4, max_size=6)))
     return "\n".join(rows) + "\n"
@@ -77,10 +79,12 @@ def cvat_file(draw) -> str:
                 vals.update(xtl=-1e308, xbr=1e308)
             if draw(st.booleans()):
                 vals[draw(st.sampled_from(sorted(vals)))] = draw(token)
-            boxes.append("<box label=\"grasp\" " + " ".join(f'{a}="{v}"' for a, v in vals.items()) + "/>")
+            boxes.append('<box label="grasp" ' + " ".join(f'{a}="{v}"' for a, v in vals.items()) + "/>")
         size = draw(st.sampled_from([(W, H), (W, H), (W, H), (2 * W, H), (0, H), ("x", H)]))
-        images.append(f'<image id="{i}" name="train/s1/rgb/{k if isinstance(k, int) else 0:04d}.png" '
-                      f'width="{size[0]}" height="{size[1]}">{"".join(boxes)}</image>')
+        images.append(
+            f'<image id="{i}" name="train/s1/rgb/{k if isinstance(k, int) else 0:04d}.png" '
+            f'width="{size[0]}" height="{size[1]}">{"".join(boxes)}</image>'
+        )
     return "<annotations><version>1.1</version>" + "".join(images) + "</annotations>"
 
 
@@ -91,11 +95,21 @@ def labelstudio_file(draw) -> str:
         results = []
         for r in draw(st.lists(_rect(), max_size=2)):
             x, y, th, w, h = (float(v) for v in r)
-            v = {"x": 100 * (x - h / 2) / W, "y": 100 * (y - w / 2) / H, "width": 100 * h / W,
-                 "height": 100 * w / H, "rotation": th, "rectanglelabels": ["grasp"]}
+            v = {
+                "x": 100 * (x - h / 2) / W,
+                "y": 100 * (y - w / 2) / H,
+                "width": 100 * h / W,
+                "height": 100 * w / H,
+                "rotation": th,
+                "rectanglelabels": ["grasp"],
+            }
             if draw(st.integers(0, 5)) == 0:  # a box of ±1e308 % centred in the image
-                v.update(x=-5e307, width=1e308, y=draw(st.sampled_from([v["y"], -5e307])),
-                         height=draw(st.sampled_from([v["height"], 1e308])))
+                v.update(
+                    x=-5e307,
+                    width=1e308,
+                    y=draw(st.sampled_from([v["y"], -5e307])),
+                    height=draw(st.sampled_from([v["height"], 1e308])),
+                )
             if draw(st.booleans()):
                 v[draw(st.sampled_from(["x", "y", "width", "height", "rotation"]))] = draw(json_value)
             ow = draw(st.sampled_from([W, W, W, True, 0, "64", 2 * W]))
@@ -106,8 +120,12 @@ def labelstudio_file(draw) -> str:
     return json.dumps(tasks, allow_nan=True)
 
 
-FORMATS = {"cornell": ("0001.txt", cornell_file()), "jacquard": ("0001_grasps.txt", jacquard_file()),
-           "cvat": ("annotations.xml", cvat_file()), "labelstudio": ("tasks.json", labelstudio_file())}
+FORMATS = {
+    "cornell": ("0001.txt", cornell_file()),
+    "jacquard": ("0001_grasps.txt", jacquard_file()),
+    "cvat": ("annotations.xml", cvat_file()),
+    "labelstudio": ("tasks.json", labelstudio_file()),
+}
 
 
 @pytest.fixture(scope="module")
@@ -129,8 +147,9 @@ def _outcome(template: Path, fmt: str, name: str, text: str, force: bool) -> Non
         before = C.snapshot(ws)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # Cornell's NaN groups are skipped with a warning
-            r, changed = C._invoke(ws, ["import", "labels", f"in/{name}", "--format", fmt, "--into", SEQ,
-                                        *(["--force"] if force else [])])
+            r, changed = C._invoke(
+                ws, ["import", "labels", f"in/{name}", "--format", fmt, "--into", SEQ, *(["--force"] if force else [])]
+            )
         assert r.exception is None or isinstance(r.exception, SystemExit), (text[:300], repr(r.exception))
         if r.exit_code == 2:
             assert r.stderr.startswith("error: ") and "Traceback" not in r.output, r.output
@@ -153,8 +172,11 @@ def _outcome(template: Path, fmt: str, name: str, text: str, force: bool) -> Non
 def test_import_labels_is_complete_or_refused(fmt, template):
     name, files = FORMATS[fmt]
 
-    @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture,
-                                                                      HealthCheck.too_slow])
+    @settings(
+        max_examples=100,
+        deadline=None,
+        suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+    )
     @given(text=files, force=st.booleans())
     def check(text, force):
         _outcome(template, fmt, name, text, force)

@@ -120,14 +120,17 @@ def test_bad_depth_scale_is_refused(src, tmp_path, scale):
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("k, why", [
-    ("nan 0 320\n0 600 240\n0 0 1\n", "NaN or Inf"),
-    ("600 0 320\n0 inf 240\n0 0 1\n", "NaN or Inf"),
-    ("0 0 320\n0 600 240\n0 0 1\n", "fx must be > 0"),
-    ("600 0 320\n0 -600 240\n0 0 1\n", "fy must be > 0"),
-    ("600 0 320\n0 600 240\n", "expected a 3x3"),
-    ("600 0 320\n0 600 240\n0 0 0\n", "last row of K must be 0 0 1"),
-])
+@pytest.mark.parametrize(
+    "k, why",
+    [
+        ("nan 0 320\n0 600 240\n0 0 1\n", "NaN or Inf"),
+        ("600 0 320\n0 inf 240\n0 0 1\n", "NaN or Inf"),
+        ("0 0 320\n0 600 240\n0 0 1\n", "fx must be > 0"),
+        ("600 0 320\n0 -600 240\n0 0 1\n", "fy must be > 0"),
+        ("600 0 320\n0 600 240\n", "expected a 3x3"),
+        ("600 0 320\n0 600 240\n0 0 0\n", "last row of K must be 0 0 1"),
+    ],
+)
 def test_bad_intrinsics_file_is_refused(tmp_path, k, why):
     f = tmp_path / "K.txt"
     f.write_text(k)
@@ -141,17 +144,23 @@ def test_intrinsics_file_is_read(tmp_path):
     assert read_intrinsics_txt(f) == (619.9, 620.1, 314.2, 238.5)
 
 
-@pytest.mark.parametrize("camera, why", [(Camera(0, 0, float("nan"), 500.0, 16, 12), "fx must be finite"),
-                                         (Camera(0, 0, 500.0, 0.0, 16, 12), "fy must be > 0"),
-                                         (Camera(0, 0, 500.0, 500.0, float("inf"), 12), "cx must be finite")])
+@pytest.mark.parametrize(
+    "camera, why",
+    [
+        (Camera(0, 0, float("nan"), 500.0, 16, 12), "fx must be finite"),
+        (Camera(0, 0, 500.0, 0.0, 16, 12), "fy must be > 0"),
+        (Camera(0, 0, 500.0, 500.0, float("inf"), 12), "cx must be finite"),
+    ],
+)
 def test_bad_camera_is_refused(src, tmp_path, camera, why):
     with pytest.raises(BadInput, match=why):
         import_frames(expand_globs(src, ["c*.png"]), expand_globs(src, ["d*.png"]), tmp_path / "o", camera, 0.001)
 
 
 def _cli(src, out, *extra):
-    return CliRunner().invoke(app, ["import", "frames", str(src), "--out", str(out), "--rgb", "c*.png",
-                                    "--depth", "d*.png", *extra])
+    return CliRunner().invoke(
+        app, ["import", "frames", str(src), "--out", str(out), "--rgb", "c*.png", "--depth", "d*.png", *extra]
+    )
 
 
 def test_cli_import_frames_flags_force_and_errors(src, tmp_path):
@@ -163,8 +172,10 @@ def test_cli_import_frames_flags_force_and_errors(src, tmp_path):
     res = _cli(src, out, *flags)
     assert res.exit_code == 2 and res.stderr.startswith("error: ") and "not empty; use --force" in res.stderr
     assert _cli(src, out, *flags, "--force").exit_code == 0
-    for bad, why in ((["--fx", "0"], "--fx/--fy/--cx/--cy: fx must be > 0"),
-                     (["--fy", "nan"], "--fx/--fy/--cx/--cy: fy must be finite")):
+    for bad, why in (
+        (["--fx", "0"], "--fx/--fy/--cx/--cy: fx must be > 0"),
+        (["--fy", "nan"], "--fx/--fy/--cx/--cy: fy must be finite"),
+    ):
         args = list(flags)
         args[args.index(bad[0]) + 1] = bad[1]
         res = _cli(src, tmp_path / "other", *args)
@@ -173,5 +184,7 @@ def test_cli_import_frames_flags_force_and_errors(src, tmp_path):
     assert res.exit_code == 2 and "depth scale" in res.stderr
     assert not (tmp_path / "other").exists()
     # frames stay byte-identical in value through the CLI
-    assert np.array_equal(cv2.imread(str(out / "depth/0002.png"), cv2.IMREAD_UNCHANGED),
-                          cv2.imread(str(src / "d10.png"), cv2.IMREAD_UNCHANGED))
+    assert np.array_equal(
+        cv2.imread(str(out / "depth/0002.png"), cv2.IMREAD_UNCHANGED),
+        cv2.imread(str(src / "d10.png"), cv2.IMREAD_UNCHANGED),
+    )

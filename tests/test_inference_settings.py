@@ -24,14 +24,16 @@ mpred = lazy("autograsp.model.predict")
 mtrain = lazy("autograsp.model.train")
 mft = lazy("autograsp.model.finetune")
 
-TINY = dict(family="grconv", size=96, crop_px=96, grconv_width=8, grconv_blocks=1, input="rgb",
-            input_m_per_px=0.004)
+TINY = dict(family="grconv", size=96, crop_px=96, grconv_width=8, grconv_blocks=1, input="rgb", input_m_per_px=0.004)
 
 
 def recipe_settings() -> InferenceParams:
     """The mixed-real recipe's inference block (recipes/mixed-real.txt over params.yaml)."""
-    lines = [s for s in (ln.strip() for ln in (ROOT / "recipes" / "mixed-real.txt").read_text().splitlines())
-             if s and not s.startswith("#")]
+    lines = [
+        s
+        for s in (ln.strip() for ln in (ROOT / "recipes" / "mixed-real.txt").read_text().splitlines())
+        if s and not s.startswith("#")
+    ]
     return load_params(ROOT / "params.yaml", lines).inference
 
 
@@ -41,8 +43,8 @@ def scene(w: int = 200, h: int = 150):
     rgb = (rng.random((h, w, 3)) * 255).astype(np.uint8)
     depth = np.full((h, w), 0.6)
     for x0, y0 in ((30, 30), (110, 60), (60, 100)):
-        depth[y0:y0 + 25, x0:x0 + 40] = 0.55
-        rgb[y0:y0 + 25, x0:x0 + 40] = rng.integers(0, 255, 3)
+        depth[y0 : y0 + 25, x0 : x0 + 40] = 0.55
+        rgb[y0 : y0 + 25, x0 : x0 + 40] = rng.integers(0, 255, 3)
     return rgb, depth, Camera(w, h, 300.0, 300.0, (w - 1) / 2, (h - 1) / 2, 0.001)
 
 
@@ -77,9 +79,20 @@ def test_predict_with_no_argument_runs_the_model_as_its_settings_say(released):
     rgb, depth, cam = scene()
     s = det.settings
     mine, info = det.predict_with_info(rgb, depth, cam)
-    spelled, info2 = det.predict_with_info(rgb, depth, cam, s.score_threshold, s.top_k, s.nms_iou, s.view,
-                                           s.covered_rise_m, s.covered_scan_m, s.covered_end, s.workspace,
-                                           s.view_scales)
+    spelled, info2 = det.predict_with_info(
+        rgb,
+        depth,
+        cam,
+        s.score_threshold,
+        s.top_k,
+        s.nms_iou,
+        s.view,
+        s.covered_rise_m,
+        s.covered_scan_m,
+        s.covered_end,
+        s.workspace,
+        s.view_scales,
+    )
     assert mine == spelled and info == info2
     assert info["view"] == "frame" and info["view_scales"] == [1.4, 1.0, 0.7, 0.5] and "workspace" in info
     legacy, info3 = det.predict_with_info(rgb, depth, cam, **{k: v for k, v in LEGACY.to_dict().items()})
@@ -111,8 +124,19 @@ def test_cli_predict_defaults_to_the_model_and_shows_its_settings(released, tmp_
     rgb, depth, cam = scene()
     write_rgb(tmp_path / "f.png", rgb)
     write_depth(tmp_path / "d.png", depth, cam.depth_scale_m)
-    (tmp_path / "camera.json").write_text(json.dumps(dict(width=cam.width, height=cam.height, fx=cam.fx, fy=cam.fy,
-                                                          cx=cam.cx, cy=cam.cy, depth_scale_m=cam.depth_scale_m)))
+    (tmp_path / "camera.json").write_text(
+        json.dumps(
+            dict(
+                width=cam.width,
+                height=cam.height,
+                fx=cam.fx,
+                fy=cam.fy,
+                cx=cam.cx,
+                cy=cam.cy,
+                depth_scale_m=cam.depth_scale_m,
+            )
+        )
+    )
     model = str(released / "final.pt")
     shown = CliRunner().invoke(app, ["predict", "--model", model, "--show-settings"])
     assert shown.exit_code == 0, shown.output
@@ -120,9 +144,21 @@ def test_cli_predict_defaults_to_the_model_and_shows_its_settings(released, tmp_
     assert "view_scales: [1.4, 1.0, 0.7, 0.5]" in shown.output
     flagged = CliRunner().invoke(app, ["predict", "--model", model, "--show-settings", "--view", "centre"])
     assert "view: centre" in flagged.output and "workspace: support" in flagged.output
-    res = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", model, "--depth",
-                                   str(tmp_path / "d.png"), "--camera", str(tmp_path / "camera.json"),
-                                   "--out", str(tmp_path / "g.json")])
+    res = CliRunner().invoke(
+        app,
+        [
+            "predict",
+            str(tmp_path / "f.png"),
+            "--model",
+            model,
+            "--depth",
+            str(tmp_path / "d.png"),
+            "--camera",
+            str(tmp_path / "camera.json"),
+            "--out",
+            str(tmp_path / "g.json"),
+        ],
+    )
     assert res.exit_code == 0, res.output
     out = json.loads((tmp_path / "g.json").read_text())
     from autograsp.io.images import read_depth

@@ -26,14 +26,17 @@ def test_good_recordings(sim_raw):
     assert len(res.manual) > 0 and set(res.manual.columns) >= {"x", "y", "theta", "w", "h"}
 
 
-@pytest.mark.parametrize("damage,expect", [
-    ("corrupt_rgb", "0001.png: unreadable or corrupt PNG"),
-    ("missing_depth", "missing depth frame(s) [2]"),
-    ("size", "differs from"),
-    ("dtype", "16-bit"),
-    ("camera_field", "missing field(s) fx"),
-    ("gap", "gap in numbering"),
-])
+@pytest.mark.parametrize(
+    "damage,expect",
+    [
+        ("corrupt_rgb", "0001.png: unreadable or corrupt PNG"),
+        ("missing_depth", "missing depth frame(s) [2]"),
+        ("size", "differs from"),
+        ("dtype", "16-bit"),
+        ("camera_field", "missing field(s) fx"),
+        ("gap", "gap in numbering"),
+    ],
+)
 def test_bad_sequence_is_skipped_with_reason(sim_raw, tmp_path, damage, expect):
     raw = _copy(sim_raw, tmp_path)
     seq = raw / "train" / "pile00"
@@ -71,10 +74,28 @@ def test_ingest_stage_fails_only_when_nothing_is_left(tmp_path):
 @pytest.mark.slow  # `python -m autograsp.cli` in a subprocess (in-process: tests/test_importer.py)
 def test_import_frames_real_recordings(realdata, tmp_path):
     out = tmp_path / "real" / "cam0"
-    cmd = [sys.executable, "-m", "autograsp.cli", "import", "frames", str(realdata), "--out", str(out),
-           "--rgb", "input-0.color.png", "--rgb", "background-0.color.png",
-           "--depth", "input-0.depth.png", "--depth", "background-0.depth.png",
-           "--depth-scale", "0.0001", "--intrinsics", str(realdata / "camera-0.intrinsics.txt")]
+    cmd = [
+        sys.executable,
+        "-m",
+        "autograsp.cli",
+        "import",
+        "frames",
+        str(realdata),
+        "--out",
+        str(out),
+        "--rgb",
+        "input-0.color.png",
+        "--rgb",
+        "background-0.color.png",
+        "--depth",
+        "input-0.depth.png",
+        "--depth",
+        "background-0.depth.png",
+        "--depth-scale",
+        "0.0001",
+        "--intrinsics",
+        str(realdata / "camera-0.intrinsics.txt"),
+    ]
     subprocess.run(cmd, check=True, capture_output=True)
     res = scan_recordings(tmp_path)
     assert not res.skipped
@@ -90,9 +111,28 @@ def test_import_frames_real_recordings(realdata, tmp_path):
 
 @pytest.mark.slow  # `python -m autograsp.cli` in a subprocess (in-process: tests/test_importer.py)
 def test_import_frames_reports_count_mismatch(realdata, tmp_path):
-    cmd = [sys.executable, "-m", "autograsp.cli", "import", "frames", str(realdata), "--out", str(tmp_path / "x"),
-           "--rgb", "*.color.png", "--depth", "input-0.depth.png", "--fx", "600", "--fy", "600", "--cx", "320",
-           "--cy", "240"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "autograsp.cli",
+        "import",
+        "frames",
+        str(realdata),
+        "--out",
+        str(tmp_path / "x"),
+        "--rgb",
+        "*.color.png",
+        "--depth",
+        "input-0.depth.png",
+        "--fx",
+        "600",
+        "--fy",
+        "600",
+        "--cx",
+        "320",
+        "--cy",
+        "240",
+    ]
     p = subprocess.run(cmd, capture_output=True, text=True)
     assert p.returncode == 2 and "4 RGB frames but 1 depth frames" in p.stderr
 

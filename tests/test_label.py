@@ -125,34 +125,47 @@ def test_refine_on_crop_equals_whole_frame(where):
 
 
 def _pairs_row(**kw):
-    base = dict(pair_id="train/s/0000", split="train", sequence="s", error="", area_px=6000, area_cm2=140.0,
-                n_large_components=1, largest_share=1.0, outside_change_share=0.003, shrunk_cm2=0.0,
-                motion_px=0.02, motion_corrected=False)
+    base = dict(
+        pair_id="train/s/0000",
+        split="train",
+        sequence="s",
+        error="",
+        area_px=6000,
+        area_cm2=140.0,
+        n_large_components=1,
+        largest_share=1.0,
+        outside_change_share=0.003,
+        shrunk_cm2=0.0,
+        motion_px=0.02,
+        motion_corrected=False,
+    )
     base.update(kw)
     return base
 
 
 def _spine_row(pid="train/s/0000", **kw):
-    base = dict(pair_id=pid, spine_length_px=150.0, spine_length_cm=23.0, elongation=3.5, n_rects=10,
-                h_median_px=45.0)
+    base = dict(pair_id=pid, spine_length_px=150.0, spine_length_cm=23.0, elongation=3.5, n_rects=10, h_median_px=45.0)
     base.update(kw)
     return base
 
 
-@pytest.mark.parametrize("pair_kw,spine_kw,reason", [
-    (dict(error="x.png: unreadable or corrupt PNG"), {}, "unreadable"),
-    (dict(area_cm2=5.0), {}, "mask_too_small"),
-    (dict(area_cm2=4000.0), {}, "mask_too_large"),
-    (dict(n_large_components=2), {}, "multiple_objects"),
-    (dict(largest_share=0.5), {}, "multiple_objects"),
-    (dict(motion_px=2.5), {}, "camera_moved"),
-    (dict(outside_change_share=0.3), {}, "scene_disturbed"),
-    (dict(shrunk_cm2=45.0), {}, "depth_shrank"),
-    ({}, dict(spine_length_cm=2.0), "skeleton_short"),
-    ({}, dict(elongation=1.1), "not_elongated"),
-    ({}, dict(n_rects=0), "no_grasps"),
-    ({}, dict(h_median_px=90.0), "opening_outlier"),
-])
+@pytest.mark.parametrize(
+    "pair_kw,spine_kw,reason",
+    [
+        (dict(error="x.png: unreadable or corrupt PNG"), {}, "unreadable"),
+        (dict(area_cm2=5.0), {}, "mask_too_small"),
+        (dict(area_cm2=4000.0), {}, "mask_too_large"),
+        (dict(n_large_components=2), {}, "multiple_objects"),
+        (dict(largest_share=0.5), {}, "multiple_objects"),
+        (dict(motion_px=2.5), {}, "camera_moved"),
+        (dict(outside_change_share=0.3), {}, "scene_disturbed"),
+        (dict(shrunk_cm2=45.0), {}, "depth_shrank"),
+        ({}, dict(spine_length_cm=2.0), "skeleton_short"),
+        ({}, dict(elongation=1.1), "not_elongated"),
+        ({}, dict(n_rects=0), "no_grasps"),
+        ({}, dict(h_median_px=90.0), "opening_outlier"),
+    ],
+)
 def test_each_qa_reason(pair_kw, spine_kw, reason):
     from autograsp.qa import qa_reasons
 
@@ -273,8 +286,9 @@ def test_the_cli_label_gives_the_pipelines_rows(sim_raw, tmp_path):
     qa = label_qa(pairs, spines, p.qa, {}, p.grasps.ablate)
     assert (grasps["removal_rank"] > 0).any()
     seq = sim_raw / "train" / "pile00"
-    res = CliRunner().invoke(app, ["label", str(seq), "--out", str(tmp_path / "cli"),
-                                   "--params", str(REPO / "params.yaml")])
+    res = CliRunner().invoke(
+        app, ["label", str(seq), "--out", str(tmp_path / "cli"), "--params", str(REPO / "params.yaml")]
+    )
     assert res.exit_code == 0, res.output
     assert "kept" in res.output
     ours = {"pairs": pairs, "grasps": grasps, "spines": spines, "qa": qa}
@@ -287,8 +301,9 @@ def test_the_cli_label_gives_the_pipelines_rows(sim_raw, tmp_path):
     for m_cli, m_stage in zip(read_table(tmp_path / "cli/pairs.parquet")["mask_path"], pairs.loc[sel, "mask_path"]):
         assert filecmp.cmp(Path.cwd() / m_cli, sim_raw / m_stage, shallow=False)
     # a second run into the same folder is refused without --force
-    again = CliRunner().invoke(app, ["label", str(seq), "--out", str(tmp_path / "cli"),
-                                     "--params", str(REPO / "params.yaml")])
+    again = CliRunner().invoke(
+        app, ["label", str(seq), "--out", str(tmp_path / "cli"), "--params", str(REPO / "params.yaml")]
+    )
     assert again.exit_code == 2 and "not empty" in again.output
 
 
@@ -317,8 +332,13 @@ def test_real_bin_pairs_masks_cover_objects_and_qa_rejects(realdata):
         from autograsp.label.diff import pair_change
 
         change = pair_change(before, after, P.diff)
-        motion = register_pair(read_rgb(realdata / f"input-{cam}.color.png"),
-                               read_rgb(realdata / f"background-{cam}.color.png"), before, after, change[2])
+        motion = register_pair(
+            read_rgb(realdata / f"input-{cam}.color.png"),
+            read_rgb(realdata / f"background-{cam}.color.png"),
+            before,
+            after,
+            change[2],
+        )
         rm, st = mask_pair(before, after, P.diff, P.refine, 619.87, change=change)
         st.update(motion)
         if cam == "0":
@@ -339,8 +359,17 @@ def test_labels_metrics_without_truth_are_null_with_reasons():
 
     from autograsp.judge.label_quality import null_with_reasons, summary_line
 
-    m = null_with_reasons({"pairs": 2, "kept": 1, "mask_iou_median": float("nan"), "label_valid_rate": float("nan"),
-                           "qa_fault_recall": float("nan"), "qa_false_reject_rate": 0.0}, has_truth=False)
+    m = null_with_reasons(
+        {
+            "pairs": 2,
+            "kept": 1,
+            "mask_iou_median": float("nan"),
+            "label_valid_rate": float("nan"),
+            "qa_fault_recall": float("nan"),
+            "qa_false_reject_rate": 0.0,
+        },
+        has_truth=False,
+    )
     assert m["mask_iou_median"] is None and m["mask_iou_median_reason"] == "no simulation truth (truth/ absent)"
     assert m["qa_false_reject_rate"] == 0.0 and "qa_false_reject_rate_reason" not in m
     json.dumps(m, allow_nan=False)
@@ -370,8 +399,8 @@ def test_border_fill_gives_chords_off_the_frame_the_width_of_the_whole_ones():
     keep = grasp_rects(mask, sp, border="keep", **kw)
     fill, n_fill = grasp_rects(mask, sp, border="fill", return_dropped=True, **kw)
     drop, n_drop = grasp_rects(mask, sp, border="drop", return_dropped=True, **kw)
-    true_h = 14.0                                      # chords are along the normal: the width itself
-    assert keep[:, 4].min() < 0.7 * true_h             # clipped by the bottom edge
+    true_h = 14.0  # chords are along the normal: the width itself
+    assert keep[:, 4].min() < 0.7 * true_h  # clipped by the bottom edge
     assert len(fill) == len(keep) and n_fill == 0
     assert np.all(np.abs(fill[:, 4] - true_h) <= 2.0), fill[:, 4]
     assert 0 < n_drop < len(keep) and len(drop) == len(keep) - n_drop
@@ -401,11 +430,14 @@ def test_fault_recall_counts_a_repaired_bump_as_handled_and_a_kept_bad_one_as_mi
     labels are good), as a rejected fault is; a kept fault with a bad mask, or kept uncorrected, is a miss."""
     from autograsp.qa import fault_scores
 
-    pairs = pd.DataFrame(dict(
-        pair_id=["a", "b", "c", "d", "e", "f"],
-        truth_fault=["camera_bumped", "camera_bumped", "camera_bumped", "two_removed", "none", "none"],
-        truth_iou=[0.95, 0.40, 0.95, 0.90, 0.97, 0.96],
-        motion_corrected=[True, True, False, False, False, False]))
+    pairs = pd.DataFrame(
+        dict(
+            pair_id=["a", "b", "c", "d", "e", "f"],
+            truth_fault=["camera_bumped", "camera_bumped", "camera_bumped", "two_removed", "none", "none"],
+            truth_iou=[0.95, 0.40, 0.95, 0.90, 0.97, 0.96],
+            motion_corrected=[True, True, False, False, False, False],
+        )
+    )
     qa = pd.DataFrame(dict(pair_id=list("abcdef"), keep=[True, True, True, False, True, False], reasons=""))
     s = fault_scores(pairs, qa, bad_iou=0.8)
     assert s["qa_faults"] == 4 and s["qa_fault_recall"] == 0.5  # a (repaired) and d (rejected) of a, b, c, d
@@ -416,8 +448,15 @@ def test_fault_recall_counts_a_repaired_bump_as_handled_and_a_kept_bad_one_as_mi
     assert s["qa_fault_recall"] == 0.25 and s["qa_per_fault"]["camera_bumped"]["repaired"] == 0
     # two taken at once, kept with both large components: handled where the mask matches the truth of both; a
     # mask of the larger one alone (IoU with both low) is a miss
-    two = pd.DataFrame(dict(pair_id=["g", "h"], truth_fault="two_removed", truth_iou=[0.98, 0.6],
-                            motion_corrected=False, n_large_components=[2, 2]))
+    two = pd.DataFrame(
+        dict(
+            pair_id=["g", "h"],
+            truth_fault="two_removed",
+            truth_iou=[0.98, 0.6],
+            motion_corrected=False,
+            n_large_components=[2, 2],
+        )
+    )
     s = fault_scores(two, pd.DataFrame(dict(pair_id=["g", "h"], keep=True, reasons="")), bad_iou=0.8)
     assert s["qa_fault_recall"] == 0.5 and s["qa_per_fault"]["two_removed"] == dict(n=2, rejected=0, repaired=1)
 

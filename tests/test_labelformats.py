@@ -23,9 +23,7 @@ from autograsp.io.camera import Camera, write_camera
 from autograsp.io.images import BadInput, write_rgb
 from autograsp.io.tables import write_table
 
-rect_st = st.tuples(
-    st.floats(0, 600), st.floats(0, 400), st.floats(-90, 89.999), st.floats(2, 60), st.floats(2, 120)
-)
+rect_st = st.tuples(st.floats(0, 600), st.floats(0, 400), st.floats(-90, 89.999), st.floats(2, 60), st.floats(2, 120))
 
 RECTS = np.array([[100.5, 80.25, 30.0, 12.0, 44.0], [10, 20, -89.5, 8, 30], [300, 200, 60.0, 20, 50]])
 
@@ -83,8 +81,9 @@ def test_cornell_line_numbers_count_blank_lines(tmp_path):
         L.read_cornell(f)
 
 
-@pytest.mark.parametrize("line, why", [("1.0 abc", "not a number"), ("1 2 3", "expected 'x y'"),
-                                       ("7", "expected 'x y'")])
+@pytest.mark.parametrize(
+    "line, why", [("1.0 abc", "not a number"), ("1 2 3", "expected 'x y'"), ("7", "expected 'x y'")]
+)
 def test_cornell_bad_line_names_file_and_line(tmp_path, line, why):
     lines = _cornell_lines(RECTS[:1])
     lines[2] = line
@@ -128,9 +127,13 @@ def test_cornell_rejects_non_rectangles(tmp_path):
 def test_cornell_accepts_integer_rounded_small_labels(tmp_path):
     # labels rounded to whole pixels (as converters write them): small ones are off by several degrees
     rng = np.random.default_rng(3)
-    r = np.array([[50, 60, 37.0, 8.0, 20.0], [120, 40, -65.0, 6.0, 14.0]] +
-                 [[rng.uniform(50, 500), rng.uniform(50, 400), rng.uniform(-90, 90), rng.uniform(4, 60),
-                   rng.uniform(4, 120)] for _ in range(300)])
+    r = np.array(
+        [[50, 60, 37.0, 8.0, 20.0], [120, 40, -65.0, 6.0, 14.0]]
+        + [
+            [rng.uniform(50, 500), rng.uniform(50, 400), rng.uniform(-90, 90), rng.uniform(4, 60), rng.uniform(4, 120)]
+            for _ in range(300)
+        ]
+    )
     f = tmp_path / "r.txt"
     f.write_text("\n".join(f"{round(x)} {round(y)}" for q in R.to_corners(r) for x, y in q) + "\n")
     back = L.read_cornell(f)
@@ -169,8 +172,9 @@ def test_jacquard_hand_computed_example(tmp_path):
     a = np.deg2rad(-30.0)
     d_len = 20 * np.array([np.cos(a), -np.sin(a)])
     d_wid = 5 * np.array([np.sin(a), np.cos(a)])
-    gg = np.array([[100, 50] - d_len - d_wid, [100, 50] + d_len - d_wid,
-                   [100, 50] + d_len + d_wid, [100, 50] - d_len + d_wid])
+    gg = np.array(
+        [[100, 50] - d_len - d_wid, [100, 50] + d_len - d_wid, [100, 50] + d_len + d_wid, [100, 50] - d_len + d_wid]
+    )
     assert np.allclose(gg, q, atol=1e-9)  # the same corners in the same order
 
 
@@ -190,8 +194,15 @@ def test_jacquard_round_trip(tmp_path_factory, rects):
     _same_rects(L.read_jacquard(f), r)
 
 
-@pytest.mark.parametrize("line, why", [("1;2;3;4", "expected 'x;y;theta;w;h'"), ("1;2;x;4;5", "not a number"),
-                                       ("1;2;nan;4;5", "must be finite"), ("1;2;3;0;5", "must be > 0")])
+@pytest.mark.parametrize(
+    "line, why",
+    [
+        ("1;2;3;4", "expected 'x;y;theta;w;h'"),
+        ("1;2;x;4;5", "not a number"),
+        ("1;2;nan;4;5", "must be finite"),
+        ("1;2;3;0;5", "must be > 0"),
+    ],
+)
 def test_jacquard_bad_line_names_file_and_line(tmp_path, line, why):
     f = tmp_path / "3_grasps.txt"
     f.write_text(f"10;20;0;30;10\n{line}\n")
@@ -203,8 +214,9 @@ def test_jacquard_bad_line_names_file_and_line(tmp_path, line, why):
 
 
 def test_coco_fields_and_conventions():
-    ds = L.coco_dataset([{"file_name": "a.png", "width": 64, "height": 48}],
-                        [np.array([[30, 20, 0.0, 10, 40], [30, 20, 90.0, 10, 40]])])
+    ds = L.coco_dataset(
+        [{"file_name": "a.png", "width": 64, "height": 48}], [np.array([[30, 20, 0.0, 10, 40], [30, 20, 90.0, 10, 40]])]
+    )
     assert ds["images"] == [{"id": 1, "file_name": "a.png", "width": 64, "height": 48}]
     assert ds["categories"] == [{"id": 1, "name": "grasp"}]
     a0, a1 = ds["annotations"]
@@ -239,15 +251,36 @@ def tables(tmp_path):
     for k, shape in ((0, (48, 64, 3)), (2, (48, 64, 3))):
         write_rgb(root / f"data/raw/train/s1/rgb/{k:04d}.png", np.full(shape, 40 * k, np.uint8))
     rows = []
-    for pid, frame, rects in (("train/s1/0000", 0, RECTS[:2]), ("train/s1/0001", 1, RECTS[2:]),
-                              ("train/s1/0002", 2, RECTS[2:])):
+    for pid, frame, rects in (
+        ("train/s1/0000", 0, RECTS[:2]),
+        ("train/s1/0001", 1, RECTS[2:]),
+        ("train/s1/0002", 2, RECTS[2:]),
+    ):
         for r in rects:
-            rows.append(dict(pair_id=pid, split="train", sequence="s1", frame=frame, removal_index=frame + 1,
-                             rgb_path=f"data/raw/train/s1/rgb/{frame:04d}.png", x=r[0], y=r[1], theta=r[2],
-                             w=r[3], h=r[4], source="auto"))
+            rows.append(
+                dict(
+                    pair_id=pid,
+                    split="train",
+                    sequence="s1",
+                    frame=frame,
+                    removal_index=frame + 1,
+                    rgb_path=f"data/raw/train/s1/rgb/{frame:04d}.png",
+                    x=r[0],
+                    y=r[1],
+                    theta=r[2],
+                    w=r[3],
+                    h=r[4],
+                    source="auto",
+                )
+            )
     grasps = pd.DataFrame(rows)
-    qa = pd.DataFrame({"pair_id": ["train/s1/0000", "train/s1/0001", "train/s1/0002"],
-                       "keep": [True, False, True], "reasons": ["", "area", ""]})
+    qa = pd.DataFrame(
+        {
+            "pair_id": ["train/s1/0000", "train/s1/0001", "train/s1/0002"],
+            "keep": [True, False, True],
+            "reasons": ["", "area", ""],
+        }
+    )
     return root, grasps, qa
 
 
@@ -282,7 +315,9 @@ def test_export_coco(tables, tmp_path):
     ds = json.loads((tmp_path / "coco/annotations.json").read_text())
     assert res["path"] == str(tmp_path / "coco/annotations.json")
     assert [(i["id"], i["file_name"], i["width"], i["height"]) for i in ds["images"]] == [
-        (1, "data/raw/train/s1/rgb/0000.png", 64, 48), (2, "data/raw/train/s1/rgb/0002.png", 64, 48)]
+        (1, "data/raw/train/s1/rgb/0000.png", 64, 48),
+        (2, "data/raw/train/s1/rgb/0002.png", 64, 48),
+    ]
     assert [a["image_id"] for a in ds["annotations"]] == [1, 1, 2]
     assert [a["id"] for a in ds["annotations"]] == [1, 2, 3]
     assert np.allclose([a["rbox"][0] for a in ds["annotations"]], [RECTS[0, 0], RECTS[1, 0], RECTS[2, 0]])
@@ -368,15 +403,58 @@ def test_cli_export_and_import_labels(tables, seq, tmp_path):
     write_table(tmp_path / "grasps.parquet", grasps)
     write_table(tmp_path / "qa.parquet", qa)
     run = CliRunner().invoke
-    res = run(app, ["export", "labels", "--format", "coco", "--grasps", str(tmp_path / "grasps.parquet"),
-                    "--qa", str(tmp_path / "qa.parquet"), "--root", str(root), "--out", str(tmp_path / "coco")])
+    res = run(
+        app,
+        [
+            "export",
+            "labels",
+            "--format",
+            "coco",
+            "--grasps",
+            str(tmp_path / "grasps.parquet"),
+            "--qa",
+            str(tmp_path / "qa.parquet"),
+            "--root",
+            str(root),
+            "--out",
+            str(tmp_path / "coco"),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert len(json.loads((tmp_path / "coco/annotations.json").read_text())["annotations"]) == 3
-    res = run(app, ["export", "labels", "--format", "jacquard", "--grasps", str(tmp_path / "grasps.parquet"),
-                    "--qa", str(tmp_path / "qa.parquet"), "--root", str(root), "--out", str(tmp_path / "jac")])
+    res = run(
+        app,
+        [
+            "export",
+            "labels",
+            "--format",
+            "jacquard",
+            "--grasps",
+            str(tmp_path / "grasps.parquet"),
+            "--qa",
+            str(tmp_path / "qa.parquet"),
+            "--root",
+            str(root),
+            "--out",
+            str(tmp_path / "jac"),
+        ],
+    )
     assert res.exit_code == 0, res.output
-    res = run(app, ["export", "labels", "--format", "coco", "--grasps", str(tmp_path / "nope.parquet"),
-                    "--qa", str(tmp_path / "qa.parquet"), "--out", str(tmp_path / "coco2")])
+    res = run(
+        app,
+        [
+            "export",
+            "labels",
+            "--format",
+            "coco",
+            "--grasps",
+            str(tmp_path / "nope.parquet"),
+            "--qa",
+            str(tmp_path / "qa.parquet"),
+            "--out",
+            str(tmp_path / "coco2"),
+        ],
+    )
     assert res.exit_code == 2 and "error:" in res.stderr and "nope.parquet: missing grasps table" in res.stderr
     # import labels
     src = tmp_path / "mine"
@@ -419,8 +497,9 @@ C30, S30 = np.sqrt(3) / 2, 0.5
 
 
 def _frame(rects, width=640, height=480, frame=0, seq="s1"):
-    return L.FrameLabels("train", seq, frame, f"data/raw/train/{seq}/rgb/{frame:04d}.png", R.as_rects(rects),
-                         width, height)
+    return L.FrameLabels(
+        "train", seq, frame, f"data/raw/train/{seq}/rgb/{frame:04d}.png", R.as_rects(rects), width, height
+    )
 
 
 def _boxes(xml_text):
@@ -428,12 +507,18 @@ def _boxes(xml_text):
 
 
 def test_cvat_hand_computed_example():
-    b, = _boxes(CV.cvat_xml([_frame(HAND)]))
+    (b,) = _boxes(CV.cvat_xml([_frame(HAND)]))
     # unrotated box about the centre: x 320.5 -+ 50, y 240.5 -+ 25; rotation clockwise on screen = theta
     assert {k: b[k] for k in ("label", "xtl", "ytl", "xbr", "ybr", "rotation")} == {
-        "label": "grasp", "xtl": "270.5", "ytl": "215.5", "xbr": "370.5", "ybr": "265.5", "rotation": "30.0"}
+        "label": "grasp",
+        "xtl": "270.5",
+        "ytl": "215.5",
+        "xbr": "370.5",
+        "ybr": "265.5",
+        "rotation": "30.0",
+    }
     # theta -30 (closing axis up-right on screen) is CVAT's 330, CVAT's range being [0, 360)
-    b2, = _boxes(CV.cvat_xml([_frame([[320, 240, -30, 50, 100]])]))
+    (b2,) = _boxes(CV.cvat_xml([_frame([[320, 240, -30, 50, 100]])]))
     assert b2["rotation"] == "330.0"
 
 
@@ -473,8 +558,9 @@ def test_cvat_reads_a_file_as_cvat_writes_it(tmp_path):
     assert np.allclose(im.rects, [[29.5, 24.5, -90.0, 10.0, 40.0], [5.0, 4.0, 0.0, 4.0, 8.0]])
 
 
-rect_in_image = st.tuples(st.floats(0, 63), st.floats(0, 47), st.floats(-90, 89.999), st.floats(1, 60),
-                          st.floats(1, 120))
+rect_in_image = st.tuples(
+    st.floats(0, 63), st.floats(0, 47), st.floats(-90, 89.999), st.floats(1, 60), st.floats(1, 120)
+)
 
 
 def _same_exactly(a, b, tol=1e-6):
@@ -490,7 +576,7 @@ def test_cvat_round_trip_within_1e6(tmp_path_factory, rects):
     f = tmp_path_factory.mktemp("cv") / "annotations.xml"
     r = R.as_rects(rects)
     f.write_text(CV.cvat_xml([_frame(r, 64, 48)]))
-    im, = CV.read_cvat(f)
+    (im,) = CV.read_cvat(f)
     _same_exactly(im.rects, r)
 
 
@@ -535,7 +621,7 @@ def test_labelstudio_round_trip_within_1e6(tmp_path_factory, rects):
     f = tmp_path_factory.mktemp("ls") / "export.json"
     r = R.as_rects(rects)
     f.write_text(json.dumps(_as_reviewed(LS.ls_tasks([_frame(r, 64, 48)]))))
-    im, = LS.read_labelstudio(f)
+    (im,) = LS.read_labelstudio(f)
     _same_exactly(im.rects, r)
 
 
@@ -561,29 +647,49 @@ def test_labelstudio_image_from_local_files_url(tmp_path):
     u = {"data": {"image": "http://host/x/test%20a/s2/rgb/0003.png"}}
     f = tmp_path / "export.json"
     f.write_text(json.dumps([t, u]))
-    assert [g.name for g in LS.read_labelstudio(f)] == ["data/my raw/train/s1/rgb/0007.png",
-                                                                 "/x/test a/s2/rgb/0003.png"]
+    assert [g.name for g in LS.read_labelstudio(f)] == [
+        "data/my raw/train/s1/rgb/0007.png",
+        "/x/test a/s2/rgb/0003.png",
+    ]
 
 
 # --- CVAT and Label Studio: bad input names the file ---------------------------------------------
 
 
-@pytest.mark.parametrize("body, why", [
-    ("<annotations><image name='a.png' width='64' height='48'><box", "annotations.xml: not well-formed XML"),
-    ("<dataset/>", "annotations.xml: root element <dataset>"),
-    ("<annotations><track id='0' label='grasp'/></annotations>", "CVAT for video"),
-    ("<annotations><image name='a.png' width='64' height='48'><polygon label='grasp' points='1,2;3,4'/>"
-     "</image></annotations>", r"annotations.xml: image 'a.png': a <polygon>"),
-    ("<annotations><image name='a.png' width='64' height='48'><box label='cup' xtl='1' ytl='1' xbr='5' "
-     "ybr='5'/></image></annotations>", r"image 'a.png': a box labelled 'cup'"),
-    ("<annotations><image name='a.png' width='64' height='48'><box label='grasp' xtl='1' ytl='1' xbr='5'/>"
-     "</image></annotations>", "a <box> without ybr"),
-    ("<annotations><image name='a.png' width='64' height='48'><box label='grasp' xtl='1' ytl='1' xbr='5' "
-     "ybr='nan'/></image></annotations>", "box ybr: value must be finite"),
-    ("<annotations><image name='a.png' width='64' height='48'><box label='grasp' xtl='5' ytl='1' xbr='5' "
-     "ybr='4'/></image></annotations>", "an empty box"),
-    ("<annotations><image name='a.png' height='48'/></annotations>", "width must be a positive whole number"),
-])
+@pytest.mark.parametrize(
+    "body, why",
+    [
+        ("<annotations><image name='a.png' width='64' height='48'><box", "annotations.xml: not well-formed XML"),
+        ("<dataset/>", "annotations.xml: root element <dataset>"),
+        ("<annotations><track id='0' label='grasp'/></annotations>", "CVAT for video"),
+        (
+            "<annotations><image name='a.png' width='64' height='48'><polygon label='grasp' points='1,2;3,4'/>"
+            "</image></annotations>",
+            r"annotations.xml: image 'a.png': a <polygon>",
+        ),
+        (
+            "<annotations><image name='a.png' width='64' height='48'><box label='cup' xtl='1' ytl='1' xbr='5' "
+            "ybr='5'/></image></annotations>",
+            r"image 'a.png': a box labelled 'cup'",
+        ),
+        (
+            "<annotations><image name='a.png' width='64' height='48'><box label='grasp' xtl='1' ytl='1' xbr='5'/>"
+            "</image></annotations>",
+            "a <box> without ybr",
+        ),
+        (
+            "<annotations><image name='a.png' width='64' height='48'><box label='grasp' xtl='1' ytl='1' xbr='5' "
+            "ybr='nan'/></image></annotations>",
+            "box ybr: value must be finite",
+        ),
+        (
+            "<annotations><image name='a.png' width='64' height='48'><box label='grasp' xtl='5' ytl='1' xbr='5' "
+            "ybr='4'/></image></annotations>",
+            "an empty box",
+        ),
+        ("<annotations><image name='a.png' height='48'/></annotations>", "width must be a positive whole number"),
+    ],
+)
 def test_cvat_bad_input_names_file_and_image(tmp_path, body, why):
     f = tmp_path / "annotations.xml"
     f.write_text(body)
@@ -593,23 +699,39 @@ def test_cvat_bad_input_names_file_and_image(tmp_path, body, why):
 
 def _ls_file(tmp_path, result, data=None):
     f = tmp_path / "project-1.json"
-    f.write_text(json.dumps([{"id": 12, "data": data or {"image": "/data/local-files/?d=train/s1/rgb/0001.png"},
-                              "annotations": [{"result": result}]}]))
+    f.write_text(
+        json.dumps(
+            [
+                {
+                    "id": 12,
+                    "data": data or {"image": "/data/local-files/?d=train/s1/rgb/0001.png"},
+                    "annotations": [{"result": result}],
+                }
+            ]
+        )
+    )
     return f
 
 
-GOOD_LS = {"type": "rectanglelabels", "original_width": 64, "original_height": 48,
-           "value": {"x": 10, "y": 10, "width": 20, "height": 10, "rotation": 0, "rectanglelabels": ["grasp"]}}
+GOOD_LS = {
+    "type": "rectanglelabels",
+    "original_width": 64,
+    "original_height": 48,
+    "value": {"x": 10, "y": 10, "width": 20, "height": 10, "rotation": 0, "rectanglelabels": ["grasp"]},
+}
 
 
-@pytest.mark.parametrize("change, why", [
-    ({"type": "polygonlabels"}, r"project-1.json: task 12 \(image 'train/s1/rgb/0001.png'\): a 'polygonlabels'"),
-    ({"value": {**GOOD_LS["value"], "rectanglelabels": ["cup"]}}, r"task 12 .*labelled \['cup'\]"),
-    ({"original_width": None}, "original_width must be a positive whole number"),
-    ({"image_rotation": 90}, "image_rotation 90"),
-    ({"value": {**GOOD_LS["value"], "x": "left"}}, r"value.x: not a number"),
-    ({"value": {**GOOD_LS["value"], "width": 0}}, "width and height must be > 0"),
-])
+@pytest.mark.parametrize(
+    "change, why",
+    [
+        ({"type": "polygonlabels"}, r"project-1.json: task 12 \(image 'train/s1/rgb/0001.png'\): a 'polygonlabels'"),
+        ({"value": {**GOOD_LS["value"], "rectanglelabels": ["cup"]}}, r"task 12 .*labelled \['cup'\]"),
+        ({"original_width": None}, "original_width must be a positive whole number"),
+        ({"image_rotation": 90}, "image_rotation 90"),
+        ({"value": {**GOOD_LS["value"], "x": "left"}}, r"value.x: not a number"),
+        ({"value": {**GOOD_LS["value"], "width": 0}}, "width and height must be > 0"),
+    ],
+)
 def test_labelstudio_bad_result_names_file_and_task(tmp_path, change, why):
     with pytest.raises(BadInput, match=why):
         LS.read_labelstudio(_ls_file(tmp_path, [{**GOOD_LS, **change}]))
@@ -638,9 +760,22 @@ def small_tables(tmp_path):
     for k in (0, 2):
         write_rgb(root / f"data/raw/train/s1/rgb/{k:04d}.png", np.zeros((48, 64, 3), np.uint8))
     small = np.array([[20.25, 30.5, 30.0, 6.0, 14.0], [40, 10, -60, 4, 8], [12, 12, -90, 5, 9]])
-    rows = [dict(pair_id=f"train/s1/{fr:04d}", split="train", sequence="s1", frame=fr,
-                 rgb_path=f"data/raw/train/s1/rgb/{fr:04d}.png", x=r[0], y=r[1], theta=r[2], w=r[3], h=r[4])
-            for fr, rs in ((0, small[:2]), (1, small[2:]), (2, small[2:])) for r in rs]
+    rows = [
+        dict(
+            pair_id=f"train/s1/{fr:04d}",
+            split="train",
+            sequence="s1",
+            frame=fr,
+            rgb_path=f"data/raw/train/s1/rgb/{fr:04d}.png",
+            x=r[0],
+            y=r[1],
+            theta=r[2],
+            w=r[3],
+            h=r[4],
+        )
+        for fr, rs in ((0, small[:2]), (1, small[2:]), (2, small[2:]))
+        for r in rs
+    ]
     qa = pd.DataFrame({"pair_id": ["train/s1/0000", "train/s1/0001", "train/s1/0002"], "keep": [True, False, True]})
     return root, pd.DataFrame(rows), qa, small
 
@@ -671,23 +806,33 @@ def test_export_cvat_is_deterministic_and_refuses_overwrite(small_tables, tmp_pa
         L.export_labels(grasps, qa, tmp_path / "a", "cvat", root)
 
 
-def _cvat_one(tmp_path, name, box="<box label='grasp' xtl='10' ytl='10' xbr='30' ybr='16' rotation='15'/>",
-              size="width='64' height='48'"):
+def _cvat_one(
+    tmp_path,
+    name,
+    box="<box label='grasp' xtl='10' ytl='10' xbr='30' ybr='16' rotation='15'/>",
+    size="width='64' height='48'",
+):
     f = tmp_path / "annotations.xml"
     f.write_text(f"<annotations><version>1.1</version><image id='0' name='{name}' {size}>{box}</image></annotations>")
     return f
 
 
 def test_import_cvat_checks_image_frame_and_size(seq, tmp_path):
-    with pytest.raises(BadInput, match=r"annotations.xml: image 'train/s1/rgb/0007.png': frame 7 is not in "
-                                       r".*\(no rgb/0007.png\)"):
+    with pytest.raises(
+        BadInput,
+        match=r"annotations.xml: image 'train/s1/rgb/0007.png': frame 7 is not in "
+        r".*\(no rgb/0007.png\)",
+    ):
         L.import_labels(_cvat_one(tmp_path, "train/s1/rgb/0007.png"), seq, "cvat")
     with pytest.raises(BadInput, match=r"image 'rgb/frame.png': no frame number in the image name"):
         L.import_labels(_cvat_one(tmp_path, "rgb/frame.png"), seq, "cvat")
     with pytest.raises(BadInput, match=r"image '0001.png': the image is 640x480, .*camera.json says 64x48"):
         L.import_labels(_cvat_one(tmp_path, "0001.png", size="width='640' height='480'"), seq, "cvat")
-    with pytest.raises(BadInput, match=r"annotations.xml: no image of train/s1 in it \(1 image\(s\), "
-                                       r"e.g. 'test/s1/rgb/0001.png'"):
+    with pytest.raises(
+        BadInput,
+        match=r"annotations.xml: no image of train/s1 in it \(1 image\(s\), "
+        r"e.g. 'test/s1/rgb/0001.png'",
+    ):
         L.import_labels(_cvat_one(tmp_path, "test/s1/rgb/0001.png"), seq, "cvat")
     far = "<box label='grasp' xtl='100' ytl='10' xbr='130' ybr='16'/>"
     with pytest.raises(BadInput, match=r"image '0001.png': rectangle centre \(114.5, 12.5\) lies outside"):
@@ -710,8 +855,11 @@ def test_import_cvat_takes_its_recording_and_skips_images_without_boxes(seq, tmp
 
 def test_import_labelstudio_unknown_frame_names_file_and_task(seq, tmp_path):
     f = _ls_file(tmp_path, [GOOD_LS], data={"image": "x.png", "split": "train", "sequence": "s1", "frame": 9})
-    with pytest.raises(BadInput, match=r"project-1.json: task 12 \(image 'train/s1/rgb/0009.png'\): frame 9 is "
-                                       r"not in"):
+    with pytest.raises(
+        BadInput,
+        match=r"project-1.json: task 12 \(image 'train/s1/rgb/0009.png'\): frame 9 is "
+        r"not in",
+    ):
         L.import_labels(f, seq, "labelstudio")
 
 
@@ -767,7 +915,8 @@ def test_a_new_format_is_one_module(small_tables, tmp_path):
         "    suffix = '.toy'\n"
         "    def format_rects(self, rects):\n"
         "        return ''.join(f'{r[0]:.1f},{r[1]:.1f}\\n' for r in rects)\n"
-        "FORMAT = Toy()\n")
+        "FORMAT = Toy()\n"
+    )
     saved = pkg.__path__
     pkg.__path__ = [*saved, str(extra)]
     _registry.formats.cache_clear()
@@ -776,11 +925,13 @@ def test_a_new_format_is_one_module(small_tables, tmp_path):
         root, grasps, qa, _ = small_tables
         L.export_labels(grasps, qa, tmp_path / "o", "toy", root)
         assert (tmp_path / "o/train/s1/0000.toy").read_text() == "20.2,30.5\n40.0,10.0\n"
-        with pytest.raises(BadInput, match="export format must be one of coco, cornell, cvat, jacquard, "
-                                           "labelstudio, toy, got 'voc'"):
+        with pytest.raises(
+            BadInput, match="export format must be one of coco, cornell, cvat, jacquard, labelstudio, toy, got 'voc'"
+        ):
             L.export_labels(grasps, qa, tmp_path / "p", "voc", root)
-        with pytest.raises(BadInput, match="import format must be one of cornell, cvat, jacquard, labelstudio,"
-                                           " got 'toy'"):
+        with pytest.raises(
+            BadInput, match="import format must be one of cornell, cvat, jacquard, labelstudio, got 'toy'"
+        ):
             L.import_labels(tmp_path, tmp_path, "toy")
     finally:
         pkg.__path__ = saved

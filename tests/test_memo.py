@@ -186,7 +186,7 @@ def test_map_cached_takes_hits_here_and_starts_a_pool_only_for_two_misses(monkey
     me = os.getpid()
     one_miss = memo.map_cached(_job, [1, 2, 3], workers=2)
     assert [r for r, _ in one_miss] == ["hit-1", "computed-2", "hit-3"]
-    assert all(pid == me for _, pid in one_miss)                 # no pool for one miss
+    assert all(pid == me for _, pid in one_miss)  # no pool for one miss
     two = memo.map_cached(_job, [0, 1, 2, 3, 4, 5], workers=2)
     assert [r for r, _ in two] == ["computed-0", "hit-1", "computed-2", "hit-3", "hit-4", "computed-5"]
     assert {pid for (r, pid) in two if r.startswith("hit")} == {me}
@@ -208,7 +208,7 @@ def test_file_digest_follows_a_rewritten_file(tmp_path):
     f.write_bytes(b"one")
     a = memo.file_digest(f)
     assert memo.file_digest(f) == a
-    f.write_bytes(b"two")                      # same size, another content
+    f.write_bytes(b"two")  # same size, another content
     os.utime(f, ns=(os.stat(f).st_atime_ns, os.stat(f).st_mtime_ns + 1_000_000))
     assert memo.file_digest(f) != a
     assert memo.file_digest(tmp_path / "none.png").startswith(b"missing:")

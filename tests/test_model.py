@@ -17,8 +17,16 @@ mdet = lazy("autograsp.model.detector")
 mpred = lazy("autograsp.model.predict")
 mtrain = lazy("autograsp.model.train")
 
-SMALL = dict(size=96, crop_px=96, head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
-             rpn_pre_nms_test=100, rpn_post_nms_test=50)
+SMALL = dict(
+    size=96,
+    crop_px=96,
+    head_width=64,
+    roi_batch=32,
+    rpn_pre_nms_train=100,
+    rpn_post_nms_train=50,
+    rpn_pre_nms_test=100,
+    rpn_post_nms_test=50,
+)
 
 
 def _tiny_table(n=6, size=96, seed=0):
@@ -30,12 +38,18 @@ def _tiny_table(n=6, size=96, seed=0):
     for i in range(n):
         img = np.full((size, size, 3), 30, np.uint8)
         y = int(rng.integers(25, 70))
-        img[y - 8:y + 8, 15:80] = (200, 150, 90)
-        depth = np.full((size, size), 1000, np.uint16)   # mm: the ground at 1 m, the bar 4 cm nearer
-        depth[y - 8:y + 8, 15:80] = 960
+        img[y - 8 : y + 8, 15:80] = (200, 150, 90)
+        depth = np.full((size, size), 1000, np.uint16)  # mm: the ground at 1 m, the bar 4 cm nearer
+        depth[y - 8 : y + 8, 15:80] = 960
         rect = [[47.5, y - 0.5, -90.0, 8.0, 20.0]]
-        rows.append(dict(rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)), depth_png=encode_png(depth),
-                         auto_rects=rect, manual_rects=[]))
+        rows.append(
+            dict(
+                rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
+                depth_png=encode_png(depth),
+                auto_rects=rect,
+                manual_rects=[],
+            )
+        )
     return pd.DataFrame(rows)
 
 
@@ -52,8 +66,15 @@ def test_a_few_training_steps_lower_the_loss(tmp_path):
     assert s["images"] == 6 and ck["config"] == cfg.to_dict() and "state_dict" in ck
     # images without rectangles of the chosen set are left out: none has manual rectangles
     with pytest.raises(ValueError, match="manual"):
-        mtrain.train(_tiny_table(), cfg, run.replace(labels="manual", iterations=1, batch_size=1), 0,
-                     out_path=tmp_path / "m.pt", progress=False, log=lambda *_: None)
+        mtrain.train(
+            _tiny_table(),
+            cfg,
+            run.replace(labels="manual", iterations=1, batch_size=1),
+            0,
+            out_path=tmp_path / "m.pt",
+            progress=False,
+            log=lambda *_: None,
+        )
 
 
 def test_checkpoint_reloads_and_predicts_the_same_boxes(tmp_path):
@@ -81,11 +102,20 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
 
     torch.set_num_threads(2)
     cfg = mdet.DetectorConfig(**SMALL)
-    run = TrainParams(labels="auto", iterations=6, batch_size=2, lr=3e-4, schedule="cosine", warmup_steps=2,
-                      checkpoint_every=3)
+    run = TrainParams(
+        labels="auto", iterations=6, batch_size=2, lr=3e-4, schedule="cosine", warmup_steps=2, checkpoint_every=3
+    )
     kw = dict(progress=False, log=lambda *_: None)
-    full = mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt",
-                        live_dir=tmp_path / "live_full", **kw)
+    full = mtrain.train(
+        _tiny_table(),
+        cfg,
+        run,
+        0,
+        out_path=tmp_path / "full.pt",
+        resume_path=tmp_path / "full_last.pt",
+        live_dir=tmp_path / "live_full",
+        **kw,
+    )
     real_save = T.save_checkpoint
 
     def save_then_stop(path, model, optimizer, step, *a):
@@ -95,13 +125,29 @@ def test_resume_after_an_interrupt_equals_an_uninterrupted_run(tmp_path, monkeyp
 
     monkeypatch.setattr(T, "save_checkpoint", save_then_stop)
     with pytest.raises(KeyboardInterrupt):
-        mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
-                     live_dir=tmp_path / "live", **kw)
+        mtrain.train(
+            _tiny_table(),
+            cfg,
+            run,
+            0,
+            out_path=tmp_path / "d.pt",
+            resume_path=tmp_path / "last.pt",
+            live_dir=tmp_path / "live",
+            **kw,
+        )
     monkeypatch.setattr(T, "save_checkpoint", real_save)
     assert not (tmp_path / "d.pt").exists() and torch.load(tmp_path / "last.pt", weights_only=True)["step"] == 3
     shutil.rmtree(tmp_path / "live")  # as DVC deletes a stage's outputs before it runs the stage again
-    s = mtrain.train(_tiny_table(), cfg, run, 0, out_path=tmp_path / "d.pt", resume_path=tmp_path / "last.pt",
-                     live_dir=tmp_path / "live", **kw)
+    s = mtrain.train(
+        _tiny_table(),
+        cfg,
+        run,
+        0,
+        out_path=tmp_path / "d.pt",
+        resume_path=tmp_path / "last.pt",
+        live_dir=tmp_path / "live",
+        **kw,
+    )
     assert (full["steps"], s["steps"], s["timing"]["steps_run"]) == (6, 6, 3)
     # the dvclive logs (per-step loss terms, the last step's metrics) are an uninterrupted run's, byte for byte
     files = sorted(p.relative_to(tmp_path / "live_full") for p in (tmp_path / "live_full").rglob("*") if p.is_file())
@@ -166,10 +212,27 @@ def test_predict_cli_writes_grasps_with_3d(tmp_path):
     write_rgb(tmp_path / "f.png", (rng.random((480, 640, 3)) * 255).astype(np.uint8))
     write_depth(tmp_path / "d.png", np.full((480, 640), 0.9, np.float32), 0.001)
     write_camera(tmp_path / "camera.json", Camera(640, 480, 600, 600, 319.5, 239.5, 0.001))
-    res = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
-                                   "--depth", str(tmp_path / "d.png"), "--camera", str(tmp_path / "camera.json"),
-                                   "--out", str(tmp_path / "g.json"), "--overlay", str(tmp_path / "o.png"),
-                                   "--score-threshold", "0.0", "--top-k", "5"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "predict",
+            str(tmp_path / "f.png"),
+            "--model",
+            str(tmp_path / "d.pt"),
+            "--depth",
+            str(tmp_path / "d.png"),
+            "--camera",
+            str(tmp_path / "camera.json"),
+            "--out",
+            str(tmp_path / "g.json"),
+            "--overlay",
+            str(tmp_path / "o.png"),
+            "--score-threshold",
+            "0.0",
+            "--top-k",
+            "5",
+        ],
+    )
     assert res.exit_code == 0, res.output
     grasps = json.loads((tmp_path / "g.json").read_text())["grasps"]
     assert 0 < len(grasps) <= 5
@@ -187,7 +250,7 @@ def test_rgd_training_refuses_shards_without_depth():
     t.loc[1, "depth_png"] = b""
     with pytest.raises(ValueError, match="augment.with_depth"):
         ShardDataset(t, "auto", 19, mode="rgd")
-    assert len(ShardDataset(t, "auto", 19, mode="rgb")) == 3   # colour-only training does not need it
+    assert len(ShardDataset(t, "auto", 19, mode="rgb")) == 3  # colour-only training does not need it
 
 
 @pytest.mark.slow
@@ -203,11 +266,20 @@ def test_background_images_train_with_no_rectangle_and_lower_the_scores_on_bare_
     for _ in range(6):  # the bare ground: dark with bright specks, no bar
         img = np.full((96, 96, 3), 30, np.uint8)
         for y, x in rng.integers(5, 90, (6, 2)):
-            img[y - 3:y + 3, x - 10:x + 10] = (200, 150, 90)
+            img[y - 3 : y + 3, x - 10 : x + 10] = (200, 150, 90)
         ground.append(img)
-    bg = pd.DataFrame([dict(rgb_png=encode_png(cv2.cvtColor(im, cv2.COLOR_RGB2BGR)),
-                            depth_png=encode_png(np.full((96, 96), 1000, np.uint16)), auto_rects=[], manual_rects=[],
-                            split="background") for im in ground])
+    bg = pd.DataFrame(
+        [
+            dict(
+                rgb_png=encode_png(cv2.cvtColor(im, cv2.COLOR_RGB2BGR)),
+                depth_png=encode_png(np.full((96, 96), 1000, np.uint16)),
+                auto_rects=[],
+                manual_rects=[],
+                split="background",
+            )
+            for im in ground
+        ]
+    )
     fg = _tiny_table().assign(split="train")
     run = TrainParams(labels="auto", iterations=40, batch_size=2, lr=1e-4, schedule="constant", warmup_steps=0)
     kw = dict(progress=False, log=lambda *_: None)

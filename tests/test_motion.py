@@ -17,8 +17,13 @@ H, W = 240, 320
 def estimate_motion(rgb_a, rgb_b, d_a, d_b, exclude):
     """The registration as the masks stage runs it (label/pair.py register_pair): coarse to fine, every level."""
     levels = pyramid_levels(rgb_a.shape[1])
-    return estimate_motion_pyramid(Pyramid(rgb_a, rgb_b, d_a, d_b), exclude, levels=levels,
-                                   iterations=(30, 20, 10)[-len(levels):], grow_px=10 if exclude is not None else 0)
+    return estimate_motion_pyramid(
+        Pyramid(rgb_a, rgb_b, d_a, d_b),
+        exclude,
+        levels=levels,
+        iterations=(30, 20, 10)[-len(levels) :],
+        grow_px=10 if exclude is not None else 0,
+    )
 
 
 def textured_pair(motion: Motion, seed=0):
@@ -98,8 +103,13 @@ def test_registration_on_a_simulated_removal_with_a_bumped_camera():
     finally:
         pile.close()
     p = D435Params()
-    sense = lambda rgb, z, s: (drift_rgb(rgb, RGBDriftParams(), np.random.default_rng(s)),  # noqa: E731
-                               np.round(apply_d435(z, rgb, fx, p, np.random.default_rng(s + 1)) / 1e-3) * 1e-3)
+
+    def sense(rgb, z, s):
+        return (
+            drift_rgb(rgb, RGBDriftParams(), np.random.default_rng(s)),
+            np.round(apply_d435(z, rgb, fx, p, np.random.default_rng(s + 1)) / 1e-3) * 1e-3,
+        )
+
     rgb_a, d_a = sense(rgb_a, z_a, 10)
     rgb_b, d_b = sense(rgb_b, z_b, 20)
     m = estimate_motion(rgb_a, rgb_b, d_a, d_b, ids_a == lid)

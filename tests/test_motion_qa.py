@@ -29,8 +29,10 @@ def _bump(seq, from_frame: int, dx: float, dy: float) -> None:
         h, w = rgb.shape[:2]
         write_rgb(f, cv2.warpAffine(rgb, M, (w, h), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE))
         d = read_depth_raw(seq / "depth" / f.name)
-        write_png(seq / "depth" / f.name, cv2.warpAffine(d, M, (w, h), flags=cv2.INTER_NEAREST,
-                                                          borderMode=cv2.BORDER_REPLICATE))
+        write_png(
+            seq / "depth" / f.name,
+            cv2.warpAffine(d, M, (w, h), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_REPLICATE),
+        )
 
 
 @pytest.mark.slow

@@ -22,7 +22,7 @@ def _log(z: np.ndarray, yc_px: float, r_m: float, x0: int, x1: int, lift_m: floa
     ``lift_m`` above the plane at 0.8 m (in place: the nearer surface wins)."""
     dy = (np.arange(z.shape[0]) - yc_px) * PX_M
     on = np.abs(dy) < r_m
-    top = np.where(on, 0.8 - lift_m - r_m - np.sqrt(np.clip(r_m ** 2 - dy ** 2, 0, None)), np.inf)
+    top = np.where(on, 0.8 - lift_m - r_m - np.sqrt(np.clip(r_m**2 - dy**2, 0, None)), np.inf)
     z[:, x0:x1] = np.minimum(z[:, x0:x1], top[:, None])
 
 

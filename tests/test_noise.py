@@ -13,7 +13,7 @@ H, W, FX = 480, 640, 615.0
 
 
 def true_sigma(z):
-    return 0.0005 + 0.002 * z ** 2  # 1 mm at 0.5 m, 5 mm at 1.5 m
+    return 0.0005 + 0.002 * z**2  # 1 mm at 0.5 m, 5 mm at 1.5 m
 
 
 def ramp(h=H, w=W, z0=0.5, z1=1.5):
@@ -152,8 +152,7 @@ def test_d435_noise_estimate_matches_the_model():
     rng = np.random.default_rng(4)
     z = ramp(z0=0.6, z1=1.4).astype(np.float32)
     rgb = np.clip(rng.normal(140, 30, (H, W, 3)), 0, 255).astype(np.uint8)  # textured: no low-texture holes
-    b, a = (np.round(apply_d435(z, rgb, FX, D435Params(), np.random.default_rng(s)) / 0.001) * 0.001
-            for s in (5, 6))
+    b, a = (np.round(apply_d435(z, rgb, FX, D435Params(), np.random.default_rng(s)) / 0.001) * 0.001 for s in (5, 6))
     est = estimate_noise(b, a)
     np.testing.assert_allclose(est.sigma_z, d435_sigma(est.bins_z, FX, D435Params()), rtol=0.2)
     assert est.quantum_m == pytest.approx(0.001, rel=0.2)
@@ -167,8 +166,9 @@ def test_a_removed_object_alone_in_its_depth_bin_is_still_found():
     truth = np.zeros((H, W), bool)
     truth[150:300, 200:460] = True
     height = np.where(truth, 0.04 + 0.08 * (np.arange(W)[None, :] - 200) / 260, 0)
-    b, a = (np.round((f + rng.standard_normal(f.shape) * true_sigma(f)) / 0.001) * 0.001
-            for f in (table - height, table))
+    b, a = (
+        np.round((f + rng.standard_normal(f.shape) * true_sigma(f)) / 0.001) * 0.001 for f in (table - height, table)
+    )
     one_pass = estimate_noise(b, a)
     assert one_pass.sigma(1.08) > 3 * true_sigma(1.08)  # the trap
     ch = depth_change_adaptive(b, a, k=4)
@@ -184,8 +184,10 @@ def _module_imports() -> dict[str, set[str]]:
     from pathlib import Path
 
     src = Path(__file__).resolve().parents[1] / "src"
-    mods = {".".join(f.relative_to(src).with_suffix("").parts).removesuffix(".__init__"): f
-            for f in (src / "autograsp").rglob("*.py")}
+    mods = {
+        ".".join(f.relative_to(src).with_suffix("").parts).removesuffix(".__init__"): f
+        for f in (src / "autograsp").rglob("*.py")
+    }
     graph = {}
     for name, f in mods.items():
         deps = set()
@@ -222,8 +224,11 @@ def test_no_import_circle_in_the_labeller_and_io():
     # label/diff.py imported label/noise.py (adaptive) and label/noise.py label/diff.py (Change)
     graph = _module_imports()
     assert "autograsp.label.noise" in graph["autograsp.label.diff"]
-    sub = {m: {d for d in ds if d.startswith(("autograsp.label.", "autograsp.io."))}
-           for m, ds in graph.items() if m.startswith(("autograsp.label.", "autograsp.io."))}
+    sub = {
+        m: {d for d in ds if d.startswith(("autograsp.label.", "autograsp.io."))}
+        for m, ds in graph.items()
+        if m.startswith(("autograsp.label.", "autograsp.io."))
+    }
     assert _circles(sub) == []
 
 

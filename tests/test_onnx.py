@@ -46,8 +46,9 @@ def write_checkpoint(path, bias_background: float | None = None) -> None:
 def exported(tmp_path_factory):
     d = tmp_path_factory.mktemp("onnx")
     write_checkpoint(d / "det.pt")
-    r = CliRunner().invoke(app, ["export", "model", "--format", "onnx", "--model", str(d / "det.pt"),
-                                 "--out", str(d / "det.onnx")])
+    r = CliRunner().invoke(
+        app, ["export", "model", "--format", "onnx", "--model", str(d / "det.pt"), "--out", str(d / "det.onnx")]
+    )
     assert r.exit_code == 0, r.output
     assert "det.onnx" in r.output
     return mpred.Detector.load(d / "det.pt"), mpred.Detector.load(d / "det.onnx")

@@ -28,31 +28,37 @@ def ws(tmp_path, monkeypatch):
     return tmp_path
 
 
-@pytest.mark.parametrize("out, kw, why", [
-    (".", {}, "would replace the current folder"),
-    ("data", {}, "would replace the project's data/"),
-    (".git", {}, "would replace .git"),
-    (".git/objects", {}, "would replace .git"),
-    ("data/raw", {}, "contains (" ),
-    ("data/raw/train/s1", {}, "is a recording"),
-    ("data/raw/train/s1/labels", {}, "lies inside the recording"),
-    ("data/raw/train", {"recordings": ["data/raw/train/s1"]}, "contains the input recording"),
-    ("data/raw/train/s1/x", {"recordings": ["data/raw/train/s1"]}, "lies inside the input recording"),
-    ("src", {"inputs": ["src/a.png"]}, "contains the input src/a.png"),
-    ("link", {}, "is a recording"),  # a symlink to the recording is the recording
-])
+@pytest.mark.parametrize(
+    "out, kw, why",
+    [
+        (".", {}, "would replace the current folder"),
+        ("data", {}, "would replace the project's data/"),
+        (".git", {}, "would replace .git"),
+        (".git/objects", {}, "would replace .git"),
+        ("data/raw", {}, "contains ("),
+        ("data/raw/train/s1", {}, "is a recording"),
+        ("data/raw/train/s1/labels", {}, "lies inside the recording"),
+        ("data/raw/train", {"recordings": ["data/raw/train/s1"]}, "contains the input recording"),
+        ("data/raw/train/s1/x", {"recordings": ["data/raw/train/s1"]}, "lies inside the input recording"),
+        ("src", {"inputs": ["src/a.png"]}, "contains the input src/a.png"),
+        ("link", {}, "is a recording"),  # a symlink to the recording is the recording
+    ],
+)
 def test_check_out_refuses_what_force_would_lose(ws, out, kw, why):
     os.symlink(ws / "data/raw/train/s1", ws / "link")
     with pytest.raises(BadInput, match=f"^{out}: .*{why}".replace("(", r"\(")):
         check_out(out, **kw)
 
 
-@pytest.mark.parametrize("out, kw", [
-    ("exports/cornell", {}),                             # a new folder
-    ("data/exports", {}),                                # inside data/, not data/ itself
-    ("data/raw/train/s2", {"may_be_recording": True}),   # an import's new recording
-    ("data/raw/train/s1", {"may_be_recording": True}),   # an import replacing its earlier one
-])
+@pytest.mark.parametrize(
+    "out, kw",
+    [
+        ("exports/cornell", {}),  # a new folder
+        ("data/exports", {}),  # inside data/, not data/ itself
+        ("data/raw/train/s2", {"may_be_recording": True}),  # an import's new recording
+        ("data/raw/train/s1", {"may_be_recording": True}),  # an import replacing its earlier one
+    ],
+)
 def test_check_out_allows_new_and_own_outputs(ws, out, kw):
     assert check_out(out, **kw) == Path(out)
 
@@ -61,8 +67,9 @@ def test_write_files_atomic_writes_none_when_one_fails(tmp_path):
     (tmp_path / "a.txt").write_text("old a\n")
     (tmp_path / "blocker").write_text("a file where a folder is needed\n")
     with pytest.raises(OSError):
-        atomic.write_files_atomic({tmp_path / "a.txt": "new a\n", tmp_path / "b.txt": "new b\n",
-                                   tmp_path / "blocker/c.txt": "new c\n"})
+        atomic.write_files_atomic(
+            {tmp_path / "a.txt": "new a\n", tmp_path / "b.txt": "new b\n", tmp_path / "blocker/c.txt": "new c\n"}
+        )
     assert (tmp_path / "a.txt").read_text() == "old a\n"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "blocker"]  # no b.txt, no temporaries
 

@@ -37,7 +37,7 @@ def test_outside_change_share_counts_read_pixels_over_read_pixels():
     x0, y0, x1, y1 = rm.bbox
     m = int(round(MARGIN_M * 300.0 / float(np.median(before[before > 0]))))  # at the frame's median depth
     away = np.ones(before.shape, bool)
-    away[max(y0 - m, 0):y1 + m + 1, max(x0 - m, 0):x1 + m + 1] = False
+    away[max(y0 - m, 0) : y1 + m + 1, max(x0 - m, 0) : x1 + m + 1] = False
     read = ch.valid & away
     expect = ((ch.grew | ch.shrank) & read).sum() / read.sum()
     assert st["outside_change_share"] == pytest.approx(expect, rel=1e-9)
@@ -60,7 +60,7 @@ def test_grown_region_equals_the_whole_frame_dilation():
         m = np.zeros((60, 80), bool)
         for _ in range(int(rng.integers(0, 3))):
             x0, y0 = rng.integers(0, 75), rng.integers(0, 55)
-            m[y0:y0 + rng.integers(1, 10), x0:x0 + rng.integers(1, 10)] = True
+            m[y0 : y0 + rng.integers(1, 10), x0 : x0 + rng.integers(1, 10)] = True
         mx, my = int(rng.integers(0, 9)), int(rng.integers(0, 9))
         ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * mx + 1, 2 * my + 1))
         assert np.array_equal(cv2.dilate(m.astype(np.uint8), ker) > 0, grown_region(m, mx, my))

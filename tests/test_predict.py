@@ -55,8 +55,7 @@ def camera(w, h, fx) -> Camera:
 
 
 def test_tiles_cover_every_pixel_of_the_frame():
-    for w, h, side in ((640, 480, 480.0), (640, 480, 300.0), (1280, 720, 271.3), (320, 240, 500.0),
-                       (640, 480, 640.0)):
+    for w, h, side in ((640, 480, 480.0), (640, 480, 300.0), (1280, 720, 271.3), (320, 240, 500.0), (640, 480, 640.0)):
         views = T.frame_views(w, h, SIZE, side)
         covered = np.zeros((h, w), bool)  # every pixel of the frame, [y, x]
         for tf in views:
@@ -80,8 +79,9 @@ def test_a_detection_in_each_tile_maps_back_to_its_full_frame_place():
     det, net = stub_detector(input_m_per_px=mpp)
     rgb = np.zeros((480, 640, 3), np.uint8)
     depth = np.full((480, 640), 1.0)
-    grasps, info = det.predict_with_info(rgb, depth, camera(640, 480, 600.0), score_threshold=0.0, top_k=100,
-                                         view="frame")
+    grasps, info = det.predict_with_info(
+        rgb, depth, camera(640, 480, 600.0), score_threshold=0.0, top_k=100, view="frame"
+    )
     assert info["scale_from"] == "metric" and info["side_px"] == pytest.approx(300.0)
     centres = [(cx, cy) for cy in (149.5, 329.5) for cx in (149.5, 319.5, 489.5)]
     assert len(net.calls) == 6 and len(grasps) == 6
@@ -102,21 +102,23 @@ class BlobStub(Stub):
         self.calls.append(images[0].clone())
         ys, xs = np.nonzero(images[0][0].numpy() > 0.5)
         if len(xs) == 0:
-            return [{"boxes": torch.zeros((0, 4)), "labels": torch.zeros(0, dtype=torch.int64),
-                     "scores": torch.zeros(0)}]
+            return [
+                {"boxes": torch.zeros((0, 4)), "labels": torch.zeros(0, dtype=torch.int64), "scores": torch.zeros(0)}
+            ]
         box = torch.tensor([[xs.min() - 0.5, ys.min() - 0.5, xs.max() + 0.5, ys.max() + 0.5]], dtype=torch.float32)
         return [{"boxes": box, "labels": torch.ones(1, dtype=torch.int64), "scores": torch.tensor([0.8])}]
 
 
-@pytest.mark.parametrize("x0,y0", [(0, 220), (610, 220), (300, 0), (300, 450), (0, 0), (610, 450),
-                                   (140, 220), (160, 220)])
+@pytest.mark.parametrize(
+    "x0,y0", [(0, 220), (610, 220), (300, 0), (300, 450), (0, 0), (610, 450), (140, 220), (160, 220)]
+)
 def test_a_blob_at_any_border_or_between_tiles_is_found_once_where_it_is(x0, y0):
     # crop_px 100 (no camera: the pixel scale) -> 9 x 7 tiles of a 640x480 frame; a 30 x 30 blob at each
     # border and corner, and across the overlap of two tiles (x centres 117 and 184.5 overlap on 134.5..167:
     # blobs at x 140..170 and 160..190 are cut by the first tile's edge and whole in the second)
     det = mpred.Detector(BlobStub(), mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb"))
     rgb = np.zeros((480, 640, 3), np.uint8)
-    rgb[y0:y0 + 30, x0:x0 + 30] = 255
+    rgb[y0 : y0 + 30, x0 : x0 + 30] = 255
     g = det.predict(rgb, score_threshold=0.5, top_k=100, view="frame")
     assert len(g) == 1, g
     # the blob's centre within a view pixel (100 / 64 source px) of the truth; its size likewise
@@ -161,11 +163,19 @@ class ScaleBlobStub(BlobStub):
     def __call__(self, images):
         out = super().__call__(images)
         b = out[0]["boxes"]
-        ok = torch.ones(len(b), dtype=torch.bool) if len(b) == 0 else \
-            (torch.abs((b[:, 2] - b[:, 0]) - self.width_px) <= 0.1 * self.width_px)
+        ok = (
+            torch.ones(len(b), dtype=torch.bool)
+            if len(b) == 0
+            else (torch.abs((b[:, 2] - b[:, 0]) - self.width_px) <= 0.1 * self.width_px)
+        )
         n = int((images[0][0].numpy() > 0.5).sum())
-        return [{"boxes": b[ok], "labels": out[0]["labels"][ok],
-                 "scores": torch.full((int(ok.sum()),), 0.5 + min(n, 1500) / 4000.0)}]
+        return [
+            {
+                "boxes": b[ok],
+                "labels": out[0]["labels"][ok],
+                "scores": torch.full((int(ok.sum()),), 0.5 + min(n, 1500) / 4000.0),
+            }
+        ]
 
 
 def test_the_same_scene_at_two_resolutions_and_two_distances_gives_the_same_3d_grasp():
@@ -186,7 +196,7 @@ def test_the_same_scene_at_two_resolutions_and_two_distances_gives_the_same_3d_g
             cam = camera(w, h, fx)
             vv, uu = np.mgrid[0:h, 0:w]
             X, Y = (uu - cam.cx) / fx * z, (vv - cam.cy) / fx * z
-            disc = (X - 0.04) ** 2 + Y ** 2 <= 0.015 ** 2
+            disc = (X - 0.04) ** 2 + Y**2 <= 0.015**2
             rgb = np.zeros((h, w, 3), np.uint8)
             rgb[disc] = 255
             stub = ScaleBlobStub(0.03 / mpp)
@@ -217,15 +227,17 @@ def test_a_finer_view_scale_finds_an_object_smaller_than_the_trained_size_and_ea
     vv, uu = np.mgrid[0:h, 0:w]
     X, Y = (uu - cam.cx) / fx * z, (vv - cam.cy) / fx * z
     rgb = np.zeros((h, w, 3), np.uint8)
-    rgb[(X + 0.06) ** 2 + Y ** 2 <= 0.015 ** 2] = 255   # 3 cm, 6 cm left of the axis
-    rgb[(X - 0.06) ** 2 + Y ** 2 <= 0.009 ** 2] = 255   # 1.8 cm, 6 cm right of it
+    rgb[(X + 0.06) ** 2 + Y**2 <= 0.015**2] = 255  # 3 cm, 6 cm left of the axis
+    rgb[(X - 0.06) ** 2 + Y**2 <= 0.009**2] = 255  # 1.8 cm, 6 cm right of it
     depth = np.full((h, w), z)
-    det = mpred.Detector(ScaleBlobStub(0.03 / mpp), mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb",
-                                                                        input_m_per_px=mpp))
+    det = mpred.Detector(
+        ScaleBlobStub(0.03 / mpp), mdet.DetectorConfig(size=SIZE, crop_px=100, input="rgb", input_m_per_px=mpp)
+    )
     one, info1 = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame")
     assert len(one) == 1 and one[0]["x"] == pytest.approx(cam.cx - 0.06 * fx / z, abs=2), one
-    both, info = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame",
-                                       view_scales=(1.0, 0.6))
+    both, info = det.predict_with_info(
+        rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame", view_scales=(1.0, 0.6)
+    )
     xs = sorted(g["x"] for g in both)
     assert len(both) == 2, both
     assert xs == pytest.approx([cam.cx - 0.06 * fx / z, cam.cx + 0.06 * fx / z], abs=2)
@@ -233,8 +245,7 @@ def test_a_finer_view_scale_finds_an_object_smaller_than_the_trained_size_and_ea
     assert info["views"] == info1["views"] + len(fine) and info["view_scales"] == [1.0, 0.6]
     assert info["side_px"] == info1["side_px"]  # the info's scale is the first one's
     # the default is the trained scale alone: the same grasps as naming it
-    same, _ = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame",
-                                    view_scales=[1.0])
+    same, _ = det.predict_with_info(rgb, depth, cam, score_threshold=0.5, top_k=100, view="frame", view_scales=[1.0])
     assert same == one
     with pytest.raises(ValueError, match="view_scales"):
         det.predict_with_info(rgb, depth, cam, view="frame", view_scales=(1.0, 0.0))
@@ -294,8 +305,15 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
     from autograsp.model.detector import build_detector
 
     torch.manual_seed(0)
-    cfg = mdet.DetectorConfig(size=96, crop_px=480, head_width=64, roi_batch=32, rpn_pre_nms_test=100,
-                         rpn_post_nms_test=50, input_m_per_px=0.008)  # 512 px views at 0.9 m: 2 tiles
+    cfg = mdet.DetectorConfig(
+        size=96,
+        crop_px=480,
+        head_width=64,
+        roi_batch=32,
+        rpn_pre_nms_test=100,
+        rpn_post_nms_test=50,
+        input_m_per_px=0.008,
+    )  # 512 px views at 0.9 m: 2 tiles
     m = build_detector(cfg, pretrained=False, log=lambda *_: None)
     with torch.no_grad():
         m.roi_heads.box_predictor.cls_score.bias[0] = 30.0  # every RoI background: no candidate
@@ -303,19 +321,54 @@ def test_predict_cli_prints_why_and_writes_info(tmp_path):
     write_rgb(tmp_path / "f.png", np.zeros((480, 640, 3), np.uint8))
     write_depth(tmp_path / "d.png", np.full((480, 640), 0.9, np.float32), 0.001)
     write_camera(tmp_path / "camera.json", camera(640, 480, 600.0))
-    res = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
-                                   "--depth", str(tmp_path / "d.png"), "--camera", str(tmp_path / "camera.json"),
-                                   "--out", str(tmp_path / "g.json"), "--view", "frame"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "predict",
+            str(tmp_path / "f.png"),
+            "--model",
+            str(tmp_path / "d.pt"),
+            "--depth",
+            str(tmp_path / "d.png"),
+            "--camera",
+            str(tmp_path / "camera.json"),
+            "--out",
+            str(tmp_path / "g.json"),
+            "--view",
+            "frame",
+        ],
+    )
     assert res.exit_code == 0, res.output
     out = json.loads((tmp_path / "g.json").read_text())
     assert out["grasps"] == [] and out["info"]["view"] == "frame" and out["info"]["scale_from"] == "metric"
     assert out["info"]["views"] == 2 and out["info"]["side_px"] == pytest.approx(512.0)
     assert "the network returned no candidate at all" in res.output and "vs trained 8.00 mm/px" in res.output
-    bad = CliRunner().invoke(app, ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"),
-                                   "--view", "tiles", "--out", str(tmp_path / "g2.json")])
+    bad = CliRunner().invoke(
+        app,
+        [
+            "predict",
+            str(tmp_path / "f.png"),
+            "--model",
+            str(tmp_path / "d.pt"),
+            "--view",
+            "tiles",
+            "--out",
+            str(tmp_path / "g2.json"),
+        ],
+    )
     assert bad.exit_code == 2 and "--view: 'tiles' is not one of 'frame', 'centre'" in bad.output
-    args = ["predict", str(tmp_path / "f.png"), "--model", str(tmp_path / "d.pt"), "--depth", str(tmp_path / "d.png"),
-            "--camera", str(tmp_path / "camera.json"), "--view", "frame"]
+    args = [
+        "predict",
+        str(tmp_path / "f.png"),
+        "--model",
+        str(tmp_path / "d.pt"),
+        "--depth",
+        str(tmp_path / "d.png"),
+        "--camera",
+        str(tmp_path / "camera.json"),
+        "--view",
+        "frame",
+    ]
     two = CliRunner().invoke(app, args + ["--view-scales", "1,0.5", "--out", str(tmp_path / "g3.json")])
     assert two.exit_code == 0, two.output
     info = json.loads((tmp_path / "g3.json").read_text())["info"]
@@ -330,13 +383,21 @@ def test_training_scale_from_the_shards(tmp_path):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    rows = [dict(depth_png=encode_png(np.full((SIZE, SIZE), 1000, np.uint16)), scale=SIZE / 480,
-                 frame_key="train/s0/0000"),
-            dict(depth_png=b"", scale=SIZE / 480, frame_key="train/s0/0000"),
-            dict(depth_png=encode_png(np.full((SIZE, SIZE), 20, np.uint16)), scale=SIZE / 480,
-                 frame_key="train/s1/0003")]
-    frames = pd.DataFrame(dict(split=["train", "train"], sequence=["s0", "s1"], frame=[0, 3], fx=[600.0, 360.0],
-                               depth_scale_m=[0.001, 0.005], depth_offset_m=[0.0, 0.5]))
+    rows = [
+        dict(depth_png=encode_png(np.full((SIZE, SIZE), 1000, np.uint16)), scale=SIZE / 480, frame_key="train/s0/0000"),
+        dict(depth_png=b"", scale=SIZE / 480, frame_key="train/s0/0000"),
+        dict(depth_png=encode_png(np.full((SIZE, SIZE), 20, np.uint16)), scale=SIZE / 480, frame_key="train/s1/0003"),
+    ]
+    frames = pd.DataFrame(
+        dict(
+            split=["train", "train"],
+            sequence=["s0", "s1"],
+            frame=[0, 3],
+            fx=[600.0, 360.0],
+            depth_scale_m=[0.001, 0.005],
+            depth_offset_m=[0.0, 0.5],
+        )
+    )
     pq.write_table(pa.Table.from_pandas(pd.DataFrame(rows)), tmp_path / "shard-00000.parquet")
     got = T.training_input_m_per_px_of_shards(tmp_path, frames)
     # 1 m / 600 px and (0.5 + 20 x 5 mm) = 0.6 m / 360 px: both 1/600 m per source px

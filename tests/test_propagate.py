@@ -7,8 +7,15 @@ import pytest
 from autograsp.core import rect as R
 from autograsp.config import DiffParams, Params
 from autograsp.label.motion import Motion
-from autograsp.label.propagate import (change_mask, earliest_free_frame, guarded_region, labels_per_frame,
-                                       pair_motions, propagate_labels, propagate_sequence)
+from autograsp.label.propagate import (
+    change_mask,
+    earliest_free_frame,
+    guarded_region,
+    labels_per_frame,
+    pair_motions,
+    propagate_labels,
+    propagate_sequence,
+)
 from conftest import capsule_mask
 
 # the labeller's default threshold and the fixed metric one: propagation must work with either
@@ -45,8 +52,15 @@ def _pile(noise_m: float = 0.003, seed: int = 0, d_height: float = 0.06):
 
 def _rects(k: int, n: int = 3) -> pd.DataFrame:
     r = np.array([[40.0 + 30 * i, 30.0, 90.0, 10.0, 20.0] for i in range(n)])
-    return R.to_frame(r, pair_id=f"train/s/{k:04d}", split="train", sequence="s", frame=k, removal_index=k + 1,
-                      rgb_path=f"rgb/{k:04d}.png").assign(source="auto", removal_rank=0)
+    return R.to_frame(
+        r,
+        pair_id=f"train/s/{k:04d}",
+        split="train",
+        sequence="s",
+        frame=k,
+        removal_index=k + 1,
+        rgb_path=f"rgb/{k:04d}.png",
+    ).assign(source="auto", removal_rank=0)
 
 
 def _frames():
@@ -83,8 +97,7 @@ def test_a_label_goes_back_until_something_rested_on_it(method):
     got = {(p, f): r for (p, f), r in out.groupby(["pair_id", "frame"])["removal_rank"].first().items()}
     # A (pair 3): free since B went at pair 1 -> frame 2 (rank 1); D beside it does not count without margin
     # B (pair 1): nothing on it -> frame 0 (rank 1); D (pair 2): -> frames 0, 1; C (pair 0): first frame
-    assert got == {("train/s/0003", 2): 1, ("train/s/0001", 0): 1, ("train/s/0002", 0): 2,
-                   ("train/s/0002", 1): 1}
+    assert got == {("train/s/0003", 2): 1, ("train/s/0001", 0): 1, ("train/s/0002", 0): 2, ("train/s/0002", 1): 1}
     # rows are the source's rectangles, on the labelled frame's image, source pair and removal kept
     a = out[(out["pair_id"] == "train/s/0003")]
     assert np.array_equal(R.from_frame(a), R.from_frame(_rects(3)))
@@ -95,7 +108,9 @@ def test_a_label_goes_back_until_something_rested_on_it(method):
 def test_the_margin_guards_the_neighbourhood(method):
     depths, masks = _pile()
     rects = pd.concat([_rects(k) for k in range(4)], ignore_index=True)
-    wide = propagate_sequence(rects, masks, depths, _frames(), DiffParams(method=method), margin_m=8 * (GROUND - 0.06) / FX, noise_px=4)
+    wide = propagate_sequence(
+        rects, masks, depths, _frames(), DiffParams(method=method), margin_m=8 * (GROUND - 0.06) / FX, noise_px=4
+    )
     # D (taken at pair 2) lay 3 px beside A: with an 8 px guard A gets no earlier frame
     assert "train/s/0003" not in set(wide["pair_id"])
     assert ("train/s/0002", 0) in set(zip(wide["pair_id"], wide["frame"]))  # D itself still goes back
@@ -109,8 +124,10 @@ def test_a_moved_camera_stops_propagation(method):
     base[a > 0] = GROUND - 0.06
     moved = np.roll(base, (6, 6), axis=(0, 1))  # the camera was bumped after frame 0: the view moved 6 px
     rng = np.random.default_rng(0)
-    depths = [z + rng.normal(0, 0.003, SHAPE).astype(np.float32)
-              for z in (base, moved, moved, moved, np.full(SHAPE, GROUND, np.float32))]
+    depths = [
+        z + rng.normal(0, 0.003, SHAPE).astype(np.float32)
+        for z in (base, moved, moved, moved, np.full(SHAPE, GROUND, np.float32))
+    ]
     mask = {"train/s/0003": np.roll(a, (6, 6), axis=(0, 1))}
     out = propagate_sequence(_rects(3), mask, depths, _frames(), diff, margin_m=0.0, noise_px=4)
     assert sorted(set(zip(out["frame"], out["removal_rank"]))) == [(1, 2), (2, 1)]  # not frame 0
@@ -144,29 +161,52 @@ def test_a_bump_is_crossed_with_its_registered_motion(method):
     base[a > 0] = GROUND - 0.06
     moved = np.roll(base, (4, 6), axis=(0, 1))  # bumped after frame 0: the view moved 6 px in x, 4 in y
     rng = np.random.default_rng(0)
-    depths = [z + rng.normal(0, 0.003, SHAPE).astype(np.float32)
-              for z in (base, moved, moved, moved, np.full(SHAPE, GROUND, np.float32))]
+    depths = [
+        z + rng.normal(0, 0.003, SHAPE).astype(np.float32)
+        for z in (base, moved, moved, moved, np.full(SHAPE, GROUND, np.float32))
+    ]
     mask = {"train/s/0003": np.roll(a, (4, 6), axis=(0, 1))}
     rects = _rects(3).assign(y=34.0)  # on the log in frame 3
     still = [None] * 4
-    out = propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4,
-                             motions=[Motion(6.0, 4.0, 0.0, 1.0)] + still[1:])
+    out = propagate_sequence(
+        rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4, motions=[Motion(6.0, 4.0, 0.0, 1.0)] + still[1:]
+    )
     assert sorted(set(zip(out["frame"], out["removal_rank"]))) == [(0, 3), (1, 2), (2, 1)]
     f0 = out[out["frame"] == 0]
     assert np.allclose(f0["x"], rects["x"] - 6) and np.allclose(f0["y"], rects["y"] - 4)
     assert np.allclose(f0["theta"], (rects["theta"].to_numpy() + 90) % 180 - 90)  # no rotation: the same axis
     assert a[f0["y"].round().astype(int), f0["x"].round().astype(int)].all()  # on the log where frame 0 shows it
     assert np.array_equal(R.from_frame(out[out["frame"] > 0]).round(6), np.tile(R.from_frame(rects), (2, 1)).round(6))
-    wrong = propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4,
-                               motions=[Motion(-6.0, 4.0, 0.0, 1.0)] + still[1:])
+    wrong = propagate_sequence(
+        rects,
+        mask,
+        depths,
+        _frames(),
+        diff,
+        margin_m=0.0,
+        noise_px=4,
+        motions=[Motion(-6.0, 4.0, 0.0, 1.0)] + still[1:],
+    )
     assert sorted(set(wrong["frame"])) == [1, 2]
-    assert out[out["frame"] > 0].reset_index(drop=True).equals(
-        propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4).reset_index(drop=True))
+    assert (
+        out[out["frame"] > 0]
+        .reset_index(drop=True)
+        .equals(
+            propagate_sequence(rects, mask, depths, _frames(), diff, margin_m=0.0, noise_px=4).reset_index(drop=True)
+        )
+    )
 
 
 def test_pair_motions_take_the_verified_motion_only():
-    pairs = pd.DataFrame(dict(frame_before=[0, 1, 2], motion_px=[0.0, 7.5, 0.0], motion_dx_px=[0.4, 5.0, 0.0],
-                              motion_dy_px=[0.1, -3.0, 0.0], motion_rot_deg=[0.0, 0.5, 0.0]))
+    pairs = pd.DataFrame(
+        dict(
+            frame_before=[0, 1, 2],
+            motion_px=[0.0, 7.5, 0.0],
+            motion_dx_px=[0.4, 5.0, 0.0],
+            motion_dy_px=[0.1, -3.0, 0.0],
+            motion_rot_deg=[0.0, 0.5, 0.0],
+        )
+    )
     m = pair_motions(pairs, [0, 1, 2, 3])
     assert m[0] is None and m[2] is None and (m[1].dx_px, m[1].dy_px, m[1].rot_deg) == (5.0, -3.0, 0.5)
     assert pair_motions(pairs.drop(columns="motion_px"), [0, 1, 2, 3]) == [None] * 3
@@ -188,8 +228,7 @@ def test_propagated_labels_on_a_simulated_pile_are_valid(sim_raw, tmp_path):
 
     p, frames, pairs, rects = _sim_tables(sim_raw, tmp_path)
     g = p.grasps
-    out = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_m, g.propagate_noise_px,
-                           workers=1)
+    out = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_m, g.propagate_noise_px, workers=1)
     assert (out["removal_rank"] == 0).sum() == len(rects)
     prop = out[out["removal_rank"] > 0]
     assert len(prop) >= len(rects) // 2  # 5 logs, most of them free before they are taken
@@ -201,8 +240,9 @@ def test_propagated_labels_on_a_simulated_pile_are_valid(sim_raw, tmp_path):
     per = labels_per_frame(out)
     assert per["logs"].max() >= 2 and (per["logs"] >= per["logs_rank0"]).all()
     # deterministic and independent of the workers; a propagated table is not propagated twice
-    out2 = propagate_labels(rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_m, g.propagate_noise_px,
-                            workers=2)
+    out2 = propagate_labels(
+        rects, pairs, frames, sim_raw, p.diff, g.propagate_margin_m, g.propagate_noise_px, workers=2
+    )
     pd.testing.assert_frame_equal(out, out2)
     from autograsp.io import schemas
     from autograsp.io.tables import write_table
@@ -217,15 +257,24 @@ def test_propagated_labels_on_a_simulated_pile_are_valid(sim_raw, tmp_path):
 def test_augment_groups_labels_by_frame_and_keeps_qa_kept_sources():
     from autograsp.augment import augment_jobs
 
-    frames = pd.DataFrame(dict(split="train", sequence="s", frame=range(3), rgb_path=[f"rgb/{i}.png" for i in range(3)],
-                               depth_path=[f"depth/{i}.png" for i in range(3)]))
-    pairs = pd.DataFrame(dict(pair_id=[f"train/s/{k:04d}" for k in range(3)], split="train", sequence="s",
-                              frame_before=range(3)))
+    frames = pd.DataFrame(
+        dict(
+            split="train",
+            sequence="s",
+            frame=range(3),
+            rgb_path=[f"rgb/{i}.png" for i in range(3)],
+            depth_path=[f"depth/{i}.png" for i in range(3)],
+        )
+    )
+    pairs = pd.DataFrame(
+        dict(pair_id=[f"train/s/{k:04d}" for k in range(3)], split="train", sequence="s", frame_before=range(3))
+    )
     prop = _rects(2).assign(frame=0, removal_rank=2, rgb_path="rgb/0.png")  # pair 2's label on frame 0
     grasps = pd.concat([_rects(0, 2), _rects(1, 1), _rects(2, 3), prop], ignore_index=True)
     qa = pd.DataFrame(dict(pair_id=pairs["pair_id"], keep=[False, True, True], reasons=["nothing_removed", "", ""]))
-    jobs = augment_jobs(frames, pairs, qa, grasps, grasps.iloc[:0][["split", "sequence", "frame", *R.COLUMNS]],
-                        "/r", factor=4)
+    jobs = augment_jobs(
+        frames, pairs, qa, grasps, grasps.iloc[:0][["split", "sequence", "frame", *R.COLUMNS]], "/r", factor=4
+    )
     by = {j["frame_key"]: j for j in jobs}
     assert list(by) == ["train/s/0000", "train/s/0001", "train/s/0002"]
     # frame 0: its own pair was rejected, the label propagated from the kept pair 2 trains

@@ -27,7 +27,7 @@ def _bumped_pair():
     rng = np.random.default_rng(0)
     tex = cv2.GaussianBlur(rng.integers(0, 255, (H + 40, W + 40)).astype(np.float32), (0, 0), 2.0)
     tex = cv2.normalize(tex, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
-    rgb = [np.dstack([tex[20:20 + H, 20 + dx:20 + dx + W]] * 3) for dx in (0, 5)]
+    rgb = [np.dstack([tex[20 : 20 + H, 20 + dx : 20 + dx + W]] * 3) for dx in (0, 5)]
     before = np.full((H, W), 0.80, np.float32)
     before[100:130, 60:240] = 0.75  # a log 5 cm high, 18 cm long
     after = np.full((H, W), 0.80, np.float32)

@@ -26,8 +26,9 @@ def test_the_readme_is_short_and_has_no_dates_or_machines():
 def test_the_results_tables_are_the_generated_one():
     want = results.table()
     assert between_markers(README) == want, "README.md: run python tools/results.py --write"
-    assert between_markers((ROOT / "docs" / "results.md").read_text()) == want, \
+    assert between_markers((ROOT / "docs" / "results.md").read_text()) == want, (
         "docs/results.md: run python tools/results.py --write"
+    )
 
 
 def test_every_recipe_is_in_the_readme_and_every_named_file_and_target_exists():
@@ -41,7 +42,13 @@ def test_every_recipe_is_in_the_readme_and_every_named_file_and_target_exists():
 
 
 def test_a_row_says_dash_for_what_a_run_did_not_measure():
-    line = results.row("r", "`recipes/x.txt`", {"labels": None, "metrics": {"valid_rate": 0.5,
-                                                                              "valid_rate_ci": [0.4, 0.6]},
-                                                "trials": {"grasp_success_rate": None}})
+    line = results.row(
+        "r",
+        "`recipes/x.txt`",
+        {
+            "labels": None,
+            "metrics": {"valid_rate": 0.5, "valid_rate_ci": [0.4, 0.6]},
+            "trials": {"grasp_success_rate": None},
+        },
+    )
     assert line == "| r | `recipes/x.txt` | - | - | 50.0 % [40.0, 60.0] | - | - | - |"

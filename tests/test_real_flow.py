@@ -53,7 +53,7 @@ def write_real_like(seq: Path, logs, seed: int) -> None:
             d = _axis_distance((x0, y0), (x1, y1))
             on = d < r
             r_m, d_m = r * TABLE_M / FX, d * TABLE_M / FX
-            z = np.where(on, TABLE_M - r_m - np.sqrt(np.clip(r_m ** 2 - d_m ** 2, 0, None)), z)
+            z = np.where(on, TABLE_M - r_m - np.sqrt(np.clip(r_m**2 - d_m**2, 0, None)), z)
             shade = np.sqrt(np.clip(1 - (d / r) ** 2, 0, 1))[..., None]
             rgb = np.where(on[..., None], np.array([150.0, 98, 58]) * (0.6 + 0.4 * shade), rgb)
         z = z + rng.normal(0, 0.001, z.shape)
@@ -72,9 +72,24 @@ def _raw(tmp_path: Path) -> Path:
 
 
 def _rows(split, seq, frames_and_rects, pair_of=lambda f: f, rank=0) -> list[dict]:
-    return [dict(pair_id=f"{split}/{seq}/{pair_of(f):04d}", split=split, sequence=seq, frame=f,
-                 removal_index=pair_of(f) + 1, rgb_path="", x=r[0], y=r[1], theta=r[2], w=r[3], h=r[4],
-                 source="auto", removal_rank=rank) for f, r in frames_and_rects]
+    return [
+        dict(
+            pair_id=f"{split}/{seq}/{pair_of(f):04d}",
+            split=split,
+            sequence=seq,
+            frame=f,
+            removal_index=pair_of(f) + 1,
+            rgb_path="",
+            x=r[0],
+            y=r[1],
+            theta=r[2],
+            w=r[3],
+            h=r[4],
+            source="auto",
+            removal_rank=rank,
+        )
+        for f, r in frames_and_rects
+    ]
 
 
 def test_unlabelled_test_sequence_gets_every_frame_augmented(tmp_path):
@@ -87,14 +102,18 @@ def test_unlabelled_test_sequence_gets_every_frame_augmented(tmp_path):
     frames = scan_recordings(raw, root=tmp_path).frames
     assert (frames["objects_path"] == "").all()  # no truth anywhere
     # bench03 has one manual rectangle on frame 1: a labelled sequence keeps only its labelled frames
-    manual = pd.DataFrame([dict(split="test", sequence="bench03", frame=1, x=120.0, y=60.0, theta=0.0, w=8.0,
-                                h=20.0)])
+    manual = pd.DataFrame([dict(split="test", sequence="bench03", frame=1, x=120.0, y=60.0, theta=0.0, w=8.0, h=20.0)])
     grasps = pd.DataFrame(_rows("test", "bench02", [(0, (60, 25, 90, 8, 20))]))
     qa = pd.DataFrame(dict(pair_id=["test/bench02/0000"], keep=[True], reasons=[""]))
     jobs = augment_jobs(frames, schemas.empty(schemas.PAIRS), qa, grasps, manual, tmp_path, 1)
     test = {j["frame_key"]: j for j in jobs if j["split"] == "test"}
-    assert sorted(test) == ["test/bench02/0000", "test/bench02/0001", "test/bench02/0002", "test/bench02/0003",
-                            "test/bench03/0001"]
+    assert sorted(test) == [
+        "test/bench02/0000",
+        "test/bench02/0001",
+        "test/bench02/0002",
+        "test/bench02/0003",
+        "test/bench03/0001",
+    ]
     assert len(test["test/bench02/0000"]["auto"]) == 1 and len(test["test/bench02/0001"]["auto"]) == 0
     assert test["test/bench02/0000"]["manual"].shape == (0, 5) and len(test["test/bench03/0001"]["manual"]) == 1
     assert all(not j["random"] and j["factor"] == 1 for j in test.values())
@@ -103,11 +122,18 @@ def test_unlabelled_test_sequence_gets_every_frame_augmented(tmp_path):
 def test_kept_auto_rects_are_the_qa_kept_rows_of_the_test_split():
     from autograsp.evaluate import kept_auto_rects
 
-    g = pd.DataFrame(_rows("test", "s", [(0, (10, 10, 0, 8, 20)), (1, (20, 20, 0, 8, 20))])
-                     + _rows("test", "s", [(0, (30, 30, 0, 8, 20))], pair_of=lambda f: 1, rank=1)
-                     + _rows("train", "s", [(0, (40, 40, 0, 8, 20))]))
-    qa = pd.DataFrame(dict(pair_id=["test/s/0000", "test/s/0001", "train/s/0000"], keep=[True, False, True],
-                           reasons=["", "depth_shrank", ""]))
+    g = pd.DataFrame(
+        _rows("test", "s", [(0, (10, 10, 0, 8, 20)), (1, (20, 20, 0, 8, 20))])
+        + _rows("test", "s", [(0, (30, 30, 0, 8, 20))], pair_of=lambda f: 1, rank=1)
+        + _rows("train", "s", [(0, (40, 40, 0, 8, 20))])
+    )
+    qa = pd.DataFrame(
+        dict(
+            pair_id=["test/s/0000", "test/s/0001", "train/s/0000"],
+            keep=[True, False, True],
+            reasons=["", "depth_shrank", ""],
+        )
+    )
     a = kept_auto_rects(g, qa)
     assert list(a) == ["test/s/0000"]  # frame 1's only row comes from the rejected pair 1
     assert a["test/s/0000"].tolist() == [[10, 10, 0, 8, 20]]  # the row propagated from pair 1 is dropped too
@@ -155,8 +181,11 @@ def test_evaluate_without_truth_or_manual_labels(tmp_path):
     # auto labels across the log taken next on frames 0 and 1 (kept), and on frame 2 (its pair rejected)
     rects = {0: (65.0, 25.0, 98.0, 8.0, 18.0), 1: (125.0, 62.0, 4.0, 8.0, 16.0), 2: (52.0, 85.0, 65.0, 8.0, 18.0)}
     grasps = pd.DataFrame(_rows("test", "bench02", list(rects.items())))
-    qa = pd.DataFrame(dict(pair_id=[f"test/bench02/{f:04d}" for f in rects], keep=[True, True, False],
-                           reasons=["", "", "depth_shrank"]))
+    qa = pd.DataFrame(
+        dict(
+            pair_id=[f"test/bench02/{f:04d}" for f in rects], keep=[True, True, False], reasons=["", "", "depth_shrank"]
+        )
+    )
     auto = kept_auto_rects(grasps, qa)
     jobs = augment_jobs(frames, schemas.empty(schemas.PAIRS), qa, grasps, manual, tmp_path, 1)
     write_shards([j for j in jobs if j["split"] == "test"], AugmentParams(size=96, crop_px=120), 0, tmp_path / "aug", 1)
@@ -202,8 +231,20 @@ def test_evaluate_with_no_test_image_says_so(tmp_path):
 
     empty = schemas.SHARD.empty_table().to_pandas()
     frames = schemas.empty(schemas.FRAMES)
-    m, chosen, curve = evaluate(_Answers([]), empty, frames, schemas.empty(schemas.MANUAL), tmp_path,
-                                EvaluateParams(), ValidityParams(), "auto", 0.04, 1.3, 0, auto={})
+    m, chosen, curve = evaluate(
+        _Answers([]),
+        empty,
+        frames,
+        schemas.empty(schemas.MANUAL),
+        tmp_path,
+        EvaluateParams(),
+        ValidityParams(),
+        "auto",
+        0.04,
+        1.3,
+        0,
+        auto={},
+    )
     json.dumps(m, allow_nan=False)
     assert m["n_test_images"] == 0 and m["n_candidates"] == 0 and len(chosen) == 0 and len(curve)
     for k in RATES + ("candidates_per_image", "score_p50"):
@@ -219,8 +260,18 @@ def test_predictions_figure_marks_candidates_without_truth(tmp_path):
     raw = _raw(tmp_path)
     frames = scan_recordings(raw, root=tmp_path).frames
     test = pd.DataFrame(dict(frame_key=["test/bench02/0000"]))
-    chosen = pd.DataFrame(dict(frame_key=["test/bench02/0000"], x=[65.0], y=[25.0], theta=[90.0], w=[8.0],
-                               h=[30.0], valid=[np.nan], fail=["no_truth"]))
+    chosen = pd.DataFrame(
+        dict(
+            frame_key=["test/bench02/0000"],
+            x=[65.0],
+            y=[25.0],
+            theta=[90.0],
+            w=[8.0],
+            h=[30.0],
+            valid=[np.nan],
+            fail=["no_truth"],
+        )
+    )
     predictions_figure(tmp_path / "p.png", chosen, test, frames, tmp_path)
     img = cv2.cvtColor(cv2.imread(str(tmp_path / "p.png")), cv2.COLOR_BGR2RGB).astype(int)
     yellow = (img[..., 0] > 200) & (img[..., 1] > 180) & (img[..., 2] < 80)
@@ -238,8 +289,16 @@ def _tiny_params(raw_dir: str) -> dict:
     p["ingest"]["raw_dir"] = raw_dir
     p["workers"] = 1
     p["augment"].update(factor=3, size=96, crop_px=120)
-    p["model"].update(head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
-                      rpn_pre_nms_test=100, rpn_post_nms_test=50, anchor_sizes=[8, 16, 24], backbone_weights="")
+    p["model"].update(
+        head_width=64,
+        roi_batch=32,
+        rpn_pre_nms_train=100,
+        rpn_post_nms_train=50,
+        rpn_pre_nms_test=100,
+        rpn_post_nms_test=50,
+        anchor_sizes=[8, 16, 24],
+        backbone_weights="",
+    )
     p["train"].update(iterations=4, batch_size=2, warmup_steps=0, checkpoint_every=1000, device="cpu", threads=2)
     p["evaluate"].update(bootstrap=50)
     p["inference"].update(score_threshold=0.0)  # an untrained detector scores about 1 / 20
@@ -249,8 +308,14 @@ def _tiny_params(raw_dir: str) -> dict:
 def _dvc_repro(cwd: Path, *targets: str) -> subprocess.CompletedProcess:
     """``dvc repro`` as tests/test_dvc_repro.py's ``_dvc`` runs it, with room for a loaded machine."""
     env = {**os.environ, "DVC_NO_ANALYTICS": "1", "PATH": f"{Path(sys.executable).parent}:{os.environ['PATH']}"}
-    return subprocess.run([str(Path(sys.executable).parent / "dvc"), "repro", *targets], cwd=cwd, env=env,
-                          text=True, capture_output=True, timeout=1200)
+    return subprocess.run(
+        [str(Path(sys.executable).parent / "dvc"), "repro", *targets],
+        cwd=cwd,
+        env=env,
+        text=True,
+        capture_output=True,
+        timeout=1200,
+    )
 
 
 @pytest.mark.slow
@@ -280,8 +345,9 @@ def test_readme_flow_on_a_recording_without_truth(tmp_path):
     assert "Running stage 'simulate'" not in run.stdout and "Running stage 'trials'" in run.stdout
 
     def strict(name):
-        return json.loads((work / name).read_text(),
-                          parse_constant=lambda c: pytest.fail(f"{name}: {c} is not strict JSON"))
+        return json.loads(
+            (work / name).read_text(), parse_constant=lambda c: pytest.fail(f"{name}: {c} is not strict JSON")
+        )
 
     m = strict("reports/metrics.json")
     assert m["n_test_images"] == len(TEST_LOGS) + 1 and m["n_truth_images"] == 0 and m["n_manual_images"] == 0
@@ -293,7 +359,9 @@ def test_readme_flow_on_a_recording_without_truth(tmp_path):
     _null_keys_have_reasons(m)
     t = strict("reports/trials.json")
     assert t["n_trials"] == 0 and t["grasp_success_rate"] is None
-    assert "no simulation truth" in t["grasp_success_rate_reason"] and "no simulation truth" in t["clearance_rate_reason"]
+    assert (
+        "no simulation truth" in t["grasp_success_rate_reason"] and "no simulation truth" in t["clearance_rate_reason"]
+    )
     _null_keys_have_reasons(t)
     lab = strict("reports/labels.json")
     assert lab["label_valid_rate"] is None and "no simulation truth" in lab["label_valid_rate_reason"]

@@ -53,14 +53,33 @@ def test_two_pairs_of_different_things_one_hollow_are_both_kept(tmp_path):
 
 
 def _pair(pid, seq="s"):
-    return dict(pair_id=pid, split="train", sequence=seq, error="", area_px=6000, area_cm2=140.0,
-                n_large_components=1, largest_share=1.0, outside_change_share=0.003, shrunk_cm2=0.0,
-                motion_px=0.02, motion_corrected=False)
+    return dict(
+        pair_id=pid,
+        split="train",
+        sequence=seq,
+        error="",
+        area_px=6000,
+        area_cm2=140.0,
+        n_large_components=1,
+        largest_share=1.0,
+        outside_change_share=0.003,
+        shrunk_cm2=0.0,
+        motion_px=0.02,
+        motion_corrected=False,
+    )
 
 
 def _spine(pid, h, rim=False):
-    return dict(pair_id=pid, spine_length_px=150.0, spine_length_cm=23.0, elongation=3.5, n_rects=10,
-                h_median_px=h, rim=rim, border_dropped=0)
+    return dict(
+        pair_id=pid,
+        spine_length_px=150.0,
+        spine_length_cm=23.0,
+        elongation=3.5,
+        n_rects=10,
+        h_median_px=h,
+        rim=rim,
+        border_dropped=0,
+    )
 
 
 def test_opening_outlier_compares_only_with_enough_pairs_of_its_grasp_kind():
@@ -71,8 +90,10 @@ def test_opening_outlier_compares_only_with_enough_pairs_of_its_grasp_kind():
     from autograsp.qa import MIN_OTHER_PAIRS, qa_reasons
 
     assert MIN_OTHER_PAIRS == 3
-    a = [(f"train/a/{i:04d}", 45.0 + i, False) for i in range(4)] + [("train/a/0004", 95.0, False),
-                                                                     ("train/a/0005", 6.0, True)]
+    a = [(f"train/a/{i:04d}", 45.0 + i, False) for i in range(4)] + [
+        ("train/a/0004", 95.0, False),
+        ("train/a/0005", 6.0, True),
+    ]
     b = [(f"train/b/{i:04d}", h, False) for i, h in enumerate((45.0, 46.0, 95.0))]
     rows = a + b
     pairs = pd.DataFrame([_pair(pid, pid.split("/")[1]) for pid, _, _ in rows])
@@ -165,8 +186,9 @@ def test_dvc_repro_completes_when_qa_keeps_no_train_pair(tmp_path):
     assert "nothing to train" in out
 
     def strict(name):
-        return json.loads((work / name).read_text(),
-                          parse_constant=lambda c: pytest.fail(f"{name}: {c} is not strict JSON"))
+        return json.loads(
+            (work / name).read_text(), parse_constant=lambda c: pytest.fail(f"{name}: {c} is not strict JSON")
+        )
 
     assert (work / "reports/figures/labels").is_dir() and not any((work / "reports/figures/labels").iterdir())
     lab = strict("reports/labels.json")

@@ -24,8 +24,17 @@ def _get(d: dict, key: str):
 
 def test_every_supported_configuration_has_its_recipe():
     names = {p.stem for p in RECIPES}
-    assert {"default", "mixed-real", "mixed", "heap", "sensor-tof", "sensor-normalised8", "grconv", "manual",
-            "paper"} <= names
+    assert {
+        "default",
+        "mixed-real",
+        "mixed",
+        "heap",
+        "sensor-tof",
+        "sensor-normalised8",
+        "grconv",
+        "manual",
+        "paper",
+    } <= names
     assert read_recipe(ROOT / "recipes" / "default.txt") == []  # the default is params.yaml as it is
 
 

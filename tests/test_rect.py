@@ -7,9 +7,7 @@ from hypothesis import strategies as st
 from autograsp.core import rect as R
 from autograsp.io.labelformats import read_cornell, write_cornell
 
-rect_st = st.tuples(
-    st.floats(0, 600), st.floats(0, 400), st.floats(-90, 89.999), st.floats(2, 60), st.floats(2, 120)
-)
+rect_st = st.tuples(st.floats(0, 600), st.floats(0, 400), st.floats(-90, 89.999), st.floats(2, 60), st.floats(2, 120))
 
 
 @given(rect_st)

@@ -7,8 +7,15 @@ import os
 import pytest
 
 from autograsp.io.images import BadInput
-from autograsp.io.rejects import (DEFAULT_REASON, MAX_REASON_CHARS, check_rejects, format_rejects, read_rejects,
-                                  validate_reason, write_rejects)
+from autograsp.io.rejects import (
+    DEFAULT_REASON,
+    MAX_REASON_CHARS,
+    check_rejects,
+    format_rejects,
+    read_rejects,
+    validate_reason,
+    write_rejects,
+)
 
 
 def test_missing_empty_and_header_only_mean_no_rejects(tmp_path):
@@ -23,10 +30,14 @@ def test_missing_empty_and_header_only_mean_no_rejects(tmp_path):
 
 def test_reads_quoted_commas_blank_rows_bom_and_default_reason(tmp_path):
     p = tmp_path / "rejects.csv"
-    p.write_bytes('\ufeffpair_id,reason\r\ntrain/a/0001,"too dark, blurred"\r\n\r\n train/a/0002 ,\r\n'
-                  'train/a/0003\r\n'.encode())
-    assert read_rejects(p) == {"train/a/0001": "too dark, blurred", "train/a/0002": DEFAULT_REASON,
-                               "train/a/0003": DEFAULT_REASON}
+    p.write_bytes(
+        '\ufeffpair_id,reason\r\ntrain/a/0001,"too dark, blurred"\r\n\r\n train/a/0002 ,\r\ntrain/a/0003\r\n'.encode()
+    )
+    assert read_rejects(p) == {
+        "train/a/0001": "too dark, blurred",
+        "train/a/0002": DEFAULT_REASON,
+        "train/a/0003": DEFAULT_REASON,
+    }
 
 
 def test_pair_id_only_header(tmp_path):
@@ -70,15 +81,17 @@ def test_not_utf8(tmp_path):
         read_rejects(p)
 
 
-@pytest.mark.parametrize("bad", ["a\nb", "a\rb", "bell\x07", "tab\there", "esc\x1b[31m", "del\x7f",
-                                 "sep\u2028x", "x" * (MAX_REASON_CHARS + 1), 3])
+@pytest.mark.parametrize(
+    "bad",
+    ["a\nb", "a\rb", "bell\x07", "tab\there", "esc\x1b[31m", "del\x7f", "sep\u2028x", "x" * (MAX_REASON_CHARS + 1), 3],
+)
 def test_validate_reason_refuses(bad):
     with pytest.raises(ValueError):
         validate_reason(bad)
 
 
 def test_validate_reason_accepts_and_strips():
-    assert validate_reason("  two logs, one mask; \"quoted\" ") == 'two logs, one mask; "quoted"'
+    assert validate_reason('  two logs, one mask; "quoted" ') == 'two logs, one mask; "quoted"'
     assert validate_reason("é" * MAX_REASON_CHARS) == "é" * MAX_REASON_CHARS
     assert validate_reason("") == ""
 
@@ -87,8 +100,9 @@ def test_write_round_trips_sorted_quoted_and_atomic(tmp_path):
     p = tmp_path / "qa" / "rejects.csv"
     rejects = {"train/b/0005": 'said "no", twice', "train/a/0001": "too dark, blurred", "test/a/0002": "plain"}
     write_rejects(p, rejects)
-    assert p.read_text() == ('pair_id,reason\ntest/a/0002,plain\ntrain/a/0001,"too dark, blurred"\n'
-                             'train/b/0005,"said ""no"", twice"\n')
+    assert p.read_text() == (
+        'pair_id,reason\ntest/a/0002,plain\ntrain/a/0001,"too dark, blurred"\ntrain/b/0005,"said ""no"", twice"\n'
+    )
     assert read_rejects(p) == rejects
     assert os.listdir(p.parent) == ["rejects.csv"]  # no temporary file left behind
     before = p.read_bytes()
@@ -115,8 +129,9 @@ def test_check_rejects_lists_unknown_ids():
     assert check_rejects(rejects, rejects) == []
 
 
-@pytest.mark.parametrize("reason", ["=HYPERLINK(\"http://x\",\"click\")", "+1", "-3 mm off", "@SUM(A1:A2)",
-                                    "'=already quoted", "''@two quotes"])
+@pytest.mark.parametrize(
+    "reason", ['=HYPERLINK("http://x","click")', "+1", "-3 mm off", "@SUM(A1:A2)", "'=already quoted", "''@two quotes"]
+)
 def test_formula_like_reason_is_neutralised_and_reads_back_unchanged(tmp_path, reason):
     """CSV injection (OWASP): no cell of rejects.csv may start a spreadsheet formula; the reader undoes the
     guard, so a reason starting with '=', '+', '-' or '@' (or quotes before one) round-trips exactly."""

@@ -58,8 +58,7 @@ def test_the_rrd_of_a_labelled_recording_reads_back_frame_by_frame(tmp_path):
     lab = label_recording(frames, tmp_path, load_params(REPO / "params.yaml"), tmp_path / "masks")
     qa = lab.qa.copy()
     qa.loc[1, ["keep", "reasons"]] = [False, "hand_reject"]  # one rejected pair, whatever QA said
-    manual = pd.DataFrame([dict(split="train", sequence="bench01", frame=2, x=60.0, y=70.0, theta=10.0, w=8.0,
-                                h=18.0)])
+    manual = pd.DataFrame([dict(split="train", sequence="bench01", frame=2, x=60.0, y=70.0, theta=10.0, w=8.0, h=18.0)])
     det = _Detector()
     res = export_rerun(Tables(frames, lab.pairs, lab.grasps, qa, manual), tmp_path, tmp_path / "x.rrd", detector=det)
     n_frames = len(TRAIN_LOGS) + 1
@@ -102,7 +101,9 @@ def test_the_rrd_of_a_labelled_recording_reads_back_frame_by_frame(tmp_path):
         units = np.frombuffer(bytes(d["DepthImage:buffer"][0]), np.uint16).reshape(cam.height, cam.width)
         want = read_depth(seq / "depth" / f"{k:04d}.png", cam.depth_scale_m, cam.depth_offset_m)
         np.testing.assert_allclose(units / d["DepthImage:meter"][0], want, rtol=1e-6, atol=1e-9)
-        assert bytes(got[f"{base}/camera/rgb"][k]["EncodedImage:blob"][0]) == (seq / "rgb" / f"{k:04d}.png").read_bytes()
+        assert (
+            bytes(got[f"{base}/camera/rgb"][k]["EncodedImage:blob"][0]) == (seq / "rgb" / f"{k:04d}.png").read_bytes()
+        )
         if k in pairs:  # the mask of the removal after frame k, class 1 where the mask PNG is set
             m = got[f"{base}/camera/mask"][k]
             seg = np.frombuffer(bytes(m["SegmentationImage:buffer"][0]), np.uint8).reshape(cam.height, cam.width)
@@ -133,8 +134,9 @@ def test_the_rrd_of_a_labelled_recording_reads_back_frame_by_frame(tmp_path):
     export_rerun(Tables(frames, lab.pairs, lab.grasps, qa, manual), tmp_path, tmp_path / "y.rrd", detector=det)
     assert read_rrd(tmp_path / "y.rrd") == got
     m = got[f"{base}/camera/manual"][2]
-    np.testing.assert_allclose(np.asarray(m["LineStrips2D:strips"])[:, :4], R.to_corners(R.from_frame(manual)),
-                               atol=1e-4)
+    np.testing.assert_allclose(
+        np.asarray(m["LineStrips2D:strips"])[:, :4], R.to_corners(R.from_frame(manual)), atol=1e-4
+    )
 
 
 def test_without_the_extra_the_command_says_what_to_install_and_exits_2(tmp_path, monkeypatch):
@@ -161,8 +163,20 @@ def test_the_command_refuses_bad_input_with_exit_2_and_leaves_out_as_it_was(tmp_
     from autograsp.io.recording import scan_recordings
     from autograsp.io.tables import write_table
 
-    run = lambda *a: CliRunner().invoke(app, ["export", "rerun", *a, "--data", str(tmp_path / "data"),  # noqa: E731
-                                               "--root", str(tmp_path)])
+    def run(*a):
+        return CliRunner().invoke(
+            app,
+            [
+                "export",
+                "rerun",
+                *a,
+                "--data",
+                str(tmp_path / "data"),
+                "--root",
+                str(tmp_path),
+            ],
+        )
+
     res = run("--out", str(tmp_path / "x.png"))
     assert res.exit_code == 2 and ".rrd" in res.output
     res = run("--out", str(tmp_path / "x.rrd"))
@@ -170,13 +184,17 @@ def test_the_command_refuses_bad_input_with_exit_2_and_leaves_out_as_it_was(tmp_
     # a frame whose RGB is gone, after the first frames were written: exit 2 naming it, OUT untouched
     seq = tmp_path / "rec" / "train" / "bench01"
     write_real_like(seq, TRAIN_LOGS[:2], 1)
-    write_table(tmp_path / "data" / "frames.parquet", scan_recordings(tmp_path / "rec", root=tmp_path).frames,
-                schemas.FRAMES)
+    write_table(
+        tmp_path / "data" / "frames.parquet", scan_recordings(tmp_path / "rec", root=tmp_path).frames, schemas.FRAMES
+    )
     (seq / "rgb" / "0002.png").unlink()
     (tmp_path / "x.rrd").write_bytes(b"old")
     res = run("--out", str(tmp_path / "x.rrd"))
     assert res.exit_code == 2 and "0002.png" in res.output, res.output
-    assert (tmp_path / "x.rrd").read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == \
-        ["data", "rec", "x.rrd"]
+    assert (tmp_path / "x.rrd").read_bytes() == b"old" and sorted(p.name for p in tmp_path.iterdir()) == [
+        "data",
+        "rec",
+        "x.rrd",
+    ]
     res = run("--out", str(tmp_path / "x.rrd"), "train/nope")
     assert res.exit_code == 2 and "'train/nope'" in res.output and "train/bench01" in res.output

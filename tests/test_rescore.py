@@ -11,8 +11,11 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 from rescore import set_key  # noqa: E402
 
-TODAY = {"evaluate": {"view_scales": [1.0], "covered_end": "fall"}, "trials": {"gripper": {"max_opening_m": 0.085}},
-         "train": {"seed": 0}}
+TODAY = {
+    "evaluate": {"view_scales": [1.0], "covered_end": "fall"},
+    "trials": {"gripper": {"max_opening_m": 0.085}},
+    "train": {"seed": 0},
+}
 
 
 def test_an_override_sets_a_value_that_the_experiment_predates_and_a_nested_one():
@@ -20,8 +23,11 @@ def test_an_override_sets_a_value_that_the_experiment_predates_and_a_nested_one(
     set_key(old, TODAY, "evaluate.covered_end", "support")
     set_key(old, TODAY, "evaluate.view_scales", "[1.0, 0.7, 0.5, 0.35]")
     set_key(old, TODAY, "trials.gripper.max_opening_m", "0.1")
-    assert old == {"evaluate": {"view_scales": [1.0, 0.7, 0.5, 0.35], "covered_end": "support"},
-                   "trials": {"gripper": {"max_opening_m": 0.1}}, "train": {"seed": 2}}
+    assert old == {
+        "evaluate": {"view_scales": [1.0, 0.7, 0.5, 0.35], "covered_end": "support"},
+        "trials": {"gripper": {"max_opening_m": 0.1}},
+        "train": {"seed": 2},
+    }
 
 
 def test_an_override_of_the_data_or_the_weights_or_of_no_key_is_refused():

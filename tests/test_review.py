@@ -26,8 +26,16 @@ TOKEN = "test-token-abc"
 def site(tmp_path):
     """A QA page written by the real write_qa_page (3 cards, thumbnails), a rejects csv, a running server."""
     rng = np.random.default_rng(0)
-    items = [dict(pair_id=p, keep=i != 1, reasons="" if i != 1 else "camera_moved", info=f"area {100 * i} px",
-                  thumb=rng.integers(0, 255, (30, 40, 3), dtype=np.uint8)) for i, p in enumerate(PAIRS)]
+    items = [
+        dict(
+            pair_id=p,
+            keep=i != 1,
+            reasons="" if i != 1 else "camera_moved",
+            info=f"area {100 * i} px",
+            thumb=rng.integers(0, 255, (30, 40, 3), dtype=np.uint8),
+        )
+        for i, p in enumerate(PAIRS)
+    ]
     report = tmp_path / "reports" / "qa"
     write_qa_page(report, items)
     secret = tmp_path / "secret.txt"
@@ -77,8 +85,15 @@ def test_url_is_loopback_with_token(site):
 
 def test_token_required(site):
     b = site["base"]
-    for target in ("/", "/index.html", "/thumbs/train_pile00_0001.png", "/api/rejects", "/_review/review.js",
-                   "/?token=wrong", "/?token="):
+    for target in (
+        "/",
+        "/index.html",
+        "/thumbs/train_pile00_0001.png",
+        "/api/rejects",
+        "/_review/review.js",
+        "/?token=wrong",
+        "/?token=",
+    ):
         status, body, _ = raw_get(b, target)
         assert status == 403, target
         assert b"<figure" not in body
@@ -107,11 +122,27 @@ def test_page_served_with_review_ui_and_cookie_then_cookie_alone_works(site):
     assert json.loads(body) == {"rejects": [{"pair_id": "train/pile00/0002", "reason": "already, rejected"}]}
 
 
-@pytest.mark.parametrize("target", ["/../../etc/passwd", "/%2e%2e/%2e%2e/etc/passwd", "/%2E%2E/%2E%2E/etc/passwd",
-                                    "/thumbs/../../secret.txt", "/thumbs/%2e%2e/%2e%2e/secret.txt",
-                                    "/..%2f..%2fsecret.txt", "/%252e%252e/secret.txt", "//etc/passwd",
-                                    "/etc/passwd", "/leak.txt", "/thumbs", "/thumbs/", "/nope.html",
-                                    "/%00index.html", "/..\\secret.txt", "/%ff"])
+@pytest.mark.parametrize(
+    "target",
+    [
+        "/../../etc/passwd",
+        "/%2e%2e/%2e%2e/etc/passwd",
+        "/%2E%2E/%2E%2E/etc/passwd",
+        "/thumbs/../../secret.txt",
+        "/thumbs/%2e%2e/%2e%2e/secret.txt",
+        "/..%2f..%2fsecret.txt",
+        "/%252e%252e/secret.txt",
+        "//etc/passwd",
+        "/etc/passwd",
+        "/leak.txt",
+        "/thumbs",
+        "/thumbs/",
+        "/nope.html",
+        "/%00index.html",
+        "/..\\secret.txt",
+        "/%ff",
+    ],
+)
 def test_nothing_outside_the_folder(site, target):
     sep = "&" if "?" in target else "?"
     status, body, _ = raw_get(site["base"], f"{target}{sep}token={TOKEN}")
@@ -152,17 +183,20 @@ def test_reject_with_comma_then_keep(site):
     assert sorted(p.name for p in csv.parent.iterdir()) == ["rejects.csv"]
 
 
-@pytest.mark.parametrize("body, status", [
-    ({"pair_id": "train/pile00/9999", "reason": "x"}, 400),
-    ({"pair_id": "../../etc", "reason": "x"}, 400),
-    ({"reason": "x"}, 400),
-    ({"pair_id": PAIRS[0], "reason": "two\nlines"}, 400),
-    ({"pair_id": PAIRS[0], "reason": "bell\x07"}, 400),
-    ({"pair_id": PAIRS[0], "reason": "x" * 201}, 400),
-    ({"pair_id": PAIRS[0], "reason": 5}, 400),
-    ([PAIRS[0]], 400),
-    (b"{not json", 400),
-])
+@pytest.mark.parametrize(
+    "body, status",
+    [
+        ({"pair_id": "train/pile00/9999", "reason": "x"}, 400),
+        ({"pair_id": "../../etc", "reason": "x"}, 400),
+        ({"reason": "x"}, 400),
+        ({"pair_id": PAIRS[0], "reason": "two\nlines"}, 400),
+        ({"pair_id": PAIRS[0], "reason": "bell\x07"}, 400),
+        ({"pair_id": PAIRS[0], "reason": "x" * 201}, 400),
+        ({"pair_id": PAIRS[0], "reason": 5}, 400),
+        ([PAIRS[0]], 400),
+        (b"{not json", 400),
+    ],
+)
 def test_bad_requests_change_nothing(site, body, status):
     before = site["csv"].read_bytes()
     code, out = post(site["base"], "/api/reject", body)
@@ -173,8 +207,9 @@ def test_bad_requests_change_nothing(site, body, status):
 def test_keep_unknown_id_and_form_posts_refused(site):
     before = site["csv"].read_bytes()
     assert post(site["base"], "/api/keep", {"pair_id": "nope"})[0] == 400
-    code, _ = post(site["base"], "/api/reject", b"pair_id=train/pile00/0001&reason=x",
-                   ctype="application/x-www-form-urlencoded")
+    code, _ = post(
+        site["base"], "/api/reject", b"pair_id=train/pile00/0001&reason=x", ctype="application/x-www-form-urlencoded"
+    )
     assert code == 415
     assert post(site["base"], "/api/other", {"pair_id": PAIRS[0]})[0] == 404
     assert site["csv"].read_bytes() == before
@@ -224,18 +259,27 @@ def test_browser_reject_and_keep(site):
     try:
         drv.get(site["url"])
         wait = WebDriverWait(drv, 30)
-        wait.until(lambda d: "already, rejected" in d.find_element(
-            By.CSS_SELECTOR, 'span.state[data-pair-id="train/pile00/0002"]').text)
+        wait.until(
+            lambda d: (
+                "already, rejected"
+                in d.find_element(By.CSS_SELECTOR, 'span.state[data-pair-id="train/pile00/0002"]').text
+            )
+        )
         box = drv.find_element(By.CSS_SELECTOR, 'input.reason[data-pair-id="train/pile00/0001"]')
         box.send_keys("two logs, one mask")
         drv.find_element(By.CSS_SELECTOR, 'button.reject[data-pair-id="train/pile00/0001"]').click()
-        wait.until(lambda d: "two logs, one mask" in d.find_element(
-            By.CSS_SELECTOR, 'span.state[data-pair-id="train/pile00/0001"]').text)
-        assert read_rejects(site["csv"]) == {"train/pile00/0001": "two logs, one mask",
-                                             "train/pile00/0002": "already, rejected"}
+        wait.until(
+            lambda d: (
+                "two logs, one mask"
+                in d.find_element(By.CSS_SELECTOR, 'span.state[data-pair-id="train/pile00/0001"]').text
+            )
+        )
+        assert read_rejects(site["csv"]) == {
+            "train/pile00/0001": "two logs, one mask",
+            "train/pile00/0002": "already, rejected",
+        }
         drv.find_element(By.CSS_SELECTOR, 'button.keep[data-pair-id="train/pile00/0002"]').click()
-        wait.until(lambda d: d.find_element(
-            By.CSS_SELECTOR, 'span.state[data-pair-id="train/pile00/0002"]').text == "")
+        wait.until(lambda d: d.find_element(By.CSS_SELECTOR, 'span.state[data-pair-id="train/pile00/0002"]').text == "")
         assert read_rejects(site["csv"]) == {"train/pile00/0001": "two logs, one mask"}
         # the thumbnails load through the cookie the first visit set
         assert drv.execute_script("return [...document.images].every(i => i.complete && i.naturalWidth > 0)")
@@ -267,8 +311,21 @@ def test_cli_review_reads_pairs_warns_unknown_and_serves(tmp_path, monkeypatch):
         echo("run `dvc repro` to apply")
 
     monkeypatch.setattr(autograsp.report.review, "serve", fake_serve)
-    res = runner.invoke(app, ["review", "--pairs", str(table), "--rejects", str(csv), "--reports",
-                              str(tmp_path), "--port", "0", "--no-browser"])
+    res = runner.invoke(
+        app,
+        [
+            "review",
+            "--pairs",
+            str(table),
+            "--rejects",
+            str(csv),
+            "--reports",
+            str(tmp_path),
+            "--port",
+            "0",
+            "--no-browser",
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert seen == dict(report_dir=tmp_path, known=PAIRS, host="127.0.0.1", port=0, browser=False)
     assert "lists train/gone/0007, which is not in" in res.output and "dvc repro" in res.output

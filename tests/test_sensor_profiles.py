@@ -33,10 +33,10 @@ def _before(cfg, rgb, clean_m, fx, rng, rgb_rng):
 def _frame():
     rng = np.random.default_rng(5)
     clean = np.full((48, 64), 0.9, np.float32)
-    clean[10:30, 20:40] = 0.8                                   # a box: edges, occlusion band, flying pixels
-    clean[:, :3] = 0.0                                          # nothing hit
+    clean[10:30, 20:40] = 0.8  # a box: edges, occlusion band, flying pixels
+    clean[:, :3] = 0.0  # nothing hit
     rgb = rng.integers(0, 255, (48, 64, 3), dtype=np.uint8)
-    rgb[30:, :] = 5                                             # dark and textureless
+    rgb[30:, :] = 5  # dark and textureless
     return rgb, clean
 
 
@@ -52,7 +52,7 @@ def test_a_profile_by_name_equals_the_simulator_frame(name):
     rec_rgb, rec_depth = sense_frame(cfg, rgb, clean, 61.5, np.random.default_rng(1), np.random.default_rng(2))
     np.testing.assert_array_equal(rec_rgb, want_rgb)
     np.testing.assert_array_equal(rec_depth, want_depth)
-    assert (got_rgb is rgb) == (name == "ideal")                # every profile but ideal drifts the RGB
+    assert (got_rgb is rgb) == (name == "ideal")  # every profile but ideal drifts the RGB
 
 
 def test_profiles_are_one_list():
@@ -65,7 +65,7 @@ def test_profiles_are_one_list():
         SimParams.from_dict({**SimParams().to_dict(), "sensor": "sonar"})
     assert all(S.PROFILES[n].name == n for n in S.SENSORS)
     cfg = config_from_params()
-    for p in S.PROFILES.values():                               # every named params attribute exists
+    for p in S.PROFILES.values():  # every named params attribute exists
         assert hasattr(cfg, p.params) and (p.encoding_params is None or hasattr(cfg, p.encoding_params))
     with pytest.raises(ValueError, match="sensor 'sonar' is not one of d435, tof, normalised8, ideal"):
         S.profile("sonar")

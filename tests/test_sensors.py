@@ -20,8 +20,9 @@ def textured(h, w, seed=0, level=140):
 # --- codecs -------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("enc,step", [({"depth_scale_m": 0.001}, 0.001), ({"depth_scale_m": 0.0001}, 0.0001),
-                                      (LINEAR8, 1.3 / 255)])
+@pytest.mark.parametrize(
+    "enc,step", [({"depth_scale_m": 0.001}, 0.001), ({"depth_scale_m": 0.0001}, 0.0001), (LINEAR8, 1.3 / 255)]
+)
 def test_codec_round_trip_within_half_a_step(enc, step):
     z = np.random.default_rng(0).uniform(0.6, 1.7, (50, 60))
     z[::7, ::5] = 0  # no reading
@@ -45,13 +46,16 @@ def test_absent_encoding_means_scaled():
     assert decode_depth(raw, {"depth_scale_m": 0.001}).tolist() == [[0.0, 1.0, pytest.approx(1.5)]]
 
 
-@pytest.mark.parametrize("enc,raw,msg", [
-    ({"depth_encoding": "log16", "depth_scale_m": 0.001}, [[1]], "unknown depth_encoding 'log16'"),
-    ({"depth_encoding": "linear8", "depth_min_m": 0.5}, [[1]], "needs field depth_max_m"),
-    ({"depth_encoding": "linear8", "depth_min_m": 1.0, "depth_max_m": 0.5}, [[1]], "depth_min_m < depth_max_m"),
-    (LINEAR8, [[300]], "values 0..255, found 300"),
-    ({"depth_scale_m": "0.001"}, [[1]], "must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "enc,raw,msg",
+    [
+        ({"depth_encoding": "log16", "depth_scale_m": 0.001}, [[1]], "unknown depth_encoding 'log16'"),
+        ({"depth_encoding": "linear8", "depth_min_m": 0.5}, [[1]], "needs field depth_max_m"),
+        ({"depth_encoding": "linear8", "depth_min_m": 1.0, "depth_max_m": 0.5}, [[1]], "depth_min_m < depth_max_m"),
+        (LINEAR8, [[300]], "values 0..255, found 300"),
+        ({"depth_scale_m": "0.001"}, [[1]], "must be a finite number"),
+    ],
+)
 def test_codec_errors_name_the_file_and_reason(enc, raw, msg):
     with pytest.raises(BadInput, match=msg) as e:
         decode_depth(np.array(raw, np.uint16), enc, where="seq/camera.json")
@@ -117,8 +121,10 @@ def test_d435_drops_textureless_patches_more():
 def test_tof_noise_is_nearly_independent_of_depth_and_grows_on_dark_surfaces():
     p = ToFParams(random_dropout=0.0, dark_dropout=0.0)
     grey = np.full((300, 300, 3), 128, np.uint8)
-    s = {z: np.std(apply_tof(np.full((300, 300), z, np.float32), grey, p, np.random.default_rng(3)) - z)
-         for z in (0.5, 1.5)}
+    s = {
+        z: np.std(apply_tof(np.full((300, 300), z, np.float32), grey, p, np.random.default_rng(3)) - z)
+        for z in (0.5, 1.5)
+    }
     assert 0.0012 < s[0.5] < s[1.5] < 1.5 * s[0.5] and s[1.5] < 0.002
     assert s[0.5] == pytest.approx(float(tof_sigma(0.5, 128 / 255, p)), rel=0.05)
     dark = np.full((300, 300, 3), 30, np.uint8)
@@ -170,9 +176,13 @@ def test_sim_params_choose_the_sensor():
         SimParams.from_dict({**SimParams().to_dict(), "normalised8": {"depth_min_m": 1.0, "depth_max_m": 0.5}})
 
 
-@pytest.mark.parametrize("enc", [{"depth_scale_m": 0.00025},
-                                 {"depth_encoding": "linear8", "depth_min_m": 0.37, "depth_max_m": 2.11,
-                                  "depth_scale_m": 0.1}])
+@pytest.mark.parametrize(
+    "enc",
+    [
+        {"depth_scale_m": 0.00025},
+        {"depth_encoding": "linear8", "depth_min_m": 0.37, "depth_max_m": 2.11, "depth_scale_m": 0.1},
+    ],
+)
 def test_one_depth_decoder_for_camera_json_and_the_frames_table(tmp_path, enc):
     # camera.json's fields (decode_depth) and the frames table's (scale, offset) pair (read_depth, via
     # read_camera) give the same float32 metres, bit for bit
@@ -185,8 +195,9 @@ def test_one_depth_decoder_for_camera_json_and_the_frames_table(tmp_path, enc):
     raw = np.random.default_rng(3).integers(0, 256, (12, 16)).astype(np.uint16)
     raw[0] = 0
     write_png(tmp_path / "d.png", raw)
-    (tmp_path / "camera.json").write_text(json.dumps({"width": 16, "height": 12, "fx": 1.0, "fy": 1.0, "cx": 7.5,
-                                                      "cy": 5.5, **enc}))
+    (tmp_path / "camera.json").write_text(
+        json.dumps({"width": 16, "height": 12, "fx": 1.0, "fy": 1.0, "cx": 7.5, "cy": 5.5, **enc})
+    )
     cam = read_camera(tmp_path / "camera.json")
     assert (cam.depth_scale_m, cam.depth_offset_m) == scale_offset(enc)
     want = decode_depth(raw, enc)

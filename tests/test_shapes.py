@@ -24,10 +24,27 @@ def _log_row(cam: SimCamera, pos, yaw, r0, r1, length, lid=1) -> dict:
     ends = np.stack([pos - axis * length / 2, pos + axis * length / 2])
     uv, z = cam.project(ends)
     d = uv[1] - uv[0]
-    return dict(log_id=lid, free=True, x_m=pos[0], y_m=pos[1], z_m=pos[2], qx=q[0], qy=q[1], qz=q[2], qw=q[3],
-                radius0_m=r0, radius1_m=r1, length_m=length, u0_px=uv[0, 0], v0_px=uv[0, 1], u1_px=uv[1, 0],
-                v1_px=uv[1, 1], z0_cam_m=z[0], z1_cam_m=z[1],
-                axis_angle_deg=float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0])))))
+    return dict(
+        log_id=lid,
+        free=True,
+        x_m=pos[0],
+        y_m=pos[1],
+        z_m=pos[2],
+        qx=q[0],
+        qy=q[1],
+        qz=q[2],
+        qw=q[3],
+        radius0_m=r0,
+        radius1_m=r1,
+        length_m=length,
+        u0_px=uv[0, 0],
+        v0_px=uv[0, 1],
+        u1_px=uv[1, 0],
+        v1_px=uv[1, 1],
+        z0_cam_m=z[0],
+        z1_cam_m=z[1],
+        axis_angle_deg=float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0])))),
+    )
 
 
 def test_a_log_by_its_shape_gets_the_log_rules_diameter_and_angle():
@@ -44,8 +61,14 @@ def test_a_log_by_its_shape_gets_the_log_rules_diameter_and_angle():
     for _ in range(40):
         r0, length = rng.uniform(0.025, 0.042), rng.uniform(0.22, 0.4)
         r1 = r0 * (1 - rng.uniform(0, 0.15))
-        row = _log_row(cam, np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), (r0 + r1) / 2]),
-                       rng.uniform(0, np.pi), r0, r1, length)
+        row = _log_row(
+            cam,
+            np.array([rng.uniform(-0.1, 0.1), rng.uniform(-0.1, 0.1), (r0 + r1) / 2]),
+            rng.uniform(0, np.pi),
+            r0,
+            r1,
+            length,
+        )
         t = rng.uniform(0.2, 0.8)
         x, y = (1 - t) * np.array([row["u0_px"], row["v0_px"]]) + t * np.array([row["u1_px"], row["v1_px"]])
         theta = float(R.normal_angle(row["axis_angle_deg"])) + rng.uniform(-25, 25)
@@ -89,22 +112,66 @@ def test_validity_by_shape_for_a_box_and_a_cylinder():
     intr = (600.0, 600.0, 320.0, 240.0)
     T = np.eye(4)  # world = camera
     box_q = Rotation.from_euler("x", 180, degrees=True).as_quat()
-    rows = pd.DataFrame([
-        dict(log_id=1, kind="box", free=True, x_m=0.0, y_m=0.0, z_m=0.8, qx=box_q[0], qy=box_q[1], qz=box_q[2],
-             qw=box_q[3], size_x_m=0.12, size_y_m=0.04, size_z_m=0.03, wall_m=0.0, shape_radius0_m=0.0,
-             shape_radius1_m=0.0, shape_length_m=0.0, radius0_m=0.02, radius1_m=0.02, length_m=0.12,
-             axis_angle_deg=0.0),
-        dict(log_id=2, kind="cylinder", free=True, x_m=0.2, y_m=0.0, z_m=0.8, qx=box_q[0], qy=box_q[1], qz=box_q[2],
-             qw=box_q[3], size_x_m=0.0, size_y_m=0.0, size_z_m=0.0, wall_m=0.0, shape_radius0_m=0.02,
-             shape_radius1_m=0.02, shape_length_m=0.1, radius0_m=0.02, radius1_m=0.02, length_m=0.1,
-             axis_angle_deg=0.0)])
+    rows = pd.DataFrame(
+        [
+            dict(
+                log_id=1,
+                kind="box",
+                free=True,
+                x_m=0.0,
+                y_m=0.0,
+                z_m=0.8,
+                qx=box_q[0],
+                qy=box_q[1],
+                qz=box_q[2],
+                qw=box_q[3],
+                size_x_m=0.12,
+                size_y_m=0.04,
+                size_z_m=0.03,
+                wall_m=0.0,
+                shape_radius0_m=0.0,
+                shape_radius1_m=0.0,
+                shape_length_m=0.0,
+                radius0_m=0.02,
+                radius1_m=0.02,
+                length_m=0.12,
+                axis_angle_deg=0.0,
+            ),
+            dict(
+                log_id=2,
+                kind="cylinder",
+                free=True,
+                x_m=0.2,
+                y_m=0.0,
+                z_m=0.8,
+                qx=box_q[0],
+                qy=box_q[1],
+                qz=box_q[2],
+                qw=box_q[3],
+                size_x_m=0.0,
+                size_y_m=0.0,
+                size_z_m=0.0,
+                wall_m=0.0,
+                shape_radius0_m=0.02,
+                shape_radius1_m=0.02,
+                shape_length_m=0.1,
+                radius0_m=0.02,
+                radius1_m=0.02,
+                length_m=0.1,
+                axis_angle_deg=0.0,
+            ),
+        ]
+    )
     seg = np.zeros((480, 640), np.uint16)
     seg[200:280, 240:400] = 1
     seg[210:270, 440:490] = 2
     narrow_px = 0.04 * 600 / 0.8
     u_cyl = 320 + 0.2 * 600 / 0.75
-    rects = [[320, 240, 90.0, 10, narrow_px * 1.3], [320, 240, 0.0, 10, narrow_px * 1.3],
-             [u_cyl, 240, 37.0, 10, 0.04 * 600 / 0.75 * 1.2]]
+    rects = [
+        [320, 240, 90.0, 10, narrow_px * 1.3],
+        [320, 240, 0.0, 10, narrow_px * 1.3],
+        [u_cyl, 240, 37.0, 10, 0.04 * 600 / 0.75 * 1.2],
+    ]
     v = grasp_validity(rects, seg, rows, 600.0, 20.0, 0.9, 1.8, (intr, T))
     assert v["fail"].tolist() == ["", "too_small", ""]
     assert v.loc[0, "open_ratio"] == pytest.approx(1.3, rel=0.02)
@@ -131,14 +198,21 @@ def _small_mixed_pile(tmp_path, n: int, **shares):
     from autograsp.sim.record import simulate_sequence
 
     mixed = MixedParams(objects_min=n, objects_max=n, **shares)
-    cfg = config_from_params(SimParams(objects="mixed", mixed=mixed), 5, "test", width=320, height=240,
-                             fx=307.5, fy=307.5)
+    cfg = config_from_params(
+        SimParams(objects="mixed", mixed=mixed), 5, "test", width=320, height=240, fx=307.5, fy=307.5
+    )
     seq = tmp_path / "pile00"
     simulate_sequence(seq, cfg, "test", "pile00", faults=False)
     objs = pd.read_parquet(seq / "truth" / "objects.parquet")
     camera = pd.read_json(seq / "camera.json", typ="series")
-    return (seq, cfg, objs, camera, (camera["fx"], camera["fy"], camera["cx"], camera["cy"]),
-            np.asarray(camera["T_world_camera"], float))
+    return (
+        seq,
+        cfg,
+        objs,
+        camera,
+        (camera["fx"], camera["fy"], camera["cx"], camera["cy"]),
+        np.asarray(camera["T_world_camera"], float),
+    )
 
 
 def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
@@ -150,8 +224,9 @@ def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
     from autograsp.io.labelformats import read_cornell
     from autograsp.sim.rebuild import PileDynamics, rebuild_iou
 
-    seq, cfg, objs, camera, intr, T = _small_mixed_pile(tmp_path, 4, share_box=1, share_cylinder=1, share_bowl=1,
-                                                        share_log=1)
+    seq, cfg, objs, camera, intr, T = _small_mixed_pile(
+        tmp_path, 4, share_box=1, share_cylinder=1, share_bowl=1, share_log=1
+    )
     assert {"kind", "size_x_m", "wall_m", "shape_length_m"} <= set(objs.columns)
     assert set(objs["kind"]) <= {"log", "cylinder", "box", "bowl"} and objs["kind"].nunique() >= 2
     verdicts = []
@@ -170,12 +245,17 @@ def test_a_mixed_pile_records_its_shapes_and_rebuilds(tmp_path):
     for f in sorted((seq / "labels_manual").glob("*.txt")):
         seg = cv2.imread(str(seq / "truth" / "seg" / f"{f.stem}.png"), cv2.IMREAD_UNCHANGED)
         taken = objs[(objs["frame"] == int(f.stem)) & (objs["removal_frame"] == int(f.stem) + 1)]
-        r = free_log_rects(taken, seg, camera["fx"], cfg.jaw_width_m, cfg.manual_open_factor, cfg.manual_per_object,
-                           (intr, T))
+        r = free_log_rects(
+            taken, seg, camera["fx"], cfg.jaw_width_m, cfg.manual_open_factor, cfg.manual_per_object, (intr, T)
+        )
         m = read_cornell(f)
         assert r.shape == m.shape, f.name
-        assert np.allclose(r[:, [0, 1, 3, 4]], m[:, [0, 1, 3, 4]], atol=0.01) and np.all(R.angle_diff(r[:, 2], m[:, 2]) < 0.05)  # Cornell corners keep 3 decimals: 0.01 deg on a 2.4 px rim grasp
-        n_upright += int(taken["kind"].isin(["bowl"]).any() or ((taken["kind"] == "cylinder") & (taken["axis_z"].abs() > 0.7)).any())
+        assert np.allclose(r[:, [0, 1, 3, 4]], m[:, [0, 1, 3, 4]], atol=0.01) and np.all(
+            R.angle_diff(r[:, 2], m[:, 2]) < 0.05
+        )  # Cornell corners keep 3 decimals: 0.01 deg on a 2.4 px rim grasp
+        n_upright += int(
+            taken["kind"].isin(["bowl"]).any() or ((taken["kind"] == "cylinder") & (taken["axis_z"].abs() > 0.7)).any()
+        )
     assert n_upright >= 1  # the pile has a bowl or a standing cylinder taken
     iou = rebuild_iou(seq, 0, PileDynamics())
     assert np.median(list(iou.values())) > 0.8, iou

@@ -89,7 +89,7 @@ def test_manual_labels_of_every_free_log(tmp_path, sim_raw):
         assert ids <= free and len(free - ids) == 0, k
         assert set(o[o.removal_frame == k + 1]["log_id"]) <= ids
         more += len(rects) > len(read_cornell(ref / f"labels_manual/{k:04d}.txt"))
-    assert more > 0   # some frame had more than one free log
+    assert more > 0  # some frame had more than one free log
     files = sorted(p.relative_to(ref) for p in ref.rglob("*") if p.is_file() and "labels_manual" not in p.parts)
     assert len(files) > 20 and all(filecmp.cmp(ref / f, out / f, shallow=False) for f in files)
 
@@ -181,7 +181,10 @@ def test_sim_config_defaults_are_the_sim_params_block_only():
     assert (train.p_two_removed, train.p_nothing_removed, train.p_camera_bumped) == (0.05, 0.05, 0.05)
     assert (test.p_two_removed, test.p_nothing_removed, test.p_camera_bumped) == (0.0, 0.0, 0.0)
     assert (train.noise.sigma0_m, train.noise.k_per_m, train.noise.random_dropout) == (
-        sim.noise_sigma0_m, sim.noise_k_per_m, sim.random_dropout)
+        sim.noise_sigma0_m,
+        sim.noise_k_per_m,
+        sim.random_dropout,
+    )
     assert config_from_params(sim, 4, "train", width=320).width == 320
     with pytest.raises(ValueError, match="split 'val'"):
         config_from_params(sim, 4, "val")

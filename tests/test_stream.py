@@ -33,10 +33,20 @@ def _row(k: int, rng, with_depth=True, rects=True) -> dict:
     img = rng.integers(0, 255, (SIZE, SIZE, 3), dtype=np.uint8)
     dep = rng.integers(900, 1100, (SIZE, SIZE)).astype(np.uint16)
     r = [[12.0 + k % 5, 10.0, float(k % 180 - 90), 6.0, 9.0]] if rects else []
-    return dict(image_id=f"train/s/{k:04d}#000", split="train", frame_key=f"train/s/{k:04d}", source_pair="p",
-                variant=0, rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
-                depth_png=encode_png(dep) if with_depth else b"", auto_rects=r, manual_rects=[],
-                transform=[1.0, 0, 0, 0, 1.0, 0], angle_deg=0.0, scale=1.0)
+    return dict(
+        image_id=f"train/s/{k:04d}#000",
+        split="train",
+        frame_key=f"train/s/{k:04d}",
+        source_pair="p",
+        variant=0,
+        rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
+        depth_png=encode_png(dep) if with_depth else b"",
+        auto_rects=r,
+        manual_rects=[],
+        transform=[1.0, 0, 0, 0, 1.0, 0],
+        angle_deg=0.0,
+        scale=1.0,
+    )
 
 
 def write_shards(folder, sizes=(10, 7, 5), row_group=4, with_depth=True):
@@ -49,8 +59,12 @@ def write_shards(folder, sizes=(10, 7, 5), row_group=4, with_depth=True):
         for _ in range(n):
             rows.append(_row(k, rng, with_depth, rects=k % 4 != 3))
             k += 1
-        pq.write_table(pa.Table.from_pylist(rows, schema=SHARD), folder / f"shard-{i:05d}.parquet",
-                       row_group_size=row_group, compression="none")
+        pq.write_table(
+            pa.Table.from_pylist(rows, schema=SHARD),
+            folder / f"shard-{i:05d}.parquet",
+            row_group_size=row_group,
+            compression="none",
+        )
     return folder
 
 
@@ -78,7 +92,9 @@ def test_index_numbers_the_rows_with_rectangles_as_the_memory_dataset_does(shard
     table = read_shards(shards)
     assert index.n == 22 - 5 == len(mdata.ShardDataset(table, "auto", 19, "rgd"))
     assert len(index.keep) == 3 + 2 + 2  # row groups of 4 rows: 10 -> 3, 7 -> 2, 5 -> 2
-    assert mstream.stream_fingerprint(index) == mtrain.data_fingerprint(mdata.ShardDataset(table, "auto", 19).t, "auto_rects")
+    assert mstream.stream_fingerprint(index) == mtrain.data_fingerprint(
+        mdata.ShardDataset(table, "auto", 19).t, "auto_rects"
+    )
 
 
 @pytest.mark.parametrize("world,workers", [(1, 0), (2, 2), (3, 1), (4, 2)])
@@ -125,14 +141,18 @@ def test_rows_decode_to_the_memory_datasets_tensors(shards):
 
 
 def test_shuffle_buffer_bounds_how_far_a_row_moves(shards):
-    read_order = [i for p in (mstream.rank_pieces(mstream.ShardIndex.build(shards, "auto"), 0, 1, 0, e) for e in range(3))
-                  for g, a, b in p for i in (mstream.ShardIndex.build(shards, "auto").first[g] + np.arange(a, b)).tolist()]
+    read_order = [
+        i
+        for p in (mstream.rank_pieces(mstream.ShardIndex.build(shards, "auto"), 0, 1, 0, e) for e in range(3))
+        for g, a, b in p
+        for i in (mstream.ShardIndex.build(shards, "auto").first[g] + np.arange(a, b)).tolist()
+    ]
     assert list(itertools.islice(_stream(shards, shuffle_buffer=0).order(), 51)) == read_order
     for size in (3, 8):
         out = list(itertools.islice(_stream(shards, shuffle_buffer=size).order(), 51 - size))
-        assert out != read_order[:len(out)]
+        assert out != read_order[: len(out)]
         # the p-th row out was read among the first p + size rows, and each epoch's rows all come out
-        seen = [read_order.index(i) for i in out[:17 - size]]
+        seen = [read_order.index(i) for i in out[: 17 - size]]
         assert all(s < p + size for p, s in enumerate(seen))
 
 
@@ -158,12 +178,29 @@ def test_training_on_the_stream_resumes_as_an_uninterrupted_run(shards, tmp_path
     torch.set_num_threads(2)
     monkeypatch.setitem(BACKBONES, "resnet18", BACKBONES["resnet18"])  # undone after the test
     use_group_norm()
-    cfg = DetectorConfig(size=SIZE, crop_px=SIZE, head_width=16, roi_batch=16, rpn_pre_nms_train=20,
-                         rpn_post_nms_train=8, rpn_pre_nms_test=20, rpn_post_nms_test=8)
+    cfg = DetectorConfig(
+        size=SIZE,
+        crop_px=SIZE,
+        head_width=16,
+        roi_batch=16,
+        rpn_pre_nms_train=20,
+        rpn_post_nms_train=8,
+        rpn_pre_nms_test=20,
+        rpn_post_nms_test=8,
+    )
     from autograsp.config import TrainParams
 
-    run = TrainParams(labels="auto", iterations=6, batch_size=2, lr=1e-3, schedule="constant", warmup_steps=0,
-                      checkpoint_every=3, data="stream", shuffle_buffer=4)
+    run = TrainParams(
+        labels="auto",
+        iterations=6,
+        batch_size=2,
+        lr=1e-3,
+        schedule="constant",
+        warmup_steps=0,
+        checkpoint_every=3,
+        data="stream",
+        shuffle_buffer=4,
+    )
     kw = dict(progress=False, log=lambda *_: None)
     full = T.train(shards, cfg, run, 0, out_path=tmp_path / "full.pt", resume_path=tmp_path / "full_last.pt", **kw)
     real_save = T.save_checkpoint
@@ -190,10 +227,13 @@ def _background_shards(folder, n=5):
     """``n`` rows of split ``background`` (a cleared frame's views): no rectangle of either set."""
     rng = np.random.default_rng(1)
     folder.mkdir(parents=True, exist_ok=True)
-    rows = [{**_row(100 + k, rng, rects=False), "split": "background", "image_id": f"train/s/9999#{k:03d}"}
-            for k in range(n)]
-    pq.write_table(pa.Table.from_pylist(rows, schema=SHARD), folder / "shard-00000.parquet", row_group_size=4,
-                   compression="none")
+    rows = [
+        {**_row(100 + k, rng, rects=False), "split": "background", "image_id": f"train/s/9999#{k:03d}"}
+        for k in range(n)
+    ]
+    pq.write_table(
+        pa.Table.from_pylist(rows, schema=SHARD), folder / "shard-00000.parquet", row_group_size=4, compression="none"
+    )
     return folder
 
 

@@ -14,8 +14,19 @@ from autograsp.io.camera import Camera
 from autograsp.io.recording import scan_recordings
 from autograsp.io.schemas import TRIAL_OUTCOMES
 from autograsp.io.tables import write_table
-from autograsp.trials import (FAILURES, View, clear_pile, height_map, naive_grasp, oracle_grasp,
-                              read_depth_m, run_trials, select_frames, summarise, trials_figure)
+from autograsp.trials import (
+    FAILURES,
+    View,
+    clear_pile,
+    height_map,
+    naive_grasp,
+    oracle_grasp,
+    read_depth_m,
+    run_trials,
+    select_frames,
+    summarise,
+    trials_figure,
+)
 from conftest import REPO
 
 from lazy import lazy
@@ -25,8 +36,16 @@ pytestmark = pytest.mark.torch  # its tests share the one xdist worker that impo
 
 # the tests' simulated recordings (conftest.small_config) are made with seed 7
 SIM_SEED = 7
-SMALL = dict(size=96, crop_px=96, head_width=64, roi_batch=32, rpn_pre_nms_train=100, rpn_post_nms_train=50,
-             rpn_pre_nms_test=100, rpn_post_nms_test=50)
+SMALL = dict(
+    size=96,
+    crop_px=96,
+    head_width=64,
+    roi_batch=32,
+    rpn_pre_nms_train=100,
+    rpn_post_nms_train=50,
+    rpn_pre_nms_test=100,
+    rpn_post_nms_test=50,
+)
 
 
 def down_camera(W=160, H=120, f=200.0, height_m=1.0):
@@ -40,7 +59,7 @@ def down_camera(W=160, H=120, f=200.0, height_m=1.0):
 def bar_depth(cam, T, angle_deg, centre=(100, 50), half_len=40, radius_px=6, top_m=0.06):
     """Depth (m) of flat ground seen from above with one raised bar (a log's top) across it."""
     d = np.full((cam.height, cam.width), T[2, 3], np.float32)
-    yy, xx = np.mgrid[0:cam.height, 0:cam.width]
+    yy, xx = np.mgrid[0 : cam.height, 0 : cam.width]
     a = np.deg2rad(angle_deg)
     along = (xx - centre[0]) * np.cos(a) + (yy - centre[1]) * np.sin(a)
     across = -(xx - centre[0]) * np.sin(a) + (yy - centre[1]) * np.cos(a)
@@ -88,36 +107,54 @@ def test_naive_grasps_the_highest_bar_across_its_axis(angle):
 
 def test_select_frames_keeps_labelled_test_frames_evenly_spread():
     keys = [("test", "a", k) for k in range(10)] + [("train", "b", 0), ("test", "c", 0)]
-    frames = pd.DataFrame([dict(split=s, sequence=q, frame=k, objects_path="o" if q != "c" else "",
-                                seg_path="s") for s, q, k in keys])
-    manual = pd.DataFrame([dict(split=s, sequence=q, frame=k, x=0.0, y=0.0, theta=0.0, w=1.0, h=1.0)
-                           for s, q, k in keys if k != 9])
+    frames = pd.DataFrame(
+        [dict(split=s, sequence=q, frame=k, objects_path="o" if q != "c" else "", seg_path="s") for s, q, k in keys]
+    )
+    manual = pd.DataFrame(
+        [dict(split=s, sequence=q, frame=k, x=0.0, y=0.0, theta=0.0, w=1.0, h=1.0) for s, q, k in keys if k != 9]
+    )
     sel = select_frames(frames, manual, 3)
     assert sel["frame"].tolist() == [0, 4, 8]  # frame 9 has no label, train and truthless frames are left out
     assert len(select_frames(frames, manual, 50)) == 9
     assert len(select_frames(frames, manual, 0)) == 0
 
 
-def _trial(policy, mode="frame", key="test/a/0000", success=True, failure="", n_logs=3, pick=-1, intended=None,
-           n_disturbed=0):
+def _trial(
+    policy, mode="frame", key="test/a/0000", success=True, failure="", n_logs=3, pick=-1, intended=None, n_disturbed=0
+):
     row = {c: 0 for c in TRIAL_OUTCOMES}
-    row.update(mode=mode, policy=policy, frame_key=key, success=success, failure=failure, n_logs=n_logs,
-               pick=pick, intended=success if intended is None else intended, n_disturbed=n_disturbed)
+    row.update(
+        mode=mode,
+        policy=policy,
+        frame_key=key,
+        success=success,
+        failure=failure,
+        n_logs=n_logs,
+        pick=pick,
+        intended=success if intended is None else intended,
+        n_disturbed=n_disturbed,
+    )
     return row
 
 
 def test_summary_rates_failure_shares_and_clearance():
-    t = pd.DataFrame([
-        _trial("detector"), _trial("detector", key="test/a/0001", success=False, failure="collision", n_disturbed=2),
-        _trial("oracle"), _trial("oracle", key="test/a/0001"),
-        _trial("naive", success=False, failure="missed"), _trial("naive", key="test/a/0001", success=False,
-                                                                 failure="slipped"),
-        # clearing a 3-log pile: ok, fail, ok, ok -> 3 of 3 in 4 picks
-        *[_trial("detector", "clearing", "test/a/0000", s, "" if s else "missed", n, i)
-          for i, (s, n) in enumerate([(True, 3), (False, 2), (True, 2), (True, 1)])],
-        # naive on the same pile: three failures in a row
-        *[_trial("naive", "clearing", "test/a/0000", False, "collision", 3, i) for i in range(3)],
-    ])
+    t = pd.DataFrame(
+        [
+            _trial("detector"),
+            _trial("detector", key="test/a/0001", success=False, failure="collision", n_disturbed=2),
+            _trial("oracle"),
+            _trial("oracle", key="test/a/0001"),
+            _trial("naive", success=False, failure="missed"),
+            _trial("naive", key="test/a/0001", success=False, failure="slipped"),
+            # clearing a 3-log pile: ok, fail, ok, ok -> 3 of 3 in 4 picks
+            *[
+                _trial("detector", "clearing", "test/a/0000", s, "" if s else "missed", n, i)
+                for i, (s, n) in enumerate([(True, 3), (False, 2), (True, 2), (True, 1)])
+            ],
+            # naive on the same pile: three failures in a row
+            *[_trial("naive", "clearing", "test/a/0000", False, "collision", 3, i) for i in range(3)],
+        ]
+    )
     s = summarise(t, ("detector", "oracle", "naive"), ("detector", "naive"))
     assert s["n_trials"] == 6 and s["n_frames"] == 2
     assert s["grasp_success_rate"] == 0.5 and s["oracle_success_rate"] == 1.0 and s["naive_success_rate"] == 0.0
@@ -134,7 +171,7 @@ def test_summary_rates_failure_shares_and_clearance():
     for k in rates:
         lo, hi = s[f"{k}_ci"]
         assert 0.0 <= lo <= s[k] <= hi <= 1.0 and hi - lo > 0.3, (k, s[k], lo, hi)
-    assert s["naive_success_rate_ci"][1] > 0.5           # 0 of 2 rules out little
+    assert s["naive_success_rate_ci"][1] > 0.5  # 0 of 2 rules out little
     assert s["clearance_rate_ci"] == pytest.approx([0.4385, 1.0], abs=1e-3)  # 3 of 3 logs
     # no detector trials at all: None, not NaN or 0, and the reason beside it
     s2 = summarise(t[t["policy"] != "detector"], ("detector",), ())
@@ -146,8 +183,12 @@ def test_without_truth_the_trials_are_null_with_the_reason(tmp_path):
     and reports/trials.json is strict JSON."""
     from autograsp.trials import run_trials, why_no_trials, write_summary_json
 
-    frames = pd.DataFrame([dict(split=s, sequence=q, frame=k, objects_path="", seg_path="", rgb_path="",
-                                depth_path="") for s, q, k in [("train", "a", 0), ("test", "b", 0), ("test", "b", 1)]])
+    frames = pd.DataFrame(
+        [
+            dict(split=s, sequence=q, frame=k, objects_path="", seg_path="", rgb_path="", depth_path="")
+            for s, q, k in [("train", "a", 0), ("test", "b", 0), ("test", "b", 1)]
+        ]
+    )
     manual = pd.DataFrame([dict(split="test", sequence="b", frame=0, x=0.0, y=0.0, theta=0.0, w=1.0, h=1.0)])
     table, summary, figure = run_trials(frames, manual, tmp_path, TrialsParams(), 0, policies=("oracle", "naive"))
     assert len(table) == 0 and figure == [] and summary["n_trials"] == 0 and summary["n_piles"] == 0
@@ -165,8 +206,13 @@ def test_without_truth_the_trials_are_null_with_the_reason(tmp_path):
     # with truth but the oracle's labels missing, the frame trials say that instead
     frames.loc[frames["split"] == "test", ["objects_path", "seg_path"]] = "truth/x"
     assert why_no_trials(frames, manual.iloc[:0], TrialsParams()) == (
-        "no test frame with truth has a manual label (the oracle's)", "")
-    assert why_no_trials(frames[frames["split"] == "train"], manual, TrialsParams())[0] == "no test split in the recordings"
+        "no test frame with truth has a manual label (the oracle's)",
+        "",
+    )
+    assert (
+        why_no_trials(frames[frames["split"] == "train"], manual, TrialsParams())[0]
+        == "no test split in the recordings"
+    )
 
 
 def test_trials_params_refuse_bad_budgets():
@@ -246,8 +292,16 @@ def test_clearing_stops_after_max_failures_in_a_row(sim_raw):
         seen.append(view.rgb.shape)
         return None, float("nan")
 
-    c = clear_pile(sim_raw / "test" / "pile00", "test", "pile00", "stub", nothing,
-                   TrialsParams(max_failures=2), SIM_SEED, PileDynamics())
+    c = clear_pile(
+        sim_raw / "test" / "pile00",
+        "test",
+        "pile00",
+        "stub",
+        nothing,
+        TrialsParams(max_failures=2),
+        SIM_SEED,
+        PileDynamics(),
+    )
     assert c["pick"].tolist() == [0, 1] and (c["failure"] == "no_grasp").all() and not c["success"].any()
     assert seen == [(240, 320, 3)] * 2 and (c["mode"] == "clearing").all()
 
@@ -265,8 +319,10 @@ def test_trials_on_a_simulated_pile(sim_raw, tables, tiny_detector, tmp_path):
     assert (ft["rebuild_iou"] >= 0.9).all()
     oracle = ft[ft["policy"] == "oracle"]
     assert oracle["target_free"].all() and oracle["target_id"].gt(0).all()
-    print(f"oracle {summary['oracle_success_rate']:.2f}, naive {summary['naive_success_rate']:.2f}, "
-          f"untrained detector {summary['grasp_success_rate']:.2f} on {summary['n_frames']} frames")
+    print(
+        f"oracle {summary['oracle_success_rate']:.2f}, naive {summary['naive_success_rate']:.2f}, "
+        f"untrained detector {summary['grasp_success_rate']:.2f} on {summary['n_frames']} frames"
+    )
     assert summary["oracle_success_rate"] >= 0.75
     assert (oracle["intended"] == oracle["success"]).all()  # the oracle lifts the log it aimed at
     assert summary["naive_success_rate"] < summary["oracle_success_rate"]

@@ -19,10 +19,13 @@ FX = 200.0  # px: a 36 cm^2 component is about 1400 px at 0.32 m
 TABLE = 0.32  # m: a camera close above a table, as in tabletop removal recordings
 
 
-@pytest.mark.parametrize("apply, params", [
-    (lambda z, rgb, rng: apply_d435(z, rgb, 600.0, D435Params(), rng), D435Params()),
-    (lambda z, rgb, rng: apply_tof(z, rgb, ToFParams(), rng), ToFParams()),
-])
+@pytest.mark.parametrize(
+    "apply, params",
+    [
+        (lambda z, rgb, rng: apply_d435(z, rgb, 600.0, D435Params(), rng), D435Params()),
+        (lambda z, rgb, rng: apply_tof(z, rgb, ToFParams(), rng), ToFParams()),
+    ],
+)
 def test_nearer_than_the_minimum_range_reads_nothing(apply, params):
     clean = np.full((60, 80), 0.7, np.float32)
     clean[20:40, 20:40] = params.min_range_m - 0.05  # a box top too near
@@ -51,8 +54,8 @@ def _standing_box():
     after += rng.normal(0, 0.001, (H, W)).astype(np.float32)
     for x0 in (110, 200):  # patches without a reading in both frames cut the rim's long sides (wider than the
         for ys in (slice(30, 56), slice(184, 210)):  # fill and the closing bridge)
-            before[ys, x0:x0 + 24] = 0.0
-            after[ys, x0:x0 + 24] = 0.0
+            before[ys, x0 : x0 + 24] = 0.0
+            after[ys, x0 : x0 + 24] = 0.0
     return before, after, foot
 
 

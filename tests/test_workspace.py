@@ -45,10 +45,10 @@ def test_the_footprint_of_a_bin_holds_its_floor_and_objects_not_its_walls_or_sur
     for seed in range(3):
         z, obj, walls = _bin(seed=seed)
         fp = support_footprint(z, F, F, 100.0, 60.0)
-        assert fp[obj].all(), seed               # the object across the floor and the box against its wall
-        assert not fp[walls].any(), seed         # every wall pixel is off it
+        assert fp[obj].all(), seed  # the object across the floor and the box against its wall
+        assert not fp[walls].any(), seed  # every wall pixel is off it
         assert fp[20:100, 30:170].mean() > 0.97  # the floor, but for a line of its border pixels
-        assert fp.sum() < 1.02 * 80 * 140        # nothing beyond the floor's outline (the clutter)
+        assert fp.sum() < 1.02 * 80 * 140  # nothing beyond the floor's outline (the clutter)
 
 
 def test_a_floor_cut_in_two_keeps_both_halves_and_a_small_patch_of_the_same_plane_does_not_join():
@@ -75,6 +75,7 @@ def test_no_plane_no_footprint_and_points_outside_the_image_are_off_it():
 
 # --- the detector on the workspace ---------------------------------------------------------------------------
 
+
 def _blob_frame():
     """A camera straight above a bin (640 x 480, f 600 px): floor 1.0 m away (rows 100..380, x 120..520), walls
     20 px wide standing 12 cm, clutter outside; a bright object 3 cm high on the floor and a bright label on
@@ -85,8 +86,8 @@ def _blob_frame():
     z[100:380, 120:520] = 1.0
     rgb = np.full((480, 640, 3), 60, np.uint8)
     z[200:230, 200:230] = 0.97
-    rgb[200:230, 200:230] = 255   # the object
-    rgb[240:260, 102:118] = 255   # the label on the wall
+    rgb[200:230, 200:230] = 255  # the object
+    rgb[240:260, 102:118] = 255  # the label on the wall
     return rgb, z.astype(np.float32), Camera(640, 480, 600.0, 600.0, 319.5, 239.5, 0.001)
 
 
@@ -103,8 +104,9 @@ def test_the_detector_on_the_support_sees_the_object_not_the_label_on_the_wall()
     assert sorted(g["x"] for g in anywhere) == pytest.approx([109.5, 214.5], abs=tol)  # the label, the object
     net = BlobStub()
     det = Detector(net, DetectorConfig(size=SIZE, crop_px=100, input="rgb"))
-    g, info = det.predict_with_info(rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0,
-                                    workspace="support")
+    g, info = det.predict_with_info(
+        rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0, workspace="support"
+    )
     assert len(g) == 1 and (g[0]["x"], g[0]["y"]) == pytest.approx((214.5, 214.5), abs=tol)
     assert info["workspace"] == "support" and info["region"] == (120, 100, 520, 380)
     # tiles over the floor's box only (5 x 4 of 100 px, 25 % overlap)
@@ -114,11 +116,12 @@ def test_the_detector_on_the_support_sees_the_object_not_the_label_on_the_wall()
     # one view larger than the floor's box (500 px, on its centre) spans the wall: the wall reaches it black
     net = BlobStub()
     det = Detector(net, DetectorConfig(size=SIZE, crop_px=500, input="rgb"))
-    g, info = det.predict_with_info(rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0,
-                                    workspace="support")
+    g, info = det.predict_with_info(
+        rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0, workspace="support"
+    )
     assert info["views"] == 1 and len(g) == 1
     assert (g[0]["x"], g[0]["y"], g[0]["w"]) == pytest.approx((214.5, 214.5, 30), abs=2 * 500 / SIZE)
-    tf, = det.views(640, 480, z, cam, "frame", footprint=support_footprint(z, 600.0, 600.0, 319.5, 239.5))[0]
+    (tf,) = det.views(640, 480, z, cam, "frame", footprint=support_footprint(z, 600.0, 600.0, 319.5, 239.5))[0]
     q = np.round(tf.M[:, :2] @ np.array([110.0, 250.0]) + tf.M[:, 2]).astype(int)  # the label, in the view
     assert (q >= 0).all() and (q < SIZE).all() and float(net.calls[0][:, q[1], q[0]].max()) == 0.0
     # the whole frame in that one view: the label is seen, and the blob spans it and the object
@@ -137,8 +140,9 @@ def test_a_frame_without_a_support_plane_keeps_the_whole_frame(caplog):
     z[:] = 0.0
     z[:5, :5] = 1.0  # too few readings for a plane
     det = Detector(BlobStub(), DetectorConfig(size=SIZE, crop_px=100, input="rgb"))
-    g, info = det.predict_with_info(rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0,
-                                    workspace="support")
+    g, info = det.predict_with_info(
+        rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0, workspace="support"
+    )
     assert info["workspace"] == "frame" and len(g) == 2 and "no support plane" in caplog.text
     with pytest.raises(Exception, match="needs depth"):
         det.predict(rgb, None, None, view="frame", workspace="support")
@@ -156,8 +160,17 @@ def test_one_plane_fit_per_frame_serves_the_height_channel_the_workspace_and_the
     real_fit = heightmod.fit_plane
     monkeypatch.setattr(heightmod, "fit_plane", lambda *a, **k: fits.append(1) or real_fit(*a, **k))
     det = mpred.Detector(BlobStub(), DetectorConfig(size=SIZE, crop_px=100, input="rgh"))
-    g = det.predict(rgb, z, cam, score_threshold=0.5, top_k=100, view="frame", covered_rise_m=0.015,
-                    covered_end="support", workspace="support")
+    g = det.predict(
+        rgb,
+        z,
+        cam,
+        score_threshold=0.5,
+        top_k=100,
+        view="frame",
+        covered_rise_m=0.015,
+        covered_end="support",
+        workspace="support",
+    )
     assert len(fits) == 1 and len(g) == 1 and g[0]["x"] == pytest.approx(214.5, abs=100 / SIZE)  # the object
     # and the one fit gives what each part's own fit gives: the footprint and the network's height units
     h = heightmod.height_map(z, cam.fx, cam.fy, cam.cx, cam.cy)

@@ -42,9 +42,10 @@ def exp_refs() -> dict[str, str]:
 
 
 def read(name: str, refs: dict, rel: str = "reports/metrics.json"):
-    if name not in refs:   # a git revision: a commit of main whose reports are those of its default run
-        rev = subprocess.run(["git", "rev-parse", "--verify", "--quiet", f"{name}^{{commit}}"], cwd=ROOT,
-                             capture_output=True, text=True).stdout.strip()
+    if name not in refs:  # a git revision: a commit of main whose reports are those of its default run
+        rev = subprocess.run(
+            ["git", "rev-parse", "--verify", "--quiet", f"{name}^{{commit}}"], cwd=ROOT, capture_output=True, text=True
+        ).stdout.strip()
         if rev:
             refs[name] = rev
     if name not in refs:
@@ -66,45 +67,66 @@ def row(name: str, refs: dict) -> dict:
     t = trials(name, refs)
     m = {k: np.nan if v is None else v for k, v in m.items()}  # null: no candidate above the threshold
     lo, hi = m["valid_rate_ci"] if isinstance(m.get("valid_rate_ci"), list) else (np.nan, np.nan)
-    return dict(name=name, labels=m.get("label_source", p["train"]["labels"]), seed=p["train"].get("seed", 0),
-                ablate=p["grasps"].get("ablate", "none"), pile=p["sim"].get("pile", "scatter"),
-                input=p["model"].get("input", "rgb"),
-                finetune=p.get("finetune", {}).get("frames", 0), valid_rate=m["valid_rate"], ci_low=lo, ci_high=hi,
-                n_candidates=m["n_candidates"], n_test_images=m["n_test_images"],
-                top1_free=m.get("rect_top1_accuracy_free", np.nan), covered=m.get("fail_log_covered", np.nan),
-                too_small=m.get("fail_too_small", np.nan), too_big=m.get("fail_too_big", np.nan),
-                family=p["model"].get("family", "frcnn"),
-                manual=p["sim"].get("manual_logs", "next") if m.get("label_source") == "manual" else "",
-                trial=t.get("grasp_success_rate", np.nan), trial_ci=t.get("grasp_success_rate_ci") or [np.nan] * 2,
-                clearance=t.get("clearance_rate", np.nan), clearance_ci=t.get("clearance_rate_ci") or [np.nan] * 2)
+    return dict(
+        name=name,
+        labels=m.get("label_source", p["train"]["labels"]),
+        seed=p["train"].get("seed", 0),
+        ablate=p["grasps"].get("ablate", "none"),
+        pile=p["sim"].get("pile", "scatter"),
+        input=p["model"].get("input", "rgb"),
+        finetune=p.get("finetune", {}).get("frames", 0),
+        valid_rate=m["valid_rate"],
+        ci_low=lo,
+        ci_high=hi,
+        n_candidates=m["n_candidates"],
+        n_test_images=m["n_test_images"],
+        top1_free=m.get("rect_top1_accuracy_free", np.nan),
+        covered=m.get("fail_log_covered", np.nan),
+        too_small=m.get("fail_too_small", np.nan),
+        too_big=m.get("fail_too_big", np.nan),
+        family=p["model"].get("family", "frcnn"),
+        manual=p["sim"].get("manual_logs", "next") if m.get("label_source") == "manual" else "",
+        trial=t.get("grasp_success_rate", np.nan),
+        trial_ci=t.get("grasp_success_rate_ci") or [np.nan] * 2,
+        clearance=t.get("clearance_rate", np.nan),
+        clearance_ci=t.get("clearance_rate_ci") or [np.nan] * 2,
+    )
 
 
 def cmd_rows(names):
     refs = exp_refs()
-    print("| experiment | input | labels | seed | ablate | pile | valid rate [95 % CI] | candidates | test frames | "
-          "top-1 free | on covered logs | too small / too big |")
+    print(
+        "| experiment | input | labels | seed | ablate | pile | valid rate [95 % CI] | candidates | test frames | "
+        "top-1 free | on covered logs | too small / too big |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for n in names:
         r = row(n, refs)
-        print(f"| {n} | {r['input']} | {r['labels']} | {r['seed']} | {r['ablate']} | {r['pile']} | {100 * r['valid_rate']:.1f} % "
-              f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {r['n_test_images']} | "
-              f"{r['top1_free']:.2f} | {100 * r['covered']:.1f} % | {100 * r['too_small']:.1f} / "
-              f"{100 * r['too_big']:.1f} % |")
+        print(
+            f"| {n} | {r['input']} | {r['labels']} | {r['seed']} | {r['ablate']} | {r['pile']} | {100 * r['valid_rate']:.1f} % "
+            f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {r['n_test_images']} | "
+            f"{r['top1_free']:.2f} | {100 * r['covered']:.1f} % | {100 * r['too_small']:.1f} / "
+            f"{100 * r['too_big']:.1f} % |"
+        )
 
 
 def cmd_table1(names):
     """Table 1 rows with the family, which manual labels (next log / every free log) and the grasp trials."""
     refs = exp_refs()
-    print("| experiment | family | labels | seed | valid rate [95 % CI] | candidates | on covered logs | top-1 free | "
-          "trial top-1 success [95 % CI] | clearance [95 % CI] |")
+    print(
+        "| experiment | family | labels | seed | valid rate [95 % CI] | candidates | on covered logs | top-1 free | "
+        "trial top-1 success [95 % CI] | clearance [95 % CI] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for n in names:
         r = row(n, refs)
         lab = r["labels"] + (f" ({r['manual']})" if r["manual"] else "")
-        print(f"| {n} | {r['family']} | {lab} | {r['seed']} | {100 * r['valid_rate']:.1f} % "
-              f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {100 * r['covered']:.1f} % | "
-              f"{r['top1_free']:.2f} | {100 * r['trial']:.1f} % [{100 * r['trial_ci'][0]:.1f}, {100 * r['trial_ci'][1]:.1f}] | "
-              f"{r['clearance']:.2f} [{r['clearance_ci'][0]:.2f}, {r['clearance_ci'][1]:.2f}] |")
+        print(
+            f"| {n} | {r['family']} | {lab} | {r['seed']} | {100 * r['valid_rate']:.1f} % "
+            f"[{100 * r['ci_low']:.1f}, {100 * r['ci_high']:.1f}] | {r['n_candidates']} | {100 * r['covered']:.1f} % | "
+            f"{r['top1_free']:.2f} | {100 * r['trial']:.1f} % [{100 * r['trial_ci'][0]:.1f}, {100 * r['trial_ci'][1]:.1f}] | "
+            f"{r['clearance']:.2f} [{r['clearance_ci'][0]:.2f}, {r['clearance_ci'][1]:.2f}] |"
+        )
 
 
 def cmd_seeds(groups):
@@ -116,9 +138,11 @@ def cmd_seeds(groups):
         rs = [row(n, refs) for n in names.split(",")]
         v = np.array([r["valid_rate"] for r in rs]) * 100
         each = ", ".join(f"{x:.1f}" for x in v)
-        print(f"| {label} | {len(rs)} | {v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0:.1f} "
-              f"({v.min():.1f} – {v.max():.1f}) | {each} | {np.mean([r['top1_free'] for r in rs]):.2f} | "
-              f"{lifts(rs)} |")
+        print(
+            f"| {label} | {len(rs)} | {v.mean():.1f} ± {v.std(ddof=1) if len(v) > 1 else 0:.1f} "
+            f"({v.min():.1f} – {v.max():.1f}) | {each} | {np.mean([r['top1_free'] for r in rs]):.2f} | "
+            f"{lifts(rs)} |"
+        )
 
 
 def lifts(rs) -> str:
@@ -148,8 +172,17 @@ def cmd_finetune(args):
             used = n
             if int(n) != 0:
                 used = read(name, refs, "reports/finetune.json")["frames"]
-            pts.append(dict(frames=int(n), frames_used=int(used), experiment=name, valid_rate=r["valid_rate"],
-                            ci_low=r["ci_low"], ci_high=r["ci_high"], n_candidates=r["n_candidates"]))
+            pts.append(
+                dict(
+                    frames=int(n),
+                    frames_used=int(used),
+                    experiment=name,
+                    valid_rate=r["valid_rate"],
+                    ci_low=r["ci_low"],
+                    ci_high=r["ci_high"],
+                    n_candidates=r["n_candidates"],
+                )
+            )
     curve = pd.DataFrame(pts).sort_values("frames_used")
     out = ROOT / "reports/plots/finetune_curve.csv"
     out.parent.mkdir(parents=True, exist_ok=True)

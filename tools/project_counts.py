@@ -29,8 +29,11 @@ def code_lines(node: ast.AST, source: list[str]) -> int:
     body = node.body
     first = body[0]
     skip = set()
-    if isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant) \
-            and isinstance(first.value.value, str):
+    if (
+        isinstance(first, ast.Expr)
+        and isinstance(getattr(first, "value", None), ast.Constant)
+        and isinstance(first.value.value, str)
+    ):
         skip = set(range(first.lineno, first.end_lineno + 1))
     n = 0
     for ln in range(body[0].lineno, node.end_lineno + 1):

@@ -35,8 +35,9 @@ def revision_outs(name: str) -> dict[str, str]:
     ref = exp_refs().get(name, name)
     got = subprocess.run(["git", "show", f"{ref}:dvc.lock"], cwd=ROOT, capture_output=True, text=True)
     if got.returncode != 0:
-        raise SystemExit(f"{name}: not a checkpoint file, a DVC experiment or a git revision with a dvc.lock "
-                         f"({got.stderr.strip()})")
+        raise SystemExit(
+            f"{name}: not a checkpoint file, a DVC experiment or a git revision with a dvc.lock ({got.stderr.strip()})"
+        )
     lock = yaml.safe_load(got.stdout)
     return {out["path"]: out["md5"] for stage in lock["stages"].values() for out in stage.get("outs", [])}
 
@@ -93,12 +94,27 @@ def main(names, overrides) -> None:
     for name in names:
         det = Detector.load(model_path(name))
         det.settings = run_settings(det, p, overrides)
-        m, _, _ = evaluate(det, test, frames, manual, ROOT, p.evaluate, p.validity, p.train.labels,
-                           p.sim.jaw_width_m, p.sim.manual_open_factor, p.seed, auto=auto)
+        m, _, _ = evaluate(
+            det,
+            test,
+            frames,
+            manual,
+            ROOT,
+            p.evaluate,
+            p.validity,
+            p.train.labels,
+            p.sim.jaw_width_m,
+            p.sim.manual_open_factor,
+            p.seed,
+            auto=auto,
+        )
         lo, hi = m["valid_rate_ci"] or (float("nan"), float("nan"))
-        print(f"| {name} | {100 * m['valid_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {m['n_candidates']} | "
-              f"{100 * m['fail_log_covered']:.1f} % | {100 * m['fail_too_small']:.1f} / {100 * m['fail_too_big']:.1f} % | "
-              f"{m['rect_top1_accuracy_free']:.2f} |", flush=True)
+        print(
+            f"| {name} | {100 * m['valid_rate']:.1f} % [{100 * lo:.1f}, {100 * hi:.1f}] | {m['n_candidates']} | "
+            f"{100 * m['fail_log_covered']:.1f} % | {100 * m['fail_too_small']:.1f} / {100 * m['fail_too_big']:.1f} % | "
+            f"{m['rect_top1_accuracy_free']:.2f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

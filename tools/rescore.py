@@ -47,8 +47,10 @@ def set_key(params: dict, today: dict, dotted: str, text: str) -> None:
     params.yaml (``today``); the experiment's may predate it (a new key: its default until now)."""
     keys = dotted.split(".")
     if keys[0] not in RESCORABLE:
-        raise SystemExit(f"{dotted}: only {', '.join(b + '.*' for b in RESCORABLE)} can be re-scored (the rest "
-                         "changes the data or the weights: run it with dvc exp run)")
+        raise SystemExit(
+            f"{dotted}: only {', '.join(b + '.*' for b in RESCORABLE)} can be re-scored (the rest "
+            "changes the data or the weights: run it with dvc exp run)"
+        )
     ref = today
     for k in keys[:-1]:
         if not isinstance(ref.get(k), dict):
@@ -69,7 +71,7 @@ def main(argv) -> int:
     if "--stages" in argv:
         i = argv.index("--stages")
         stages = argv[i + 1].split(",")
-        del argv[i:i + 2]
+        del argv[i : i + 2]
     if len(argv) < 2 or any("=" in a for a in argv[:2]):
         print(__doc__)
         return 2
@@ -94,12 +96,26 @@ def main(argv) -> int:
                 raise SystemExit(f"{o}: expected block.key=value")
             set_key(params, today, *o.split("=", 1))
         (work / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
-        print(f"{name} ({ref}) -> {new}: {' '.join(overrides) or 'no override'}; dvc repro -f -s {' '.join(stages)}",
-              flush=True)
+        print(
+            f"{name} ({ref}) -> {new}: {' '.join(overrides) or 'no override'}; dvc repro -f -s {' '.join(stages)}",
+            flush=True,
+        )
         subprocess.run([*dvc, "repro", "-f", "-s", *stages], cwd=work, check=True)
         run(["git", "add", "-A", "params.yaml", "dvc.lock", "reports"], work)
-        run(["git", "-c", "user.name=rescore", "-c", "user.email=rescore@localhost", "commit", "-q", "-m",
-             f"rescore {name} as {new}: {' '.join(overrides)}"], work)
+        run(
+            [
+                "git",
+                "-c",
+                "user.name=rescore",
+                "-c",
+                "user.email=rescore@localhost",
+                "commit",
+                "-q",
+                "-m",
+                f"rescore {name} as {new}: {' '.join(overrides)}",
+            ],
+            work,
+        )
         run(["git", "fetch", "-q", str(work), f"+HEAD:refs/rescore/{new}"], ROOT)
         print(f"refs/rescore/{new}: python tools/exp_table.py rows {new}")
     finally:

@@ -29,8 +29,10 @@ ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "docs" / "results"
 REPORTS = {"labels": "reports/labels.json", "metrics": "reports/metrics.json", "trials": "reports/trials.json"}
 BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-HEADER = ("| run | recipe | auto labels valid | QA fault recall / false rejects | detector: valid grasps [95 % CI] "
-          "| top-1 on a free object | grasp trials: top-1 lifts [95 % CI] | clearing: objects removed |")
+HEADER = (
+    "| run | recipe | auto labels valid | QA fault recall / false rejects | detector: valid grasps [95 % CI] "
+    "| top-1 on a free object | grasp trials: top-1 lifts [95 % CI] | clearing: objects removed |"
+)
 
 
 def _pct(v, ci=None) -> str:
@@ -49,12 +51,17 @@ def _num(v) -> str:
 def row(name: str, recipe: str, reports: dict) -> str:
     """One table row from a run's reports (``{"labels": dict | None, "metrics": ..., "trials": ...}``)."""
     lab, met, tri = (reports.get(k) or {} for k in ("labels", "metrics", "trials"))
-    qa = "-" if lab.get("qa_fault_recall") is None else \
-        f"{_pct(lab['qa_fault_recall'])} / {_pct(lab.get('qa_false_reject_rate'))}"
-    return (f"| {name} | {recipe} | {_pct(lab.get('label_valid_rate'))} | {qa} "
-            f"| {_pct(met.get('valid_rate'), met.get('valid_rate_ci'))} | {_num(met.get('rect_top1_accuracy_free'))} "
-            f"| {_pct(tri.get('grasp_success_rate'), tri.get('grasp_success_rate_ci'))} "
-            f"| {_pct(tri.get('clearance_rate'))} |")
+    qa = (
+        "-"
+        if lab.get("qa_fault_recall") is None
+        else f"{_pct(lab['qa_fault_recall'])} / {_pct(lab.get('qa_false_reject_rate'))}"
+    )
+    return (
+        f"| {name} | {recipe} | {_pct(lab.get('label_valid_rate'))} | {qa} "
+        f"| {_pct(met.get('valid_rate'), met.get('valid_rate_ci'))} | {_num(met.get('rect_top1_accuracy_free'))} "
+        f"| {_pct(tri.get('grasp_success_rate'), tri.get('grasp_success_rate_ci'))} "
+        f"| {_pct(tri.get('clearance_rate'))} |"
+    )
 
 
 def _read(path: Path):
@@ -89,8 +96,12 @@ def replace_between(text: str, body: str, where: str) -> str:
 
 def _ref(rev: str) -> str:
     """A git revision, or a DVC experiment's name -> its newest ``refs/exps/...`` ref."""
-    refs = subprocess.run(["git", "for-each-ref", "--sort=committerdate", "--format=%(refname)", "refs/exps"],
-                          cwd=ROOT, capture_output=True, text=True).stdout.split()
+    refs = subprocess.run(
+        ["git", "for-each-ref", "--sort=committerdate", "--format=%(refname)", "refs/exps"],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+    ).stdout.split()
     named = [r for r in refs if r.rsplit("/", 1)[-1] == rev]
     return named[-1] if named else rev
 

@@ -47,9 +47,13 @@ def sources(name: str):
 
     if name == "workspace":
         p = load_params(ROOT / "params.yaml")
-        return (pd.read_parquet(ROOT / "data" / "frames.parquet"), lambda rel: ROOT / "data" / "raw" / rel,
-                ROOT / "models" / "final.pt", p.augment,
-                sorted((ROOT / "data" / "augmented" / "train").glob("shard-*.parquet")))
+        return (
+            pd.read_parquet(ROOT / "data" / "frames.parquet"),
+            lambda rel: ROOT / "data" / "raw" / rel,
+            ROOT / "models" / "final.pt",
+            p.augment,
+            sorted((ROOT / "data" / "augmented" / "train").glob("shard-*.parquet")),
+        )
     from exp_table import exp_refs
 
     outs = revision_outs(name)
@@ -61,11 +65,19 @@ def sources(name: str):
     shards = []
     dir_file = cache_file(outs["data/augmented"]) if "data/augmented" in outs else None
     if dir_file is not None and dir_file.is_file():
-        shards = [cache_file(e["md5"]) for e in sorted(json.loads(dir_file.read_text()), key=lambda e: e["relpath"])
-                  if e["relpath"].startswith("train/shard-")]
+        shards = [
+            cache_file(e["md5"])
+            for e in sorted(json.loads(dir_file.read_text()), key=lambda e: e["relpath"])
+            if e["relpath"].startswith("train/shard-")
+        ]
         shards = shards if all(f.is_file() for f in shards) else []
-    return (pd.read_parquet(cache_file(outs["data/frames.parquet"])), lambda rel: cache_file(listing[rel]),
-            model_path(name), aug, shards)
+    return (
+        pd.read_parquet(cache_file(outs["data/frames.parquet"])),
+        lambda rel: cache_file(listing[rel]),
+        model_path(name),
+        aug,
+        shards,
+    )
 
 
 def scales(name: str) -> tuple[np.ndarray, float | None, int]:
@@ -91,8 +103,10 @@ def scales(name: str) -> tuple[np.ndarray, float | None, int]:
     rec = Detector.load(ckpt).cfg.input_m_per_px
     if not shards:
         if tuple(aug.zoom) != (1.0, 1.0):
-            print(f"{name}: no train shards in the cache; augment.zoom {list(aug.zoom)} is left out of the range",
-                  file=sys.stderr)
+            print(
+                f"{name}: no train shards in the cache; augment.zoom {list(aug.zoom)} is left out of the range",
+                file=sys.stderr,
+            )
         return np.array([v / (aug.size / aug.crop_px) for v in z_fx.values()]), rec, len(z_fx)
     views = pd.concat([pq.read_table(f, columns=["frame_key", "scale"]).to_pandas() for f in shards])
     views = views[views["frame_key"].isin(z_fx.keys())]

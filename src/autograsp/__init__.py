@@ -6,4 +6,3 @@ Conventions (docs/design.md section 4): pixels with x right, y down; depth in me
 """
 
 __version__ = "0.1.0"
-

@@ -26,11 +26,17 @@ from autograsp.io.images import encode_png, read_depth, read_depth_raw, read_rgb
 from autograsp.io.schemas import SHARD
 from autograsp.core.keys import frame_key, keys_of
 from autograsp.core.seeding import rng_for
-from autograsp.core.views import (Transform, centre_transform, make_transform, random_transform,  # noqa: F401
-                                  unwarp_rects, warp_image, warp_rects)
+from autograsp.core.views import (
+    centre_transform,
+    random_transform,
+    warp_image,
+    warp_rects,
+)
 
 
-def workspace_box(rng: np.random.Generator, rects: np.ndarray, size: int, pad_px: float = 10.0) -> tuple[int, int, int, int]:
+def workspace_box(
+    rng: np.random.Generator, rects: np.ndarray, size: int, pad_px: float = 10.0
+) -> tuple[int, int, int, int]:
     """A random box ``(x0, y0, x1, y1)`` (view px, ends exclusive) that holds every centre of ``rects`` (N, 5)
     with ``pad_px`` around it: each side drawn uniformly between the centres' extreme (padded) and the view's
     edge. Without a rectangle, the whole view. The box of :func:`blank_outside` for ``augment.workspace_share``.
@@ -77,8 +83,9 @@ def augment_image(args) -> list[dict]:
     rows = []
     for v in range(job["factor"]):
         if job["random"]:
-            tf = random_transform(rng_for(seed, "augment", job["frame_key"], v), W, H, size, crop,
-                                  cfg.max_shift_px, cfg.zoom)
+            tf = random_transform(
+                rng_for(seed, "augment", job["frame_key"], v), W, H, size, crop, cfg.max_shift_px, cfg.zoom
+            )
         else:
             tf = centre_transform(W, H, size, crop)
         img = warp_image(rgb, tf, size)
@@ -92,13 +99,22 @@ def augment_image(args) -> list[dict]:
                     held = np.array([[(size - 1) / 2, (size - 1) / 2, 0.0, 0.0, 0.0]])
                 box = workspace_box(rng, held, size)
                 img, dep = blank_outside(img, box), blank_outside(dep, box)
-        rows.append(dict(
-            image_id=f"{job['frame_key']}#{v:03d}", split=job["split"], frame_key=job["frame_key"],
-            source_pair=job["source_pair"], variant=v, rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
-            depth_png=encode_png(dep) if cfg.with_depth else b"",
-            auto_rects=auto.tolist(), manual_rects=manual.tolist(),
-            transform=tf.M.ravel().tolist(), angle_deg=tf.angle_deg, scale=tf.scale,
-        ))
+        rows.append(
+            dict(
+                image_id=f"{job['frame_key']}#{v:03d}",
+                split=job["split"],
+                frame_key=job["frame_key"],
+                source_pair=job["source_pair"],
+                variant=v,
+                rgb_png=encode_png(cv2.cvtColor(img, cv2.COLOR_RGB2BGR)),
+                depth_png=encode_png(dep) if cfg.with_depth else b"",
+                auto_rects=auto.tolist(),
+                manual_rects=manual.tolist(),
+                transform=tf.M.ravel().tolist(),
+                angle_deg=tf.angle_deg,
+                scale=tf.scale,
+            )
+        )
     return rows
 
 
@@ -107,12 +123,21 @@ def _look(f, channel: str) -> dict:
     camera (fx, fy, cx, cy, depth scale and offset)."""
     if channel == "depth":
         return {}
-    return dict(channel=channel, camera=tuple(float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m",
-                                                                      "depth_offset_m")))
+    return dict(
+        channel=channel, camera=tuple(float(f[c]) for c in ("fx", "fy", "cx", "cy", "depth_scale_m", "depth_offset_m"))
+    )
 
 
-def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, grasps: pd.DataFrame,
-                 manual: pd.DataFrame, root, factor: int, channel: str = "depth") -> list[dict]:
+def augment_jobs(
+    frames: pd.DataFrame,
+    pairs: pd.DataFrame,
+    qa: pd.DataFrame,
+    grasps: pd.DataFrame,
+    manual: pd.DataFrame,
+    root,
+    factor: int,
+    channel: str = "depth",
+) -> list[dict]:
     """One job per source image: each train frame with at least one auto label of a QA-kept pair, and the
     test frames (centre transform only, for evaluation): those with manual labels and, in a test sequence
     without any manual label (a recording nobody labelled), every frame, so that evaluate can measure the
@@ -147,22 +172,43 @@ def augment_jobs(frames: pd.DataFrame, pairs: pd.DataFrame, qa: pd.DataFrame, gr
     for (split, seq, fno), x in kept_rows.groupby(by_frame, sort=True) if len(kept_rows) else []:
         k = key(split, seq, fno)
         f = fr.loc[(split, seq, fno)]
-        jobs.append(dict(split="train", frame_key=k, source_pair=k, random=True, factor=factor,
-                         rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=R.from_frame(x), manual=man.get(k, np.zeros((0, 5))), **_look(f, channel)))
+        jobs.append(
+            dict(
+                split="train",
+                frame_key=k,
+                source_pair=k,
+                random=True,
+                factor=factor,
+                rgb_path=str(root / f["rgb_path"]),
+                depth_path=str(root / f["depth_path"]),
+                auto=R.from_frame(x),
+                manual=man.get(k, np.zeros((0, 5))),
+                **_look(f, channel),
+            )
+        )
     labelled_seqs = {k.rsplit("/", 1)[0] for k in man}
     for (s, q, fno), f in fr.loc["test":"test"].iterrows() if "test" in fr.index.get_level_values(0) else []:
         k = key(s, q, fno)
         if k not in man and f"{s}/{q}" in labelled_seqs:
             continue
-        jobs.append(dict(split="test", frame_key=k, source_pair=k, random=False, factor=1,
-                         rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=auto_all.get(k, np.zeros((0, 5))), manual=man.get(k, np.zeros((0, 5))), **_look(f, channel)))
+        jobs.append(
+            dict(
+                split="test",
+                frame_key=k,
+                source_pair=k,
+                random=False,
+                factor=1,
+                rgb_path=str(root / f["rgb_path"]),
+                depth_path=str(root / f["depth_path"]),
+                auto=auto_all.get(k, np.zeros((0, 5))),
+                manual=man.get(k, np.zeros((0, 5))),
+                **_look(f, channel),
+            )
+        )
     return jobs
 
 
-def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth",
-                 log=None) -> list[dict]:
+def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth", log=None) -> list[dict]:
     """Jobs of split ``background``: ``views`` random views of each train sequence's cleared frame, its last one
     (the protocol takes the pile away, one object at a time), with no rectangle. Trained as background
     (:class:`autograsp.model.data.ShardDataset`): the bare bin, its walls and the support, where a detector must
@@ -188,20 +234,36 @@ def cleared_jobs(frames: pd.DataFrame, root, views: int, channel: str = "depth",
             ids = cv2.imread(str(root / seg), cv2.IMREAD_UNCHANGED)
             if ids is not None and (ids > 0).any():
                 if log:
-                    log(f"{seg}: the last frame of {split}/{seq} still shows an object (truth ids "
-                        f"{sorted(int(i) for i in np.unique(ids[ids > 0]))}): not a cleared frame, left out")
+                    log(
+                        f"{seg}: the last frame of {split}/{seq} still shows an object (truth ids "
+                        f"{sorted(int(i) for i in np.unique(ids[ids > 0]))}): not a cleared frame, left out"
+                    )
                 continue
         elif log:  # a real recording: nothing to check it against
-            log(f"{f['depth_path']}: the last frame of {split}/{seq} has no truth segmentation; trained as a cleared "
-                f"frame (augment.cleared_views > 0 says the recording ends with the pile gone)")
-        jobs.append(dict(split="background", frame_key=k, source_pair="", random=True, factor=int(views),
-                         rgb_path=str(root / f["rgb_path"]), depth_path=str(root / f["depth_path"]),
-                         auto=np.zeros((0, 5)), manual=np.zeros((0, 5)), **_look(f, channel)))
+            log(
+                f"{f['depth_path']}: the last frame of {split}/{seq} has no truth segmentation; trained as a cleared "
+                f"frame (augment.cleared_views > 0 says the recording ends with the pile gone)"
+            )
+        jobs.append(
+            dict(
+                split="background",
+                frame_key=k,
+                source_pair="",
+                random=True,
+                factor=int(views),
+                rgb_path=str(root / f["rgb_path"]),
+                depth_path=str(root / f["depth_path"]),
+                auto=np.zeros((0, 5)),
+                manual=np.zeros((0, 5)),
+                **_look(f, channel),
+            )
+        )
     return jobs
 
 
-def write_shards(jobs: list[dict], cfg: AugmentParams, seed: int, out_dir, workers: int,
-                 progress=None) -> dict[str, int]:
+def write_shards(
+    jobs: list[dict], cfg: AugmentParams, seed: int, out_dir, workers: int, progress=None
+) -> dict[str, int]:
     """Run the jobs (in worker processes; order kept) and write shards of ``cfg.shard_size`` rows per
     split. Returns rows per split."""
     out = Path(out_dir)
@@ -215,8 +277,9 @@ def write_shards(jobs: list[dict], cfg: AugmentParams, seed: int, out_dir, worke
             return
         (out / split).mkdir(parents=True, exist_ok=True)
         t = pa.Table.from_pylist(rows, schema=SHARD)
-        pq.write_table(t, out / split / f"shard-{shard_no.get(split, 0):05d}.parquet", compression="none",
-                       write_statistics=False)
+        pq.write_table(
+            t, out / split / f"shard-{shard_no.get(split, 0):05d}.parquet", compression="none", write_statistics=False
+        )
         shard_no[split] = shard_no.get(split, 0) + 1
 
     args = [(j, cfg, seed) for j in jobs]

@@ -128,10 +128,18 @@ class Calibration:
         steady = [m for m in self.motion_px if m < MOTION_LIMITS_PX[0]] or list(self.motion_px) or [0.0]
         jitter = float(np.percentile(steady, 95))
         return {
-            "diff": {"method": "adaptive", "k": _r(self.k), "min_m": _r(self.k * r2 * s0 + self.noise.quantum_m),
-                     "a": _r(self.k * r2 * s2), "b": 0.0, "c": 0.0},
-            "qa": {"max_outside_change": _r(max(floor_outside_change, 3 * out_p95)),
-                   "max_motion_px": _r(max(floor_motion_px, 3 * jitter))},
+            "diff": {
+                "method": "adaptive",
+                "k": _r(self.k),
+                "min_m": _r(self.k * r2 * s0 + self.noise.quantum_m),
+                "a": _r(self.k * r2 * s2),
+                "b": 0.0,
+                "c": 0.0,
+            },
+            "qa": {
+                "max_outside_change": _r(max(floor_outside_change, 3 * out_p95)),
+                "max_motion_px": _r(max(floor_motion_px, 3 * jitter)),
+            },
         }
 
     def report(self) -> str:
@@ -150,8 +158,9 @@ def _verdict(value: float, limits: tuple[float, float]) -> str:
     return "ok" if value < limits[0] else "warn" if value < limits[1] else "bad"
 
 
-def calibrate_pairs(frames, k: float, min_change_m: float, *, fx: float, bin_m: float = 0.05,
-                    min_pixels: int = 500, margin_px: int = 5) -> Calibration:
+def calibrate_pairs(
+    frames, k: float, min_change_m: float, *, fx: float, bin_m: float = 0.05, min_pixels: int = 500, margin_px: int = 5
+) -> Calibration:
     """Measure the sensor on consecutive frames of one camera.
 
     Parameters
@@ -190,8 +199,11 @@ def calibrate_pairs(frames, k: float, min_change_m: float, *, fx: float, bin_m: 
         thr = est.threshold_pair(d_a, d_b, k)
         region = cv2.dilate((valid & (np.abs(d_b - d_a) > thr)).astype(np.uint8), ker) > 0
         statics.append(~region)
-        ms = label_pair(d_a, d_b, rgb_a, rgb_b, diff, refine, fx)[2] if (d_a > 0).any() else \
-            {"motion_px": 0.0, "motion_fit_px": 0.0}  # QA's motion_px (an unreadable pair has none)
+        ms = (
+            label_pair(d_a, d_b, rgb_a, rgb_b, diff, refine, fx)[2]
+            if (d_a > 0).any()
+            else {"motion_px": 0.0, "motion_fit_px": 0.0}
+        )  # QA's motion_px (an unreadable pair has none)
         motion.append(ms["motion_px"])
         fit.append(ms["motion_fit_px"])
         flicker.append(float(((d_a <= 0) ^ (d_b <= 0))[~region].mean()) if (~region).any() else 0.0)
@@ -216,9 +228,20 @@ def calibrate_pairs(frames, k: float, min_change_m: float, *, fx: float, bin_m: 
         nv = max(int(valid.sum()), 1)
         out_share.append(float((s & (np.abs(delta) > thr)).sum() / nv))
         shr_share.append(float((s & (delta < -thr)).sum() / nv))
-    cal = Calibration(noise, z_med, float(np.mean(holes)), float(np.mean(flicker)), tuple(motion), float(k),
-                      k_new, float(min_change_m), tuple(out_share), tuple(shr_share), len(steady),
-                      motion_fit_px=tuple(fit))
+    cal = Calibration(
+        noise,
+        z_med,
+        float(np.mean(holes)),
+        float(np.mean(flicker)),
+        tuple(motion),
+        float(k),
+        k_new,
+        float(min_change_m),
+        tuple(out_share),
+        tuple(shr_share),
+        len(steady),
+        motion_fit_px=tuple(fit),
+    )
     return dataclasses.replace(cal, checks=tuple(_checks(cal)))
 
 
@@ -229,37 +252,86 @@ def _checks(cal: Calibration) -> list[Check]:
     thr = float(cal.noise.threshold(z, cal.k))
     v = "ok" if thr <= 0.5 * mc + 1e-9 else "warn" if thr < mc else "bad"
     k_note = f"diff.k={cal.k:.3g}" + (f" (lowered from {cal.k_asked:.3g})" if cal.k < cal.k_asked else "")
-    tail = {"ok": f" - ok with {k_note}",
-            "warn": f" - {k_note} leaves less than a 2x margin under a {mc * 1000:.0f} mm change: the rims of the "
-                    "lowest objects are lost",
-            "bad": f" - a {mc * 1000:.0f} mm change is below it even at {k_note}: move the camera closer or use a "
-                   "less noisy sensor"}[v]
-    out = [Check("noise", sig, "m", v, f"noise at {z:.2f} m: {sig * 1000:.1f} mm per frame (fit: {s0 * 1000:.2f} mm "
-                 f"+ {s2 * 1000:.2f} mm/m^2 z^2), change threshold {thr * 1000:.1f} mm{tail}")]
+    tail = {
+        "ok": f" - ok with {k_note}",
+        "warn": f" - {k_note} leaves less than a 2x margin under a {mc * 1000:.0f} mm change: the rims of the "
+        "lowest objects are lost",
+        "bad": f" - a {mc * 1000:.0f} mm change is below it even at {k_note}: move the camera closer or use a "
+        "less noisy sensor",
+    }[v]
+    out = [
+        Check(
+            "noise",
+            sig,
+            "m",
+            v,
+            f"noise at {z:.2f} m: {sig * 1000:.1f} mm per frame (fit: {s0 * 1000:.2f} mm "
+            f"+ {s2 * 1000:.2f} mm/m^2 z^2), change threshold {thr * 1000:.1f} mm{tail}",
+        )
+    ]
     vq = "ok" if q < 0.25 * mc else "warn" if q < 0.5 * mc else "bad"
     kind = "coarse steps, as 8-bit depth" if q > 0.003 else "fine steps" if q > 1e-5 else "continuous values"
-    out.append(Check("quantum", q, "m", vq, f"depth quantum: {q * 1000:.2f} mm ({kind}); the threshold adds one "
-                     "step, so a one-step flicker is no change"))
+    out.append(
+        Check(
+            "quantum",
+            q,
+            "m",
+            vq,
+            f"depth quantum: {q * 1000:.2f} mm ({kind}); the threshold adds one "
+            "step, so a one-step flicker is no change",
+        )
+    )
     vh = _verdict(cal.holes_share, HOLES_LIMITS)
-    out.append(Check("holes", cal.holes_share, "share", vh, f"holes: {cal.holes_share:.1%} of a frame without a "
-                     "reading" + ("" if vh == "ok" else " - what falls in them is missing from the masks")))
+    out.append(
+        Check(
+            "holes",
+            cal.holes_share,
+            "share",
+            vh,
+            f"holes: {cal.holes_share:.1%} of a frame without a "
+            "reading" + ("" if vh == "ok" else " - what falls in them is missing from the masks"),
+        )
+    )
     vf = _verdict(cal.flicker_share, FLICKER_LIMITS)
-    out.append(Check("flicker", cal.flicker_share, "share", vf, f"flicker: {cal.flicker_share:.1%} of the static "
-                     "pixels are a hole in one frame of a pair only" +
-                     ("" if vf == "ok" else " - holes come and go between frames; refine.open_px removes the specks")))
+    out.append(
+        Check(
+            "flicker",
+            cal.flicker_share,
+            "share",
+            vf,
+            f"flicker: {cal.flicker_share:.1%} of the static "
+            "pixels are a hole in one frame of a pair only"
+            + ("" if vf == "ok" else " - holes come and go between frames; refine.open_px removes the specks"),
+        )
+    )
     mot = np.asarray(cal.motion_px, float)
     worst = float(mot.max())
     vm = _verdict(worst, MOTION_LIMITS_PX)
     moved = int((mot >= MOTION_LIMITS_PX[0]).sum())
-    fit = f" (registration before the depth check: largest {max(cal.motion_fit_px):.2f} px)" \
-        if cal.motion_fit_px else ""
-    out.append(Check("motion", worst, "px", vm, f"camera motion: largest {worst:.2f} px over {len(mot)} pair(s), "
-                     f"{moved} moved by {MOTION_LIMITS_PX[0]:g} px or more{fit} (noise measured on {cal.n_steady} "
-                     "steady pair(s))"))
+    fit = (
+        f" (registration before the depth check: largest {max(cal.motion_fit_px):.2f} px)" if cal.motion_fit_px else ""
+    )
+    out.append(
+        Check(
+            "motion",
+            worst,
+            "px",
+            vm,
+            f"camera motion: largest {worst:.2f} px over {len(mot)} pair(s), "
+            f"{moved} moved by {MOTION_LIMITS_PX[0]:g} px or more{fit} (noise measured on {cal.n_steady} "
+            "steady pair(s))",
+        )
+    )
     p95 = float(np.percentile(cal.static_change_share, 95))
-    out.append(Check("static_change", p95, "share", "ok" if p95 < 0.01 else "warn",
-                     f"static change at diff.k={cal.k:.3g}: {p95:.2%} of the valid frame (95th percentile of the "
-                     "pairs)"))
+    out.append(
+        Check(
+            "static_change",
+            p95,
+            "share",
+            "ok" if p95 < 0.01 else "warn",
+            f"static change at diff.k={cal.k:.3g}: {p95:.2%} of the valid frame (95th percentile of the pairs)",
+        )
+    )
     return out
 
 
@@ -275,8 +347,7 @@ def _sequences(recording: Path) -> list[Path]:
     return seqs
 
 
-def read_sequence_frames(seq_dir, max_frames: int | None = None
-                         ) -> tuple[list[tuple[np.ndarray, np.ndarray]], float]:
+def read_sequence_frames(seq_dir, max_frames: int | None = None) -> tuple[list[tuple[np.ndarray, np.ndarray]], float]:
     """(rgb, depth metres) of the frames of one sequence folder, and its fx (px).
 
     Frames are listed by ingest's own rules (:func:`autograsp.io.recording.validate_sequence` without
@@ -285,7 +356,7 @@ def read_sequence_frames(seq_dir, max_frames: int | None = None
     seq = Path(seq_dir)
     sq = validate_sequence(seq, decode=False)
     enc = json.loads((seq / "camera.json").read_text(encoding="utf-8"))
-    nums = sq.numbers if max_frames is None else sq.numbers[:max(int(max_frames), 0)]
+    nums = sq.numbers if max_frames is None else sq.numbers[: max(int(max_frames), 0)]
     frames = []
     for k in nums:
         raw = read_depth_raw(sq.depth[k])
@@ -293,7 +364,9 @@ def read_sequence_frames(seq_dir, max_frames: int | None = None
     return frames, sq.camera.fx
 
 
-def calibrate_recording(recording, k: float, min_change_m: float, max_frames: int | None = None) -> dict[str, Calibration]:
+def calibrate_recording(
+    recording, k: float, min_change_m: float, max_frames: int | None = None
+) -> dict[str, Calibration]:
     """:func:`calibrate_pairs` on every sequence of a recording (a sequence folder or a raw_dir).
 
     Returns ``{"<split>/<seq>": Calibration}`` (the key is the folder name alone for a sequence folder).

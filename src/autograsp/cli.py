@@ -9,6 +9,7 @@ from typing import Optional
 
 import typer
 
+
 @contextmanager
 def exit_2_on(*errors):
     """A command's failure on bad input: ``error: <message>`` on stderr and exit status 2."""
@@ -49,7 +50,10 @@ def import_frames_cmd(
     depth: list[str] = typer.Option(..., "--depth", help="glob(s) of depth frames (uint16 PNG), same order"),
     depth_scale: float = typer.Option(0.001, help="metres per depth unit"),
     intrinsics: Optional[Path] = typer.Option(None, help="3x3 K matrix as text (else --fx --fy --cx --cy)"),
-    fx: Optional[float] = None, fy: Optional[float] = None, cx: Optional[float] = None, cy: Optional[float] = None,
+    fx: Optional[float] = None,
+    fy: Optional[float] = None,
+    cx: Optional[float] = None,
+    cy: Optional[float] = None,
     sort: str = typer.Option("name", help="order within one glob: name (natural: 2 before 10) | mtime"),
     force: bool = typer.Option(False, "--force", help="replace OUT if it is not empty"),
 ):
@@ -65,8 +69,14 @@ def import_frames_cmd(
             k = check_intrinsics(fx, fy, cx, cy, "--fx/--fy/--cx/--cy")
         else:
             raise BadInput("give --intrinsics FILE or all of --fx --fy --cx --cy")
-        n = import_frames(expand_globs(src, rgb, sort), expand_globs(src, depth, sort), out,
-                          Camera(0, 0, *k, depth_scale_m=depth_scale), depth_scale, force=force)
+        n = import_frames(
+            expand_globs(src, rgb, sort),
+            expand_globs(src, depth, sort),
+            out,
+            Camera(0, 0, *k, depth_scale_m=depth_scale),
+            depth_scale,
+            force=force,
+        )
     typer.echo(f"wrote {n} frames to {out}")
 
 
@@ -74,11 +84,17 @@ def import_frames_cmd(
 def import_bag_cmd(
     bag: Path = typer.Argument(..., help="ROS 1 .bag (RealSense .bag included), ROS 2 bag folder or bare .mcap file"),
     out: Path = typer.Option(..., "--out", help="the sequence folder to write, e.g. data/my/train/seq01"),
-    settle: Optional[float] = typer.Option(None, "--settle", help="keyframes only: seconds the depth must stay "
-                                           "unchanged for a state to count (else every frame is written)"),
+    settle: Optional[float] = typer.Option(
+        None,
+        "--settle",
+        help="keyframes only: seconds the depth must stay unchanged for a state to count (else every frame is written)",
+    ),
     rgb_topic: Optional[str] = typer.Option(None, "--rgb-topic", help="colour image topic (default: found by type)"),
-    depth_topic: Optional[str] = typer.Option(None, "--depth-topic", help="depth topic registered to colour, "
-                                              "or a RealSense Depth_N/image/data (registered here)"),
+    depth_topic: Optional[str] = typer.Option(
+        None,
+        "--depth-topic",
+        help="depth topic registered to colour, or a RealSense Depth_N/image/data (registered here)",
+    ),
     info_topic: Optional[str] = typer.Option(None, "--info-topic", help="CameraInfo of the colour stream"),
     depth_scale: float = typer.Option(0.001, help="metres per unit of the written depth PNGs"),
     force: bool = typer.Option(False, "--force", help="replace OUT if it is not empty"),
@@ -94,8 +110,11 @@ def import_bag_cmd(
 
 @import_app.command("labels")
 def import_labels_cmd(
-    src: list[Path] = typer.Argument(..., help="cornell/jacquard: label file(s) or one folder of *.txt, frame = "
-                                    "first number in the name; cvat/labelstudio: the tool's one export file"),
+    src: list[Path] = typer.Argument(
+        ...,
+        help="cornell/jacquard: label file(s) or one folder of *.txt, frame = "
+        "first number in the name; cvat/labelstudio: the tool's one export file",
+    ),
     fmt: str = typer.Option(..., "--format", help="e.g. cvat, labelstudio, cornell, jacquard (a wrong one lists all)"),
     into: Path = typer.Option(..., "--into", help="the recording <raw_dir>/<split>/<seq> to label"),
     force: bool = typer.Option(False, "--force", help="overwrite existing labels_manual files of those frames"),
@@ -142,8 +161,9 @@ def export_labels_cmd(
 @export_app.command("model")
 def export_model_cmd(
     fmt: str = typer.Option("onnx", "--format", help="onnx (the only one so far)"),
-    model: Path = typer.Option(Path("models/final.pt"), help="trained detector checkpoint (its inference "
-                                                             "settings go into the ONNX file)"),
+    model: Path = typer.Option(
+        Path("models/final.pt"), help="trained detector checkpoint (its inference settings go into the ONNX file)"
+    ),
     out: Optional[Path] = typer.Option(None, "--out", help="output file (default: MODEL with suffix .onnx)"),
     int8: bool = typer.Option(False, "--int8", help="8-bit convolutions, calibrated on training images"),
     calibration: Path = typer.Option(Path("data/augmented/train"), help="--int8: the shards to calibrate on"),
@@ -162,8 +182,9 @@ def export_model_cmd(
         det = Detector.load(model)
         cal = draw(calibration, calibration_images, det.cfg.input) if int8 else None
         path = export_onnx(det, out or model.with_suffix(".onnx"), calibration=cal)
-    typer.echo(f"wrote {path}" + (f" (8-bit convolutions, calibrated on {len(cal)} images of {calibration})"
-                                  if int8 else ""))
+    typer.echo(
+        f"wrote {path}" + (f" (8-bit convolutions, calibrated on {len(cal)} images of {calibration})" if int8 else "")
+    )
 
 
 @export_app.command("rerun")
@@ -191,14 +212,18 @@ def export_rerun_cmd(
 
             det = Detector.load(model)
         res = export_rerun(tables, root, out, sequences=sequences or (), detector=det)
-    typer.echo(f"wrote {res['recordings']} recordings, {res['frames']} frames, {res['auto']} auto and "
-               f"{res['manual']} manual labels" + (f", {res['detector']} detector grasps" if det else "")
-               + f" to {out} ({res['bytes'] / 1e6:.1f} MB; open it with `rerun {out}`)")
+    typer.echo(
+        f"wrote {res['recordings']} recordings, {res['frames']} frames, {res['auto']} auto and "
+        f"{res['manual']} manual labels"
+        + (f", {res['detector']} detector grasps" if det else "")
+        + f" to {out} ({res['bytes'] / 1e6:.1f} MB; open it with `rerun {out}`)"
+    )
 
 
 def _moved(table, old: Path, new: Path):
     """``table`` with its ``*_path`` values under folder ``old`` (as the labelling chain writes them: relative
     to the current folder where they lie in it) re-pointed to ``new``, where the folder is renamed to."""
+
     def rel(p: Path) -> str:
         try:
             return str(p.resolve().relative_to(Path.cwd().resolve()))
@@ -208,7 +233,7 @@ def _moved(table, old: Path, new: Path):
     a, b = rel(old), rel(new)
     table = table.copy()
     for c in [c for c in table.columns if c.endswith("_path")]:
-        table[c] = [b + v[len(a):] if isinstance(v, str) and v.startswith(a + "/") else v for v in table[c]]
+        table[c] = [b + v[len(a) :] if isinstance(v, str) and v.startswith(a + "/") else v for v in table[c]]
     return table
 
 
@@ -216,8 +241,9 @@ def _moved(table, old: Path, new: Path):
 def label(
     recording: Path = typer.Argument(..., help="a folder <split>/<seq>/ or a raw_dir holding them"),
     out: Path = typer.Option(Path("autograsp-labels"), help="output folder (must be empty or new, unless --force)"),
-    params_file: Path = typer.Option(Path("params.yaml"), "--params",
-                                     help="params.yaml for diff/refine/grasps/qa (absent: the library defaults)"),
+    params_file: Path = typer.Option(
+        Path("params.yaml"), "--params", help="params.yaml for diff/refine/grasps/qa (absent: the library defaults)"
+    ),
     rejects: Optional[Path] = typer.Option(None, help="a qa/rejects.csv of pair_id,reason to apply too"),
     force: bool = typer.Option(False, help="replace a non-empty --out"),
 ):
@@ -259,8 +285,9 @@ def label(
         labels = label_recording(frames, Path.cwd(), p, tmp.resolve() / "masks", rej, workers=1)
         if labels.pairs.empty:
             raise BadInput(f"{recording}: no consecutive frame pair to label (one frame per sequence?)")
-        pairs, rects, spines, qa = (_moved(t, tmp / "masks", out / "masks")
-                                    for t in (labels.pairs, labels.grasps, labels.spines, labels.qa))
+        pairs, rects, spines, qa = (
+            _moved(t, tmp / "masks", out / "masks") for t in (labels.pairs, labels.grasps, labels.spines, labels.qa)
+        )
         for pid in check_rejects(rej, pairs["pair_id"]):
             typer.echo(f"warning: {rejects}: {pid!r} is not a pair of this recording (ignored)", err=True)
         write_table(tmp / "pairs.parquet", pairs, schemas.PAIRS)
@@ -269,15 +296,18 @@ def label(
         write_table(tmp / "qa.parquet", qa, schemas.QA)
     n_by_pair = rects["pair_id"].value_counts().to_dict() if len(rects) else {}
     for r in qa.itertuples():
-        typer.echo(f"{r.pair_id}: {'kept' if r.keep else 'REJECTED ' + r.reasons}, {n_by_pair.get(r.pair_id, 0)} "
-                   "rectangles")
+        typer.echo(
+            f"{r.pair_id}: {'kept' if r.keep else 'REJECTED ' + r.reasons}, {n_by_pair.get(r.pair_id, 0)} rectangles"
+        )
 
 
 @app.command()
 def calibrate(
     recording: Path = typer.Argument(..., help="a sequence folder <split>/<seq>/ or a raw_dir holding them"),
     out: Optional[Path] = typer.Option(None, "--out", help="write the suggested diff.*/qa.* params here (YAML)"),
-    k: float = typer.Option(4.0, help="diff.k: standard deviations of the pair difference's noise that count as a change"),
+    k: float = typer.Option(
+        4.0, help="diff.k: standard deviations of the pair difference's noise that count as a change"
+    ),
     min_change_m: float = typer.Option(0.02, help="smallest depth change a removal causes (lowest object), m"),
     max_frames: Optional[int] = typer.Option(None, help="use only the first frames of each sequence"),
 ):
@@ -334,8 +364,7 @@ def _settings_text(det) -> str:
     """``autograsp predict --show-settings``: where the settings come from and each as params.yaml writes it."""
     import yaml
 
-    where = ("the model file's" if det.settings_from_file
-             else "the defaults: the model file carries none")
+    where = "the model file's" if det.settings_from_file else "the defaults: the model file carries none"
     body = yaml.safe_dump({"inference": det.settings.to_dict()}, sort_keys=False, default_flow_style=None)
     return f"# {det.source}: inference settings ({where}; flags given are laid over them)\n{body.rstrip()}"
 
@@ -343,28 +372,46 @@ def _settings_text(det) -> str:
 @app.command()
 def predict(
     image: Optional[Path] = typer.Argument(None, help="RGB image (PNG/JPEG); not needed with --show-settings"),
-    model: Path = typer.Option(Path("models/final.pt"), help="trained detector (.pt or .onnx); its own "
-                                                             "inference settings are the defaults below"),
+    model: Path = typer.Option(
+        Path("models/final.pt"),
+        help="trained detector (.pt or .onnx); its own inference settings are the defaults below",
+    ),
     depth: Optional[Path] = typer.Option(None, help="registered uint16 depth PNG"),
     camera: Optional[Path] = typer.Option(None, help="camera.json (intrinsics and depth scale)"),
     out: Path = typer.Option(Path("grasps.json"), help="where to write the grasps"),
     overlay: Optional[Path] = typer.Option(None, help="write the image with the grasps drawn"),
-    show_settings: bool = typer.Option(False, "--show-settings", help="print the model's inference settings "
-                                       "(with any flags below laid over them) and exit"),
+    show_settings: bool = typer.Option(
+        False,
+        "--show-settings",
+        help="print the model's inference settings (with any flags below laid over them) and exit",
+    ),
     score_threshold: Optional[float] = typer.Option(None, help="grasps at or above this score [model's]"),
     top_k: Optional[int] = typer.Option(None, help="at most this many grasps [model's]"),
-    view: Optional[str] = typer.Option(None, help="centre: the trained crop_px square | frame: the whole frame in "
-                                       "tiles at the trained metric scale (with --depth and --camera) [model's]"),
-    covered_rise_m: Optional[float] = typer.Option(None, help="with --depth: drop a grasp whose object has "
-                                                   "something on it this much nearer (m; 0: off) [model's]"),
-    covered_end: Optional[str] = typer.Option(None, help="fall: the scan's object ends where the depth falls back "
-                                              "3 cm | support: also where its height above the fitted support "
-                                              "drops below half the centre's (thin objects) [model's]"),
-    workspace: Optional[str] = typer.Option(None, help="frame: grasps anywhere in the frame | support: only over "
-                                            "the support's footprint (a bin's floor, a table top; with --depth "
-                                            "and --camera) [model's]"),
-    view_scales: Optional[str] = typer.Option(None, help="with view frame: comma-separated multiples of the "
-                                              "trained metres per view pixel to look at, e.g. 0.6,1 [model's]"),
+    view: Optional[str] = typer.Option(
+        None,
+        help="centre: the trained crop_px square | frame: the whole frame in "
+        "tiles at the trained metric scale (with --depth and --camera) [model's]",
+    ),
+    covered_rise_m: Optional[float] = typer.Option(
+        None, help="with --depth: drop a grasp whose object has something on it this much nearer (m; 0: off) [model's]"
+    ),
+    covered_end: Optional[str] = typer.Option(
+        None,
+        help="fall: the scan's object ends where the depth falls back "
+        "3 cm | support: also where its height above the fitted support "
+        "drops below half the centre's (thin objects) [model's]",
+    ),
+    workspace: Optional[str] = typer.Option(
+        None,
+        help="frame: grasps anywhere in the frame | support: only over "
+        "the support's footprint (a bin's floor, a table top; with --depth "
+        "and --camera) [model's]",
+    ),
+    view_scales: Optional[str] = typer.Option(
+        None,
+        help="with view frame: comma-separated multiples of the "
+        "trained metres per view pixel to look at, e.g. 0.6,1 [model's]",
+    ),
 ):
     """Grasps on one image; with --depth and --camera also 3-D centre, closing axis and opening (metres).
     OUT also holds `info`: the views, the frame's and the training's metres per pixel, the best score, and
@@ -383,13 +430,21 @@ def predict(
     with exit_2_on(BadInput):
         if (depth is None) != (camera is None):
             given, other = ("--depth", "--camera") if depth is not None else ("--camera", "--depth")
-            raise BadInput(f"{given} needs {other}: depth is read with camera.json's depth scale, and the 3-D "
-                           "grasps need both")
+            raise BadInput(
+                f"{given} needs {other}: depth is read with camera.json's depth scale, and the 3-D grasps need both"
+            )
         check_output_paths(out, overlay)  # before any work: a folder, a wrong suffix
         det = Detector.load(model)
-        det.settings = _settings_flags(det.settings, score_threshold=score_threshold, top_k=top_k, view=view,
-                                       covered_rise_m=covered_rise_m, covered_end=covered_end,
-                                       workspace=workspace, view_scales=view_scales)
+        det.settings = _settings_flags(
+            det.settings,
+            score_threshold=score_threshold,
+            top_k=top_k,
+            view=view,
+            covered_rise_m=covered_rise_m,
+            covered_end=covered_end,
+            workspace=workspace,
+            view_scales=view_scales,
+        )
         if show_settings:
             typer.echo(_settings_text(det))
             return

@@ -59,24 +59,52 @@ from autograsp.judge.validity import rules_of, validity_of
 
 THRESHOLDS = np.round(np.arange(0.05, 1.0, 0.05), 2)
 #: the rates of metrics.json that get a bootstrap interval ``<rate>_ci``
-RATES = ("valid_rate", "rect_precision", "rect_top1_accuracy", "rect_precision_free", "rect_top1_accuracy_free",
-         "auto_agreement_precision", "auto_agreement_top1")
+RATES = (
+    "valid_rate",
+    "rect_precision",
+    "rect_top1_accuracy",
+    "rect_precision_free",
+    "rect_top1_accuracy_free",
+    "auto_agreement_precision",
+    "auto_agreement_top1",
+)
 #: per-image counts (:func:`image_counts`) the rates are ratios of
-COUNTS = ("n", "n_match", "top1_match", "n_judged", "n_valid", "n_match_free", "top1_match_free", "image",
-          "truth_image", "manual_image", "n_on_manual", "auto_image", "n_on_auto", "n_match_auto", "top1_match_auto")
-_RATIO = {"valid_rate": ("n_valid", "n_judged"), "rect_precision": ("n_match", "n_on_manual"),
-          "rect_top1_accuracy": ("top1_match", "manual_image"), "rect_precision_free": ("n_match_free", "n_judged"),
-          "rect_top1_accuracy_free": ("top1_match_free", "truth_image"),
-          "auto_agreement_precision": ("n_match_auto", "n_on_auto"),
-          "auto_agreement_top1": ("top1_match_auto", "auto_image")}
+COUNTS = (
+    "n",
+    "n_match",
+    "top1_match",
+    "n_judged",
+    "n_valid",
+    "n_match_free",
+    "top1_match_free",
+    "image",
+    "truth_image",
+    "manual_image",
+    "n_on_manual",
+    "auto_image",
+    "n_on_auto",
+    "n_match_auto",
+    "top1_match_auto",
+)
+_RATIO = {
+    "valid_rate": ("n_valid", "n_judged"),
+    "rect_precision": ("n_match", "n_on_manual"),
+    "rect_top1_accuracy": ("top1_match", "manual_image"),
+    "rect_precision_free": ("n_match_free", "n_judged"),
+    "rect_top1_accuracy_free": ("top1_match_free", "truth_image"),
+    "auto_agreement_precision": ("n_match_auto", "n_on_auto"),
+    "auto_agreement_top1": ("top1_match_auto", "auto_image"),
+}
 #: the images a rate is measured on (a COUNTS column) and why it is null when there are none
-_NEEDS = {"valid_rate": ("truth_image", "no simulation truth (truth/ absent)"),
-          "rect_precision_free": ("truth_image", "no simulation truth (truth/ absent)"),
-          "rect_top1_accuracy_free": ("truth_image", "no simulation truth (truth/ absent)"),
-          "rect_precision": ("manual_image", "no manual labels on the test frames (labels_manual/ absent)"),
-          "rect_top1_accuracy": ("manual_image", "no manual labels on the test frames (labels_manual/ absent)"),
-          "auto_agreement_precision": ("auto_image", "no QA-kept auto label on a test frame"),
-          "auto_agreement_top1": ("auto_image", "no QA-kept auto label on a test frame")}
+_NEEDS = {
+    "valid_rate": ("truth_image", "no simulation truth (truth/ absent)"),
+    "rect_precision_free": ("truth_image", "no simulation truth (truth/ absent)"),
+    "rect_top1_accuracy_free": ("truth_image", "no simulation truth (truth/ absent)"),
+    "rect_precision": ("manual_image", "no manual labels on the test frames (labels_manual/ absent)"),
+    "rect_top1_accuracy": ("manual_image", "no manual labels on the test frames (labels_manual/ absent)"),
+    "auto_agreement_precision": ("auto_image", "no QA-kept auto label on a test frame"),
+    "auto_agreement_top1": ("auto_image", "no QA-kept auto label on a test frame"),
+}
 
 
 def select(rects, scores, score_threshold: float, nms_iou: float, top_k: int) -> np.ndarray:
@@ -88,8 +116,9 @@ def select(rects, scores, score_threshold: float, nms_iou: float, top_k: int) ->
     return idx[keep][:top_k]
 
 
-def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_m: float, open_factor: float,
-                   per_log: int, camera=None) -> np.ndarray:
+def free_log_rects(
+    objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_m: float, open_factor: float, per_log: int, camera=None
+) -> np.ndarray:
     """The true rectangles of every free log (or object) of a frame, made as the simulator makes its manual
     labels (``sim/record.py:manual_rects``), from truth/objects.parquet and the segmentation alone; with
     ``camera``, a standing cylinder or a bowl from above by its top (:func:`autograsp.judge.reference.top_rects`).
@@ -142,8 +171,15 @@ def free_log_rects(objects: pd.DataFrame, seg: np.ndarray, fx: float, jaw_width_
     return np.concatenate(out) if out else np.zeros((0, 5))
 
 
-def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: EvaluateParams,
-                     validity: ValidityParams, jaw_width_m: float, open_factor: float) -> pd.DataFrame:
+def score_candidates(
+    cands: pd.DataFrame,
+    frame_info: dict,
+    root,
+    ev: EvaluateParams,
+    validity: ValidityParams,
+    jaw_width_m: float,
+    open_factor: float,
+) -> pd.DataFrame:
     """Validity and rectangle-metric columns for candidates of many images (source-pixel rects).
 
     ``frame_info``: frame key -> dict(row = the FRAMES row, fx, manual = (M, 5) manual rects, optionally
@@ -165,8 +201,10 @@ def score_candidates(cands: pd.DataFrame, frame_info: dict, root, ev: EvaluatePa
             free = free_log_rects(objs, seg, info["fx"], jaw_width_m, open_factor, ev.free_rects_per_log, cam)
             g["match_free"] = pd.Series(R.rect_matches(r, free, ev.rect_iou, ev.rect_angle_deg), dtype=object)
         else:  # a real recording: no truth, only the rectangle metric against the manual labels
-            v = pd.DataFrame(dict(log_id=-1, angle_err_deg=np.nan, open_ratio=np.nan, fail="no_truth", valid=np.nan),
-                             index=range(len(g)))
+            v = pd.DataFrame(
+                dict(log_id=-1, angle_err_deg=np.nan, open_ratio=np.nan, fail="no_truth", valid=np.nan),
+                index=range(len(g)),
+            )
             g["match_free"] = pd.Series([np.nan] * len(g), dtype=object)
         out.append(pd.concat([g, v], axis=1))
     return pd.concat(out, ignore_index=True) if out else pd.DataFrame()
@@ -210,16 +248,32 @@ def image_counts(scored: pd.DataFrame, image_keys, truth_keys, manual_keys=None,
     judged = (s["fail"] != "no_truth").to_numpy()
     top = (s["rank"] == 0).to_numpy()
     m = s["match"].astype(bool).to_numpy()
-    mf = (s["match_free"].astype(object).fillna(False).astype(bool).to_numpy() if "match_free" in s.columns
-          else np.zeros(len(s), bool)) & judged
+    mf = (
+        s["match_free"].astype(object).fillna(False).astype(bool).to_numpy()
+        if "match_free" in s.columns
+        else np.zeros(len(s), bool)
+    ) & judged
     ok = s["valid"].astype(object).fillna(False).astype(bool).to_numpy() & judged
     on_man = s["frame_key"].isin(manual_keys).to_numpy()
     on_auto = s["frame_key"].isin(auto_keys).to_numpy()
     ma = (s["match_auto"].astype(bool).to_numpy() if "match_auto" in s.columns else np.zeros(len(s), bool)) & on_auto
     m = m & on_man
-    per = pd.DataFrame(dict(n=1, n_match=m, top1_match=m & top, n_judged=judged, n_valid=ok, n_match_free=mf,
-                            top1_match_free=mf & top, n_on_manual=on_man, n_on_auto=on_auto, n_match_auto=ma,
-                            top1_match_auto=ma & top), index=s.index).astype(np.int64)
+    per = pd.DataFrame(
+        dict(
+            n=1,
+            n_match=m,
+            top1_match=m & top,
+            n_judged=judged,
+            n_valid=ok,
+            n_match_free=mf,
+            top1_match_free=mf & top,
+            n_on_manual=on_man,
+            n_on_auto=on_auto,
+            n_match_auto=ma,
+            top1_match_auto=ma & top,
+        ),
+        index=s.index,
+    ).astype(np.int64)
     agg = per.groupby(s["frame_key"].to_numpy()).sum()
     c.loc[agg.index, agg.columns] = agg.to_numpy()
     return c
@@ -284,8 +338,7 @@ def bootstrap_intervals(counts: pd.DataFrame, n_resamples: int, rng: np.random.G
     return out
 
 
-def summarise(scored: pd.DataFrame, image_keys, truth_keys, label_source: str, manual_keys=None,
-              auto_keys=()) -> dict:
+def summarise(scored: pd.DataFrame, image_keys, truth_keys, label_source: str, manual_keys=None, auto_keys=()) -> dict:
     """Point metrics of the candidates kept at one threshold over the test images ``image_keys`` (those in
     ``truth_keys`` have simulation truth, those in ``manual_keys`` manual labels (None: all), those in
     ``auto_keys`` QA-kept auto labels): the :data:`RATES` (see the module docstring), n_test_images,
@@ -299,9 +352,13 @@ def summarise(scored: pd.DataFrame, image_keys, truth_keys, label_source: str, m
     s = scored[scored["frame_key"].isin(keys)] if len(scored) else scored
     judged = s[s["fail"] != "no_truth"] if len(s) else s
     m = {
-        "label_source": label_source, "n_test_images": len(keys), "n_truth_images": int(sums["truth_image"]),
-        "n_manual_images": int(sums["manual_image"]), "n_auto_label_images": int(sums["auto_image"]),
-        "n_candidates": n, "images_without_candidates": int((counts["n"] == 0).sum()),
+        "label_source": label_source,
+        "n_test_images": len(keys),
+        "n_truth_images": int(sums["truth_image"]),
+        "n_manual_images": int(sums["manual_image"]),
+        "n_auto_label_images": int(sums["auto_image"]),
+        "n_candidates": n,
+        "images_without_candidates": int((counts["n"] == 0).sum()),
         **rates_of(sums),
     }
     # as before: no candidate is no match (where there is something to match)
@@ -322,12 +379,19 @@ def score_stats(chosen: pd.DataFrame, n_images: int) -> dict:
     image's best candidate). NaN where there is nothing to measure."""
     nan = float("nan")
     sc = chosen["score"].to_numpy(float) if len(chosen) and "score" in chosen.columns else np.zeros(0)
-    top = (chosen.loc[chosen["rank"] == 0, "score"].to_numpy(float)
-           if len(sc) and "rank" in chosen.columns else np.zeros(0))
+    top = (
+        chosen.loc[chosen["rank"] == 0, "score"].to_numpy(float)
+        if len(sc) and "rank" in chosen.columns
+        else np.zeros(0)
+    )
     q = np.quantile(sc, [0.1, 0.5, 0.9]) if len(sc) else [nan] * 3
-    return {"candidates_per_image": len(chosen) / n_images if n_images else nan,
-            "score_p10": float(q[0]), "score_p50": float(q[1]), "score_p90": float(q[2]),
-            "top1_score_p50": float(np.median(top)) if len(top) else nan}
+    return {
+        "candidates_per_image": len(chosen) / n_images if n_images else nan,
+        "score_p10": float(q[0]),
+        "score_p50": float(q[1]),
+        "score_p90": float(q[2]),
+        "top1_score_p50": float(np.median(top)) if len(top) else nan,
+    }
 
 
 def _why_null(key: str, m: dict) -> str:
@@ -336,8 +400,11 @@ def _why_null(key: str, m: dict) -> str:
         return "no test images (data/augmented/test is empty: no test frame to evaluate on)"
     rate = "valid_rate" if key.startswith("fail_") else key
     if rate in _NEEDS:
-        images = {"truth_image": "n_truth_images", "manual_image": "n_manual_images",
-                  "auto_image": "n_auto_label_images"}[_NEEDS[rate][0]]
+        images = {
+            "truth_image": "n_truth_images",
+            "manual_image": "n_manual_images",
+            "auto_image": "n_auto_label_images",
+        }[_NEEDS[rate][0]]
         if m.get(images, 0) == 0:
             return _NEEDS[rate][1]
         return "no candidate at inference.score_threshold on the test images it is measured on"
@@ -356,6 +423,7 @@ def finite_metrics(m: dict, ci_reason: str | None = None) -> dict:
     ...                 "valid_rate_ci": [float("nan")] * 2, "n_candidates": 4})["valid_rate_reason"]
     'no simulation truth (truth/ absent)'
     """
+
     def bad(v):
         return isinstance(v, float) and not math.isfinite(v)
 
@@ -404,18 +472,37 @@ def _predict_frame(detector, frame_row, root, score_threshold: float):
 
     root = Path(root)
     rgb = read_rgb(root / frame_row["rgb_path"])
-    depth = read_depth(root / frame_row["depth_path"], float(frame_row["depth_scale_m"]),
-                       float(frame_row["depth_offset_m"]))
-    cam = Camera(int(frame_row["width"]), int(frame_row["height"]), float(frame_row["fx"]), float(frame_row["fy"]),
-                 float(frame_row["cx"]), float(frame_row["cy"]), float(frame_row["depth_scale_m"]))
-    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10 ** 6, view="frame")
+    depth = read_depth(
+        root / frame_row["depth_path"], float(frame_row["depth_scale_m"]), float(frame_row["depth_offset_m"])
+    )
+    cam = Camera(
+        int(frame_row["width"]),
+        int(frame_row["height"]),
+        float(frame_row["fx"]),
+        float(frame_row["fy"]),
+        float(frame_row["cx"]),
+        float(frame_row["cy"]),
+        float(frame_row["depth_scale_m"]),
+    )
+    out, _ = detector.predict_with_info(rgb, depth, cam, score_threshold, 10**6, view="frame")
     rects = np.array([[g["x"], g["y"], g["theta"], g["w"], g["h"]] for g in out], float).reshape(-1, 5)
     return rects, np.array([g["score"] for g in out], float), np.array([g["angle_class"] for g in out], int)
 
 
-def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: pd.DataFrame, root,
-             ev: EvaluateParams, validity: ValidityParams, label_source: str, jaw_width_m: float,
-             open_factor: float, seed: int, auto: dict | None = None) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
+def evaluate(
+    detector,
+    test_table: pd.DataFrame,
+    frames: pd.DataFrame,
+    manual: pd.DataFrame,
+    root,
+    ev: EvaluateParams,
+    validity: ValidityParams,
+    label_source: str,
+    jaw_width_m: float,
+    open_factor: float,
+    seed: int,
+    auto: dict | None = None,
+) -> tuple[dict, pd.DataFrame, pd.DataFrame]:
     """Run the detector on every test frame of the augmentation shards (the whole frame or its augmented centre
     image, as ``detector.settings.view`` says) and score it, run with the detector's own settings (the
     ``inference`` block its file carries: threshold, NMS, top-k, view, ridge scan, workspace, view scales).
@@ -441,8 +528,9 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
         fi = fr.loc[(split, seq, f)].copy()
         fi["frame"] = f
         man = man_by_key.get(row.frame_key, manual.iloc[:0])
-        info[row.frame_key] = dict(row=fi, fx=float(fi["fx"]), manual=R.from_frame(man),
-                                   auto=auto.get(row.frame_key, np.zeros((0, 5))))
+        info[row.frame_key] = dict(
+            row=fi, fx=float(fi["fx"]), manual=R.from_frame(man), auto=auto.get(row.frame_key, np.zeros((0, 5)))
+        )
         if truth.has_truth(fi):
             truth_keys.add(row.frame_key)
         lowest = min(THRESHOLDS.min(), st.score_threshold)
@@ -453,15 +541,30 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
             dep = decode_png(row.depth_png) if detector.cfg.input in DEPTH_INPUTS else None
             rects, scores, cls = detector.predict_resized(rgb, dep)
             tf = Transform(np.asarray(row.transform, float).reshape(2, 3), row.angle_deg, row.scale)
-            keep = select(rects, scores, lowest, st.nms_iou, 10 ** 6)
+            keep = select(rects, scores, lowest, st.nms_iou, 10**6)
             full, sc, cl = unwarp_rects(rects[keep], tf), scores[keep], cls[keep]
         for k, (g, s, c) in enumerate(zip(full, sc, cl)):
-            raw.append(dict(frame_key=row.frame_key, x=g[0], y=g[1], theta=g[2], w=g[3], h=g[4], score=float(s),
-                            angle_class=int(c), nms_rank=k))
+            raw.append(
+                dict(
+                    frame_key=row.frame_key,
+                    x=g[0],
+                    y=g[1],
+                    theta=g[2],
+                    w=g[3],
+                    h=g[4],
+                    score=float(s),
+                    angle_class=int(c),
+                    nms_rank=k,
+                )
+            )
     allc = pd.DataFrame(raw, columns=["frame_key", "x", "y", "theta", "w", "h", "score", "angle_class", "nms_rank"])
-    scored_all = (score_candidates(allc, info, root, ev, validity, jaw_width_m, open_factor) if len(allc)
-                  else allc.assign(match=[], match_auto=[], match_free=[], log_id=[], angle_err_deg=[],
-                                   open_ratio=[], fail=[], valid=[]))
+    scored_all = (
+        score_candidates(allc, info, root, ev, validity, jaw_width_m, open_factor)
+        if len(allc)
+        else allc.assign(
+            match=[], match_auto=[], match_free=[], log_id=[], angle_err_deg=[], open_ratio=[], fail=[], valid=[]
+        )
+    )
     keys = list(test_table["frame_key"])
     manual_keys = [k for k in keys if len(info[k]["manual"])]
     auto_keys = [k for k in keys if len(info[k]["auto"])]
@@ -474,8 +577,9 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
     sets = (truth_keys, manual_keys, auto_keys)
     chosen = at(st.score_threshold)
     metrics = summarise(chosen, keys, truth_keys, label_source, manual_keys, auto_keys)
-    metrics.update(bootstrap_intervals(image_counts(chosen, keys, *sets), ev.bootstrap,
-                                       rng_for(seed, "evaluate", "bootstrap")))
+    metrics.update(
+        bootstrap_intervals(image_counts(chosen, keys, *sets), ev.bootstrap, rng_for(seed, "evaluate", "bootstrap"))
+    )
     curve_keys = ("valid_rate", "rect_precision", "rect_precision_free", "n_candidates")
     sums = [(t, summarise(at(t), keys, truth_keys, label_source, manual_keys, auto_keys)) for t in THRESHOLDS]
     curve = pd.DataFrame([dict(threshold=float(t), **{k: m[k] for k in curve_keys}) for t, m in sums])
@@ -483,8 +587,9 @@ def evaluate(detector, test_table: pd.DataFrame, frames: pd.DataFrame, manual: p
     return finite_metrics(metrics, ci_reason), chosen.reset_index(drop=True), curve
 
 
-def predictions_figure(out_png, chosen: pd.DataFrame, test_table: pd.DataFrame, frames: pd.DataFrame, root,
-                       n: int = 8) -> None:
+def predictions_figure(
+    out_png, chosen: pd.DataFrame, test_table: pd.DataFrame, frames: pd.DataFrame, root, n: int = 8
+) -> None:
     """A grid of test frames with their candidates: valid in green, invalid in red (the seed's Figure 7);
     on a frame without simulation truth, not judged: every candidate in yellow, the title says so. No test
     image: one panel saying so."""

@@ -68,8 +68,9 @@ def _big(r, c) -> bool:  # the mask is large enough for its shape to be judged
 
 def _moved(r, c) -> bool:  # the fit is from the colour frames: it does not move with millimetres of depth noise
     fit = getattr(r, "motion_fit_px", 0.0)
-    return not r.motion_corrected and (r.motion_px > c.max_motion_px
-                                       or bool(np.isfinite(fit) and fit > c.max_motion_fit_px))
+    return not r.motion_corrected and (
+        r.motion_px > c.max_motion_px or bool(np.isfinite(fit) and fit > c.max_motion_fit_px)
+    )
 
 
 #: The fewest other pairs of a sequence, with grasps of the pair's kind, that ``opening_outlier`` compares a pair
@@ -109,18 +110,30 @@ RULES = (
     Rule("unreadable", (), lambda r, c: bool(r.error), alone=True),
     Rule("mask_too_small", ("min_area_cm2",), lambda r, c: not _big(r, c)),
     Rule("mask_too_large", ("max_area_cm2",), lambda r, c: r.area_cm2 > c.max_area_cm2),
-    Rule("multiple_objects", ("max_large_components", "min_largest_share"),
-         lambda r, c: _big(r, c) and (r.n_large_components > c.max_large_components
-                                      or r.largest_share < c.min_largest_share)),
+    Rule(
+        "multiple_objects",
+        ("max_large_components", "min_largest_share"),
+        lambda r, c: (
+            _big(r, c) and (r.n_large_components > c.max_large_components or r.largest_share < c.min_largest_share)
+        ),
+    ),
     Rule("camera_moved", ("max_motion_px", "max_motion_fit_px"), _moved),
     Rule("scene_disturbed", ("max_outside_change",), lambda r, c: r.outside_change_share > c.max_outside_change),
     Rule("depth_shrank", ("max_shrunk_cm2",), lambda r, c: r.shrunk_cm2 > c.max_shrunk_cm2),
     Rule("skeleton_short", ("min_spine_cm",), lambda r, c: _big(r, c) and r.spine_length_cm < c.min_spine_cm),
-    Rule("not_elongated", ("objects", "min_elongation"),
-         lambda r, c: _big(r, c) and r.spine_length_cm >= c.min_spine_cm and c.objects == "logs"
-         and r.elongation < c.min_elongation),
-    Rule("opening_outlier", ("objects", "max_opening_dev"),
-         lambda r, c: _big(r, c) and r.n_rects > 0 and _outlier(r, c)),
+    Rule(
+        "not_elongated",
+        ("objects", "min_elongation"),
+        lambda r, c: (
+            _big(r, c)
+            and r.spine_length_cm >= c.min_spine_cm
+            and c.objects == "logs"
+            and r.elongation < c.min_elongation
+        ),
+    ),
+    Rule(
+        "opening_outlier", ("objects", "max_opening_dev"), lambda r, c: _big(r, c) and r.n_rects > 0 and _outlier(r, c)
+    ),
     Rule("no_grasps", (), lambda r, c: _big(r, c) and r.n_rects == 0 and not r.border_dropped),
 )
 REASONS = tuple(rule.name for rule in RULES)
@@ -137,8 +150,9 @@ def pair_reasons(row, cfg: QAParams, rules=RULES) -> list[str]:
     return out
 
 
-def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects: dict[str, str] | None = None,
-               rules=RULES) -> pd.DataFrame:
+def qa_reasons(
+    pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects: dict[str, str] | None = None, rules=RULES
+) -> pd.DataFrame:
     """The QA verdict of every pair.
 
     Parameters
@@ -171,8 +185,9 @@ def qa_reasons(pairs: pd.DataFrame, spines: pd.DataFrame, cfg: QAParams, rejects
     df["n_rects"] = df["n_rects"].fillna(0).astype(int)
     # a spines table from before the column (or a hand-made one) has no rim: every grasp went across a body
     df["rim"] = df["rim"].fillna(False).astype(bool) if "rim" in df else False
-    df["seq_h_median_px"] = others_median(df.assign(h_median_px=df["h_median_px"].where(df["n_rects"] > 0)),
-                                          "h_median_px", ["split", "sequence", "rim"])
+    df["seq_h_median_px"] = others_median(
+        df.assign(h_median_px=df["h_median_px"].where(df["n_rects"] > 0)), "h_median_px", ["split", "sequence", "rim"]
+    )
     # a spines table from before grasps.border (or a hand-made one) has no border_dropped: nothing was dropped
     df["border_dropped"] = df["border_dropped"].fillna(0).astype(int) if "border_dropped" in df else 0
     for col in ("spine_length_cm", "elongation"):
@@ -228,8 +243,10 @@ def fault_scores(pairs: pd.DataFrame, qa: pd.DataFrame, bad_iou: float) -> dict:
     nofault = df[df["truth_fault"] == "none"]
     clean = nofault[nofault["truth_iou"] >= bad_iou]
     natural = nofault[~(nofault["truth_iou"] >= bad_iou)]
-    per = {f: dict(n=int(len(g)), rejected=int((~g["keep"]).sum()), repaired=int(g["repaired"].sum()))
-           for f, g in fault.groupby("truth_fault")}
+    per = {
+        f: dict(n=int(len(g)), rejected=int((~g["keep"]).sum()), repaired=int(g["repaired"].sum()))
+        for f, g in fault.groupby("truth_fault")
+    }
     return dict(
         qa_faults=int(len(fault)),
         qa_fault_recall=float((~fault["keep"] | fault["repaired"]).mean()) if len(fault) else float("nan"),
@@ -251,8 +268,11 @@ def kept_summary(pairs: pd.DataFrame, qa: pd.DataFrame, split: str = "train") ->
     for reasons in df.loc[~df["keep"].astype(bool), "reasons"]:
         for name in {w.split(":")[0] for w in str(reasons).split(";") if w}:
             why[name] = why.get(name, 0) + 1
-    return {f"{split}_pairs": int(len(df)), f"{split}_kept": int(df["keep"].astype(bool).sum()),
-            f"{split}_reasons": dict(sorted(why.items()))}
+    return {
+        f"{split}_pairs": int(len(df)),
+        f"{split}_kept": int(df["keep"].astype(bool).sum()),
+        f"{split}_reasons": dict(sorted(why.items())),
+    }
 
 
 def kept_line(summary: dict, split: str = "train") -> str:
@@ -267,6 +287,8 @@ def kept_line(summary: dict, split: str = "train") -> str:
     if why:
         line += ": reasons " + ", ".join(f"{name} {c}" for name, c in why.items())
     if k == 0 and split == "train":
-        line += (" (no auto label to train on: the label figures are empty, train writes an untrained detector; "
-                 "see reports/qa/index.html or `autograsp label`)")
+        line += (
+            " (no auto label to train on: the label figures are empty, train writes an untrained detector; "
+            "see reports/qa/index.html or `autograsp label`)"
+        )
     return line

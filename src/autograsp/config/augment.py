@@ -17,12 +17,12 @@ class AugmentParams(Block):
     max_shift_px: float = 60.0
     shard_size: int = 1000
     with_depth: bool = True
-    workspace_share: float = 0.0      # train views blanked outside a random box around their labels (as predict's
-                                      #   workspace: support shows the network a bin's floor box and black beyond)
+    workspace_share: float = 0.0  # train views blanked outside a random box around their labels (as predict's
+    #   workspace: support shows the network a bin's floor box and black beyond)
     zoom: tuple[float, float] = (1.0, 1.0)  # train views cut as crop_px x a factor drawn log-uniformly in this range:
-                                      #   below 1 a finer scale (objects larger in the view); (1, 1): crop_px only
-    cleared_views: int = 0            # views of each train sequence's cleared frame (its last: the pile taken away),
-                                      #   trained as background (no grasp); 0: none (augment.py cleared_jobs)
+    #   below 1 a finer scale (objects larger in the view); (1, 1): crop_px only
+    cleared_views: int = 0  # views of each train sequence's cleared frame (its last: the pile taken away),
+    #   trained as background (no grasp); 0: none (augment.py cleared_jobs)
 
     def validate(self) -> None:
         if not 0.0 <= self.workspace_share <= 1.0:
@@ -32,4 +32,3 @@ class AugmentParams(Block):
         lo, hi = self.zoom
         if not 0.0 < lo <= hi:
             raise ValueError(f"zoom: [min, max] crop factors with 0 < min <= max, got {list(self.zoom)}")
-

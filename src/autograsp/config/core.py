@@ -148,8 +148,7 @@ def from_dict(cls, d: dict, prefix: str = ""):
     names = [f.name for f in dataclasses.fields(cls)]
     unknown = sorted(set(d) - set(names))
     if unknown:
-        raise ParamsError(f"{prefix + '.' if prefix else ''}{unknown[0]}: unknown key "
-                          f"(known: {', '.join(names)})")
+        raise ParamsError(f"{prefix + '.' if prefix else ''}{unknown[0]}: unknown key (known: {', '.join(names)})")
     kw = {}
     for f in dataclasses.fields(cls):
         key = f"{prefix}.{f.name}" if prefix else f.name

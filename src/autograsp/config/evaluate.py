@@ -12,5 +12,5 @@ class EvaluateParams(Block):
     BLOCK = "evaluate"
     rect_iou: float = 0.25
     rect_angle_deg: float = 30.0
-    bootstrap: int = 1000             # resamples of the test images for the 95 % intervals (seeded by `seed`)
-    free_rects_per_log: int = 5       # true rectangles per free log (rect_*_free), as the simulated manual labels
+    bootstrap: int = 1000  # resamples of the test images for the 95 % intervals (seeded by `seed`)
+    free_rects_per_log: int = 5  # true rectangles per free log (rect_*_free), as the simulated manual labels

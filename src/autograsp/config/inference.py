@@ -33,13 +33,13 @@ class InferenceParams(Block):
     BLOCK = "inference"
     view: Literal["frame", "centre"] = "frame"  # frame: the whole frame in tiles at the trained metric scale | centre
     view_scales: tuple[float, ...] = (1.0,)  # view frame: multiples of the trained metres per view pixel looked at
-    covered_rise_m: float = 0.015     # drop a candidate whose object has something this much nearer on it; 0: off
-    covered_scan_m: float = 0.5       # ... looked for this far along the object from the grasp centre, m
+    covered_rise_m: float = 0.015  # drop a candidate whose object has something this much nearer on it; 0: off
+    covered_scan_m: float = 0.5  # ... looked for this far along the object from the grasp centre, m
     covered_end: Literal["fall", "support"] = "fall"  # the object ends where the depth falls 3 cm | also on its support
     workspace: Literal["frame", "support"] = "frame"  # grasps over the whole frame | over the support's footprint
-    score_threshold: float = 0.3      # grasps at or above this score
-    nms_iou: float = 0.3              # rotated NMS: a candidate overlapping a better one more than this is dropped
-    top_k: int = 10                   # at most this many grasps, best first
+    score_threshold: float = 0.3  # grasps at or above this score
+    nms_iou: float = 0.3  # rotated NMS: a candidate overlapping a better one more than this is dropped
+    top_k: int = 10  # at most this many grasps, best first
 
     def validate(self) -> None:
         if not self.view_scales or not all(math.isfinite(s) and s > 0 for s in self.view_scales):

@@ -11,4 +11,3 @@ from autograsp.config.core import Block
 class IngestParams(Block):
     BLOCK = "ingest"
     raw_dir: str = "data/raw"
-

@@ -16,21 +16,21 @@ class MixedParams(Block):
 
     BLOCK = "sim.mixed"
 
-    objects_min: int = 8             # objects per pile (uniform integer range)
+    objects_min: int = 8  # objects per pile (uniform integer range)
     objects_max: int = 11
     share_box: float = 0.35
     share_cylinder: float = 0.25
     share_bowl: float = 0.15
     share_log: float = 0.25
-    box_narrow_m: tuple[float, float] = (0.03, 0.06)   # the side a gripper closes across
+    box_narrow_m: tuple[float, float] = (0.03, 0.06)  # the side a gripper closes across
     box_long_m: tuple[float, float] = (0.07, 0.16)
     box_height_m: tuple[float, float] = (0.015, 0.07)  # flat parts at the low end, parcels at the top
     cylinder_radius_m: tuple[float, float] = (0.015, 0.03)
     cylinder_length_m: tuple[float, float] = (0.06, 0.16)
-    upright_share: float = 0.4       # cylinders standing on an end
+    upright_share: float = 0.4  # cylinders standing on an end
     bowl_rim_radius_m: tuple[float, float] = (0.035, 0.065)
     bowl_height_m: tuple[float, float] = (0.03, 0.09)  # a cup when taller than its rim is wide
-    bowl_flare: tuple[float, float] = (0.65, 0.95)     # bottom radius / rim radius
+    bowl_flare: tuple[float, float] = (0.65, 0.95)  # bottom radius / rim radius
     wall_m: tuple[float, float] = (0.004, 0.007)
 
     def validate(self) -> None:

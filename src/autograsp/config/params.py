@@ -52,8 +52,9 @@ class Params(Block):
 
     def validate(self) -> None:
         if self.train.profile not in self.profiles:
-            raise ValueError(f"train.profile {self.train.profile!r} is not one of the profiles "
-                             f"({', '.join(self.profiles)})")
+            raise ValueError(
+                f"train.profile {self.train.profile!r} is not one of the profiles ({', '.join(self.profiles)})"
+            )
         for name, prof in self.profiles.items():
             for k in prof:
                 if k not in ModelParams.__dataclass_fields__ and k not in TrainParams.__dataclass_fields__:
@@ -62,10 +63,12 @@ class Params(Block):
     def effective_model_train(self) -> tuple[ModelParams, TrainParams]:
         """model.* and train.* with the chosen profile's keys laid over them (checked like params.yaml)."""
         prof = self.profiles[self.train.profile]
-        m = ModelParams.from_dict({**self.model.to_dict(), **{k: v for k, v in prof.items()
-                                                              if k in ModelParams.__dataclass_fields__}})
-        t = TrainParams.from_dict({**self.train.to_dict(), **{k: v for k, v in prof.items()
-                                                              if k in TrainParams.__dataclass_fields__}})
+        m = ModelParams.from_dict(
+            {**self.model.to_dict(), **{k: v for k, v in prof.items() if k in ModelParams.__dataclass_fields__}}
+        )
+        t = TrainParams.from_dict(
+            {**self.train.to_dict(), **{k: v for k, v in prof.items() if k in TrainParams.__dataclass_fields__}}
+        )
         return m, t
 
 

@@ -28,4 +28,3 @@ class QAParams(Block):
     min_elongation: float = 1.3
     max_opening_dev: float = 0.6
     bad_iou: float = 0.7
-

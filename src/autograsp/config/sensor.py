@@ -22,16 +22,16 @@ class D435Params(Block):
 
     BLOCK = "sim.d435"
 
-    subpixel_px: float = 0.08         # RMS disparity error, px (Intel's D400 tuning guide: 0.05-0.1 px)
-    baseline_m: float = 0.050         # stereo baseline, m (D435 datasheet)
-    edge_jump_m: float = 0.01         # a 3x3 depth range above this is a depth edge, m
-    flying_share: float = 0.3         # probability that an edge pixel mixes fg and bg depth
-    edge_dropout: float = 0.25        # per-frame probability of a missing reading within edge_band_px of an edge
-    edge_band_px: int = 2             # half-width of that edge zone, px
-    lowtex_dropout: float = 0.01      # per-frame dropout on textureless pixels (local grey std < lowtex_std)
-    lowtex_std: float = 2.0           # 8-bit grey levels, 5x5 std
-    random_dropout: float = 0.002     # per-frame dropout anywhere
-    min_range_m: float = 0.28         # nearer than this: no reading (D435 datasheet Min-Z at 1280x720)
+    subpixel_px: float = 0.08  # RMS disparity error, px (Intel's D400 tuning guide: 0.05-0.1 px)
+    baseline_m: float = 0.050  # stereo baseline, m (D435 datasheet)
+    edge_jump_m: float = 0.01  # a 3x3 depth range above this is a depth edge, m
+    flying_share: float = 0.3  # probability that an edge pixel mixes fg and bg depth
+    edge_dropout: float = 0.25  # per-frame probability of a missing reading within edge_band_px of an edge
+    edge_band_px: int = 2  # half-width of that edge zone, px
+    lowtex_dropout: float = 0.01  # per-frame dropout on textureless pixels (local grey std < lowtex_std)
+    lowtex_std: float = 2.0  # 8-bit grey levels, 5x5 std
+    random_dropout: float = 0.002  # per-frame dropout anywhere
+    min_range_m: float = 0.28  # nearer than this: no reading (D435 datasheet Min-Z at 1280x720)
 
 
 @dataclass(frozen=True)
@@ -42,15 +42,15 @@ class ToFParams(Block):
 
     BLOCK = "sim.tof"
 
-    sigma0_m: float = 0.0013          # m: noise floor, nearly independent of depth
-    sigma2_per_m: float = 0.0003      # m per m^2: the slight growth with depth
-    edge_jump_m: float = 0.01         # a 3x3 depth range above this is a depth edge, m
-    flying_share: float = 0.6         # probability that an edge pixel is a mixed (flying) pixel
-    multipath_px: int = 2             # half-width of the edge zone blurred by multipath, px
-    dark_albedo: float = 0.12         # mean RGB / 255 below which readings start to drop out
-    dark_dropout: float = 0.6         # dropout probability at albedo 0 (linear up to dark_albedo)
-    random_dropout: float = 0.001     # per-frame dropout anywhere
-    min_range_m: float = 0.5          # nearer than this: no reading (Kinect v2's operating range starts at 0.5 m)
+    sigma0_m: float = 0.0013  # m: noise floor, nearly independent of depth
+    sigma2_per_m: float = 0.0003  # m per m^2: the slight growth with depth
+    edge_jump_m: float = 0.01  # a 3x3 depth range above this is a depth edge, m
+    flying_share: float = 0.6  # probability that an edge pixel is a mixed (flying) pixel
+    multipath_px: int = 2  # half-width of the edge zone blurred by multipath, px
+    dark_albedo: float = 0.12  # mean RGB / 255 below which readings start to drop out
+    dark_dropout: float = 0.6  # dropout probability at albedo 0 (linear up to dark_albedo)
+    random_dropout: float = 0.001  # per-frame dropout anywhere
+    min_range_m: float = 0.5  # nearer than this: no reading (Kinect v2's operating range starts at 0.5 m)
 
 
 @dataclass(frozen=True)
@@ -61,12 +61,14 @@ class Normalised8Params(Block):
     BLOCK = "sim.normalised8"
 
     depth_min_m: float = 0.5
-    depth_max_m: float = 1.8          # 1.3 m over 255 steps: 5.1 mm per step
+    depth_max_m: float = 1.8  # 1.3 m over 255 steps: 5.1 mm per step
 
     def validate(self) -> None:
         if not 0 <= self.depth_min_m < self.depth_max_m:
-            raise ValueError(f"depth_min_m, depth_max_m: need 0 <= depth_min_m < depth_max_m, got "
-                             f"{self.depth_min_m} and {self.depth_max_m}")
+            raise ValueError(
+                f"depth_min_m, depth_max_m: need 0 <= depth_min_m < depth_max_m, got "
+                f"{self.depth_min_m} and {self.depth_max_m}"
+            )
 
 
 @dataclass(frozen=True)
@@ -75,7 +77,7 @@ class RGBDriftParams(Block):
 
     BLOCK = "sim.rgb_drift"
 
-    exposure_sigma: float = 0.015     # std of the per-frame gain on all channels (relative)
+    exposure_sigma: float = 0.015  # std of the per-frame gain on all channels (relative)
     white_balance_sigma: float = 0.008  # std of the per-frame gain of each channel (relative)
 
 

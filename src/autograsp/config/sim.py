@@ -45,9 +45,9 @@ class SimParams(SensorBlocks, Block):
     test_eye: tuple[float, float, float] = (0.28, 0.20, 0.88)
     jaw_width_m: float = 0.04
     manual_open_factor: float = 1.3
-    manual_logs: Literal["next", "free"] = "next"   # train split: the next log only | every visible free log
+    manual_logs: Literal["next", "free"] = "next"  # train split: the next log only | every visible free log
     sensor: Literal[SENSORS] = "d435"  # noqa: F821 (a tuple: Literal of its values)
-    noise_sigma0_m: float = 0.0012    # ideal: sigma(z) = sigma0 + k (z - 0.4)^2
+    noise_sigma0_m: float = 0.0012  # ideal: sigma(z) = sigma0 + k (z - 0.4)^2
     noise_k_per_m: float = 0.0019
     random_dropout: float = 0.003
     rgb_drift: RGBDriftParams = field(default_factory=RGBDriftParams)
@@ -61,4 +61,3 @@ class SimParams(SensorBlocks, Block):
             raise ValueError(f"logs_min {self.logs_min} > logs_max {self.logs_max}")
         if self.objects == "mixed" and self.pile == "heap":
             raise ValueError("objects mixed: only the scatter pile is built (sim.pile heap lays logs)")
-

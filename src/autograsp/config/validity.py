@@ -15,4 +15,3 @@ class ValidityParams(Block):
     max_angle_deg: float = 20.0
     min_open: float = 0.9
     max_open: float = 1.8
-

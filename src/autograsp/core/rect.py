@@ -447,9 +447,24 @@ def normal_angle(axis_angle_deg):
 
 
 __all__ = [
-    "COLUMNS", "from_frame", "to_frame", "as_rects", "wrap_angle", "angle_diff", "to_corners", "from_corners",
-    "angle_class", "class_angle", "to_axis_boxes", "from_axis_boxes", "rotated_iou",
-    "iou_matrix", "rect_matches", "normal_angle", "rotated_nms", "select_candidates",
+    "COLUMNS",
+    "from_frame",
+    "to_frame",
+    "as_rects",
+    "wrap_angle",
+    "angle_diff",
+    "to_corners",
+    "from_corners",
+    "angle_class",
+    "class_angle",
+    "to_axis_boxes",
+    "from_axis_boxes",
+    "rotated_iou",
+    "iou_matrix",
+    "rect_matches",
+    "normal_angle",
+    "rotated_nms",
+    "select_candidates",
 ]
 
 

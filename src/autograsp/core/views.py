@@ -28,8 +28,9 @@ class Transform:
         return cv2.invertAffineTransform(self.M)
 
 
-def make_transform(width: int, height: int, size: int, crop_px: float, angle_deg: float = 0.0,
-                   shift_px=(0.0, 0.0)) -> Transform:
+def make_transform(
+    width: int, height: int, size: int, crop_px: float, angle_deg: float = 0.0, shift_px=(0.0, 0.0)
+) -> Transform:
     s = size / crop_px
     a = np.deg2rad(angle_deg)
     Rm = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
@@ -44,8 +45,15 @@ def centre_transform(width: int, height: int, size: int, crop_px: int) -> Transf
     return make_transform(width, height, size, crop_px)
 
 
-def random_transform(rng: np.random.Generator, width: int, height: int, size: int, crop_px: int,
-                     max_shift_px: float, zoom: tuple[float, float] = (1.0, 1.0)) -> Transform:
+def random_transform(
+    rng: np.random.Generator,
+    width: int,
+    height: int,
+    size: int,
+    crop_px: int,
+    max_shift_px: float,
+    zoom: tuple[float, float] = (1.0, 1.0),
+) -> Transform:
     """A training view: rotation uniform over the full circle, shift (px) uniform in +-``max_shift_px`` per axis,
     and a crop side of ``crop_px`` x a factor drawn log-uniformly in ``zoom`` (min, max): below 1 a finer pixel
     scale than ``crop_px`` gives. The zoom is drawn after the rotation and shift, and only when ``zoom`` is not
@@ -64,8 +72,14 @@ def random_transform(rng: np.random.Generator, width: int, height: int, size: in
 
 def warp_image(img: np.ndarray, tf: Transform, size: int, nearest: bool = False) -> np.ndarray:
     """Warp into size x size; outside the source is 0 (black RGB, no depth reading)."""
-    return cv2.warpAffine(img, tf.M, (size, size), flags=cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return cv2.warpAffine(
+        img,
+        tf.M,
+        (size, size),
+        flags=cv2.INTER_NEAREST if nearest else cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0,
+    )
 
 
 def warp_rects(rects, tf: Transform, size: int | None = None) -> np.ndarray:
@@ -74,8 +88,9 @@ def warp_rects(rects, tf: Transform, size: int | None = None) -> np.ndarray:
     if len(r) == 0:
         return r
     c = affine_points(r[:, :2], tf.M)
-    out = np.stack([c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] + tf.angle_deg), r[:, 3] * tf.scale,
-                    r[:, 4] * tf.scale], axis=1)
+    out = np.stack(
+        [c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] + tf.angle_deg), r[:, 3] * tf.scale, r[:, 4] * tf.scale], axis=1
+    )
     if size is not None:
         keep = (out[:, 0] >= -0.5) & (out[:, 0] < size - 0.5) & (out[:, 1] >= -0.5) & (out[:, 1] < size - 0.5)
         out = out[keep]
@@ -89,5 +104,6 @@ def unwarp_rects(rects, tf: Transform) -> np.ndarray:
         return r
     Mi = tf.inverse()
     c = affine_points(r[:, :2], Mi)
-    return np.stack([c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] - tf.angle_deg), r[:, 3] / tf.scale,
-                     r[:, 4] / tf.scale], axis=1)
+    return np.stack(
+        [c[:, 0], c[:, 1], R.wrap_angle(r[:, 2] - tf.angle_deg), r[:, 3] / tf.scale, r[:, 4] / tf.scale], axis=1
+    )

@@ -119,18 +119,30 @@ def read_camera(path) -> Camera:
         q, off = scale_offset(d, str(path))  # validates the encoding's name and fields
         if enc["depth_encoding"] == "linear8":
             scale, offset = q, off
-    cam = Camera(width=int(v["width"]), height=int(v["height"]), fx=v["fx"], fy=v["fy"], cx=v["cx"], cy=v["cy"],
-                 depth_scale_m=scale, T_world_camera=T, depth_offset_m=offset, depth_encoding=enc)
+    cam = Camera(
+        width=int(v["width"]),
+        height=int(v["height"]),
+        fx=v["fx"],
+        fy=v["fy"],
+        cx=v["cx"],
+        cy=v["cy"],
+        depth_scale_m=scale,
+        T_world_camera=T,
+        depth_offset_m=offset,
+        depth_encoding=enc,
+    )
     bad = [k for k in ("width", "height", "fx", "fy", "depth_scale_m") if v[k] <= 0]
     if bad:
-        raise BadInput(f"{path}: field(s) {', '.join(bad)} must be positive, found "
-                       f"{', '.join(f'{k}={v[k]:g}' for k in bad)}")
+        raise BadInput(
+            f"{path}: field(s) {', '.join(bad)} must be positive, found {', '.join(f'{k}={v[k]:g}' for k in bad)}"
+        )
     return cam
 
 
 def _json_kind(v) -> str:
-    return {list: "array", str: "string", bool: "boolean", int: "number", float: "number",
-            type(None): "null"}.get(type(v), type(v).__name__)
+    return {list: "array", str: "string", bool: "boolean", int: "number", float: "number", type(None): "null"}.get(
+        type(v), type(v).__name__
+    )
 
 
 def write_camera(path, cam: Camera) -> None:

@@ -99,7 +99,7 @@ class NoiseEstimate:
         if len(self.bins_z) < 2:
             return float(self.sigma_z[0]), 0.0
         w = np.sqrt(self.n_pixels.astype(np.float64))
-        A = np.stack([np.ones_like(self.bins_z), self.bins_z ** 2], 1) * w[:, None]
+        A = np.stack([np.ones_like(self.bins_z), self.bins_z**2], 1) * w[:, None]
         s0, s2 = np.linalg.lstsq(A, self.sigma_z * w, rcond=None)[0]
         return float(s0), float(s2)
 
@@ -172,8 +172,15 @@ def robust_sigma_diff(d: np.ndarray, quantum: float) -> float:
     return s
 
 
-def estimate_noise(before: np.ndarray, after: np.ndarray, static: np.ndarray | None = None, *,
-                   bin_m: float = 0.05, min_pixels: int = 500, quantum_m: float | None = None) -> NoiseEstimate:
+def estimate_noise(
+    before: np.ndarray,
+    after: np.ndarray,
+    static: np.ndarray | None = None,
+    *,
+    bin_m: float = 0.05,
+    min_pixels: int = 500,
+    quantum_m: float | None = None,
+) -> NoiseEstimate:
     """Noise sigma(z) of one frame from two frames of a static scene (or its static pixels).
 
     Parameters
@@ -224,11 +231,11 @@ def estimate_noise(before: np.ndarray, after: np.ndarray, static: np.ndarray | N
     bins, start, n_in = np.unique(idx[order], return_index=True, return_counts=True)
     centres, sig, counts = [], [], []
     for s0, n_b in zip(start[n_in >= min_pixels], n_in[n_in >= min_pixels]):
-        centres.append(_median(z_s[s0:s0 + n_b]))
-        sig.append(robust_sigma_diff(d_s[s0:s0 + n_b], q))
+        centres.append(_median(z_s[s0 : s0 + n_b]))
+        sig.append(robust_sigma_diff(d_s[s0 : s0 + n_b], q))
         counts.append(int(n_b))
     if not centres:
         centres, sig, counts = [float(np.median(z))], [robust_sigma_diff(d, q)], [len(z)]
     s_diff = np.asarray(sig)
-    sigma = np.sqrt(np.maximum(s_diff ** 2 / 2.0 - q * q / 12.0, 0.0))
+    sigma = np.sqrt(np.maximum(s_diff**2 / 2.0 - q * q / 12.0, 0.0))
     return NoiseEstimate(np.asarray(centres), sigma, q, np.asarray(counts, np.int64))

@@ -130,8 +130,14 @@ def expand_globs(src, patterns: list[str], sort: str = "name") -> list[Path]:
 # --- import --------------------------------------------------------------------------------------
 
 
-def import_frames(rgb_files: list[Path], depth_files: list[Path], out_seq_dir, camera: Camera,
-                  depth_scale_m: float, force: bool = False) -> int:
+def import_frames(
+    rgb_files: list[Path],
+    depth_files: list[Path],
+    out_seq_dir,
+    camera: Camera,
+    depth_scale_m: float,
+    force: bool = False,
+) -> int:
     """Write ``rgb/NNNN.png``, ``depth/NNNN.png`` (uint16, unchanged values) and ``camera.json``.
 
     Parameters

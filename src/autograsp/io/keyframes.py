@@ -43,8 +43,7 @@ MIN_CHANGED_SHARE = 0.005
 NOISE_K = 4.0
 
 
-def changed_share(a: np.ndarray, b: np.ndarray, change_thresh_m: float, noise_k: float,
-                  noise_scale: float) -> float:
+def changed_share(a: np.ndarray, b: np.ndarray, change_thresh_m: float, noise_k: float, noise_scale: float) -> float:
     """Share of the pixels valid in both depth images whose depth changed beyond noise.
 
     Parameters
@@ -98,8 +97,13 @@ class KeyframeSelector:
         Per-pixel test: a change must also exceed ``noise_k`` sigmas of the frame difference.
     """
 
-    def __init__(self, settle_s: float, change_thresh_m: float = CHANGE_THRESH_M,
-                 min_changed_share: float = MIN_CHANGED_SHARE, noise_k: float = NOISE_K):
+    def __init__(
+        self,
+        settle_s: float,
+        change_thresh_m: float = CHANGE_THRESH_M,
+        min_changed_share: float = MIN_CHANGED_SHARE,
+        noise_k: float = NOISE_K,
+    ):
         if not settle_s > 0:
             raise ValueError(f"settle_s must be positive, got {settle_s}")
         if not change_thresh_m > 0:

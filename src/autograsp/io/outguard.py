@@ -49,8 +49,9 @@ def _recordings_below(out: Path, skip_self: bool) -> Path | None:
     return None
 
 
-def check_out(out, *, inputs=(), recordings=(), may_be_recording: bool = False, what: str = "--out",
-              replaces: bool = True) -> Path:
+def check_out(
+    out, *, inputs=(), recordings=(), may_be_recording: bool = False, what: str = "--out", replaces: bool = True
+) -> Path:
     """Refuse ``out`` as a folder to write or replace when that would lose something (see the module doc).
 
     Parameters

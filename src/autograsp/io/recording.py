@@ -115,8 +115,9 @@ def validate_sequence(seq_dir: Path, decode: bool = True) -> SequenceFiles:
     if set(rgb) != set(depth):
         only_rgb = sorted(set(rgb) - set(depth))
         only_d = sorted(set(depth) - set(rgb))
-        what = (f"missing depth frame(s) {only_rgb}" if only_rgb else "") + \
-               (f" missing RGB frame(s) {only_d}" if only_d else "")
+        what = (f"missing depth frame(s) {only_rgb}" if only_rgb else "") + (
+            f" missing RGB frame(s) {only_d}" if only_d else ""
+        )
         raise BadInput(f"{seq_dir}: RGB and depth counts differ ({len(rgb)} vs {len(depth)}): {what.strip()}")
     linear8 = (cam.depth_encoding or {}).get("depth_encoding") == "linear8"
     depth_kinds = ((16, 0), (8, 0)) if linear8 else ((16, 0),)
@@ -135,9 +136,14 @@ def validate_sequence(seq_dir: Path, decode: bool = True) -> SequenceFiles:
         if (dh.width, dh.height) != (h.width, h.height):
             raise BadInput(f"{depth[k]}: size {dh.width}x{dh.height} differs from its RGB frame {h.width}x{h.height}")
         if (dh.bit_depth, dh.colour_type) not in depth_kinds:
-            raise BadInput(f"{depth[k]}: depth must be a {depth_what} PNG, found {dh.describe()}"
-                           + ("" if linear8 or dh.bit_depth != 8 else " (8-bit depth needs camera.json's "
-                              "depth_encoding linear8, io/depthcodec.py)"))
+            raise BadInput(
+                f"{depth[k]}: depth must be a {depth_what} PNG, found {dh.describe()}"
+                + (
+                    ""
+                    if linear8 or dh.bit_depth != 8
+                    else " (8-bit depth needs camera.json's depth_encoding linear8, io/depthcodec.py)"
+                )
+            )
         if decode:
             img = cv2.imread(str(rgb[k]), cv2.IMREAD_UNCHANGED)
             if img is None or img.shape != (h.height, h.width, 3):
@@ -204,16 +210,29 @@ def scan_recordings(raw_dir, root=None, decode: bool = True) -> ScanResult:
             for k in sq.numbers:
                 seg = sq.seg.get(k)
                 lab = sq.labels.get(k)
-                frames.append(dict(
-                    split=split_dir.name, sequence=seq_dir.name, frame=k,
-                    rgb_path=_rel(sq.rgb[k], root), depth_path=_rel(sq.depth[k], root),
-                    width=cam.width, height=cam.height, fx=cam.fx, fy=cam.fy, cx=cam.cx, cy=cam.cy,
-                    depth_scale_m=cam.depth_scale_m, depth_offset_m=cam.depth_offset_m,
-                    seg_path=_rel(seg, root) if seg is not None else "",
-                    objects_path=_rel(truth / "objects.parquet", root) if (truth / "objects.parquet").is_file() else "",
-                    steps_path=_rel(truth / "steps.parquet", root) if (truth / "steps.parquet").is_file() else "",
-                    labels_manual_path=_rel(lab, root) if lab is not None else "",
-                ))
+                frames.append(
+                    dict(
+                        split=split_dir.name,
+                        sequence=seq_dir.name,
+                        frame=k,
+                        rgb_path=_rel(sq.rgb[k], root),
+                        depth_path=_rel(sq.depth[k], root),
+                        width=cam.width,
+                        height=cam.height,
+                        fx=cam.fx,
+                        fy=cam.fy,
+                        cx=cam.cx,
+                        cy=cam.cy,
+                        depth_scale_m=cam.depth_scale_m,
+                        depth_offset_m=cam.depth_offset_m,
+                        seg_path=_rel(seg, root) if seg is not None else "",
+                        objects_path=_rel(truth / "objects.parquet", root)
+                        if (truth / "objects.parquet").is_file()
+                        else "",
+                        steps_path=_rel(truth / "steps.parquet", root) if (truth / "steps.parquet").is_file() else "",
+                        labels_manual_path=_rel(lab, root) if lab is not None else "",
+                    )
+                )
                 if lab is not None:
                     with warnings.catch_warnings(record=True) as caught:
                         warnings.simplefilter("always")
@@ -224,9 +243,24 @@ def scan_recordings(raw_dir, root=None, decode: bool = True) -> ScanResult:
                             rects = np.zeros((0, 5))
                     warns += [str(c.message) for c in caught]
                     for i, r in enumerate(rects):
-                        manual.append(dict(split=split_dir.name, sequence=seq_dir.name, frame=k, rect=i,
-                                           x=r[0], y=r[1], theta=r[2], w=r[3], h=r[4]))
+                        manual.append(
+                            dict(
+                                split=split_dir.name,
+                                sequence=seq_dir.name,
+                                frame=k,
+                                rect=i,
+                                x=r[0],
+                                y=r[1],
+                                theta=r[2],
+                                w=r[3],
+                                h=r[4],
+                            )
+                        )
     fdf = pd.DataFrame(frames, columns=list(FRAMES))
     mdf = pd.DataFrame(manual, columns=["split", "sequence", "frame", "rect", *R.COLUMNS])
-    return ScanResult(fdf.astype({"frame": "int64", "width": "int64", "height": "int64"}),
-                      mdf.astype({"frame": "int64", "rect": "int64"}), skipped, warns)
+    return ScanResult(
+        fdf.astype({"frame": "int64", "width": "int64", "height": "int64"}),
+        mdf.astype({"frame": "int64", "rect": "int64"}),
+        skipped,
+        warns,
+    )

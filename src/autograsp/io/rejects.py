@@ -162,8 +162,10 @@ def read_rejects(path) -> dict[str, str]:
             return {}
         cols = [c.strip() for c in header]
         if "pair_id" not in cols:
-            raise BadInput(f"{path}:1: needs a header row naming a 'pair_id' column (and optionally "
-                           f"'reason'), got {','.join(cols)!r}")
+            raise BadInput(
+                f"{path}:1: needs a header row naming a 'pair_id' column (and optionally "
+                f"'reason'), got {','.join(cols)!r}"
+            )
         i_id = cols.index("pair_id")
         i_reason = cols.index("reason") if "reason" in cols else None
         out: dict[str, str] = {}
@@ -173,8 +175,10 @@ def read_rejects(path) -> dict[str, str]:
             if not any(c.strip() for c in row):
                 continue
             if len(row) > len(cols):
-                raise BadInput(f"{path}:{line}: {len(row)} fields but the header has {len(cols)}; a reason "
-                               f"holding a comma must be quoted, e.g. pair,\"too dark, blurred\"")
+                raise BadInput(
+                    f"{path}:{line}: {len(row)} fields but the header has {len(cols)}; a reason "
+                    f'holding a comma must be quoted, e.g. pair,"too dark, blurred"'
+                )
             row = row + [""] * (len(cols) - len(row))
             try:
                 pid = unescape_cell(validate_pair_id(row[i_id]))
@@ -182,8 +186,9 @@ def read_rejects(path) -> dict[str, str]:
             except ValueError as e:
                 raise BadInput(f"{path}:{line}: {e}") from e
             if pid in seen:
-                raise BadInput(f"{path}:{line}: pair {pid!r} is listed twice (lines {seen[pid]} and {line}); "
-                               f"keep one row")
+                raise BadInput(
+                    f"{path}:{line}: pair {pid!r} is listed twice (lines {seen[pid]} and {line}); keep one row"
+                )
             seen[pid] = line
             out[pid] = reason or DEFAULT_REASON
     except csv.Error as e:

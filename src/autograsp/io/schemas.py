@@ -21,18 +21,27 @@ from autograsp.core.rect import COLUMNS as RECT
 Schema = dict[str, tuple[str, str]]
 
 _RECT: Schema = {
-    "x": ("float", "centre x, px"), "y": ("float", "centre y, px"),
+    "x": ("float", "centre x, px"),
+    "y": ("float", "centre y, px"),
     "theta": ("float", "closing axis, degrees from +x toward +y, [-90, 90)"),
-    "w": ("float", "jaw extent, px"), "h": ("float", "opening along the closing axis, px"),
+    "w": ("float", "jaw extent, px"),
+    "h": ("float", "opening along the closing axis, px"),
 }
 assert tuple(_RECT) == RECT
 
 #: data/frames.parquet (ingest): one row per frame.
 FRAMES: Schema = {
-    "split": ("str", "train | test"), "sequence": ("str", "sequence folder name"),
-    "frame": ("int", "frame number, 0 = the full pile"), "rgb_path": ("str", "8-bit RGB PNG"),
-    "depth_path": ("str", "uint16 depth PNG"), "width": ("int", "px"), "height": ("int", "px"),
-    "fx": ("float", "px"), "fy": ("float", "px"), "cx": ("float", "px"), "cy": ("float", "px"),
+    "split": ("str", "train | test"),
+    "sequence": ("str", "sequence folder name"),
+    "frame": ("int", "frame number, 0 = the full pile"),
+    "rgb_path": ("str", "8-bit RGB PNG"),
+    "depth_path": ("str", "uint16 depth PNG"),
+    "width": ("int", "px"),
+    "height": ("int", "px"),
+    "fx": ("float", "px"),
+    "fy": ("float", "px"),
+    "cx": ("float", "px"),
+    "cy": ("float", "px"),
     "depth_scale_m": ("float", "metres per depth unit"),
     "depth_offset_m": ("float", "metres added to every reading: 0, or depth_min_m of a linear8 encoding"),
     "seg_path": ("str", "truth instance ids, '' without truth"),
@@ -42,21 +51,32 @@ FRAMES: Schema = {
 }
 
 #: data/manual.parquet (ingest): one row per human (or simulated-human) label rectangle.
-MANUAL: Schema = {"split": ("str", ""), "sequence": ("str", ""), "frame": ("int", "the labelled frame"),
-                  **_RECT}
+MANUAL: Schema = {"split": ("str", ""), "sequence": ("str", ""), "frame": ("int", "the labelled frame"), **_RECT}
 
 #: data/pairs.parquet (masks): one row per consecutive frame pair.
 PAIRS: Schema = {
-    "pair_id": ("str", "keys.pair_id: <split>/<seq>/<frame_before:04d>"), "split": ("str", ""),
-    "sequence": ("str", ""), "frame_before": ("int", ""), "frame_after": ("int", ""),
-    "rgb_path": ("str", "RGB of the frame before (the labelled image)"), "depth_before_path": ("str", ""),
-    "depth_after_path": ("str", ""), "mask_path": ("str", "refined mask PNG (0/255), '' when not processed"),
-    "change_path": ("str", "the pair's depth change of either sign before any motion correction (PNG 0/255, "
-                           "label.diff.pair_change), which propagation reads; '' when not processed"),
-    "method": ("str", "diff.method"), "area_px": ("int", "refined mask area, -1 when not processed"),
+    "pair_id": ("str", "keys.pair_id: <split>/<seq>/<frame_before:04d>"),
+    "split": ("str", ""),
+    "sequence": ("str", ""),
+    "frame_before": ("int", ""),
+    "frame_after": ("int", ""),
+    "rgb_path": ("str", "RGB of the frame before (the labelled image)"),
+    "depth_before_path": ("str", ""),
+    "depth_after_path": ("str", ""),
+    "mask_path": ("str", "refined mask PNG (0/255), '' when not processed"),
+    "change_path": (
+        "str",
+        "the pair's depth change of either sign before any motion correction (PNG 0/255, "
+        "label.diff.pair_change), which propagation reads; '' when not processed",
+    ),
+    "method": ("str", "diff.method"),
+    "area_px": ("int", "refined mask area, -1 when not processed"),
     "area_cm2": ("float", "refined mask area in cm^2 at its median depth"),
     "z_median_m": ("float", "median depth of the frame before inside the mask, m"),
-    "bbox_x0": ("int", "px, inclusive"), "bbox_y0": ("int", ""), "bbox_x1": ("int", ""), "bbox_y1": ("int", ""),
+    "bbox_x0": ("int", "px, inclusive"),
+    "bbox_y0": ("int", ""),
+    "bbox_x1": ("int", ""),
+    "bbox_y1": ("int", ""),
     "n_components": ("int", "components after refinement"),
     "n_large_components": ("int", "components of at least refine.large_component_cm2 (in px at the pair's depth)"),
     "largest_share": ("float", "share of the refined change in the kept component"),
@@ -68,10 +88,15 @@ PAIRS: Schema = {
     "outside_change_share": ("float", "raw change of either sign away from the mask / valid pixels there"),
     "noise_sigma_m": ("float", "measured sensor noise at the frame's median depth, m (diff.method adaptive)"),
     "quantum_m": ("float", "measured depth quantum, m (diff.method adaptive)"),
-    "motion_px": ("float", "camera motion by registration, verified on the depth: largest pixel displacement, "
-                           "px (0 when warping by it does not explain the depth)"),
+    "motion_px": (
+        "float",
+        "camera motion by registration, verified on the depth: largest pixel displacement, "
+        "px (0 when warping by it does not explain the depth)",
+    ),
     "motion_fit_px": ("float", "what the registration found, verified or not, px"),
-    "motion_dx_px": ("float", ""), "motion_dy_px": ("float", ""), "motion_rot_deg": ("float", ""),
+    "motion_dx_px": ("float", ""),
+    "motion_dy_px": ("float", ""),
+    "motion_rot_deg": ("float", ""),
     "motion_corrected": ("bool", "the after frame was warped onto the before frame (motion.correct)"),
     "error": ("str", "why the pair could not be processed, '' otherwise"),
     "truth_removed": ("int", "logs removed (simulation truth), -1 unknown"),
@@ -83,20 +108,28 @@ PAIRS: Schema = {
 #: (label/propagate.py copies a label back to earlier frames where its log was provably free).
 GRASPS: Schema = {
     "pair_id": ("str", "the source pair: the removal the label was made from (its QA verdict applies)"),
-    "split": ("str", ""), "sequence": ("str", ""),
+    "split": ("str", ""),
+    "sequence": ("str", ""),
     "frame": ("int", "the labelled RGB frame: the frame before the removal, or an earlier one"),
     "removal_index": ("int", "= frame_after of the source pair: the k-th removal"),
-    "rgb_path": ("str", "RGB of the labelled frame"), **_RECT,
+    "rgb_path": ("str", "RGB of the labelled frame"),
+    **_RECT,
     "source": ("str", "auto"),
     "removal_rank": ("int", "0 = the log taken next; k - j for a label propagated from pair k to frame j"),
 }
 
 #: data/spines.parquet (grasps): one row per pair with a mask.
 SPINES: Schema = {
-    "pair_id": ("str", ""), "spine_x0": ("float", "px"), "spine_y0": ("float", "px"), "spine_x1": ("float", "px"),
-    "spine_y1": ("float", "px"), "spine_length_px": ("float", ""),
-    "spine_length_cm": ("float", "at the mask's median depth"), "skeleton_px": ("int", "skeleton pixels"),
-    "n_rects": ("int", ""), "h_median_px": ("float", "median opening"),
+    "pair_id": ("str", ""),
+    "spine_x0": ("float", "px"),
+    "spine_y0": ("float", "px"),
+    "spine_x1": ("float", "px"),
+    "spine_y1": ("float", "px"),
+    "spine_length_px": ("float", ""),
+    "spine_length_cm": ("float", "at the mask's median depth"),
+    "skeleton_px": ("int", "skeleton pixels"),
+    "n_rects": ("int", ""),
+    "h_median_px": ("float", "median opening"),
     "elongation": ("float", "spine length / median opening"),
     "compact": ("bool", "compact mask: spine = long axis of its minimum-area rectangle"),
     "border_dropped": ("int", "centres without a rectangle: their chord ran off the frame (grasps.border)"),
@@ -104,17 +137,25 @@ SPINES: Schema = {
 }
 
 #: data/qa.parquet (qa): one row per pair.
-QA: Schema = {"pair_id": ("str", ""), "keep": ("bool", "no reason applies"),
-              "reasons": ("str", "';'-joined reason names, '' when kept")}
+QA: Schema = {
+    "pair_id": ("str", ""),
+    "keep": ("bool", "no reason applies"),
+    "reasons": ("str", "';'-joined reason names, '' when kept"),
+}
 
 #: data/eval/candidates.parquet (evaluate): one row per detector candidate kept at the params' threshold.
 CANDIDATES: Schema = {
-    "frame_key": ("str", "keys.frame_key"), **_RECT, "score": ("float", ""), "angle_class": ("int", ""),
-    "nms_rank": ("int", ""), "rank": ("int", "rank in its image after the score threshold"),
+    "frame_key": ("str", "keys.frame_key"),
+    **_RECT,
+    "score": ("float", ""),
+    "angle_class": ("int", ""),
+    "nms_rank": ("int", ""),
+    "rank": ("int", "rank in its image after the score threshold"),
     "match": ("bool", "rectangle metric vs the manual labels"),
     "match_free": ("any", "rectangle metric vs every free log's true rectangles (NaN without truth)"),
     "log_id": ("int", "truth log under the centre"),
-    "valid": ("any", "validity (NaN without truth)"), "fail": ("str", "first validity rule broken"),
+    "valid": ("any", "validity (NaN without truth)"),
+    "fail": ("str", "first validity rule broken"),
 }
 
 #: data/trials.parquet (trials): one row per grasp trial (a frame trial, or one pick of a clearing run).
@@ -123,9 +164,11 @@ TRIAL_OUTCOMES: Schema = {
     "policy": ("str", "detector | oracle | naive"),
     "frame_key": ("str", "keys.frame_key of the recorded frame (clearing: the pile's frame 0)"),
     "pick": ("int", "clearing: 0-based pick number; frame trials: -1"),
-    "x": ("float", "grasp centre x, px (NaN without a grasp)"), "y": ("float", "centre y, px"),
+    "x": ("float", "grasp centre x, px (NaN without a grasp)"),
+    "y": ("float", "centre y, px"),
     "theta": ("float", "closing axis, degrees from +x toward +y, [-90, 90)"),
-    "w": ("float", "jaw extent, px"), "h": ("float", "opening along the closing axis, px"),
+    "w": ("float", "jaw extent, px"),
+    "h": ("float", "opening along the closing axis, px"),
     "score": ("float", "detector score (NaN for oracle and naive)"),
     "n_logs": ("int", "logs in the scene before the trial"),
     "target_id": ("int", "truth log under the grasp centre, 0 = none (ground or no grasp)"),
@@ -152,12 +195,22 @@ TRIAL_OUTCOMES: Schema = {
 #: depth_png (uint16 PNG, same scale as the source, 0 = no reading); auto_rects and manual_rects (lists of
 #: [x, y, theta, w, h] in output pixels); transform (the 6 numbers of the 2x3 affine source -> output pixel
 #: matrix, row-major, :mod:`autograsp.augment`); angle_deg; scale.
-SHARD = pa.schema([
-    ("image_id", pa.string()), ("split", pa.string()), ("frame_key", pa.string()), ("source_pair", pa.string()),
-    ("variant", pa.int32()), ("rgb_png", pa.binary()), ("depth_png", pa.binary()),
-    ("auto_rects", pa.list_(pa.list_(pa.float64(), 5))), ("manual_rects", pa.list_(pa.list_(pa.float64(), 5))),
-    ("transform", pa.list_(pa.float64(), 6)), ("angle_deg", pa.float64()), ("scale", pa.float64()),
-])
+SHARD = pa.schema(
+    [
+        ("image_id", pa.string()),
+        ("split", pa.string()),
+        ("frame_key", pa.string()),
+        ("source_pair", pa.string()),
+        ("variant", pa.int32()),
+        ("rgb_png", pa.binary()),
+        ("depth_png", pa.binary()),
+        ("auto_rects", pa.list_(pa.list_(pa.float64(), 5))),
+        ("manual_rects", pa.list_(pa.list_(pa.float64(), 5))),
+        ("transform", pa.list_(pa.float64(), 6)),
+        ("angle_deg", pa.float64()),
+        ("scale", pa.float64()),
+    ]
+)
 
 
 _KINDS = {
@@ -190,8 +243,15 @@ def check_frame(df: pd.DataFrame, schema: Schema, where: str) -> None:
 
 def empty(schema: Schema) -> pd.DataFrame:
     """An empty DataFrame with the schema's columns and dtypes."""
-    dt = {"str": object, "int": np.int64, "float": np.float64, "bool": bool, "bytes": object, "list": object,
-          "any": object}
+    dt = {
+        "str": object,
+        "int": np.int64,
+        "float": np.float64,
+        "bool": bool,
+        "bytes": object,
+        "list": object,
+        "any": object,
+    }
     return pd.DataFrame({c: pd.Series(dtype=dt[k]) for c, (k, _) in schema.items()})
 
 

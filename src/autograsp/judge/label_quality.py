@@ -77,8 +77,11 @@ def free_log_recall(grasps: pd.DataFrame, frames: pd.DataFrame, root, min_px: in
         n[f.split] = n.get(f.split, 0) + len(free)
         hit[f.split] = hit.get(f.split, 0) + int(free["log_id"].astype(int).isin(list(got)).sum())
     total = sum(n.values())
-    return {"free_log_recall": sum(hit.values()) / total if total else float("nan"), "free_logs": int(total),
-            "free_log_recall_by_split": {k: hit[k] / n[k] for k in sorted(n)}}
+    return {
+        "free_log_recall": sum(hit.values()) / total if total else float("nan"),
+        "free_logs": int(total),
+        "free_log_recall_by_split": {k: hit[k] / n[k] for k in sorted(n)},
+    }
 
 
 def labels_metrics(pairs, qa, grasps, manual, frames, root, validity: ValidityParams, bad_iou: float) -> dict:
@@ -91,14 +94,19 @@ def labels_metrics(pairs, qa, grasps, manual, frames, root, validity: ValidityPa
     auto = grasps[grasps["pair_id"].isin(kept["pair_id"])]
     va = label_validity(auto, frames, root, validity)
     m = {
-        "pairs": int(len(pairs)), "kept": int(len(kept)), "method": str(pairs["method"].iloc[0]) if len(pairs) else "",
+        "pairs": int(len(pairs)),
+        "kept": int(len(kept)),
+        "method": str(pairs["method"].iloc[0]) if len(pairs) else "",
         "mask_iou_median": float(iou.median()) if len(iou) else float("nan"),
         "mask_iou_p10": float(iou.quantile(0.10)) if len(iou) else float("nan"),
         "auto_rects": int(len(auto)),
         "label_valid_rate": float(va["valid"].mean()) if len(va) else float("nan"),
         "label_fail_share": {k: float((va["fail"] == k).mean()) for k in rules_of(va["fail"])} if len(va) else {},
-        **({"label_valid_by_kind": {k: float(g["valid"].mean()) for k, g in va.groupby("kind") if k}}
-           if "kind" in va else {}),
+        **(
+            {"label_valid_by_kind": {k: float(g["valid"].mean()) for k, g in va.groupby("kind") if k}}
+            if "kind" in va
+            else {}
+        ),
         **free_log_recall(auto, frames, root),
     }
     if len(manual):
@@ -113,12 +121,13 @@ def labels_metrics(pairs, qa, grasps, manual, frames, root, validity: ValidityPa
 #: Why a labels.json number is null, by key: with no simulation truth at all, and with some.
 _NO_TRUTH = "no simulation truth (truth/ absent)"
 _WHY = {
-    "mask_iou_median": "no QA-kept pair with a true mask", "mask_iou_p10": "no QA-kept pair with a true mask",
+    "mask_iou_median": "no QA-kept pair with a true mask",
+    "mask_iou_p10": "no QA-kept pair with a true mask",
     "label_valid_rate": "no QA-kept auto label on a frame with truth",
     "free_log_recall": "no free visible object on a frame with truth",
     "manual_label_valid_rate": "no manual label on a train frame with truth",
-    "qa_fault_recall": "no pair with an injected fault", "qa_false_reject_rate": "no clean pair (no fault, "
-    "mask IoU >= qa.bad_iou)",
+    "qa_fault_recall": "no pair with an injected fault",
+    "qa_false_reject_rate": "no clean pair (no fault, mask IoU >= qa.bad_iou)",
 }
 
 
@@ -142,6 +151,8 @@ def null_with_reasons(m: dict, has_truth: bool) -> dict:
 def summary_line(m: dict) -> str:
     """One log line of labels.json's headline numbers (null ones as 'n/a')."""
     f = lambda k, fmt: "n/a" if m.get(k) is None else format(m[k], fmt)  # noqa: E731
-    return (f"kept {m['kept']} of {m['pairs']} pairs; mask IoU median {f('mask_iou_median', '.3f')}; label valid "
-            f"rate {f('label_valid_rate', '.3f')}; fault recall {f('qa_fault_recall', '.2f')}, false rejects "
-            f"{f('qa_false_reject_rate', '.3f')}")
+    return (
+        f"kept {m['kept']} of {m['pairs']} pairs; mask IoU median {f('mask_iou_median', '.3f')}; label valid "
+        f"rate {f('label_valid_rate', '.3f')}; fault recall {f('qa_fault_recall', '.2f')}, false rejects "
+        f"{f('qa_false_reject_rate', '.3f')}"
+    )

@@ -79,8 +79,9 @@ def top_rects(row, ids: np.ndarray, project, fx: float, n: int, jaw_width_m: flo
         radial = np.cos(a) * e1 + np.sin(a) * e2
         if row.get("kind") == "bowl":
             wall = float(row["wall_m"])
-            pts = np.stack([centre + radial * (r_top - wall / 2), centre + radial * (r_top - wall),
-                            centre + radial * r_top])
+            pts = np.stack(
+                [centre + radial * (r_top - wall / 2), centre + radial * (r_top - wall), centre + radial * r_top]
+            )
             (uv, z) = project(pts)
             d = uv[2] - uv[1]
             theta = float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0]))))

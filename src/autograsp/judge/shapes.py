@@ -31,8 +31,8 @@ from scipy.spatial.transform import Rotation
 KINDS = ("log", "cylinder", "box", "bowl")
 FRUSTUM_SEGMENTS = 20  # sides of a log's or a cylinder's mesh (sim.scene.frustum_mesh)
 OPEN_TO_CAMERA_COS = 0.7  # a bowl opens toward the camera when its axis is within 45 degrees of the view ray
-ROUND_SEGMENTS = 180   # sides of the polygon standing for a round surface in the geometry (normals within 1 degree)
-BOWL_SEGMENTS = 15     # wall boxes of a bowl (with its bottom, the 16 shapes a pybullet compound holds at most)
+ROUND_SEGMENTS = 180  # sides of the polygon standing for a round surface in the geometry (normals within 1 degree)
+BOWL_SEGMENTS = 15  # wall boxes of a bowl (with its bottom, the 16 shapes a pybullet compound holds at most)
 
 
 @dataclass(frozen=True)
@@ -82,10 +82,14 @@ def shape_of(row) -> Shape:
     get = (lambda k, d=0.0: row.get(k, d)) if hasattr(row, "get") else (lambda k, d=0.0: getattr(row, k, d))
     kind = str(get("kind", "log") or "log")
     own = "shape_" if kind != "log" and get("shape_length_m", None) is not None else ""
-    return Shape(kind=kind, radius0_m=float(get(own + "radius0_m")), radius1_m=float(get(own + "radius1_m")),
-                 length_m=float(get(own + "length_m")),
-                 size_m=(float(get("size_x_m")), float(get("size_y_m")), float(get("size_z_m"))),
-                 wall_m=float(get("wall_m")))
+    return Shape(
+        kind=kind,
+        radius0_m=float(get(own + "radius0_m")),
+        radius1_m=float(get(own + "radius1_m")),
+        length_m=float(get(own + "length_m")),
+        size_m=(float(get("size_x_m")), float(get("size_y_m")), float(get("size_z_m"))),
+        wall_m=float(get("wall_m")),
+    )
 
 
 def _box_planes(half, pos=(0.0, 0.0, 0.0), R=np.eye(3)):
@@ -130,10 +134,26 @@ def bowl_parts(shape: Shape) -> list[dict]:
     for i in range(BOWL_SEGMENTS):
         a = 2 * np.pi * i / BOWL_SEGMENTS
         R = Rotation.from_euler("ZY", [a, lean]).as_matrix()  # turn about z, then lean about its own tangent
-        parts.append(dict(type="box", half=half, radius=0.0, length=0.0,
-                          pos=(r_mid * np.cos(a), r_mid * np.sin(a), 0.0), quat=tuple(Rotation.from_matrix(R).as_quat())))
-    parts.append(dict(type="cylinder", half=(0.0, 0.0, 0.0), radius=max(r0 - t / 2, t), length=t,
-                      pos=(0.0, 0.0, -L / 2 + t / 2), quat=(0.0, 0.0, 0.0, 1.0)))
+        parts.append(
+            dict(
+                type="box",
+                half=half,
+                radius=0.0,
+                length=0.0,
+                pos=(r_mid * np.cos(a), r_mid * np.sin(a), 0.0),
+                quat=tuple(Rotation.from_matrix(R).as_quat()),
+            )
+        )
+    parts.append(
+        dict(
+            type="cylinder",
+            half=(0.0, 0.0, 0.0),
+            radius=max(r0 - t / 2, t),
+            length=t,
+            pos=(0.0, 0.0, -L / 2 + t / 2),
+            quat=(0.0, 0.0, 0.0, 1.0),
+        )
+    )
     return parts
 
 
@@ -153,8 +173,9 @@ def pieces(shape: Shape) -> tuple:
             out.append(_box_planes(p["half"], p["pos"], R))
         else:
             z = p["pos"][2]
-            out.append(_prism_planes(p["radius"], p["radius"], z - p["length"] / 2, z + p["length"] / 2,
-                                     ROUND_SEGMENTS))
+            out.append(
+                _prism_planes(p["radius"], p["radius"], z - p["length"] / 2, z + p["length"] / 2, ROUND_SEGMENTS)
+            )
     return tuple(out)
 
 
@@ -233,8 +254,17 @@ class GraspGeometry:
     depth_m: float
 
 
-def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float, float, float], x: float, y: float,
-                   theta_deg: float, h_px: float, samples: int = 25) -> GraspGeometry:
+def grasp_geometry(
+    shape: Shape,
+    R_cam_obj,
+    t_cam_obj,
+    intr: tuple[float, float, float, float],
+    x: float,
+    y: float,
+    theta_deg: float,
+    h_px: float,
+    samples: int = 25,
+) -> GraspGeometry:
     """Truth geometry of an image grasp ``(x, y, theta, h)`` on one object, for any shape.
 
     A bowl or cup that opens toward the camera (its axis within 45 degrees of the ray) is judged as a shell
@@ -294,8 +324,9 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
         if float(R[:, 2] @ _unit(ray)) < -OPEN_TO_CAMERA_COS:
             return _bowl_geometry(shape, R, t, o_l + max(along[0][0], 1e-6) * ray_l, c_cam, fx, h_px)
         # a bowl or cup on its side or upside down is taken around its outside, as the frustum it fills
-        return grasp_geometry(Shape("log", shape.radius0_m, shape.radius1_m, shape.length_m), R, t, intr, x, y,
-                              theta_deg, h_px, samples)
+        return grasp_geometry(
+            Shape("log", shape.radius0_m, shape.radius1_m, shape.length_m), R, t, intr, x, y, theta_deg, h_px, samples
+        )
     z_in, z_out = max(along[0][0], 1e-6), along[0][1]
     found = []
     for z in z_in + (np.arange(samples) + 0.5) / samples * (z_out - z_in):
@@ -324,16 +355,18 @@ def grasp_geometry(shape: Shape, R_cam_obj, t_cam_obj, intr: tuple[float, float,
     top = z - float(np.linalg.norm(shape.extents_m))
     for zz in np.linspace(max(top, 1e-3), z, samples):
         half_m = h_px / 2 * zz / fx
-        inside = [1 for a_lo, a_hi, _, _ in line_intervals(shape, o_l + zz * ray_l, c_l)
-                  if a_hi > -half_m and a_lo < half_m]
+        inside = [
+            1 for a_lo, a_hi, _, _ in line_intervals(shape, o_l + zz * ray_l, c_l) if a_hi > -half_m and a_lo < half_m
+        ]
         if len(inside) >= 2:
             blocked = True
             break
     return GraspGeometry(float(width_m * fx / z_mid), float(max(ang)), blocked, float(z_mid))
 
 
-def _bowl_geometry(shape: Shape, R: np.ndarray, t: np.ndarray, p: np.ndarray, c_cam: np.ndarray, fx: float,
-                   h_px: float) -> GraspGeometry:
+def _bowl_geometry(
+    shape: Shape, R: np.ndarray, t: np.ndarray, p: np.ndarray, c_cam: np.ndarray, fx: float, h_px: float
+) -> GraspGeometry:
     """:func:`grasp_geometry` of a bowl or cup, from the point ``p`` (local frame) where the ray meets it,
     taken as the round shell it stands for (its wall boxes only locate the point).
 

@@ -64,8 +64,16 @@ def apparent_diameter_px(log: pd.Series, x: float, y: float, fx: float) -> float
     return float(2 * r * fx / z)
 
 
-def grasp_validity(rects, seg: np.ndarray, objects: pd.DataFrame, fx: float, max_angle_deg: float,
-                   min_open: float, max_open: float, camera=None) -> pd.DataFrame:
+def grasp_validity(
+    rects,
+    seg: np.ndarray,
+    objects: pd.DataFrame,
+    fx: float,
+    max_angle_deg: float,
+    min_open: float,
+    max_open: float,
+    camera=None,
+) -> pd.DataFrame:
     """Objective validity of each rectangle against simulation truth.
 
     Parameters

@@ -33,6 +33,7 @@ from autograsp.core.exact import dot2
 
 ABLATIONS = ("none", "axis", "opening", "centres", "qa")
 
+
 def _axis(log: dict):
     p0 = np.array([log["u0_px"], log["v0_px"]], float)
     p1 = np.array([log["u1_px"], log["v1_px"]], float)
@@ -48,8 +49,16 @@ def _chord_h(mask, c, nrm, open_margin):
     return (dp + dm) * (1 + open_margin)
 
 
-def ablate_rects(rects: np.ndarray, what: str, mask: np.ndarray, log: dict, seg: np.ndarray | None,
-                 fx: float, open_margin: float, n: int) -> np.ndarray:
+def ablate_rects(
+    rects: np.ndarray,
+    what: str,
+    mask: np.ndarray,
+    log: dict,
+    seg: np.ndarray | None,
+    fx: float,
+    open_margin: float,
+    n: int,
+) -> np.ndarray:
     """One pair's auto rectangles with one part swapped for the truth.
 
     Parameters
@@ -120,8 +129,9 @@ def ablate_rects(rects: np.ndarray, what: str, mask: np.ndarray, log: dict, seg:
         th = float(np.median(rects[:, 2]))
         an = np.array([np.cos(np.radians(th)), np.sin(np.radians(th))])
         h = _chord_h(mask, c, an, open_margin) if len(c) else np.zeros(0)
-        return np.column_stack([c, np.full(len(c), th), np.full(len(c), float(np.median(rects[:, 3]))),
-                                h]).reshape(-1, 5)
+        return np.column_stack([c, np.full(len(c), th), np.full(len(c), float(np.median(rects[:, 3]))), h]).reshape(
+            -1, 5
+        )
     raise ValueError(f"grasps.ablate {what!r}: unknown ({' | '.join(ABLATIONS)})")
 
 
@@ -132,8 +142,9 @@ def _removed_log(truth: TruthCache, frame_row) -> dict | None:
     return rows.iloc[0].to_dict() if len(rows) == 1 else None
 
 
-def ablate_grasps(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, what: str,
-                  open_margin: float, n: int) -> pd.DataFrame:
+def ablate_grasps(
+    rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, what: str, open_margin: float, n: int
+) -> pd.DataFrame:
     """The GRASPS table (rank-0 labels, before propagation) with ``what`` swapped for the truth.
 
     Pairs whose truth has not exactly one removed log (a fault: QA's business) keep their rectangles.
@@ -166,8 +177,11 @@ def ablate_grasps(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame
         seg = truth.seg(frow) if what == "centres" else None
         new = ablate_rects(R.from_frame(g), what, mask, log, seg, float(frow["fx"]), open_margin, n)
         base = g.iloc[[0] * len(new)].reset_index(drop=True)
-        parts.append(R.to_frame(new, **{c: base[c].to_numpy() for c in g.columns if c not in R.COLUMNS})
-                     .reindex(columns=list(g.columns)))
+        parts.append(
+            R.to_frame(new, **{c: base[c].to_numpy() for c in g.columns if c not in R.COLUMNS}).reindex(
+                columns=list(g.columns)
+            )
+        )
     return pd.concat(parts, ignore_index=True) if parts else rects
 
 
@@ -183,7 +197,9 @@ def truth_keep(qa: pd.DataFrame, pairs: pd.DataFrame, bad_iou: float) -> pd.Data
     """
     m = qa.merge(pairs[["pair_id", "truth_removed", "truth_fault", "truth_iou"]], on="pair_id", how="left")
     if (m["truth_removed"] < 0).any():
-        raise ValueError(f"{m.loc[m['truth_removed'] < 0, 'pair_id'].iloc[0]}: grasps.ablate qa needs "
-                         f"simulation truth, this recording has none")
+        raise ValueError(
+            f"{m.loc[m['truth_removed'] < 0, 'pair_id'].iloc[0]}: grasps.ablate qa needs "
+            f"simulation truth, this recording has none"
+        )
     keep = (m["truth_removed"] == 1) & m["truth_fault"].isin(["none", ""]) & (m["truth_iou"] >= bad_iou)
     return qa.assign(keep=keep.to_numpy(), reasons=np.where(keep, "", "truth"))

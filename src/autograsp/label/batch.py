@@ -54,8 +54,9 @@ def _depth_pairs(root: Path, seq_frames: pd.DataFrame, with_rgb: bool = False):
             if with_rgb:
                 cur_rgb = read_rgb(root / f.rgb_path)
                 if cur_rgb.shape[:2] != cur.shape:
-                    raise BadInput(f"{f.rgb_path}: size {cur_rgb.shape[1::-1]} differs from {f.depth_path} "
-                                   f"{cur.shape[::-1]}")
+                    raise BadInput(
+                        f"{f.rgb_path}: size {cur_rgb.shape[1::-1]} differs from {f.depth_path} {cur.shape[::-1]}"
+                    )
         except BadInput as e:
             cur, cur_err = None, str(e)
         if i > 0:
@@ -68,9 +69,17 @@ def _depth_pairs(root: Path, seq_frames: pd.DataFrame, with_rgb: bool = False):
 
 
 def _pair_base(b, f, diff: DiffParams) -> dict:
-    return dict(pair_id=pair_id(b.split, b.sequence, b.frame), split=b.split, sequence=b.sequence,
-                frame_before=int(b.frame), frame_after=int(f.frame), rgb_path=b.rgb_path,
-                depth_before_path=b.depth_path, depth_after_path=f.depth_path, method=diff.method)
+    return dict(
+        pair_id=pair_id(b.split, b.sequence, b.frame),
+        split=b.split,
+        sequence=b.sequence,
+        frame_before=int(b.frame),
+        frame_after=int(f.frame),
+        rgb_path=b.rgb_path,
+        depth_before_path=b.depth_path,
+        depth_after_path=f.depth_path,
+        method=diff.method,
+    )
 
 
 def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
@@ -99,9 +108,16 @@ def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
     if hit is not None:  # the rows as computed, their mask_path for this mask_dir
         for name, data in hit["masks"].items():
             write_bytes_atomic(mask_dir / name, data)
-        return [{**r, "mask_path": _rel(mask_dir / f"{r['pair_id']}.png", root),
-                 "change_path": _rel(mask_dir / f"{r['pair_id']}{CHANGE_SUFFIX}", root)} if r["mask_path"] else r
-                for r in hit["rows"]]
+        return [
+            {
+                **r,
+                "mask_path": _rel(mask_dir / f"{r['pair_id']}.png", root),
+                "change_path": _rel(mask_dir / f"{r['pair_id']}{CHANGE_SUFFIX}", root),
+            }
+            if r["mask_path"]
+            else r
+            for r in hit["rows"]
+        ]
     if cached_only:
         return None
     truth = TruthCache(root)
@@ -114,15 +130,25 @@ def masks_for_sequence(args, cached_only: bool = False) -> list[dict] | None:
             rows.append({**base, "mask_path": "", "error": err})
             continue
         change = pair_change(before, after, diff)
-        rm, stats, mstats = label_pair(before, after, rgbs[0], rgbs[1], diff, refine, float(b.fx), float(b.fy),
-                                       change=change)
+        rm, stats, mstats = label_pair(
+            before, after, rgbs[0], rgbs[1], diff, refine, float(b.fx), float(b.fy), change=change
+        )
         name, cname = f"{base['pair_id']}.png", f"{base['pair_id']}{CHANGE_SUFFIX}"
         pngs[name] = encode_png(rm.mask * 255)
         pngs[cname] = encode_png((change[0].grew | change[0].shrank).view(np.uint8) * np.uint8(255))
         for n in (name, cname):
             write_bytes_atomic(mask_dir / n, pngs[n])
-        rows.append({**base, "mask_path": _rel(mask_dir / name, root), "change_path": _rel(mask_dir / cname, root),
-                     **stats, **mstats, "error": "", **pair_truth(truth, b, rm.mask)})
+        rows.append(
+            {
+                **base,
+                "mask_path": _rel(mask_dir / name, root),
+                "change_path": _rel(mask_dir / cname, root),
+                **stats,
+                **mstats,
+                "error": "",
+                **pair_truth(truth, b, rm.mask),
+            }
+        )
     memo.store("masks", key, {"rows": rows, "masks": pngs})
     return rows
 
@@ -151,8 +177,15 @@ def grasps_for_sequence(args, cached_only: bool = False) -> tuple[list[dict], li
     """
     root, seq_pairs, fx_by_seq, grasps = args
     root = Path(root)
-    key = memo.step_key("grasps", root, [seq_pairs], {0: ("mask_path", "depth_before_path")}, (grasps,),
-                        tuple(fx_by_seq), content_only=("mask_path", "change_path"))
+    key = memo.step_key(
+        "grasps",
+        root,
+        [seq_pairs],
+        {0: ("mask_path", "depth_before_path")},
+        (grasps,),
+        tuple(fx_by_seq),
+        content_only=("mask_path", "change_path"),
+    )
     hit = memo.load("grasps", key)
     if hit is not None or cached_only:
         return hit
@@ -168,9 +201,19 @@ def grasps_for_sequence(args, cached_only: bool = False) -> tuple[list[dict], li
         bbox = (p.bbox_x0, p.bbox_y0, p.bbox_x1, p.bbox_y1)
         rects, st = grasp_pair(mask, bbox, depth, fx, grasps)
         spine_rows.append(dict(pair_id=p.pair_id, **st))
-        rect_rows += R.to_frame(rects, pair_id=p.pair_id, split=p.split, sequence=p.sequence, frame=p.frame_before,
-                                removal_index=p.frame_after, rgb_path=p.rgb_path).assign(
-                                    source="auto", removal_rank=0).to_dict("records")
+        rect_rows += (
+            R.to_frame(
+                rects,
+                pair_id=p.pair_id,
+                split=p.split,
+                sequence=p.sequence,
+                frame=p.frame_before,
+                removal_index=p.frame_after,
+                rgb_path=p.rgb_path,
+            )
+            .assign(source="auto", removal_rank=0)
+            .to_dict("records")
+        )
     memo.store("grasps", key, (rect_rows, spine_rows))
     return rect_rows, spine_rows
 
@@ -190,15 +233,16 @@ def pair_runs(seq_frames: pd.DataFrame, size: int = MASK_CHUNK_PAIRS) -> list[pd
     n_pairs = max(len(f) - 1, 0)
     if n_pairs <= size:
         return [f]
-    return [f.iloc[i:i + size + 1] for i in range(0, n_pairs, size)]
+    return [f.iloc[i : i + size + 1] for i in range(0, n_pairs, size)]
 
 
 def _map(fn, jobs, workers: int):
     return memo.map_cached(fn, jobs, workers)
 
 
-def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, mask_dir,
-                  workers: int) -> pd.DataFrame:
+def compute_masks(
+    frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, mask_dir, workers: int
+) -> pd.DataFrame:
     """Masks of every pair of ``frames`` (FRAMES table) -> the PAIRS table; writes ``mask_dir/<pair_id>.png``.
 
     A pair that cannot be read gets ``error`` set (and no mask); the others are processed.
@@ -223,12 +267,24 @@ def compute_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePa
         The PAIRS table, columns in schema order, sequences sorted, pairs in frame order; int columns
         -1 and str columns '' where a pair was not processed.
     """
-    jobs = [(str(root), run, diff, refine, str(mask_dir))
-            for _, g in frames.groupby(["split", "sequence"], sort=True) for run in pair_runs(g, MASK_CHUNK_PAIRS)]
+    jobs = [
+        (str(root), run, diff, refine, str(mask_dir))
+        for _, g in frames.groupby(["split", "sequence"], sort=True)
+        for run in pair_runs(g, MASK_CHUNK_PAIRS)
+    ]
     rows = [r for rs in _map(masks_for_sequence, jobs, workers) for r in rs]
     df = pd.DataFrame(rows).reindex(columns=list(schemas.PAIRS))
-    ints = ["area_px", "bbox_x0", "bbox_y0", "bbox_x1", "bbox_y1", "n_components", "n_large_components", "n_settled",
-            "truth_removed"]
+    ints = [
+        "area_px",
+        "bbox_x0",
+        "bbox_y0",
+        "bbox_x1",
+        "bbox_y1",
+        "n_components",
+        "n_large_components",
+        "n_settled",
+        "truth_removed",
+    ]
     df[ints] = df[ints].fillna(-1).astype("int64")
     for c in ("mask_path", "change_path", "error", "truth_fault"):
         df[c] = df[c].fillna("").astype(str)
@@ -259,8 +315,9 @@ def compute_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, grasps: Gras
     spines : pandas.DataFrame
         The SPINES table (:data:`autograsp.io.schemas.SPINES`).
     """
-    cams = frames.groupby(["split", "sequence"]).agg(fx=("fx", "first"), scale=("depth_scale_m", "first"),
-                                                     offset=("depth_offset_m", "first"))
+    cams = frames.groupby(["split", "sequence"]).agg(
+        fx=("fx", "first"), scale=("depth_scale_m", "first"), offset=("depth_offset_m", "first")
+    )
     jobs = []
     for (split, seq), g in pairs.groupby(["split", "sequence"], sort=True):
         c = cams.loc[(split, seq)]

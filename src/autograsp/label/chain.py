@@ -28,8 +28,9 @@ class Labels:
     qa: pd.DataFrame
 
 
-def label_qa(pairs: pd.DataFrame, spines: pd.DataFrame, qa: QAParams, rejects: dict[str, str] | None,
-             ablate: str) -> pd.DataFrame:
+def label_qa(
+    pairs: pd.DataFrame, spines: pd.DataFrame, qa: QAParams, rejects: dict[str, str] | None, ablate: str
+) -> pd.DataFrame:
     """Step 3, the qa stage's verdicts: :func:`autograsp.qa.qa_reasons` with the manual ``rejects``
     (pair_id -> reason), and with ``grasps.ablate`` ``qa`` the kept set replaced by the true one
     (:func:`autograsp.label.ablate.truth_keep`, at ``qa.bad_iou``).
@@ -45,8 +46,9 @@ def label_qa(pairs: pd.DataFrame, spines: pd.DataFrame, qa: QAParams, rejects: d
     return out
 
 
-def label_recording(frames: pd.DataFrame, root, p: Params, mask_dir, rejects: dict[str, str] | None = None,
-                    workers: int = 1) -> Labels:
+def label_recording(
+    frames: pd.DataFrame, root, p: Params, mask_dir, rejects: dict[str, str] | None = None, workers: int = 1
+) -> Labels:
     """The whole chain on the frames of one or more recordings, as ``dvc repro qa`` runs it.
 
     Parameters
@@ -72,8 +74,7 @@ def label_recording(frames: pd.DataFrame, root, p: Params, mask_dir, rejects: di
     """
     pairs = label_masks(frames, root, p.diff, p.refine, mask_dir, workers)
     if pairs.empty:
-        return Labels(pairs, schemas.empty(schemas.GRASPS), schemas.empty(schemas.SPINES),
-                      schemas.empty(schemas.QA))
+        return Labels(pairs, schemas.empty(schemas.GRASPS), schemas.empty(schemas.SPINES), schemas.empty(schemas.QA))
     grasps, spines = label_grasps(pairs, frames, root, p.diff, p.grasps, workers)
     qa = label_qa(pairs, spines, p.qa, rejects, p.grasps.ablate)
     return Labels(pairs, grasps, spines, qa)

@@ -15,8 +15,7 @@ from autograsp.label.noise import NOISE_STRIDE, depth_change_adaptive, estimate_
 __all__ = ["Change", "depth_change_metric", "depth_change_paper", "fill_unknown", "pair_change", "depth_change"]
 
 
-def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float, a: float, b: float,
-                        c: float) -> Change:
+def depth_change_metric(before: np.ndarray, after: np.ndarray, min_m: float, a: float, b: float, c: float) -> Change:
     """Metric difference: changed where |after - before| > min_m + a z^2 + b z + c (z = before, metres).
 
     Parameters
@@ -131,9 +130,11 @@ def pair_change(before: np.ndarray, after: np.ndarray, p):
     if p.method == "paper":
         return depth_change_paper(before, after, p.paper_threshold), None, lambda zb, za: float("nan")
     if p.method == "metric":
+
         def thr(zb, za):
             z = np.asarray(zb, np.float32)
             return np.float32(p.a) * z * z + np.float32(p.b) * z + np.float32(p.min_m + p.c)
+
         return depth_change_metric(before, after, p.min_m, p.a, p.b, p.c), None, thr
     raise ValueError(f"diff.method {p.method!r}: unknown")
 

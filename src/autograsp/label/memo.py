@@ -91,8 +91,15 @@ def file_digest(path: Path) -> bytes:
         return b"missing:" + str(path).encode()
 
 
-def step_key(step: str, root, tables: list[pd.DataFrame], path_columns: dict[int, tuple[str, ...]],
-             params: tuple, extra: tuple = (), content_only: tuple[str, ...] = ()) -> str:
+def step_key(
+    step: str,
+    root,
+    tables: list[pd.DataFrame],
+    path_columns: dict[int, tuple[str, ...]],
+    params: tuple,
+    extra: tuple = (),
+    content_only: tuple[str, ...] = (),
+) -> str:
     """The key of ``step`` on one sequence.
 
     Parameters

@@ -109,8 +109,9 @@ def _features(rgb: np.ndarray, depth: np.ndarray, factor: int = 1) -> tuple[np.n
     return grey, cv2.GaussianBlur(g, (0, 0), 1.0)
 
 
-def _ecc(a: np.ndarray, b: np.ndarray, mask: np.ndarray, init: np.ndarray, iterations: int,
-         eps: float) -> tuple[np.ndarray, float] | None:
+def _ecc(
+    a: np.ndarray, b: np.ndarray, mask: np.ndarray, init: np.ndarray, iterations: int, eps: float
+) -> tuple[np.ndarray, float] | None:
     warp = init.astype(np.float32).copy()
     crit = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, iterations, eps)
     try:
@@ -197,15 +198,24 @@ def coarse_shift(pyr: Pyramid, factor: int = 4) -> Motion:
     use = np.ones((h, w), bool)
     best = None
     for a, b in zip(fa, fb):
-        (sx, sy), response = cv2.phaseCorrelate(_standardise(a, use).astype(np.float64),
-                                                _standardise(b, use).astype(np.float64), window)
+        (sx, sy), response = cv2.phaseCorrelate(
+            _standardise(a, use).astype(np.float64), _standardise(b, use).astype(np.float64), window
+        )
         if best is None or response > best[2]:
             best = (sx, sy, response)
     return Motion(best[0] * scale, best[1] * scale, 0.0, float(np.clip(best[2], 0.0, 1.0)))
 
 
-def _register_level(pyr: Pyramid, factor: int, use_full: np.ndarray | None, init: Motion | None,
-                    iterations: int, eps: float, features=(0, 1), grow_px: int = 0) -> tuple[Motion, int] | None:
+def _register_level(
+    pyr: Pyramid,
+    factor: int,
+    use_full: np.ndarray | None,
+    init: Motion | None,
+    iterations: int,
+    eps: float,
+    features=(0, 1),
+    grow_px: int = 0,
+) -> tuple[Motion, int] | None:
     """ECC at one level from ``init`` (None: phase correlation there), on the features named (0 grey,
     1 depth gradient), the better kept: (motion in full-resolution px, the feature) or None."""
     fa, fb, scale = pyr.level(factor)
@@ -233,7 +243,7 @@ def _register_level(pyr: Pyramid, factor: int, use_full: np.ndarray | None, init
 
 
 MAX_ECC_STEP = 0.05  # ECC that moves the frame's corners by more than this share of its width from its start
-                     # has run off (a scene with little texture at that level): its result is dropped
+# has run off (a scene with little texture at that level): its result is dropped
 
 
 def _plausible(warp: np.ndarray, start: np.ndarray, w: int, h: int) -> bool:
@@ -257,9 +267,16 @@ def pyramid_levels(width: int, coarsest_px: int = 128) -> tuple[int, ...]:
     return tuple(levels)
 
 
-def estimate_motion_pyramid(pyr: Pyramid, exclude_mask: np.ndarray | None = None, *, levels=(4, 2),
-                            iterations=(30, 20), eps: float = 1e-4, stop_px: float = 0.0,
-                            grow_px: int = 0) -> Motion:
+def estimate_motion_pyramid(
+    pyr: Pyramid,
+    exclude_mask: np.ndarray | None = None,
+    *,
+    levels=(4, 2),
+    iterations=(30, 20),
+    eps: float = 1e-4,
+    stop_px: float = 0.0,
+    grow_px: int = 0,
+) -> Motion:
     """The camera's image motion coarse to fine: the phase-correlation shift of the whole frame at the
     coarsest level (:func:`coarse_shift`), then ECC level by level, each from the level before, over the
     pixels outside ``exclude_mask`` (the whole frame where less than 1 % is left), on the grey image, or on the
@@ -328,5 +345,6 @@ def warp_to(frame: np.ndarray, motion: Motion, interpolation: int = cv2.INTER_LI
     frame = np.asarray(frame)
     H, W = frame.shape[:2]
     A = motion.matrix(W, H)
-    return cv2.warpAffine(frame, A, (W, H), flags=interpolation | cv2.WARP_INVERSE_MAP,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+    return cv2.warpAffine(
+        frame, A, (W, H), flags=interpolation | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+    )

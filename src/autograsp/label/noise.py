@@ -33,14 +33,29 @@ import numpy as np
 from autograsp.io.depthnoise import NoiseEstimate, depth_quantum, estimate_noise
 from autograsp.label.change import Change
 
-__all__ = ["NoiseEstimate", "depth_quantum", "estimate_noise", "estimate_pair_noise", "depth_change_adaptive",
-           "exceeds_threshold", "NOISE_STRIDE"]
+__all__ = [
+    "NoiseEstimate",
+    "depth_quantum",
+    "estimate_noise",
+    "estimate_pair_noise",
+    "depth_change_adaptive",
+    "exceeds_threshold",
+    "NOISE_STRIDE",
+]
 
 NOISE_STRIDE = 4  #: the labeller measures a pair's noise on every 4th pixel along x and y (module docstring)
 
 
-def estimate_pair_noise(before: np.ndarray, after: np.ndarray, k: float, *, bin_m: float = 0.05,
-                        min_pixels: int = 500, exclude_px: int = 5, stride: int = 1) -> NoiseEstimate:
+def estimate_pair_noise(
+    before: np.ndarray,
+    after: np.ndarray,
+    k: float,
+    *,
+    bin_m: float = 0.05,
+    min_pixels: int = 500,
+    exclude_px: int = 5,
+    stride: int = 1,
+) -> NoiseEstimate:
     """The noise of a removal pair from its own static part: estimate on every pixel, drop the pixels that
     estimate calls changed (grown by ``exclude_px`` px, to drop their edges too), estimate again.
 
@@ -73,8 +88,7 @@ def estimate_pair_noise(before: np.ndarray, after: np.ndarray, k: float, *, bin_
         ker = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * exclude_px + 1,) * 2)
         changed = cv2.dilate(changed.astype(np.uint8), ker) > 0
     try:
-        return estimate_noise(before, after, ~changed, bin_m=bin_m, min_pixels=min_pixels,
-                              quantum_m=first.quantum_m)
+        return estimate_noise(before, after, ~changed, bin_m=bin_m, min_pixels=min_pixels, quantum_m=first.quantum_m)
     except ValueError:  # nearly everything changed: keep the first pass
         return first
 
@@ -85,8 +99,9 @@ def _changed(before, after, est: NoiseEstimate, k: float) -> np.ndarray:
     return valid & (np.abs(np.subtract(after, before, dtype=np.float64)) > thr)
 
 
-def exceeds_threshold(noise: NoiseEstimate, before: np.ndarray, after: np.ndarray, delta: np.ndarray,
-                      valid: np.ndarray, k: float) -> tuple[np.ndarray, np.ndarray]:
+def exceeds_threshold(
+    noise: NoiseEstimate, before: np.ndarray, after: np.ndarray, delta: np.ndarray, valid: np.ndarray, k: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Where ``delta`` rose above / fell below ``noise.threshold_pair(before, after, k)`` (as float32), on
     ``valid`` pixels: (grew, shrank), (H, W) bool each.
 
@@ -120,9 +135,17 @@ def exceeds_threshold(noise: NoiseEstimate, before: np.ndarray, after: np.ndarra
     return grew, shrank
 
 
-def depth_change_adaptive(before: np.ndarray, after: np.ndarray, k: float, *, bin_m: float = 0.05,
-                          min_pixels: int = 500, exclude_px: int = 5,
-                          noise: NoiseEstimate | None = None, stride: int = 1) -> Change:
+def depth_change_adaptive(
+    before: np.ndarray,
+    after: np.ndarray,
+    k: float,
+    *,
+    bin_m: float = 0.05,
+    min_pixels: int = 500,
+    exclude_px: int = 5,
+    noise: NoiseEstimate | None = None,
+    stride: int = 1,
+) -> Change:
     """Noise-adaptive depth difference: changed where |after - before| exceeds ``k`` times the noise of the
     difference measured on the pair itself, plus one quantum.
 
@@ -148,8 +171,9 @@ def depth_change_adaptive(before: np.ndarray, after: np.ndarray, k: float, *, bi
         ``delta_m``: after - before (float32, 0 where not valid).
     """
     if noise is None:
-        noise = estimate_pair_noise(before, after, k, bin_m=bin_m, min_pixels=min_pixels, exclude_px=exclude_px,
-                                    stride=stride)
+        noise = estimate_pair_noise(
+            before, after, k, bin_m=bin_m, min_pixels=min_pixels, exclude_px=exclude_px, stride=stride
+        )
     valid = (before > 0) & (after > 0)
     delta = np.subtract(after, before, dtype=np.float32)
     delta[~valid] = 0

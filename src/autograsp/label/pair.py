@@ -47,8 +47,15 @@ MOVED_NEW_SHARE = 0.2  # ... and on at least this share of the component's pixel
 MOVED_SAMPLES = 4000  # at most this many of a component's pixels are compared at each shift
 
 
-def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: int, match: float = 0.5,
-               tol_m: float = MOVED_TOL_M, max_off_m: float = 0.04) -> tuple[float, float, int, int]:
+def moved_away(
+    before: np.ndarray,
+    after: np.ndarray,
+    comp: np.ndarray,
+    max_px: int,
+    match: float = 0.5,
+    tol_m: float = MOVED_TOL_M,
+    max_off_m: float = 0.04,
+) -> tuple[float, float, int, int]:
     """Whether the after frame shows a component's before-surface again, moved by at most ``max_px``.
 
     A neighbour that rolls or slides when a log is taken leaves a second component of change: the strip it
@@ -140,21 +147,31 @@ def moved_away(before: np.ndarray, after: np.ndarray, comp: np.ndarray, max_px: 
 
     g = np.arange(-max_px, max_px + 1)
     grid = np.stack(np.meshgrid(g, g, indexing="xy"), -1).reshape(-1, 2)
-    r2 = (grid ** 2).sum(1)
+    r2 = (grid**2).sum(1)
     grid = grid[(r2 > 0) & (r2 <= max_px * max_px)]
     coarse = grid[(grid[:, 0] % 2 == 0) & (grid[:, 1] % 2 == 0)]
     _, _, b = best_of(coarse if len(coarse) else grid)
     near = b[None, :] + np.stack(np.meshgrid([-1, 0, 1], [-1, 0, 1], indexing="xy"), -1).reshape(-1, 2)
-    rn2 = (near ** 2).sum(1)
+    rn2 = (near**2).sum(1)
     f, n, s = best_of(near[(rn2 > 0) & (rn2 <= max_px * max_px)])
     return float(f), float(n), int(s[0]), int(s[1])
 
 
-def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, large_px: int,
-                       depth_ratio: float, rgb_ratio: float = 0.0, rgb_before: np.ndarray | None = None,
-                       rgb_after: np.ndarray | None = None, before: np.ndarray | None = None,
-                       after: np.ndarray | None = None, moved_px: int = 0,
-                       moved_match: float = 0.5, moved_off_m: float = 0.04) -> tuple[int, float, int]:
+def settled_components(
+    rm: RefinedMask,
+    delta_m: np.ndarray,
+    valid: np.ndarray,
+    large_px: int,
+    depth_ratio: float,
+    rgb_ratio: float = 0.0,
+    rgb_before: np.ndarray | None = None,
+    rgb_after: np.ndarray | None = None,
+    before: np.ndarray | None = None,
+    after: np.ndarray | None = None,
+    moved_px: int = 0,
+    moved_match: float = 0.5,
+    moved_off_m: float = 0.04,
+) -> tuple[int, float, int]:
     """The large components of a refined change that are a neighbour that settled or moved, not a second object.
 
     When a log is taken, a neighbour it held may slide or drop a little: its old place changes too, as a
@@ -245,9 +262,17 @@ def settled_components(rm: RefinedMask, delta_m: np.ndarray, valid: np.ndarray, 
     return rm.n_large_components - len(settled), float(areas[kept - 1] / max(total, 1)), len(settled)
 
 
-def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: RefineParams, fx: float,
-              fy: float | None = None, change=None, rgb_before: np.ndarray | None = None,
-              rgb_after: np.ndarray | None = None) -> tuple[RefinedMask, dict]:
+def mask_pair(
+    before: np.ndarray,
+    after: np.ndarray,
+    diff: DiffParams,
+    refine: RefineParams,
+    fx: float,
+    fy: float | None = None,
+    change=None,
+    rgb_before: np.ndarray | None = None,
+    rgb_after: np.ndarray | None = None,
+) -> tuple[RefinedMask, dict]:
     """The removed object's mask of one pair and the pair's statistics.
 
     Parameters
@@ -278,13 +303,30 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
     ch, noise, _ = change if change is not None else pair_change(before, after, diff)
     z_ref = _median_valid(before)
     large_px = max(int(round(refine.large_component_cm2 / px_area_cm2(z_ref, fx, fy))), 1)
-    rm = refine_mask(ch.grew, refine.open_px, refine.close_px, refine.sigma, large_px,
-                     unread=((before <= 0) & (after > 0)) if refine.join_unread else None)
+    rm = refine_mask(
+        ch.grew,
+        refine.open_px,
+        refine.close_px,
+        refine.sigma,
+        large_px,
+        unread=((before <= 0) & (after > 0)) if refine.join_unread else None,
+    )
     moved_px = int(round(refine.moved_max_m * fx / max(z_ref, 1e-6)))
-    n_large, largest_share, n_settled = settled_components(rm, ch.delta_m, ch.valid, large_px,
-                                                           refine.settle_depth_ratio, refine.settle_rgb_ratio,
-                                                           rgb_before, rgb_after, before, after, moved_px,
-                                                           refine.moved_match, refine.moved_max_m)
+    n_large, largest_share, n_settled = settled_components(
+        rm,
+        ch.delta_m,
+        ch.valid,
+        large_px,
+        refine.settle_depth_ratio,
+        refine.settle_rgb_ratio,
+        rgb_before,
+        rgb_after,
+        before,
+        after,
+        moved_px,
+        refine.moved_match,
+        refine.moved_max_m,
+    )
     n_valid = max(int(np.count_nonzero(ch.valid)), 1)
     # depth that came closer: an erosion drops single-pixel noise before counting; area in cm^2 at its depth
     shrunk = cv2.erode(ch.shrank.view(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -304,18 +346,27 @@ def mask_pair(before: np.ndarray, after: np.ndarray, diff: DiffParams, refine: R
         ys, xs = slice(max(y0 - my, 0), min(y1 + my + 1, H)), slice(max(x0 - mx, 0), min(x1 + mx + 1, W))
         n_in = int(np.count_nonzero(anychange[ys, xs]))
         n_valid_in = int(np.count_nonzero(ch.valid[ys, xs]))
-        crop = rm.mask[y0:y1 + 1, x0:x1 + 1] > 0
-        sel = crop & ch.valid[y0:y1 + 1, x0:x1 + 1]
-        dmean = float(ch.delta_m[y0:y1 + 1, x0:x1 + 1][sel].mean()) if sel.any() else 0.0
-        zb = before[y0:y1 + 1, x0:x1 + 1][crop]
+        crop = rm.mask[y0 : y1 + 1, x0 : x1 + 1] > 0
+        sel = crop & ch.valid[y0 : y1 + 1, x0 : x1 + 1]
+        dmean = float(ch.delta_m[y0 : y1 + 1, x0 : x1 + 1][sel].mean()) if sel.any() else 0.0
+        zb = before[y0 : y1 + 1, x0 : x1 + 1][crop]
         z_mask = _median_valid(zb) or z_ref
         area_cm2 = float(rm.area_px * px_area_cm2(z_mask, fx, fy))
     stats = dict(
-        area_px=rm.area_px, area_cm2=area_cm2, z_median_m=z_mask,
-        bbox_x0=x0, bbox_y0=y0, bbox_x1=x1, bbox_y1=y1,
-        n_components=rm.n_components, n_large_components=n_large,
-        largest_share=largest_share, n_settled=n_settled, mean_depth_change_m=dmean,
-        changed_share=float(np.count_nonzero(ch.grew & ch.valid) / n_valid), shrunk_share=float(np.count_nonzero(shrunk) / n_valid),
+        area_px=rm.area_px,
+        area_cm2=area_cm2,
+        z_median_m=z_mask,
+        bbox_x0=x0,
+        bbox_y0=y0,
+        bbox_x1=x1,
+        bbox_y1=y1,
+        n_components=rm.n_components,
+        n_large_components=n_large,
+        largest_share=largest_share,
+        n_settled=n_settled,
+        mean_depth_change_m=dmean,
+        changed_share=float(np.count_nonzero(ch.grew & ch.valid) / n_valid),
+        shrunk_share=float(np.count_nonzero(shrunk) / n_valid),
         shrunk_cm2=shrunk_cm2,
         outside_change_share=float((n_any - n_in) / max(n_valid - n_valid_in, 1)),
         noise_sigma_m=float(noise.sigma(np.array([z_ref]))[0]) if noise is not None else float("nan"),
@@ -334,10 +385,10 @@ def _mismatch(before, after, threshold, keep) -> float:
 
 
 VERIFY_GAIN = 0.75  # a registered motion must cut the depth mismatch away from the change by a quarter
-UNSEEN_PX = 0.5     # a motion that moves no pixel by this much leaves a nearest-neighbour warp the identity
-MIN_OVERLAP = 0.5   # a verified motion keeps at least this share of the read pixels in view
+UNSEEN_PX = 0.5  # a motion that moves no pixel by this much leaves a nearest-neighbour warp the identity
+MIN_OVERLAP = 0.5  # a verified motion keeps at least this share of the read pixels in view
 REGISTER_MARGIN_PX = 10  # the pair's change, grown by this (px), takes no part in the registration ...
-MIN_STATIC_SHARE = 0.2   # ... unless less than this share of the frame is left (a moved camera changes every edge)
+MIN_STATIC_SHARE = 0.2  # ... unless less than this share of the frame is left (a moved camera changes every edge)
 
 
 def register_pair(rgb_before, rgb_after, before, after, threshold, exclude=None, change=None):
@@ -393,8 +444,9 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, exclude=None,
         fa = pyr.level(levels[0])[0][0]  # the static share as the coarsest level sees it, the change grown there
         if _use_at(moved, fa.shape[::-1], REGISTER_MARGIN_PX).mean() >= MIN_STATIC_SHARE:
             reg_exclude, grow = moved, REGISTER_MARGIN_PX  # else a moved camera changed everything: the mask only
-    mo = estimate_motion_pyramid(pyr, reg_exclude, levels=levels, iterations=(30, 20, 10)[-len(levels):],
-                                 stop_px=UNSEEN_PX, grow_px=grow)
+    mo = estimate_motion_pyramid(
+        pyr, reg_exclude, levels=levels, iterations=(30, 20, 10)[-len(levels) :], stop_px=UNSEEN_PX, grow_px=grow
+    )
     fit = float(mo.max_displacement_px(W, H))
     warped, verified = after, False
     if fit >= UNSEEN_PX:
@@ -408,11 +460,18 @@ def register_pair(rgb_before, rgb_after, before, after, threshold, exclude=None,
         e_w = _mismatch(before, warped, thr_fn(before, warped), keep)
         # a motion that warps most of the frame out of view leaves few pixels to disagree on: not a proof
         overlap = np.count_nonzero(keep & (before > 0) & (warped > 0)) / max(
-            np.count_nonzero(keep & (before > 0) & (after > 0)), 1)
+            np.count_nonzero(keep & (before > 0) & (after > 0)), 1
+        )
         verified = e_w < VERIFY_GAIN * e_id and overlap >= MIN_OVERLAP
     mpx = fit if verified else 0.0
-    return dict(motion_px=mpx, motion_fit_px=fit, motion_dx_px=float(mo.dx_px), motion_dy_px=float(mo.dy_px),
-                motion_rot_deg=float(mo.rot_deg), motion_corrected=False)
+    return dict(
+        motion_px=mpx,
+        motion_fit_px=fit,
+        motion_dx_px=float(mo.dx_px),
+        motion_dy_px=float(mo.dy_px),
+        motion_rot_deg=float(mo.rot_deg),
+        motion_corrected=False,
+    )
 
 
 def grown_region(mask: np.ndarray, mx: int, my: int) -> np.ndarray:
@@ -432,8 +491,17 @@ def grown_region(mask: np.ndarray, mx: int, my: int) -> np.ndarray:
     return out
 
 
-def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rgb_after: np.ndarray,
-               diff: DiffParams, refine: RefineParams, fx: float, fy: float | None = None, change=None):
+def label_pair(
+    before: np.ndarray,
+    after: np.ndarray,
+    rgb_before: np.ndarray,
+    rgb_after: np.ndarray,
+    diff: DiffParams,
+    refine: RefineParams,
+    fx: float,
+    fy: float | None = None,
+    change=None,
+):
     """One pair labelled from its arrays: the change, the mask and the camera motion verified away from the
     mask (grown by MARGIN_M at its depth).
 
@@ -460,8 +528,9 @@ def label_pair(before: np.ndarray, after: np.ndarray, rgb_before: np.ndarray, rg
         The motion PAIRS columns (:func:`register_pair`).
     """
     change = pair_change(before, after, diff) if change is None else change
-    rm, stats = mask_pair(before, after, diff, refine, fx, fy, change=change, rgb_before=rgb_before,
-                          rgb_after=rgb_after)
+    rm, stats = mask_pair(
+        before, after, diff, refine, fx, fy, change=change, rgb_before=rgb_before, rgb_after=rgb_after
+    )
     mx, my = margin_px(stats["z_median_m"], fx, fy)
     exclude = grown_region(rm.refined > 0, mx, my)
     mstats = register_pair(rgb_before, rgb_after, before, after, change[2], exclude, change[0])
@@ -493,9 +562,21 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
         The SPINES columns but ``pair_id`` (:data:`autograsp.io.schemas.SPINES`), lengths in px.
     """
     sp = fit_spine(mask, bbox, scale=grasps.skeleton_scale)
-    empty = dict(spine_x0=np.nan, spine_y0=np.nan, spine_x1=np.nan, spine_y1=np.nan, spine_length_px=0.0,
-                 spine_length_cm=0.0, skeleton_px=0, n_rects=0, h_median_px=np.nan, elongation=0.0,
-                 compact=False, border_dropped=0, rim=False)
+    empty = dict(
+        spine_x0=np.nan,
+        spine_y0=np.nan,
+        spine_x1=np.nan,
+        spine_y1=np.nan,
+        spine_length_px=0.0,
+        spine_length_cm=0.0,
+        skeleton_px=0,
+        n_rects=0,
+        h_median_px=np.nan,
+        elongation=0.0,
+        compact=False,
+        border_dropped=0,
+        rim=False,
+    )
     if sp is None:
         return np.zeros((0, 5)), empty
     sp, compact = compact_spine(mask, sp)
@@ -507,17 +588,36 @@ def grasp_pair(mask: np.ndarray, bbox, depth_before: np.ndarray | None, fx: floa
     if hole is not None:  # a bowl or cup: by its rim, not across its hollow
         rects, dropped = rim_rects(mask, hole, grasps.per_object, grasps.open_margin, jaw), 0
     else:
-        rects, dropped = grasp_rects(mask, sp, grasps.per_object, grasps.spread, grasps.end_margin,
-                                     grasps.open_margin, jaw, border=grasps.border, return_dropped=True)
+        rects, dropped = grasp_rects(
+            mask,
+            sp,
+            grasps.per_object,
+            grasps.spread,
+            grasps.end_margin,
+            grasps.open_margin,
+            jaw,
+            border=grasps.border,
+            return_dropped=True,
+        )
     rects = rects[np.isfinite(rects).all(axis=1)]
     hmed = float(np.median(rects[:, 4])) if len(rects) else np.nan
     z = _median_valid(depth_before[mask > 0]) if depth_before is not None else 0.0
     length_cm = sp.length * z / fx * 100 if (z and fx) else float("nan")
-    return rects, dict(spine_x0=sp.p0[0], spine_y0=sp.p0[1], spine_x1=sp.p1[0], spine_y1=sp.p1[1],
-                       spine_length_px=sp.length, spine_length_cm=length_cm, skeleton_px=sp.skeleton_px,
-                       n_rects=len(rects), h_median_px=hmed,
-                       elongation=sp.length / hmed if hmed and hmed > 0 else 0.0, compact=compact,
-                       border_dropped=dropped, rim=hole is not None)
+    return rects, dict(
+        spine_x0=sp.p0[0],
+        spine_y0=sp.p0[1],
+        spine_x1=sp.p1[0],
+        spine_y1=sp.p1[1],
+        spine_length_px=sp.length,
+        spine_length_cm=length_cm,
+        skeleton_px=sp.skeleton_px,
+        n_rects=len(rects),
+        h_median_px=hmed,
+        elongation=sp.length / hmed if hmed and hmed > 0 else 0.0,
+        compact=compact,
+        border_dropped=dropped,
+        rim=hole is not None,
+    )
 
 
 COMPACT_ASPECT = 1.5  # a mask whose minimum-area rectangle is less elongated than this is compact

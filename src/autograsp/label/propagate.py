@@ -156,12 +156,23 @@ def moved_rects(g: pd.DataFrame, T: np.ndarray, width: int, height: int) -> pd.D
 def _moved_region(region: np.ndarray, T: np.ndarray) -> np.ndarray:
     """``region`` (bool, frame k's pixels) in the pixels T maps frame k to (nearest neighbour)."""
     H, W = region.shape
-    return cv2.warpAffine(region.astype(np.uint8), T, (W, H), flags=cv2.INTER_NEAREST,
-                          borderMode=cv2.BORDER_CONSTANT, borderValue=0) > 0
+    return (
+        cv2.warpAffine(
+            region.astype(np.uint8), T, (W, H), flags=cv2.INTER_NEAREST, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
+        > 0
+    )
 
 
-def beside_only(change: np.ndarray, mask: np.ndarray, band: np.ndarray, before: np.ndarray, after: np.ndarray,
-                margin_px: int, above_m: float) -> bool:
+def beside_only(
+    change: np.ndarray,
+    mask: np.ndarray,
+    band: np.ndarray,
+    before: np.ndarray,
+    after: np.ndarray,
+    margin_px: int,
+    above_m: float,
+) -> bool:
     """Whether a pair's change on a log's guard band is a neighbour taken away *beside* the log, not from on it.
 
     A neighbour that rested on the log lay higher than the log's own surface next to it; one that lay beside
@@ -206,9 +217,17 @@ def beside_only(change: np.ndarray, mask: np.ndarray, band: np.ndarray, before: 
     return bool(np.median(zb[ok]) - np.median(before[near]) >= -above_m)
 
 
-def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None = None,
-                min_in_view: float = 0.5, mask: np.ndarray | None = None, depths: list | None = None,
-                margin_px: int = 0, above_m: float | None = None) -> list:
+def free_frames(
+    region: np.ndarray,
+    changes: list,
+    k: int,
+    motions: list | None = None,
+    min_in_view: float = 0.5,
+    mask: np.ndarray | None = None,
+    depths: list | None = None,
+    margin_px: int = 0,
+    above_m: float | None = None,
+) -> list:
     """The frames j < k from which ``region`` stayed unchanged until position k, each with the motion that
     carries frame k's pixels into frame j's (:func:`earliest_free_frame`, across camera motion, and past a
     neighbour taken away beside the log).
@@ -259,9 +278,18 @@ def free_frames(region: np.ndarray, changes: list, k: int, motions: list | None 
     return out
 
 
-def propagate_sequence(rects: pd.DataFrame, masks: dict, depths: list, frame_rows: list, diff: DiffParams,
-                       margin_m: float, noise_px: int, changes: list | None = None,
-                       motions: list | None = None, above_m: float | None = None) -> pd.DataFrame:
+def propagate_sequence(
+    rects: pd.DataFrame,
+    masks: dict,
+    depths: list,
+    frame_rows: list,
+    diff: DiffParams,
+    margin_m: float,
+    noise_px: int,
+    changes: list | None = None,
+    motions: list | None = None,
+    above_m: float | None = None,
+) -> pd.DataFrame:
     """Propagated rows of one sequence (pure: arrays in, rows out).
 
     Parameters
@@ -331,10 +359,14 @@ def _sequence_job(args, cached_only: bool = False) -> pd.DataFrame | None:
     with ``cached_only`` the memo's hit or None (:func:`autograsp.label.memo.map_cached`)."""
     root, rects, seq_pairs, seq_frames, diff, margin_m, noise_px, bumps, above_m = args
     root = Path(root)
-    key = memo.step_key("propagate", root, [rects, seq_pairs, seq_frames],
-                        {1: ("mask_path", "change_path"), 2: ("depth_path",)},
-                        (diff, margin_m, noise_px, bumps, above_m),
-                        content_only=("mask_path", "change_path"))
+    key = memo.step_key(
+        "propagate",
+        root,
+        [rects, seq_pairs, seq_frames],
+        {1: ("mask_path", "change_path"), 2: ("depth_path",)},
+        (diff, margin_m, noise_px, bumps, above_m),
+        content_only=("mask_path", "change_path"),
+    )
     hit = memo.load("propagate", key)
     if hit is not None or cached_only:
         return hit
@@ -369,8 +401,17 @@ def pair_motions(seq_pairs: pd.DataFrame, frame_numbers) -> list:
     return out
 
 
-def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noise_px,
-                   bumps: bool = False, above_m: float | None = None) -> pd.DataFrame:
+def _sequence_rows(
+    root: Path,
+    rects,
+    seq_pairs,
+    seq_frames,
+    diff,
+    margin_m,
+    noise_px,
+    bumps: bool = False,
+    above_m: float | None = None,
+) -> pd.DataFrame:
     """The propagated rows of one sequence from its files: each pair's change from the masks step's PNG
     where the PAIRS row has one (``change_path``; the same array :func:`change_mask` computes), else from
     the depth; the depth itself only where a label's guard band needs its scale, with ``bumps`` on both
@@ -378,8 +419,11 @@ def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noi
     frames = seq_frames.sort_values("frame")
     stored = {}
     if "change_path" in seq_pairs.columns:
-        stored = {int(p.frame_before): p.change_path for p in seq_pairs.itertuples(index=False)
-                  if isinstance(p.change_path, str) and p.change_path}
+        stored = {
+            int(p.frame_before): p.change_path
+            for p in seq_pairs.itertuples(index=False)
+            if isinstance(p.change_path, str) and p.change_path
+        }
     flist = list(frames.itertuples(index=False))
     labelled = set(rects["frame"].astype(int))
     need_depth = {i for i, f in enumerate(flist) if int(f.frame) in labelled or above_m is not None}
@@ -402,18 +446,29 @@ def _sequence_rows(root: Path, rects, seq_pairs, seq_frames, diff, margin_m, noi
         if m is None:
             raise BadInput(f"{root / p.mask_path}: unreadable mask PNG of pair {p.pair_id}")
         masks[p.pair_id] = m
-    changes = [_read_change(root, stored[int(f.frame)], noise_px) if int(f.frame) in stored else None
-               for f in flist[:-1]]
+    changes = [
+        _read_change(root, stored[int(f.frame)], noise_px) if int(f.frame) in stored else None for f in flist[:-1]
+    ]
     rows = [dict(frame=int(f.frame), rgb_path=f.rgb_path, fx=float(f.fx)) for f in flist]
     if motions is not None and not any(m is not None for m in motions):
         motions = None  # no bump: the path without motion (the same rows)
-    return propagate_sequence(rects, masks, depths, rows, diff, margin_m, noise_px, changes=changes, motions=motions,
-                              above_m=above_m)
+    return propagate_sequence(
+        rects, masks, depths, rows, diff, margin_m, noise_px, changes=changes, motions=motions, above_m=above_m
+    )
 
 
-def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,
-                     margin_m: float, noise_px: int, workers: int, bumps: bool = False,
-                     above_m: float | None = None) -> pd.DataFrame:
+def propagate_labels(
+    grasps: pd.DataFrame,
+    pairs: pd.DataFrame,
+    frames: pd.DataFrame,
+    root,
+    diff: DiffParams,
+    margin_m: float,
+    noise_px: int,
+    workers: int,
+    bumps: bool = False,
+    above_m: float | None = None,
+) -> pd.DataFrame:
     """The GRASPS table with every label also given to the earlier frames where its log was provably free.
 
     Parameters
@@ -456,8 +511,9 @@ def propagate_labels(grasps: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataF
     out = pd.concat([g, *extra], ignore_index=True) if extra else g.reset_index(drop=True)
     out["removal_rank"] = out["removal_rank"].astype(np.int64)
     out["frame"] = out["frame"].astype(np.int64)
-    return out.sort_values(["split", "sequence", "frame", "removal_rank", "pair_id"], kind="stable"
-                           ).reset_index(drop=True)
+    return out.sort_values(["split", "sequence", "frame", "removal_rank", "pair_id"], kind="stable").reset_index(
+        drop=True
+    )
 
 
 def labels_per_frame(grasps: pd.DataFrame) -> pd.DataFrame:

@@ -50,8 +50,9 @@ def centre_positions(n: int, t_com: float, length: float, spread: float, end_mar
     return np.clip(np.clip(t_com, lo, hi) + spread * length * q, lo, hi)
 
 
-def chord(mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float = 0.5,
-          max_px: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+def chord(
+    mask: np.ndarray, centres: np.ndarray, normal: np.ndarray, step: float = 0.5, max_px: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Distances (px) from each centre to the mask boundary along +normal and -normal.
 
     Parameters
@@ -104,8 +105,9 @@ BORDER_PX = 1.5
 MIN_WHOLE_STATIONS = 3
 
 
-def reaches_border(centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, minus: np.ndarray, shape,
-                   tol: float = BORDER_PX) -> np.ndarray:
+def reaches_border(
+    centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, minus: np.ndarray, shape, tol: float = BORDER_PX
+) -> np.ndarray:
     """Which chords end at the image border: the mask goes on beyond the frame, so the chord is the width
     of the visible part only, not of the object.
 
@@ -139,8 +141,17 @@ def reaches_border(centres: np.ndarray, normal: np.ndarray, plus: np.ndarray, mi
     return out
 
 
-def grasp_rects(mask: np.ndarray, spine: Spine, n: int, spread: float, end_margin: float, open_margin: float,
-                jaw_px, border: str = "keep", return_dropped: bool = False):
+def grasp_rects(
+    mask: np.ndarray,
+    spine: Spine,
+    n: int,
+    spread: float,
+    end_margin: float,
+    open_margin: float,
+    jaw_px,
+    border: str = "keep",
+    return_dropped: bool = False,
+):
     """Dense grasp rectangles along the spine of a mask.
 
     Parameters
@@ -200,7 +211,7 @@ def _grasp_rects(mask, spine, n, spread, end_margin, open_margin, jaw_px, border
     d = spine.direction
     nrm = np.array([-d[1], d[0]])
     bx, by, bw, bh = cv2.boundingRect(mask)
-    mom = cv2.moments(mask[by:by + bh, bx:bx + bw], binaryImage=True)
+    mom = cv2.moments(mask[by : by + bh, bx : bx + bw], binaryImage=True)
     empty = np.zeros((0, 5))
     if mom["m00"] == 0:
         return empty, 0
@@ -284,7 +295,7 @@ def jaw_px_from_depth(depth_m: np.ndarray, mask: np.ndarray, jaw_width_m: float,
     def f(centres):
         out = []
         for x, y in np.round(centres).astype(int):
-            patch = depth_m[max(y - win, 0):y + win + 1, max(x - win, 0):x + win + 1]
+            patch = depth_m[max(y - win, 0) : y + win + 1, max(x - win, 0) : x + win + 1]
             p = patch[patch > 0]
             z = float(np.median(p)) if len(p) else z_mask
             out.append(jaw_width_m * fx / z if z > 0 else np.nan)
@@ -294,8 +305,8 @@ def jaw_px_from_depth(depth_m: np.ndarray, mask: np.ndarray, jaw_width_m: float,
 
 
 HOLE_SHARE = 0.15  # an enclosed hole of at least this share of the filled mask makes the mask hollow (a bowl)
-RIM_RAYS = 72      # rays from the hole's centroid across the ring (every 5 degrees)
-RIM_NARROW = 1.5   # rim centres only where the ring is at most this x its 5th-percentile width
+RIM_RAYS = 72  # rays from the hole's centroid across the ring (every 5 degrees)
+RIM_NARROW = 1.5  # rim centres only where the ring is at most this x its 5th-percentile width
 
 
 def mask_hole(mask: np.ndarray, bbox=None) -> np.ndarray | None:
@@ -314,11 +325,11 @@ def mask_hole(mask: np.ndarray, bbox=None) -> np.ndarray | None:
     if bbox is not None and bbox[0] >= 0:
         x0, y0, x1, y1 = (int(v) for v in bbox)
         x0, y0 = max(x0 - 1, 0), max(y0 - 1, 0)
-        hole = mask_hole(mask[y0:y1 + 2, x0:x1 + 2])
+        hole = mask_hole(mask[y0 : y1 + 2, x0 : x1 + 2])
         if hole is None:
             return None
         full = np.zeros(mask.shape, bool)
-        full[y0:y0 + hole.shape[0], x0:x0 + hole.shape[1]] = hole
+        full[y0 : y0 + hole.shape[0], x0 : x0 + hole.shape[1]] = hole
         return full
     m = (mask > 0).astype(np.uint8)
     contours, hier = cv2.findContours(m, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_NONE)

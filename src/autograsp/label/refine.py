@@ -78,8 +78,14 @@ def join_through_unread(pieces: np.ndarray, unread: np.ndarray) -> np.ndarray:
     return out
 
 
-def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
-                large_component_px: int, unread: np.ndarray | None = None) -> RefinedMask:
+def refine_mask(
+    changed: np.ndarray,
+    open_px: int,
+    close_px: int,
+    sigma: float,
+    large_component_px: int,
+    unread: np.ndarray | None = None,
+) -> RefinedMask:
     """Binary opening then closing (elliptical kernels, pixels), a Gaussian of ``sigma`` px and a
     re-threshold at 0.5; keep the largest 8-connected component and count the other large ones.
 
@@ -151,5 +157,12 @@ def refine_mask(changed: np.ndarray, open_px: int, close_px: int, sigma: float,
     x, y, w, h = (int(v) for v in stats[1 + i, :4])
     mask = np.zeros_like(m)
     mask[y0:y1, x0:x1] = labels == 1 + i
-    return RefinedMask(mask, int(areas[i]), (x0 + x, y0 + y, x0 + x + w - 1, y0 + y + h - 1), n - 1,
-                       int((areas >= large_component_px).sum()), float(areas[i] / areas.sum()), refined)
+    return RefinedMask(
+        mask,
+        int(areas[i]),
+        (x0 + x, y0 + y, x0 + x + w - 1, y0 + y + h - 1),
+        n - 1,
+        int((areas >= large_component_px).sum()),
+        float(areas[i] / areas.sum()),
+        refined,
+    )

@@ -82,7 +82,7 @@ def fit_spine(mask: np.ndarray, bbox=None, pad: int = 2, scale: float = 1.0) -> 
     H, W = mask.shape
     x0, y0 = max(x0 - pad, 0), max(y0 - pad, 0)
     x1, y1 = min(x1 + pad, W - 1), min(y1 + pad, H - 1)
-    crop = mask[y0:y1 + 1, x0:x1 + 1] > 0
+    crop = mask[y0 : y1 + 1, x0 : x1 + 1] > 0
     sx = sy = 1.0
     if scale < 1.0 and min(crop.shape) * scale >= 8:
         # the reduced size is rounded per side and passed explicitly, so OpenCV samples with exactly the

@@ -17,8 +17,9 @@ from autograsp.label.batch import compute_grasps, compute_masks
 from autograsp.label.propagate import propagate_labels
 
 
-def label_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, mask_dir,
-                workers: int) -> pd.DataFrame:
+def label_masks(
+    frames: pd.DataFrame, root, diff: DiffParams, refine: RefineParams, mask_dir, workers: int
+) -> pd.DataFrame:
     """Step 1, the masks stage: every consecutive pair's removed-object mask -> the PAIRS table.
 
     Parameters
@@ -42,8 +43,9 @@ def label_masks(frames: pd.DataFrame, root, diff: DiffParams, refine: RefinePara
     return compute_masks(frames, root, diff, refine, mask_dir, workers=workers)
 
 
-def label_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams, grasps: GraspParams,
-                 workers: int) -> tuple[pd.DataFrame, pd.DataFrame]:
+def label_grasps(
+    pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams, grasps: GraspParams, workers: int
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Step 2, the grasps stage: rectangles and spine per mask, the ``grasps.ablate`` swap (not ``qa``:
     that one is QA's), and with ``grasps.propagate`` each label also on the earlier frames where its log
     was provably free (judged with the ``diff`` threshold).
@@ -79,11 +81,27 @@ def label_grasps(pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffPara
     return rects, spines
 
 
-def propagate(rects: pd.DataFrame, pairs: pd.DataFrame, frames: pd.DataFrame, root, diff: DiffParams,
-              grasps: GraspParams, workers: int) -> pd.DataFrame:
+def propagate(
+    rects: pd.DataFrame,
+    pairs: pd.DataFrame,
+    frames: pd.DataFrame,
+    root,
+    diff: DiffParams,
+    grasps: GraspParams,
+    workers: int,
+) -> pd.DataFrame:
     """Propagation as the grasps stage runs it: :func:`autograsp.label.propagate.propagate_labels` with
     ``grasps.propagate_margin_m``, ``propagate_noise_px``, ``propagate_bumps``, ``propagate_guard`` and
     ``propagate_above_m`` (``rects``: rows of removal rank 0)."""
-    return propagate_labels(rects, pairs, frames, root, diff, grasps.propagate_margin_m, grasps.propagate_noise_px,
-                            workers=workers, bumps=grasps.propagate_bumps,
-                            above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None)
+    return propagate_labels(
+        rects,
+        pairs,
+        frames,
+        root,
+        diff,
+        grasps.propagate_margin_m,
+        grasps.propagate_noise_px,
+        workers=workers,
+        bumps=grasps.propagate_bumps,
+        above_m=grasps.propagate_above_m if grasps.propagate_guard != "any" else None,
+    )

@@ -73,6 +73,8 @@ def with_fitted_anchors(cfg, folder, labels: str, log=print):
     if cfg.family != "frcnn" or cfg.anchors != "fitted":
         return cfg
     sizes, ratios = fit_anchors(shard_rects(folder, labels))
-    log(f"model.anchors fitted to the {labels} boxes of {folder}: sizes {sizes} px, aspect ratios {ratios} "
-        f"(percentiles {'/'.join(map(str, QUANTILES))}; fixed: {list(cfg.anchor_sizes)}, {list(cfg.aspect_ratios)})")
+    log(
+        f"model.anchors fitted to the {labels} boxes of {folder}: sizes {sizes} px, aspect ratios {ratios} "
+        f"(percentiles {'/'.join(map(str, QUANTILES))}; fixed: {list(cfg.anchor_sizes)}, {list(cfg.aspect_ratios)})"
+    )
     return dataclasses.replace(cfg, anchor_sizes=sizes, aspect_ratios=ratios)

@@ -46,8 +46,10 @@ def targets(rects, bins: int, family: str = "frcnn", size: int | None = None) ->
 
         return {"maps": torch.from_numpy(target_maps(r, size))}
     boxes, cls = R.to_axis_boxes(r, bins)
-    return {"boxes": torch.as_tensor(boxes, dtype=torch.float32).reshape(-1, 4),
-            "labels": torch.as_tensor(cls + 1, dtype=torch.int64)}
+    return {
+        "boxes": torch.as_tensor(boxes, dtype=torch.float32).reshape(-1, 4),
+        "labels": torch.as_tensor(cls + 1, dtype=torch.int64),
+    }
 
 
 class ShardDataset(torch.utils.data.Dataset):
@@ -61,9 +63,15 @@ class ShardDataset(torch.utils.data.Dataset):
         if "split" in table and len(table):
             keep |= table["split"] == "background"
         self.t = table[keep].reset_index(drop=True)
-        if mode in DEPTH_INPUTS and len(self.t) and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any():
-            raise ValueError(f"model.input={mode} needs depth, and augmentation images without it were found: run "
-                             "augment with augment.with_depth: true, or train with model.input: rgb")
+        if (
+            mode in DEPTH_INPUTS
+            and len(self.t)
+            and (self.t["depth_png"].apply(lambda b: 0 if b is None else len(b)) == 0).any()
+        ):
+            raise ValueError(
+                f"model.input={mode} needs depth, and augmentation images without it were found: run "
+                "augment with augment.with_depth: true, or train with model.input: rgb"
+            )
         self.col, self.bins, self.mode, self.family = col, bins, mode, family
 
     def __len__(self):

@@ -52,7 +52,9 @@ class DetectorConfig:
     norm: str = "batch"  # the backbone's BatchNorm (a key of every checkpoint's config; model.norm: group is gone)
     size: int = _A.size
     crop_px: int = _A.crop_px
-    anchors: str = "fixed"  # fixed | fitted (anchor_sizes, aspect_ratios fitted to the training boxes); older checkpoints: fixed
+    anchors: str = (
+        "fixed"  # fixed | fitted (anchor_sizes, aspect_ratios fitted to the training boxes); older checkpoints: fixed
+    )
     anchor_sizes: list = field(default_factory=lambda: list(_M.anchor_sizes))
     aspect_ratios: list = field(default_factory=lambda: list(_M.aspect_ratios))
     rpn_pre_nms_train: int = _M.rpn_pre_nms_train
@@ -86,11 +88,17 @@ class DetectorConfig:
         return cls(**d)
 
     @classmethod
-    def from_params(cls, model: ModelParams, augment: AugmentParams, depth_scale_m: float,
-                    input_m_per_px: float | None = None) -> "DetectorConfig":
+    def from_params(
+        cls, model: ModelParams, augment: AugmentParams, depth_scale_m: float, input_m_per_px: float | None = None
+    ) -> "DetectorConfig":
         m = model.to_dict()
-        return cls(**m, size=augment.size, crop_px=augment.crop_px, depth_scale_m=float(depth_scale_m),
-                   input_m_per_px=None if input_m_per_px is None else float(input_m_per_px))
+        return cls(
+            **m,
+            size=augment.size,
+            crop_px=augment.crop_px,
+            depth_scale_m=float(depth_scale_m),
+            input_m_per_px=None if input_m_per_px is None else float(input_m_per_px),
+        )
 
 
 def imagenet_state_dict(name: str, weights_path: str = "", log=print):
@@ -127,8 +135,9 @@ class C4Backbone(nn.Sequential):
     """ResNet up to layer3 (stride 16), as Chu et al.'s C4 detector."""
 
     def __init__(self, resnet: nn.Module, out_channels: int):
-        super().__init__(resnet.conv1, resnet.bn1, resnet.relu, resnet.maxpool, resnet.layer1, resnet.layer2,
-                         resnet.layer3)
+        super().__init__(
+            resnet.conv1, resnet.bn1, resnet.relu, resnet.maxpool, resnet.layer1, resnet.layer2, resnet.layer3
+        )
         self.out_channels = out_channels
 
 
@@ -192,9 +201,21 @@ def build_detector(cfg: DetectorConfig, pretrained: bool = True, log=print) -> n
     predictor = FastRCNNPredictor(cfg.head_width, cfg.angle_bins + 1)
     mean, std = input_norm(cfg.input)
     return FasterRCNN(
-        backbone, num_classes=None, min_size=cfg.size, max_size=cfg.size, image_mean=mean, image_std=std,
-        rpn_anchor_generator=anchors, rpn_pre_nms_top_n_train=cfg.rpn_pre_nms_train,
-        rpn_post_nms_top_n_train=cfg.rpn_post_nms_train, rpn_pre_nms_top_n_test=cfg.rpn_pre_nms_test,
-        rpn_post_nms_top_n_test=cfg.rpn_post_nms_test, box_roi_pool=roi, box_head=head, box_predictor=predictor,
-        box_batch_size_per_image=cfg.roi_batch, box_score_thresh=0.01, box_detections_per_img=100,
+        backbone,
+        num_classes=None,
+        min_size=cfg.size,
+        max_size=cfg.size,
+        image_mean=mean,
+        image_std=std,
+        rpn_anchor_generator=anchors,
+        rpn_pre_nms_top_n_train=cfg.rpn_pre_nms_train,
+        rpn_post_nms_top_n_train=cfg.rpn_post_nms_train,
+        rpn_pre_nms_top_n_test=cfg.rpn_pre_nms_test,
+        rpn_post_nms_top_n_test=cfg.rpn_post_nms_test,
+        box_roi_pool=roi,
+        box_head=head,
+        box_predictor=predictor,
+        box_batch_size_per_image=cfg.roi_batch,
+        box_score_thresh=0.01,
+        box_detections_per_img=100,
     )

@@ -42,8 +42,10 @@ def from_env(env=None) -> Dist:
     if not have:
         return Dist()
     if len(have) < len(ENV):
-        raise ValueError(f"distributed training: {', '.join(have)} set but not {', '.join(set(ENV) - set(have))} "
-                         "(start it with torchrun)")
+        raise ValueError(
+            f"distributed training: {', '.join(have)} set but not {', '.join(set(ENV) - set(have))} "
+            "(start it with torchrun)"
+        )
     d = Dist(int(env["RANK"]), int(env["WORLD_SIZE"]), int(env["LOCAL_RANK"]))
     if not 0 <= d.rank < d.world:
         raise ValueError(f"distributed training: RANK {d.rank} is not in 0..WORLD_SIZE-1 ({d.world})")
@@ -64,8 +66,12 @@ def init(d: Dist, dev: torch.device) -> bool:
         return False
     if dev.type == "cuda":
         torch.cuda.set_device(dev)
-    tdist.init_process_group("nccl" if dev.type == "cuda" else "gloo", rank=d.rank, world_size=d.world,
-                             device_id=dev if dev.type == "cuda" else None)
+    tdist.init_process_group(
+        "nccl" if dev.type == "cuda" else "gloo",
+        rank=d.rank,
+        world_size=d.world,
+        device_id=dev if dev.type == "cuda" else None,
+    )
     return True
 
 

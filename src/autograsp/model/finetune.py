@@ -52,8 +52,21 @@ def pick_frames(table: pd.DataFrame, n: int, seed: int) -> list[str]:
     return drawn if n < 0 else drawn[:n]
 
 
-def finetune(table: pd.DataFrame, pretrained_path, frames: int, iterations: int, batch_size: int, lr: float,
-             seed: int, *, schedule: str, warmup_steps: int, device: str, out_path, log=print) -> dict:
+def finetune(
+    table: pd.DataFrame,
+    pretrained_path,
+    frames: int,
+    iterations: int,
+    batch_size: int,
+    lr: float,
+    seed: int,
+    *,
+    schedule: str,
+    warmup_steps: int,
+    device: str,
+    out_path,
+    log=print,
+) -> dict:
     """Fine-tune the pre-trained model on the manual labels of ``frames`` train frames (all their augmented
     variants) for ``iterations`` steps. Returns the training summary plus ``frames`` and ``frame_keys``.
 
@@ -71,10 +84,18 @@ def finetune(table: pd.DataFrame, pretrained_path, frames: int, iterations: int,
     ck = read_checkpoint(pretrained_path)
     cfg = DetectorConfig.from_dict(ck["config"])
     sub = table[table["frame_key"].isin(keys)].reset_index(drop=True)
-    log(f"fine-tuning {pretrained_path} on the manual labels of {len(keys)} frames ({len(sub)} images), "
-        f"{iterations} steps")
-    run = TrainParams(labels="manual", iterations=iterations, batch_size=batch_size, lr=lr, schedule=schedule,
-                      warmup_steps=warmup_steps, device=device)
+    log(
+        f"fine-tuning {pretrained_path} on the manual labels of {len(keys)} frames ({len(sub)} images), "
+        f"{iterations} steps"
+    )
+    run = TrainParams(
+        labels="manual",
+        iterations=iterations,
+        batch_size=batch_size,
+        lr=lr,
+        schedule=schedule,
+        warmup_steps=warmup_steps,
+        device=device,
+    )
     summary = train(sub, cfg, run, seed, out_path=out_path, log=log, init_state=ck["state_dict"])
     return {**summary, "frames": len(keys), "frame_keys": keys}
-

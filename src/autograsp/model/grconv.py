@@ -34,8 +34,8 @@ from autograsp.core import rect as R
 SCALE_PX = 100.0  # network px per unit of the opening and jaw maps
 MAPS = ("quality", "cos2t", "sin2t", "opening", "jaw")
 CENTRE_SHARE = 1 / 3  # the share of each rectangle's opening its quality target fills (GG-CNN)
-QUALITY_SIGMA = 2.0   # px: the Gaussian smoothing of the quality map before its maxima are taken (GR-ConvNet)
-PEAK_DISTANCE = 4     # px: the least distance between two candidates' centres
+QUALITY_SIGMA = 2.0  # px: the Gaussian smoothing of the quality map before its maxima are taken (GR-ConvNet)
+PEAK_DISTANCE = 4  # px: the least distance between two candidates' centres
 
 
 class _Residual(nn.Module):
@@ -53,7 +53,9 @@ def _conv(cin: int, cout: int, k: int, stride: int = 1, pad: int = 0) -> nn.Sequ
 
 
 def _up(cin: int, cout: int) -> nn.Sequential:
-    return nn.Sequential(nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True))
+    return nn.Sequential(
+        nn.ConvTranspose2d(cin, cout, 4, 2, 1, bias=False), nn.BatchNorm2d(cout), nn.ReLU(inplace=True)
+    )
 
 
 class GRConv(nn.Module):
@@ -68,8 +70,9 @@ class GRConv(nn.Module):
     the maps upsampled bilinearly to the input. The input is padded to a multiple of 8 and the maps cropped back.
     """
 
-    def __init__(self, in_ch: int = 3, width: int = 16, blocks: int = 5, mean=(0.485, 0.456, 0.5),
-                 std=(0.229, 0.224, 0.25)):
+    def __init__(
+        self, in_ch: int = 3, width: int = 16, blocks: int = 5, mean=(0.485, 0.456, 0.5), std=(0.229, 0.224, 0.25)
+    ):
         super().__init__()
         w = width
         self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32).view(1, -1, 1, 1))
@@ -101,7 +104,7 @@ class GRConv(nn.Module):
         # angle and widths where a grasp is drawn, as GR-ConvNet (its targets are zero elsewhere)
         n = q.sum().clamp(min=1.0)
         for i, name in enumerate(MAPS[1:], start=1):
-            err = F.smooth_l1_loss(raw[:, i:i + 1], t[:, i:i + 1], reduction="none")
+            err = F.smooth_l1_loss(raw[:, i : i + 1], t[:, i : i + 1], reduction="none")
             losses[f"loss_{name}"] = (err * q).sum() / n
         return losses
 
@@ -142,8 +145,9 @@ def target_maps(rects, size: int) -> np.ndarray:
     return out
 
 
-def decode_maps(maps: np.ndarray, bins: int, max_candidates: int = 100,
-                min_quality: float = 0.01) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def decode_maps(
+    maps: np.ndarray, bins: int, max_candidates: int = 100, min_quality: float = 0.01
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Eval-mode maps (5, S, S) -> candidates (rects (N, 5) in the map's px, scores, angle classes).
 
     Candidates sit at the local maxima of the quality map smoothed with a Gaussian of :data:`QUALITY_SIGMA` px,

@@ -117,8 +117,16 @@ def export_onnx(det, out_path, opset: int = OPSET, calibration=None) -> Path:
             x = torch.rand(1, 3, det.cfg.size, det.cfg.size, generator=torch.Generator().manual_seed(0))
             with warnings.catch_warnings(), torch.no_grad():
                 warnings.simplefilter("ignore")  # the tracer's notes on shapes it records as constants: size is fixed
-                torch.onnx.export(core, (x,), str(tmp), opset_version=opset, dynamo=False, input_names=["image"],
-                                  output_names=["boxes", "labels", "scores"], do_constant_folding=True)
+                torch.onnx.export(
+                    core,
+                    (x,),
+                    str(tmp),
+                    opset_version=opset,
+                    dynamo=False,
+                    input_names=["image"],
+                    output_names=["boxes", "labels", "scores"],
+                    do_constant_folding=True,
+                )
         finally:
             model.roi_heads.score_thresh = keep
             model.to(det.device)
@@ -149,8 +157,16 @@ def _export_maps(det, out_path: Path, opset: int) -> Path:
             x = torch.rand(1, 3, det.cfg.size, det.cfg.size, generator=torch.Generator().manual_seed(0))
             with warnings.catch_warnings(), torch.no_grad():
                 warnings.simplefilter("ignore")
-                torch.onnx.export(model, (x,), str(tmp), opset_version=opset, dynamo=False, input_names=["image"],
-                                  output_names=["maps"], do_constant_folding=True)
+                torch.onnx.export(
+                    model,
+                    (x,),
+                    str(tmp),
+                    opset_version=opset,
+                    dynamo=False,
+                    input_names=["image"],
+                    output_names=["maps"],
+                    do_constant_folding=True,
+                )
         finally:
             model.to(det.device)
         m = onnx.load(str(tmp))
@@ -198,9 +214,17 @@ def quantize_int8(fp32_path, out_path, images) -> Path:
         quant_pre_process(str(fp32_path), str(pre), skip_symbolic_shape=True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            quantize_static(str(pre), str(out_path), _Reader(), quant_format=QuantFormat.QDQ,
-                            op_types_to_quantize=["Conv"], per_channel=True, activation_type=QuantType.QUInt8,
-                            weight_type=QuantType.QInt8, nodes_to_exclude=head_convs(onnx.load(str(pre))))
+            quantize_static(
+                str(pre),
+                str(out_path),
+                _Reader(),
+                quant_format=QuantFormat.QDQ,
+                op_types_to_quantize=["Conv"],
+                per_channel=True,
+                activation_type=QuantType.QUInt8,
+                weight_type=QuantType.QInt8,
+                nodes_to_exclude=head_convs(onnx.load(str(pre))),
+            )
     finally:
         pre.unlink(missing_ok=True)
     meta = {p.key: p.value for p in onnx.load(str(fp32_path)).metadata_props}
@@ -254,8 +278,14 @@ def calibration_images(folder, n: int, mode: str, seed: int = 0) -> list[np.ndar
     cols = ["rgb_png", "depth_png"] if mode in DEPTH_INPUTS else ["rgb_png"]
     t = pq.read_table(files[0], columns=cols).to_pandas()
     rows = np.sort(np.random.default_rng(seed).choice(len(t), min(n, len(t)), replace=False))
-    return [image_tensor(cv2.cvtColor(decode_png(t["rgb_png"][i]), cv2.COLOR_BGR2RGB),
-                         decode_png(t["depth_png"][i]) if mode in DEPTH_INPUTS else None, mode).numpy() for i in rows]
+    return [
+        image_tensor(
+            cv2.cvtColor(decode_png(t["rgb_png"][i]), cv2.COLOR_BGR2RGB),
+            decode_png(t["depth_png"][i]) if mode in DEPTH_INPUTS else None,
+            mode,
+        ).numpy()
+        for i in rows
+    ]
 
 
 class _OrtSession:
@@ -272,8 +302,10 @@ class _OrtSession:
 
     def _run(self, images) -> list[np.ndarray]:
         if len(images) != 1 or tuple(images[0].shape[1:]) != (self.size, self.size):
-            raise ValueError(f"{self.source}: the ONNX detector takes one (3, {self.size}, {self.size}) image, "
-                             f"got {[tuple(i.shape) for i in images]}")
+            raise ValueError(
+                f"{self.source}: the ONNX detector takes one (3, {self.size}, {self.size}) image, "
+                f"got {[tuple(i.shape) for i in images]}"
+            )
         x = images[0].detach().cpu().numpy()[None].astype(np.float32)
         return self.session.run(None, {"image": x})
 
@@ -297,8 +329,13 @@ class OrtNet(_OrtSession):
     def __call__(self, images):
         boxes, labels, scores = self._run(images)
         keep = scores > self.score_thresh  # torchvision's RoI score threshold (kept out of the graph)
-        return [{"boxes": torch.from_numpy(boxes[keep]), "labels": torch.from_numpy(labels[keep]),
-                 "scores": torch.from_numpy(scores[keep])}]
+        return [
+            {
+                "boxes": torch.from_numpy(boxes[keep]),
+                "labels": torch.from_numpy(labels[keep]),
+                "scores": torch.from_numpy(scores[keep]),
+            }
+        ]
 
 
 def load_onnx(path, threads: int | None = None) -> tuple[OrtNet | OrtMaps, dict]:
@@ -322,8 +359,10 @@ def load_onnx(path, threads: int | None = None) -> tuple[OrtNet | OrtMaps, dict]
         raise BadInput(f"{path}: not an ONNX model ({type(e).__name__}: {str(e)[:200]})") from e
     meta = sess.get_modelmeta().custom_metadata_map
     if META_KEY not in meta:
-        raise BadInput(f"{path}: an ONNX model without autograsp's detector config (metadata {META_KEY}): "
-                       "write it with `autograsp export model --format onnx`")
+        raise BadInput(
+            f"{path}: an ONNX model without autograsp's detector config (metadata {META_KEY}): "
+            "write it with `autograsp export model --format onnx`"
+        )
     conf, size = _meta_config(path, meta[META_KEY])
     if conf.get("family") == "grconv":
         return OrtMaps(sess, size, str(path)), conf
@@ -340,8 +379,10 @@ def _meta_config(path: Path, text: str) -> tuple[dict, int]:
 
     conf = loads(text, f"{path}: metadata {META_KEY}")
     if not isinstance(conf, dict):
-        raise BadInput(f"{path}: metadata {META_KEY} is not a JSON object; write the file with "
-                       "`autograsp export model --format onnx`")
+        raise BadInput(
+            f"{path}: metadata {META_KEY} is not a JSON object; write the file with "
+            "`autograsp export model --format onnx`"
+        )
     size = conf.get("size")
     if isinstance(size, bool) or not isinstance(size, int) or size <= 0:
         raise BadInput(f"{path}: metadata {META_KEY}: size must be a positive whole number of px, got {size!r}")

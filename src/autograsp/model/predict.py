@@ -75,16 +75,20 @@ def read_checkpoint(path) -> dict:
             warnings.filterwarnings("ignore", message="Detected pickle protocol", category=UserWarning)
             ck = torch.load(path, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as e:
-        raise BadInput(f"{path}: refused, not a plain autograsp checkpoint: it holds something other than "
-                       f"tensors and plain data, which is never unpickled ({_weights_only_reason(e)})") from e
+        raise BadInput(
+            f"{path}: refused, not a plain autograsp checkpoint: it holds something other than "
+            f"tensors and plain data, which is never unpickled ({_weights_only_reason(e)})"
+        ) from e
     except Exception as e:  # torch raises EOFError, KeyError, RuntimeError ... on files that are not its own
         raise BadInput(f"{path}: not a torch checkpoint ({type(e).__name__}: {str(e)[:200] or 'empty file'})") from e
     if not isinstance(ck, dict):
         raise BadInput(f"{path}: not an autograsp checkpoint (holds a {type(ck).__name__}, expected a dict)")
     missing = [k for k in ("config", "state_dict") if k not in ck]
     if missing:
-        raise BadInput(f"{path}: not an autograsp checkpoint, missing key(s) {', '.join(missing)} "
-                       "(expected the dict written by model.train.save_checkpoint)")
+        raise BadInput(
+            f"{path}: not an autograsp checkpoint, missing key(s) {', '.join(missing)} "
+            "(expected the dict written by model.train.save_checkpoint)"
+        )
     if not isinstance(ck["config"], dict) or not isinstance(ck["state_dict"], dict):
         raise BadInput(f"{path}: 'config' and 'state_dict' must be dicts")
     return ck
@@ -111,8 +115,12 @@ def depth_units(depth_m: np.ndarray, depth_scale_m: float) -> np.ndarray:
     return np.clip(np.round(d / depth_scale_m), 0, 65535).astype(np.uint16)
 
 
-def check_frame(rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
-                names: tuple[str, str, str] = ("the RGB image", "the depth image", "the camera")) -> None:
+def check_frame(
+    rgb: np.ndarray,
+    depth: np.ndarray | None = None,
+    camera: Camera | None = None,
+    names: tuple[str, str, str] = ("the RGB image", "the depth image", "the camera"),
+) -> None:
     """Refuse an RGB / depth / camera triple that do not describe the same pixels.
 
     ``rgb`` must be (H, W, 3) uint8; ``depth`` (H, W) (registered to it); ``camera`` W x H. ``names`` (RGB,
@@ -127,8 +135,10 @@ def check_frame(rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera
         depth = np.asarray(depth)
         if depth.ndim != 2 or depth.shape != (H, W):
             size = f"{depth.shape[1]}x{depth.shape[0]}" if depth.ndim == 2 else f"shape {depth.shape}"
-            raise BadInput(f"{n_depth}: depth is {size} but {n_rgb} is {W}x{H} (depth must be registered to "
-                           "the RGB image, same size)")
+            raise BadInput(
+                f"{n_depth}: depth is {size} but {n_rgb} is {W}x{H} (depth must be registered to "
+                "the RGB image, same size)"
+            )
     if camera is not None and (camera.width, camera.height) != (W, H):
         raise BadInput(f"{n_cam}: camera is {camera.width}x{camera.height} but {n_rgb} is {W}x{H}")
 
@@ -141,8 +151,9 @@ def _config(path: Path, conf: dict) -> DetectorConfig:
         if isinstance(scale, bool) or not isinstance(scale, (int, float)) or not np.isfinite(scale) or scale <= 0:
             raise BadInput(f"{path}: config depth_scale_m must be a positive number, found {scale!r}")
     mpp = conf.get("input_m_per_px")
-    if mpp is not None and (isinstance(mpp, bool) or not isinstance(mpp, (int, float)) or not np.isfinite(mpp)
-                            or mpp <= 0):
+    if mpp is not None and (
+        isinstance(mpp, bool) or not isinstance(mpp, (int, float)) or not np.isfinite(mpp) or mpp <= 0
+    ):
         raise BadInput(f"{path}: config input_m_per_px must be a positive number or null, found {mpp!r}")
     try:
         cfg = DetectorConfig.from_dict(conf)
@@ -191,8 +202,15 @@ def _covered_scan(fr: _Frame, st: InferenceParams, info: dict):
 def _grasp_dict(g: np.ndarray, score, cls, depth, camera) -> dict:
     """One grasp as :meth:`Detector.predict` returns it (px and degrees; with depth and camera the 3-D fields
     of :func:`autograsp.scene.grasp3d.grasp_3d`)."""
-    d = dict(x=float(g[0]), y=float(g[1]), theta=float(g[2]), w=float(g[3]), h=float(g[4]), score=float(score),
-             angle_class=int(cls))
+    d = dict(
+        x=float(g[0]),
+        y=float(g[1]),
+        theta=float(g[2]),
+        w=float(g[3]),
+        h=float(g[4]),
+        score=float(score),
+        angle_class=int(cls),
+    )
     if depth is not None and camera is not None:
         d.update(grasp_3d(g, depth, camera) or {})
     return d
@@ -210,10 +228,17 @@ def _settings(path: Path, stored) -> InferenceParams:
         raise BadInput(str(e)) from e
     if stored is None and str(path) not in _SAID_LEGACY:
         _SAID_LEGACY.add(str(path))
-        log.warning("%s carries no inference settings (written before they travelled with the model, or the "
-                    "training stage's weights): the defaults (view %s, covered_end %s, workspace %s, "
-                    "view_scales %s, threshold %g)", path, LEGACY.view, LEGACY.covered_end, LEGACY.workspace,
-                    list(LEGACY.view_scales), LEGACY.score_threshold)
+        log.warning(
+            "%s carries no inference settings (written before they travelled with the model, or the "
+            "training stage's weights): the defaults (view %s, covered_end %s, workspace %s, "
+            "view_scales %s, threshold %g)",
+            path,
+            LEGACY.view,
+            LEGACY.covered_end,
+            LEGACY.workspace,
+            list(LEGACY.view_scales),
+            LEGACY.score_threshold,
+        )
     return settings
 
 
@@ -239,8 +264,15 @@ class Detector:
     (the ``inference`` block it was evaluated with) or, for a file without them, :data:`~autograsp.config.
     inference.LEGACY`; ``settings_from_file`` says which."""
 
-    def __init__(self, model, cfg: DetectorConfig, device="cpu", source: str = "this detector",
-                 settings: InferenceParams = LEGACY, settings_from_file: bool = False):
+    def __init__(
+        self,
+        model,
+        cfg: DetectorConfig,
+        device="cpu",
+        source: str = "this detector",
+        settings: InferenceParams = LEGACY,
+        settings_from_file: bool = False,
+    ):
         self.model, self.cfg, self.device = model.eval(), cfg, torch.device(device)
         self.source = source  # the checkpoint file, for messages
         self.settings, self.settings_from_file = settings, settings_from_file
@@ -264,8 +296,14 @@ class Detector:
             except ParamsError as e:
                 raise BadInput(f"{path}: {e}") from e
             settings = _settings(path, stored)
-            return cls(net, _config(path, conf), "cpu", source=str(path), settings=settings,
-                       settings_from_file=settings is not LEGACY)
+            return cls(
+                net,
+                _config(path, conf),
+                "cpu",
+                source=str(path),
+                settings=settings,
+                settings_from_file=settings is not LEGACY,
+            )
         ck = read_checkpoint(path)
         cfg = _config(path, ck["config"])
         settings = _settings(path, ck.get(CHECKPOINT_KEY))
@@ -286,11 +324,19 @@ class Detector:
             raise BadInput(f"{path}: weights do not fit the config it names ({' '.join(first)[:300]})") from e
         if cfg.family == "frcnn":  # see INFERENCE_PAD: the C4 features need a multiple of 16, not FPN's 32
             model.transform.size_divisible = INFERENCE_PAD
-        return cls(model.to(device), cfg, device, source=str(path), settings=settings,
-                   settings_from_file=settings is not LEGACY)
+        return cls(
+            model.to(device),
+            cfg,
+            device,
+            source=str(path),
+            settings=settings,
+            settings_from_file=settings is not LEGACY,
+        )
 
     @torch.no_grad()
-    def predict_resized(self, rgb: np.ndarray, depth_raw: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def predict_resized(
+        self, rgb: np.ndarray, depth_raw: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Raw detections on a size x size image: (rects (N, 5) in its pixels, scores, angle classes)."""
         x = image_tensor(rgb, depth_raw, self.cfg.input).to(self.device)
         if self.cfg.family == "grconv":  # the pixel-wise family: maps -> candidates at the quality maxima
@@ -302,9 +348,16 @@ class Detector:
         cls = out["labels"].cpu().numpy() - 1
         return R.from_axis_boxes(boxes, cls, self.cfg.angle_bins), out["scores"].cpu().numpy(), cls
 
-    def views(self, width: int, height: int, depth: np.ndarray | None = None, camera: Camera | None = None,
-              view: str = "centre", footprint: np.ndarray | None = None,
-              scale: float = 1.0) -> tuple[list, dict]:
+    def views(
+        self,
+        width: int,
+        height: int,
+        depth: np.ndarray | None = None,
+        camera: Camera | None = None,
+        view: str = "centre",
+        footprint: np.ndarray | None = None,
+        scale: float = 1.0,
+    ) -> tuple[list, dict]:
         """The network views of a frame and the scale they were chosen at.
 
         ``view="centre"``: one ``crop_px`` square at the centre (evaluate's and the trained crop; the default).
@@ -346,19 +399,28 @@ class Detector:
         else:
             raise ValueError(f"view {view!r}: expected centre or frame")
         frame_mpp = T.input_m_per_px(tfs[0], z, camera.fx) if z is not None else None
-        return tfs, dict(view=view, views=len(tfs), side_px=side, scale_from=src, scene_depth_m=z,
-                         frame_m_per_px=frame_mpp, trained_m_per_px=trained, region=region)
+        return tfs, dict(
+            view=view,
+            views=len(tfs),
+            side_px=side,
+            scale_from=src,
+            scene_depth_m=z,
+            frame_m_per_px=frame_mpp,
+            trained_m_per_px=trained,
+            region=region,
+        )
 
-    def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None,
-                       heights=None) -> np.ndarray | None:
+    def _network_depth(self, depth: np.ndarray | None, camera: Camera | None = None, heights=None) -> np.ndarray | None:
         """The full frame's third channel in the training units: depth for an rgd model, height above the
         support (:func:`autograsp.scene.height.height_units`) for an rgh one; None for rgb. BadInput without what
         it needs. ``heights``: a callable that returns the frame's :func:`autograsp.scene.height.height_map` (fitted
         once per frame by :meth:`predict_with_info`); without it, fitted here."""
         if self.cfg.input == "rgh":
             if depth is None or camera is None:
-                raise BadInput(f"{self.source}: an rgh detector (RGB + height above the support): pass depth and "
-                               "the camera (its intrinsics give the support plane)")
+                raise BadInput(
+                    f"{self.source}: an rgh detector (RGB + height above the support): pass depth and "
+                    "the camera (its intrinsics give the support plane)"
+                )
             h = heights() if heights is not None else height_map(depth, camera.fx, camera.fy, camera.cx, camera.cy)
             return units_of_height(h, np.shape(depth))
         if self.cfg.input != "rgd":
@@ -366,17 +428,28 @@ class Detector:
         if depth is None:
             raise BadInput(f"{self.source}: an rgd detector (RGB + depth input): pass depth")
         if self.depth_scale_m is None:
-            raise BadInput(f"{self.source}: an rgd detector that does not record the depth scale it was "
-                           "trained on (checkpoint config has no depth_scale_m): retrain it, or set "
-                           "cfg.depth_scale_m to the training recordings' camera.json depth_scale_m")
+            raise BadInput(
+                f"{self.source}: an rgd detector that does not record the depth scale it was "
+                "trained on (checkpoint config has no depth_scale_m): retrain it, or set "
+                "cfg.depth_scale_m to the training recordings' camera.json depth_scale_m"
+            )
         return depth_units(depth, self.depth_scale_m)
 
-    def predict_with_info(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
-                          score_threshold: float | None = None, top_k: int | None = None,
-                          nms_iou: float | None = None, view: str | None = None,
-                          covered_rise_m: float | None = None, covered_scan_m: float | None = None,
-                          covered_end: str | None = None, workspace: str | None = None,
-                          view_scales=None) -> tuple[list[dict], dict]:
+    def predict_with_info(
+        self,
+        rgb: np.ndarray,
+        depth: np.ndarray | None = None,
+        camera: Camera | None = None,
+        score_threshold: float | None = None,
+        top_k: int | None = None,
+        nms_iou: float | None = None,
+        view: str | None = None,
+        covered_rise_m: float | None = None,
+        covered_scan_m: float | None = None,
+        covered_end: str | None = None,
+        workspace: str | None = None,
+        view_scales=None,
+    ) -> tuple[list[dict], dict]:
         """:meth:`predict` and what it saw: the info of :meth:`views` (of the first of ``view_scales``; ``views``
         counts those of every scale, and with more than one ``view_scales`` lists them) plus ``candidates`` (raw
         detections over all views), ``best_score`` (their highest, None without any), ``score_threshold``, with
@@ -391,8 +464,16 @@ class Detector:
         if camera is not None and depth is None:
             raise BadInput("a camera without depth: the 3-D fields need both")
         st = self.settings.overridden(
-            score_threshold=score_threshold, top_k=top_k, nms_iou=nms_iou, view=view, covered_rise_m=covered_rise_m,
-            covered_scan_m=covered_scan_m, covered_end=covered_end, workspace=workspace, view_scales=view_scales)
+            score_threshold=score_threshold,
+            top_k=top_k,
+            nms_iou=nms_iou,
+            view=view,
+            covered_rise_m=covered_rise_m,
+            covered_scan_m=covered_scan_m,
+            covered_end=covered_end,
+            workspace=workspace,
+            view_scales=view_scales,
+        )
         fr = _Frame(rgb, depth, camera)
         footprint = self._workspace(fr, st)
         passes, info = self._passes(fr, st, footprint)
@@ -401,16 +482,20 @@ class Detector:
         found, counts = [], dict(candidates=0, best=None, off=0, covered=0)
         for tfs, cells in passes:
             for i, tf in enumerate(tfs):
-                found.append(self._view_candidates(net_rgb, d_units, tf, None if cells is None else cells[i],
-                                                   footprint, scan, st, counts))
+                found.append(
+                    self._view_candidates(
+                        net_rgb, d_units, tf, None if cells is None else cells[i], footprint, scan, st, counts
+                    )
+                )
         full, scores, cls = (np.concatenate(a) for a in zip(*found))
         if len(passes) > 1 or passes[0][1] is not None:  # what neighbouring tiles and scales still share: one
             # grasp, the best top_k of all
             keep = R.select_candidates(full, scores, st.score_threshold, st.nms_iou, st.top_k)
             full, scores, cls = full[keep], scores[keep], cls[keep]
         out = [_grasp_dict(g, sc, c, depth, camera) for g, sc, c in zip(full, scores, cls)]
-        info.update(candidates=counts["candidates"], best_score=counts["best"],
-                    score_threshold=float(st.score_threshold))
+        info.update(
+            candidates=counts["candidates"], best_score=counts["best"], score_threshold=float(st.score_threshold)
+        )
         if st.workspace == "support":
             info.update(workspace="support" if footprint is not None else "frame", workspace_dropped=counts["off"])
         if scan is not None:
@@ -443,8 +528,9 @@ class Detector:
         for scale in scales:
             tfs, info_k = self.views(W, H, fr.depth, fr.camera, st.view, footprint=footprint, scale=scale)
             info = info_k if info is None else info
-            passes.append((tfs, T.frame_cells(W, H, info_k["side_px"], region=info_k["region"])
-                           if len(tfs) > 1 else None))
+            passes.append(
+                (tfs, T.frame_cells(W, H, info_k["side_px"], region=info_k["region"]) if len(tfs) > 1 else None)
+            )
         if len(scales) > 1:
             info.update(views=sum(len(t) for t, _ in passes), view_scales=list(scales))
         return passes, info
@@ -491,10 +577,21 @@ class Detector:
         keep = R.select_candidates(rects, scores, st.score_threshold, st.nms_iou, st.top_k)
         return unwarp_rects(rects[keep], tf), scores[keep], cls[keep]
 
-    def predict(self, rgb: np.ndarray, depth: np.ndarray | None = None, camera: Camera | None = None,
-                score_threshold: float | None = None, top_k: int | None = None, nms_iou: float | None = None,
-                view: str | None = None, covered_rise_m: float | None = None, covered_scan_m: float | None = None,
-                covered_end: str | None = None, workspace: str | None = None, view_scales=None) -> list[dict]:
+    def predict(
+        self,
+        rgb: np.ndarray,
+        depth: np.ndarray | None = None,
+        camera: Camera | None = None,
+        score_threshold: float | None = None,
+        top_k: int | None = None,
+        nms_iou: float | None = None,
+        view: str | None = None,
+        covered_rise_m: float | None = None,
+        covered_scan_m: float | None = None,
+        covered_end: str | None = None,
+        workspace: str | None = None,
+        view_scales=None,
+    ) -> list[dict]:
         """Grasps on a full frame, run with the model's own settings (:attr:`settings`, the ``inference``
         block it was evaluated with) unless an argument overrides one (None: the model's).
 
@@ -552,8 +649,20 @@ class Detector:
         autograsp.config.core.ParamsError
             A setting that is not valid (named as ``inference.<key>``).
         """
-        return self.predict_with_info(rgb, depth, camera, score_threshold, top_k, nms_iou, view, covered_rise_m,
-                                      covered_scan_m, covered_end, workspace, view_scales)[0]
+        return self.predict_with_info(
+            rgb,
+            depth,
+            camera,
+            score_threshold,
+            top_k,
+            nms_iou,
+            view,
+            covered_rise_m,
+            covered_scan_m,
+            covered_end,
+            workspace,
+            view_scales,
+        )[0]
 
 
 def why_empty(info: dict) -> str:
@@ -570,18 +679,26 @@ def why_empty(info: dict) -> str:
     elif info.get("best_score") is None:
         parts = ["the network returned no candidate at all"]
     elif info.get("covered_dropped") and info["best_score"] >= info["score_threshold"]:
-        parts = [f"every candidate above the threshold {info['score_threshold']:.3f} ({info['covered_dropped']}) has "
-                 "something lying on its object (the ridge scan, covered_rise_m)"]
+        parts = [
+            f"every candidate above the threshold {info['score_threshold']:.3f} ({info['covered_dropped']}) has "
+            "something lying on its object (the ridge scan, covered_rise_m)"
+        ]
     else:
-        parts = [f"best score {info['best_score']:.3f} < threshold {info['score_threshold']:.3f} "
-                 f"({info['candidates']} candidates)"]
+        parts = [
+            f"best score {info['best_score']:.3f} < threshold {info['score_threshold']:.3f} "
+            f"({info['candidates']} candidates)"
+        ]
     f, t = info.get("frame_m_per_px"), info.get("trained_m_per_px")
     if f is not None and t is not None:
-        parts.append(f"frame scale {f * 1000:.2f} mm/px vs trained {t * 1000:.2f} mm/px (x{f / t:.2f}; "
-                     f"{info['view']} view, {info['views']} view(s) of {info['side_px']:.0f} px)")
+        parts.append(
+            f"frame scale {f * 1000:.2f} mm/px vs trained {t * 1000:.2f} mm/px (x{f / t:.2f}; "
+            f"{info['view']} view, {info['views']} view(s) of {info['side_px']:.0f} px)"
+        )
     elif f is not None:
         parts.append(f"frame scale {f * 1000:.2f} mm/px; the checkpoint does not record its training scale")
     else:
-        parts.append(f"frame scale unknown (no depth and camera); views of {info['side_px']:.0f} px as trained "
-                     f"({info['view']} view)")
+        parts.append(
+            f"frame scale unknown (no depth and camera); views of {info['side_px']:.0f} px as trained "
+            f"({info['view']} view)"
+        )
     return "; ".join(parts)

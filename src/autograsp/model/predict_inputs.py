@@ -42,8 +42,10 @@ def check_output_paths(out: Path, overlay: Path | None) -> None:
             raise BadInput(f"{p}: {what} lies below a file, not a folder")
     if overlay is not None:
         if overlay.suffix.lower() not in OVERLAY_SUFFIXES:
-            raise BadInput(f"{overlay}: --overlay must end in {', '.join(OVERLAY_SUFFIXES)} (the image format), "
-                           f"got {overlay.suffix or 'no suffix'!r}")
+            raise BadInput(
+                f"{overlay}: --overlay must end in {', '.join(OVERLAY_SUFFIXES)} (the image format), "
+                f"got {overlay.suffix or 'no suffix'!r}"
+            )
         if Path(overlay).resolve() == Path(out).resolve():
             raise BadInput(f"{overlay}: --overlay and --out name the same file")
 
@@ -81,8 +83,10 @@ def check_pixels(image: Path, depth: Path | None) -> None:
             continue
         w, h = size
         if w * h > MAX_PIXELS:
-            raise BadInput(f"{p}: {what} of {w}x{h} = {w * h / 1e6:.0f} MP, more than the {MAX_PIXELS / 1e6:.0f} MP "
-                           "predict reads (autograsp.model.predict_inputs.MAX_PIXELS); scale it down")
+            raise BadInput(
+                f"{p}: {what} of {w}x{h} = {w * h / 1e6:.0f} MP, more than the {MAX_PIXELS / 1e6:.0f} MP "
+                "predict reads (autograsp.model.predict_inputs.MAX_PIXELS); scale it down"
+            )
 
 
 def check_camera(cam, camera: Path, depth: Path | None) -> None:
@@ -96,8 +100,10 @@ def check_camera(cam, camera: Path, depth: Path | None) -> None:
     for k in ("fx", "fy"):
         f = getattr(cam, k)
         if not (lo * side <= f <= hi * side):
-            raise BadInput(f"{camera}: {k} = {f:g} px is not within {lo:g}-{hi:g} x the image's {side} px side "
-                           f"({lo * side:g}-{hi * side:g} px); intrinsics must be in pixels, not normalised")
+            raise BadInput(
+                f"{camera}: {k} = {f:g} px is not within {lo:g}-{hi:g} x the image's {side} px side "
+                f"({lo * side:g}-{hi * side:g} px); intrinsics must be in pixels, not normalised"
+            )
     if depth is None or not Path(depth).is_file():
         return
     from autograsp.io.images import png_header
@@ -106,8 +112,10 @@ def check_camera(cam, camera: Path, depth: Path | None) -> None:
         is_png = f.read(8) == b"\x89PNG\r\n\x1a\n"
     linear8 = (cam.depth_encoding or {}).get("depth_encoding") == "linear8"
     if is_png and png_header(depth, "depth image").bit_depth == 8 and not linear8:
-        raise BadInput(f"{depth}: 8-bit depth, but {camera} has no depth_encoding linear8 (8-bit depth needs "
-                       "camera.json's depth_encoding linear8, io/depthcodec.py, as ingest requires)")
+        raise BadInput(
+            f"{depth}: 8-bit depth, but {camera} has no depth_encoding linear8 (8-bit depth needs "
+            "camera.json's depth_encoding linear8, io/depthcodec.py, as ingest requires)"
+        )
 
 
 def _tiles(length: int, side: float, overlap: float = 0.25) -> int:
@@ -117,8 +125,7 @@ def _tiles(length: int, side: float, overlap: float = 0.25) -> int:
     return math.ceil((length - side) / (side * (1 - overlap))) + 1
 
 
-def check_view_count(det, width: int, height: int, depth_m: np.ndarray | None, cam, view: str,
-                     scales) -> None:
+def check_view_count(det, width: int, height: int, depth_m: np.ndarray | None, cam, view: str, scales) -> None:
     """Refuse a ``view="frame"`` prediction that would plan more than :data:`MAX_VIEWS` views.
 
     Counted as :meth:`autograsp.model.predict.Detector.views` tiles the whole frame, for every view scale
@@ -130,8 +137,11 @@ def check_view_count(det, width: int, height: int, depth_m: np.ndarray | None, c
 
     z = T.scene_depth_m(depth_m) if cam is not None else None
     trained = det.cfg.input_m_per_px
-    base = (T.view_side_px(det.cfg.size, trained, z, cam.fx) if z is not None and trained is not None
-            else float(det.cfg.crop_px))
+    base = (
+        T.view_side_px(det.cfg.size, trained, z, cam.fx)
+        if z is not None and trained is not None
+        else float(det.cfg.crop_px)
+    )
     n = 0
     for s in scales:
         side = base * float(s)
@@ -139,6 +149,8 @@ def check_view_count(det, width: int, height: int, depth_m: np.ndarray | None, c
             raise BadInput(f"view side {side:g} px: expected > 0 (view scale {s:g})")
         n += _tiles(width, side) * _tiles(height, side)
     if n > MAX_VIEWS:
-        raise BadInput(f"--view frame: {n} views of {base * min(scales):.3g} px on a {width}x{height} image, more "
-                       f"than the {MAX_VIEWS} predict runs (autograsp.model.predict_inputs.MAX_VIEWS); check the "
-                       "camera's fx and --view-scales")
+        raise BadInput(
+            f"--view frame: {n} views of {base * min(scales):.3g} px on a {width}x{height} image, more "
+            f"than the {MAX_VIEWS} predict runs (autograsp.model.predict_inputs.MAX_VIEWS); check the "
+            "camera's fx and --view-scales"
+        )

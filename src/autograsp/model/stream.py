@@ -163,16 +163,29 @@ class ShardStream(torch.utils.data.IterableDataset):
         ``labels``: :func:`autograsp.model.data.targets`), ``ids`` (list of int, the rows' global ids).
     """
 
-    def __init__(self, index: ShardIndex, batch_size: int, seed: int, bins: int, mode: str = "rgb",
-                 shuffle_buffer: int = 1000, world: int = 1, rank: int = 0, epochs: int | None = None,
-                 start_batch: int = 0, family: str = "frcnn"):
+    def __init__(
+        self,
+        index: ShardIndex,
+        batch_size: int,
+        seed: int,
+        bins: int,
+        mode: str = "rgb",
+        shuffle_buffer: int = 1000,
+        world: int = 1,
+        rank: int = 0,
+        epochs: int | None = None,
+        start_batch: int = 0,
+        family: str = "frcnn",
+    ):
         super().__init__()
         self.family = family
         if index.n == 0:
             raise ValueError(f"no training image has {index.label_col.removesuffix('_rects')} rectangles")
         if batch_size < 1 or shuffle_buffer < 0 or not 0 <= rank < world:
-            raise ValueError(f"stream: batch_size {batch_size} (>= 1), shuffle_buffer {shuffle_buffer} (>= 0), "
-                             f"rank {rank} of world {world}")
+            raise ValueError(
+                f"stream: batch_size {batch_size} (>= 1), shuffle_buffer {shuffle_buffer} (>= 0), "
+                f"rank {rank} of world {world}"
+            )
         self.index, self.batch_size, self.seed, self.bins, self.mode = index, batch_size, seed, bins, mode
         self.shuffle_buffer, self.world, self.rank, self.epochs = shuffle_buffer, world, rank, epochs
         self.start_batch = start_batch
@@ -223,7 +236,7 @@ class ShardStream(torch.utils.data.IterableDataset):
                 else:
                     out = item
                 if read and not live and n_out == skip:  # resuming: the rows still needed, by random access
-                    rest = ids[pos + 1:]
+                    rest = ids[pos + 1 :]
                     got = self._load({x for x, _ in buf} | {out[0]} | set(rest))
                     buf, out = [(x, got[x]) for x, _ in buf], (out[0], got[out[0]])
                     rows, live = iter([got[x] for x in rest]), True
@@ -242,8 +255,10 @@ class ShardStream(torch.utils.data.IterableDataset):
         if self.mode in DEPTH_INPUTS:
             dep_png = rest.pop(0)
             if not dep_png:
-                raise ValueError(f"model.input={self.mode} needs depth, and image {iid} has none: run augment with "
-                                 "augment.with_depth: true, or train with model.input: rgb")
+                raise ValueError(
+                    f"model.input={self.mode} needs depth, and image {iid} has none: run augment with "
+                    "augment.with_depth: true, or train with model.input: rgb"
+                )
             dep = decode_png(dep_png)
         rgb = cv2.cvtColor(decode_png(rgb_png), cv2.COLOR_BGR2RGB)
         rects = np.array([list(r) for r in rest[0]], dtype=np.float64)

@@ -79,8 +79,14 @@ def tile_centres(length: int, side: float, overlap: float = 0.25) -> np.ndarray:
     return np.linspace((side - 1) / 2, length - 1 - (side - 1) / 2, n)
 
 
-def frame_views(width: int, height: int, size: int, side: float, overlap: float = 0.25,
-                region: tuple[int, int, int, int] | None = None) -> list[Transform]:
+def frame_views(
+    width: int,
+    height: int,
+    size: int,
+    side: float,
+    overlap: float = 0.25,
+    region: tuple[int, int, int, int] | None = None,
+) -> list[Transform]:
     """Transforms of the tiles of side ``side`` (source px) covering a ``width`` x ``height`` frame, row by
     row from the top-left; each maps source px to its ``size`` x ``size`` view. ``region``: ``(x0, y0, x1,
     y1)`` px (ends exclusive), the part of the frame the tiles cover instead of the whole (the workspace,
@@ -94,8 +100,7 @@ def frame_views(width: int, height: int, size: int, side: float, overlap: float 
     views = []
     for cy in y0 + tile_centres(y1 - y0, side, overlap):
         for cx in x0 + tile_centres(x1 - x0, side, overlap):
-            views.append(make_transform(width, height, size, side, 0.0,
-                                        (cx - (width - 1) / 2, cy - (height - 1) / 2)))
+            views.append(make_transform(width, height, size, side, 0.0, (cx - (width - 1) / 2, cy - (height - 1) / 2)))
     return views
 
 
@@ -105,16 +110,22 @@ def _cells_1d(length: int, side: float, overlap: float) -> list[tuple[float, flo
     return list(zip(edges[:-1], edges[1:]))
 
 
-def frame_cells(width: int, height: int, side: float, overlap: float = 0.25,
-                region: tuple[int, int, int, int] | None = None) -> np.ndarray:
+def frame_cells(
+    width: int, height: int, side: float, overlap: float = 0.25, region: tuple[int, int, int, int] | None = None
+) -> np.ndarray:
     """(n, 4) ``x0, x1, y0, y1`` (px) of the part of the frame each tile of :func:`frame_views` owns (same
     order, the same ``region``): the points nearer its centre than any other tile's, bounded by the frame's
     (the region's) outer edges. A detection counts for the tile owning its centre, so a log cut by one tile's
     edge is taken from the tile that sees it whole (when it is shorter than the overlap band) and none lies
     outside the frame."""
     x0, y0, x1, y1 = (0, 0, width, height) if region is None else region
-    return np.array([(x0 + a, x0 + b, y0 + c, y0 + d) for c, d in _cells_1d(y1 - y0, side, overlap)
-                     for a, b in _cells_1d(x1 - x0, side, overlap)])
+    return np.array(
+        [
+            (x0 + a, x0 + b, y0 + c, y0 + d)
+            for c, d in _cells_1d(y1 - y0, side, overlap)
+            for a, b in _cells_1d(x1 - x0, side, overlap)
+        ]
+    )
 
 
 def in_cell(xy: np.ndarray, cell) -> np.ndarray:
@@ -162,8 +173,9 @@ def training_input_m_per_px(table, frame_of, sample: int = 200, depth_of=None) -
     return float(np.median(vals)) if vals else None
 
 
-def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_file: int = 25,
-                                      root=None) -> float | None:
+def training_input_m_per_px_of_shards(
+    folder, frames, files: int = 8, rows_per_file: int = 25, root=None
+) -> float | None:
     """:func:`training_input_m_per_px` of the augmentation shards in ``folder`` (``shard-*.parquet``):
     ``rows_per_file`` rows of up to ``files`` shards evenly spaced (only the columns it needs are read);
     ``frames`` (the frames table: split, sequence, frame, fx, depth_scale_m, depth_offset_m) describes each
@@ -186,8 +198,16 @@ def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_f
         t = pq.read_table(paths[int(i)], columns=cols).to_pandas()
         parts.append(t.iloc[np.unique(np.linspace(0, len(t) - 1, min(rows_per_file, len(t))).round().astype(int))])
     keys = keys_of(frames)
-    info = dict(zip(keys, zip(frames["fx"].astype(float), frames["depth_scale_m"].astype(float),
-                              frames["depth_offset_m"].astype(float))))
+    info = dict(
+        zip(
+            keys,
+            zip(
+                frames["fx"].astype(float),
+                frames["depth_scale_m"].astype(float),
+                frames["depth_offset_m"].astype(float),
+            ),
+        )
+    )
     depth_of = None
     if root is not None:
         where = dict(zip(keys, frames["depth_path"]))
@@ -196,5 +216,7 @@ def training_input_m_per_px_of_shards(folder, frames, files: int = 8, rows_per_f
             size = decode_png(r["depth_png"]).shape[0]
             tf = Transform(np.asarray(r["transform"], float).reshape(2, 3), float(r["angle_deg"]), float(r["scale"]))
             return warp_image(read_depth_raw(Path(root) / where[r["frame_key"]]), tf, size, nearest=True)
-    return training_input_m_per_px(pd.concat(parts, ignore_index=True), info.__getitem__,
-                                   sample=files * rows_per_file, depth_of=depth_of)
+
+    return training_input_m_per_px(
+        pd.concat(parts, ignore_index=True), info.__getitem__, sample=files * rows_per_file, depth_of=depth_of
+    )

@@ -32,8 +32,17 @@ def pick_device(name: str) -> torch.device:
     return torch.device(name)
 
 
-def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, train_cfg: dict, losses: list,
-                    rng: list | None = None, records: dict | None = None) -> None:
+def save_checkpoint(
+    path,
+    model,
+    optimizer,
+    step: int,
+    cfg: DetectorConfig,
+    train_cfg: dict,
+    losses: list,
+    rng: list | None = None,
+    records: dict | None = None,
+) -> None:
     """Atomic write of {state_dict, optimizer, step, config, train, losses} (no pickled model).
 
     Parameters
@@ -62,8 +71,14 @@ def save_checkpoint(path, model, optimizer, step: int, cfg: DetectorConfig, trai
     Everything saved is tensors and plain Python values, so it loads with torch's safe loader
     (``weights_only=True``).
     """
-    state = {"state_dict": model.state_dict(), "optimizer": optimizer.state_dict() if optimizer else None,
-             "step": step, "config": cfg.to_dict(), "train": train_cfg, "losses": losses}
+    state = {
+        "state_dict": model.state_dict(),
+        "optimizer": optimizer.state_dict() if optimizer else None,
+        "step": step,
+        "config": cfg.to_dict(),
+        "train": train_cfg,
+        "losses": losses,
+    }
     if rng is not None:
         state["rng"] = rng
     if records is not None:
@@ -116,8 +131,18 @@ def _as_is(batch):
     return batch
 
 
-def _memory_data(table, labels: str, cfg: DetectorConfig, iterations: int, batch_size: int, seed: int,
-                 d: D.Dist, workers: int, pin: bool, background=None) -> _Data:
+def _memory_data(
+    table,
+    labels: str,
+    cfg: DetectorConfig,
+    iterations: int,
+    batch_size: int,
+    seed: int,
+    d: D.Dist,
+    workers: int,
+    pin: bool,
+    background=None,
+) -> _Data:
     """The table in memory; step ``s`` takes images ``s * B .. (s + 1) * B - 1`` of a seeded order of
     permutations (B = ``batch_size``, the global batch), rank ``r`` the ``r``-th ``B / world`` of them.
     ``background``: the cleared frames' shards, appended (kept without a rectangle by ShardDataset)."""
@@ -133,29 +158,59 @@ def _memory_data(table, labels: str, cfg: DetectorConfig, iterations: int, batch
     b = batch_size // d.world
 
     def loader(start: int):
-        steps = [order[s * batch_size + d.rank * b:s * batch_size + (d.rank + 1) * b] for s in range(start, iterations)]
-        return torch.utils.data.DataLoader(ds, batch_sampler=steps, collate_fn=collate, num_workers=workers,
-                                           generator=torch.Generator(), pin_memory=pin)
+        steps = [
+            order[s * batch_size + d.rank * b : s * batch_size + (d.rank + 1) * b] for s in range(start, iterations)
+        ]
+        return torch.utils.data.DataLoader(
+            ds,
+            batch_sampler=steps,
+            collate_fn=collate,
+            num_workers=workers,
+            generator=torch.Generator(),
+            pin_memory=pin,
+        )
 
     return _Data(len(ds), data_fingerprint(ds.t, ds.col), None, loader)
 
 
-def _stream_data(folder, labels: str, cfg: DetectorConfig, batch_size: int, seed: int, d: D.Dist, workers: int,
-                 pin: bool, shuffle_buffer: int, background=None) -> _Data:
+def _stream_data(
+    folder,
+    labels: str,
+    cfg: DetectorConfig,
+    batch_size: int,
+    seed: int,
+    d: D.Dist,
+    workers: int,
+    pin: bool,
+    shuffle_buffer: int,
+    background=None,
+) -> _Data:
     """The shards of ``folder`` streamed (:class:`autograsp.model.stream.ShardStream`), ``batch_size / world``
     images per rank and step."""
     if isinstance(table := folder, pd.DataFrame):
-        raise ValueError(f"train.data stream reads a shard folder (data/augmented/train), not a table of "
-                         f"{len(table)} rows in memory")
+        raise ValueError(
+            f"train.data stream reads a shard folder (data/augmented/train), not a table of {len(table)} rows in memory"
+        )
     index = ShardIndex.build(folder, labels, background)
     if index.n == 0:
         raise ValueError(f"no training image has {labels} rectangles ({folder})")
 
     def loader(start: int):
-        ds = ShardStream(index, batch_size // d.world, seed, cfg.angle_bins, cfg.input, shuffle_buffer, d.world,
-                         d.rank, start_batch=start, family=cfg.family)
-        return torch.utils.data.DataLoader(ds, batch_size=None, collate_fn=_as_is, num_workers=workers,
-                                           generator=torch.Generator(), pin_memory=pin)
+        ds = ShardStream(
+            index,
+            batch_size // d.world,
+            seed,
+            cfg.angle_bins,
+            cfg.input,
+            shuffle_buffer,
+            d.world,
+            d.rank,
+            start_batch=start,
+            family=cfg.family,
+        )
+        return torch.utils.data.DataLoader(
+            ds, batch_size=None, collate_fn=_as_is, num_workers=workers, generator=torch.Generator(), pin_memory=pin
+        )
 
     return _Data(index.n, stream_fingerprint(index), dict(shuffle_buffer=shuffle_buffer, world=d.world), loader)
 
@@ -207,9 +262,21 @@ class RunIO:
     background: Path | str | None = None
 
 
-def train(table, cfg: DetectorConfig, run: TrainParams, seed: int, *, out_path="models/detector.pt",
-          resume_path=None, live_dir=None, log=print, progress: bool = True, init_state: dict | None = None,
-          dist: D.Dist | None = None, background=None) -> dict:
+def train(
+    table,
+    cfg: DetectorConfig,
+    run: TrainParams,
+    seed: int,
+    *,
+    out_path="models/detector.pt",
+    resume_path=None,
+    live_dir=None,
+    log=print,
+    progress: bool = True,
+    init_state: dict | None = None,
+    dist: D.Dist | None = None,
+    background=None,
+) -> dict:
     """Train on the shard rows with ``run.labels`` rectangles. Returns a summary dict (``timing`` varies run
     to run).
 
@@ -274,8 +341,9 @@ def train(table, cfg: DetectorConfig, run: TrainParams, seed: int, *, out_path="
     if run.data not in ("memory", "stream"):
         raise ValueError(f"train.data {run.data!r}: unknown (memory | stream)")
     if run.batch_size % d.world:
-        raise ValueError(f"train.batch_size {run.batch_size} (the global batch) is not a multiple of the "
-                         f"{d.world} processes")
+        raise ValueError(
+            f"train.batch_size {run.batch_size} (the global batch) is not a multiple of the {d.world} processes"
+        )
     created = D.init(d, dev)
     try:
         bg = background if background is not None and any(Path(background).glob("shard-*.parquet")) else None
@@ -294,13 +362,23 @@ def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist
     torch.manual_seed(seed)
     pin = dev.type == "cuda"
     if run.data == "stream":
-        src = _stream_data(table, run.labels, cfg, run.batch_size, seed, d, run.loader_workers, pin,
-                           run.shuffle_buffer, io.background)
+        src = _stream_data(
+            table, run.labels, cfg, run.batch_size, seed, d, run.loader_workers, pin, run.shuffle_buffer, io.background
+        )
     else:
-        src = _memory_data(table, run.labels, cfg, run.iterations, run.batch_size, seed, d, run.loader_workers, pin,
-                           io.background)
-    train_cfg = dict(labels=run.labels, iterations=run.iterations, batch_size=run.batch_size, lr=run.lr, seed=seed,
-                     schedule=run.schedule, warmup_steps=run.warmup_steps, data=src.fingerprint)
+        src = _memory_data(
+            table, run.labels, cfg, run.iterations, run.batch_size, seed, d, run.loader_workers, pin, io.background
+        )
+    train_cfg = dict(
+        labels=run.labels,
+        iterations=run.iterations,
+        batch_size=run.batch_size,
+        lr=run.lr,
+        seed=seed,
+        schedule=run.schedule,
+        warmup_steps=run.warmup_steps,
+        data=src.fingerprint,
+    )
     if src.stream is not None:
         train_cfg["stream"] = src.stream
     model = build_detector(cfg, pretrained=io.init_state is None, log=io.log).to(dev)
@@ -309,7 +387,7 @@ def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist
     opt = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=run.lr)
     start, losses, rng, records = _resume(io.resume_path, cfg, train_cfg, run.iterations, model, opt, dev, io.log)
     if d.rank:  # another RPN / RoI sampling stream per rank; rank 0 keeps the one-process stream
-        torch.manual_seed(int(rng_for(seed, "train", "rank", d.rank).integers(2 ** 62)))
+        torch.manual_seed(int(rng_for(seed, "train", "rank", d.rank).integers(2**62)))
     if start and not D.set_rng(rng, d, dev):
         io.log("the checkpoint has no generator states for this world size: RPN / RoI sampling starts afresh")
     net = D.wrap(model, d, dev)
@@ -317,9 +395,14 @@ def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist
     live, records, complete = _live_log(io, d, start, records)
     net.train()
     t0, seen = time.perf_counter(), 0
-    bar = tqdm(range(start, run.iterations), unit="step", disable=not io.progress or None, initial=start,
-               total=run.iterations, desc=f"train ({run.labels}, "
-               f"{cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})")
+    bar = tqdm(
+        range(start, run.iterations),
+        unit="step",
+        disable=not io.progress or None,
+        initial=start,
+        total=run.iterations,
+        desc=f"train ({run.labels}, {cfg.backbone if cfg.family == 'frcnn' else cfg.family}, {dev.type})",
+    )
     batches = iter(src.loader(start))
     for step in bar:
         images, tg = next(batches)[:2]
@@ -337,23 +420,35 @@ def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist
         if (step + 1) % run.checkpoint_every == 0 and io.resume_path:
             rng = D.gather_rng(d, dev)  # every rank takes part
             if d.main:
-                save_checkpoint(io.resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng,
-                                records if complete else None)
+                save_checkpoint(
+                    io.resume_path, model, opt, step + 1, cfg, train_cfg, losses, rng, records if complete else None
+                )
     del batches
     dt = time.perf_counter() - t0
     rng = D.gather_rng(d, dev) if io.resume_path else None
     if d.main:
         save_checkpoint(io.out_path, model, None, run.iterations, cfg, train_cfg, losses)
         if io.resume_path:
-            save_checkpoint(io.resume_path, model, opt, run.iterations, cfg, train_cfg, losses, rng,
-                            records if complete else None)
+            save_checkpoint(
+                io.resume_path, model, opt, run.iterations, cfg, train_cfg, losses, rng, records if complete else None
+            )
     if live is not None:
         live.end()
     first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
-    last = float(np.mean(losses[-max(len(losses) // 10, 1):])) if losses else float("nan")
-    return dict(images=src.images, steps=run.iterations, loss_first_10pct=first, loss_last_10pct=last,
-                device=dev.type, timing=dict(seconds=dt, images_per_s=seen * d.world / dt if dt else 0.0,
-                                             processes=d.world, steps_run=run.iterations - start))
+    last = float(np.mean(losses[-max(len(losses) // 10, 1) :])) if losses else float("nan")
+    return dict(
+        images=src.images,
+        steps=run.iterations,
+        loss_first_10pct=first,
+        loss_last_10pct=last,
+        device=dev.type,
+        timing=dict(
+            seconds=dt,
+            images_per_s=seen * d.world / dt if dt else 0.0,
+            processes=d.world,
+            steps_run=run.iterations - start,
+        ),
+    )
 
 
 def _live_log(io: RunIO, d: D.Dist, start: int, records: dict | None):
@@ -367,15 +462,16 @@ def _live_log(io: RunIO, d: D.Dist, start: int, records: dict | None):
     if io.live_dir is not None and d.main:
         from dvclive import Live
 
-        live = Live(str(io.live_dir), resume=start > 0 and not replay, report=None, save_dvc_exp=False,
-                    dvcyaml=None)
+        live = Live(str(io.live_dir), resume=start > 0 and not replay, report=None, save_dvc_exp=False, dvcyaml=None)
         if replay:
             for i in range(start):
                 for k, v in records.items():
                     live.log_metric(f"train/{k}", v[i])
                 live.next_step()
         elif start:
-            io.log(f"{io.resume_path}: no per-step loss terms (an older checkpoint): the dvclive logs go on from "
-                   f"what {io.live_dir} holds")
+            io.log(
+                f"{io.resume_path}: no per-step loss terms (an older checkpoint): the dvclive logs go on from "
+                f"what {io.live_dir} holds"
+            )
     complete = start == 0 or replay
     return live, (records if replay else {}), complete

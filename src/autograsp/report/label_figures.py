@@ -11,7 +11,6 @@ from autograsp.core import rect as R
 from autograsp.report.viz import pipeline_figure, thumbnail
 
 
-
 def qa_items(pairs, qa, grasps, root) -> list[dict]:
     """The cards of the QA page (:func:`write_qa_page`): one per pair, from the PAIRS, QA and GRASPS tables."""
     from autograsp.io.images import BadInput, read_rgb
@@ -32,8 +31,9 @@ def qa_items(pairs, qa, grasps, root) -> list[dict]:
         info = f"area {r.area_px} px, IoU {r.truth_iou:.2f}" if np.isfinite(r.truth_iou) else f"area {r.area_px} px"
         if r.truth_fault and r.truth_fault != "none":
             info += f", injected: {r.truth_fault}"
-        items.append(dict(pair_id=r.pair_id, keep=bool(r.keep), reasons=r.reasons,
-                          thumb=thumbnail(rgb, mask, g), info=info))
+        items.append(
+            dict(pair_id=r.pair_id, keep=bool(r.keep), reasons=r.reasons, thumb=thumbnail(rgb, mask, g), info=info)
+        )
     return items
 
 
@@ -56,6 +56,14 @@ def pipeline_figures(pairs, qa, diff, refine, grasps_cfg, frames, root, out_dir,
         change = pair_change(b, a, diff)
         rm, _ = mask_pair(b, a, diff, refine, float(f["fx"]), float(f["fy"]), change=change)
         rects, _ = grasp_pair(rm.mask, rm.bbox, b, f["fx"], grasps_cfg)
-        pipeline_figure(Path(out_dir) / f"pipeline_{r.pair_id.replace('/', '_')}.png", b, a, change[0].grew, rm.mask,
-                        fit_spine(rm.mask, rm.bbox, scale=grasps_cfg.skeleton_scale), rects,
-                        read_rgb(root / r.rgb_path), title=r.pair_id)
+        pipeline_figure(
+            Path(out_dir) / f"pipeline_{r.pair_id.replace('/', '_')}.png",
+            b,
+            a,
+            change[0].grew,
+            rm.mask,
+            fit_spine(rm.mask, rm.bbox, scale=grasps_cfg.skeleton_scale),
+            rects,
+            read_rgb(root / r.rgb_path),
+            title=r.pair_id,
+        )

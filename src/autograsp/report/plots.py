@@ -52,7 +52,8 @@ def read_dvclive_tsvs(plots_dir) -> dict[str, pd.DataFrame]:
         if "step" not in df.columns or name not in df.columns:
             raise BadInput(f"{f}: a dvclive TSV needs columns 'step' and {name!r}, has {list(df.columns)}")
         out[f.relative_to(root).with_suffix("").as_posix()] = pd.DataFrame(
-            {"step": df["step"].to_numpy(), "value": df[name].to_numpy(float)})
+            {"step": df["step"].to_numpy(), "value": df[name].to_numpy(float)}
+        )
     return out
 
 
@@ -71,7 +72,7 @@ def loss_curves_figure(out_png, curves: dict[str, pd.DataFrame], smooth_share: f
     cols = min(max(len(names), 1), 3)
     rows = max((len(names) + cols - 1) // cols, 1)
     fig, ax = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
-    for a in ax.ravel()[len(names):]:
+    for a in ax.ravel()[len(names) :]:
         a.axis("off")
     if not names:
         ax[0, 0].text(0.5, 0.5, "no training curves", ha="center", va="center")
@@ -121,8 +122,9 @@ def valid_curve_figure(out_png, curve: pd.DataFrame, score_threshold: float) -> 
     plt.close(fig)
 
 
-def finetune_curve_figure(out_png, curve: pd.DataFrame, auto_rate: float | None = None,
-                          manual_rate: float | None = None) -> None:
+def finetune_curve_figure(
+    out_png, curve: pd.DataFrame, auto_rate: float | None = None, manual_rate: float | None = None
+) -> None:
     """Valid rate (with its 95 % interval) against the manually labelled frames fine-tuned on.
 
     ``curve``: the table of reports/plots/finetune_curve.csv (``frames``: int, the N of ``finetune.frames``

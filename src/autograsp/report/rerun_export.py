@@ -43,14 +43,24 @@ INSTALL_HINT = "the Rerun export needs rerun-sdk: pip install 'autograsp[viz]' (
 TIMELINE = "frame"
 APPLICATION_ID = "autograsp"
 #: RGB colours of the layers: auto labels by QA verdict, manual labels, detector grasps
-COLOURS = {"kept": (40, 200, 60), "rejected": (235, 50, 40), "no verdict": (170, 170, 170),
-           "manual": (60, 140, 255), "detector": (255, 190, 0)}
+COLOURS = {
+    "kept": (40, 200, 60),
+    "rejected": (235, 50, 40),
+    "no verdict": (170, 170, 170),
+    "manual": (60, 140, 255),
+    "detector": (255, 190, 0),
+}
 #: segmentation classes of camera/mask and camera/change
 CLASSES = {1: ("removed object (mask)", (255, 0, 200)), 2: ("depth change", (0, 200, 255))}
 JAW_THICKNESS_M = 0.01  # the boxes' extent along the camera's z: a nominal finger thickness, for display only
 #: the tables read from the data folder: name (its schema in io/schemas.py, upper-cased) -> file; frames is required
-TABLES = {"frames": "frames.parquet", "pairs": "pairs.parquet", "grasps": "grasps.parquet", "qa": "qa.parquet",
-          "manual": "manual.parquet"}
+TABLES = {
+    "frames": "frames.parquet",
+    "pairs": "pairs.parquet",
+    "grasps": "grasps.parquet",
+    "qa": "qa.parquet",
+    "manual": "manual.parquet",
+}
 
 
 class MissingExtra(ImportError):
@@ -112,8 +122,10 @@ def select_sequences(frames: pd.DataFrame, sequences=()) -> list[tuple[str, str]
     for name in sequences:
         hit = [k for k in known if name in (f"{k[0]}/{k[1]}", k[1])]
         if not hit:
-            raise BadInput(f"sequence {name!r}: not in the frames table (known: "
-                           f"{', '.join(f'{s}/{q}' for s, q in known) or 'none'})")
+            raise BadInput(
+                f"sequence {name!r}: not in the frames table (known: "
+                f"{', '.join(f'{s}/{q}' for s, q in known) or 'none'})"
+            )
         out += [k for k in hit if k not in out]
     return out
 
@@ -143,16 +155,20 @@ def grasp_boxes(rects, depth_m: np.ndarray, cam: Camera) -> tuple[np.ndarray, di
         c = np.asarray(g3["center_m"])
         t = np.deg2rad(theta)
         j = np.array([-np.sin(t), np.cos(t)]) * w / 2  # along the jaws, pixels
-        jaw_m = float(np.linalg.norm(cam.backproject(x + j[0], y + j[1], c[2])
-                                     - cam.backproject(x - j[0], y - j[1], c[2])))
+        jaw_m = float(
+            np.linalg.norm(cam.backproject(x + j[0], y + j[1], c[2]) - cam.backproject(x - j[0], y - j[1], c[2]))
+        )
         phi = np.arctan2(g3["axis"][1], g3["axis"][0])
         keep.append(i)
         centers.append(c)
         half.append([g3["opening_m"] / 2, jaw_m / 2, JAW_THICKNESS_M / 2])
         quats.append([0.0, 0.0, np.sin(phi / 2), np.cos(phi / 2)])
     shape = lambda a, n: np.asarray(a, float).reshape(-1, n)  # noqa: E731
-    return np.asarray(keep, int), {"centers": shape(centers, 3), "half_sizes": shape(half, 3),
-                                   "quaternions": shape(quats, 4)}
+    return np.asarray(keep, int), {
+        "centers": shape(centers, 3),
+        "half_sizes": shape(half, 3),
+        "quaternions": shape(quats, 4),
+    }
 
 
 def _verdicts(qa: pd.DataFrame) -> dict[str, tuple[str, str]]:
@@ -161,8 +177,16 @@ def _verdicts(qa: pd.DataFrame) -> dict[str, tuple[str, str]]:
 
 
 def _camera(row) -> Camera:
-    return Camera(int(row.width), int(row.height), float(row.fx), float(row.fy), float(row.cx), float(row.cy),
-                  float(row.depth_scale_m), depth_offset_m=float(row.depth_offset_m))
+    return Camera(
+        int(row.width),
+        int(row.height),
+        float(row.fx),
+        float(row.fy),
+        float(row.cx),
+        float(row.cy),
+        float(row.depth_scale_m),
+        depth_offset_m=float(row.depth_offset_m),
+    )
 
 
 def blueprint(recordings: list[tuple[str, str]]):
@@ -171,13 +195,26 @@ def blueprint(recordings: list[tuple[str, str]]):
     panel's controls only, the other panels collapsed."""
     import rerun.blueprint as rrb
 
-    tabs = [rrb.Vertical(rrb.Horizontal(rrb.Spatial2DView(origin=f"/{s}/{q}/camera", name="camera",
-                                                          contents=["+ $origin/**", "- $origin/depth"]),
-                                        rrb.Spatial3DView(origin=f"/{s}/{q}", name="3-D (camera frame, m)")),
-                         rrb.TextLogView(origin=f"/{s}/{q}/qa", name="QA"), row_shares=[4, 1], name=f"{s}/{q}")
-            for s, q in recordings]
-    return rrb.Blueprint(rrb.Tabs(*tabs), rrb.BlueprintPanel(state="collapsed"),
-                         rrb.SelectionPanel(state="collapsed"), rrb.TimePanel(state="collapsed"))
+    tabs = [
+        rrb.Vertical(
+            rrb.Horizontal(
+                rrb.Spatial2DView(
+                    origin=f"/{s}/{q}/camera", name="camera", contents=["+ $origin/**", "- $origin/depth"]
+                ),
+                rrb.Spatial3DView(origin=f"/{s}/{q}", name="3-D (camera frame, m)"),
+            ),
+            rrb.TextLogView(origin=f"/{s}/{q}/qa", name="QA"),
+            row_shares=[4, 1],
+            name=f"{s}/{q}",
+        )
+        for s, q in recordings
+    ]
+    return rrb.Blueprint(
+        rrb.Tabs(*tabs),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(state="collapsed"),
+    )
 
 
 def export_rerun(tables: Tables, root, out, *, sequences=(), detector=None) -> dict:
@@ -230,8 +267,10 @@ def _log_recordings(rr, rec, tables: Tables, root: Path, recs, detector, n: dict
     pairs = tables.pairs.set_index(["split", "sequence", "frame_before"], drop=False).sort_index()
     grasps = {k: g for k, g in tables.grasps.groupby(["split", "sequence", "frame"], sort=False)}
     manual = {k: g for k, g in tables.manual.groupby(["split", "sequence", "frame"], sort=False)}
-    context = rr.AnnotationContext([(0, "", (0, 0, 0, 0))]  # class 0 transparent: the RGB shows through
-                                   + [(i, name, col) for i, (name, col) in CLASSES.items()])
+    context = rr.AnnotationContext(
+        [(0, "", (0, 0, 0, 0))]  # class 0 transparent: the RGB shows through
+        + [(i, name, col) for i, (name, col) in CLASSES.items()]
+    )
     for split, seq in recs:
         base = f"{split}/{seq}"
         fr = tables.frames[(tables.frames["split"] == split) & (tables.frames["sequence"] == seq)]
@@ -239,8 +278,13 @@ def _log_recordings(rr, rec, tables: Tables, root: Path, recs, detector, n: dict
         cam = _camera(fr.iloc[0])
         rec.log(base, rr.ViewCoordinates.RDF, static=True)
         rec.log(base, context, static=True)
-        rec.log(f"{base}/camera", rr.Pinhole(image_from_camera=cam.K(), resolution=[cam.width, cam.height],
-                                            camera_xyz=rr.ViewCoordinates.RDF), static=True)
+        rec.log(
+            f"{base}/camera",
+            rr.Pinhole(
+                image_from_camera=cam.K(), resolution=[cam.width, cam.height], camera_xyz=rr.ViewCoordinates.RDF
+            ),
+            static=True,
+        )
         for f in fr.itertuples():
             k = int(f.frame)
             rec.set_time(TIMELINE, sequence=k)
@@ -270,8 +314,9 @@ def _log_recordings(rr, rec, tables: Tables, root: Path, recs, detector, n: dict
                 _clear(rr, rec, f"{base}/camera/auto", f"{base}/grasps/auto")
             m = manual.get((split, seq, k))
             if m is not None and len(m):
-                rec.log(f"{base}/camera/manual", rr.LineStrips2D(closed_strips(R.from_frame(m)),
-                                                                 colors=COLOURS["manual"]))
+                rec.log(
+                    f"{base}/camera/manual", rr.LineStrips2D(closed_strips(R.from_frame(m)), colors=COLOURS["manual"])
+                )
                 n["manual"] += len(m)
             else:
                 rec.log(f"{base}/camera/manual", rr.Clear(recursive=False))
@@ -279,8 +324,17 @@ def _log_recordings(rr, rec, tables: Tables, root: Path, recs, detector, n: dict
                 found = detector.predict(read_rgb(rgb_file), depth_m, cam)
                 rects = np.array([[d[c] for c in R.COLUMNS] for d in found], float).reshape(-1, 5)
                 text = [f"{d.get('score', float('nan')):.2f}" for d in found]
-                _log_rects(rr, rec, f"{base}/camera/detector", f"{base}/grasps/detector", rects,
-                           [COLOURS["detector"]] * len(rects), text, depth_m, cam)
+                _log_rects(
+                    rr,
+                    rec,
+                    f"{base}/camera/detector",
+                    f"{base}/grasps/detector",
+                    rects,
+                    [COLOURS["detector"]] * len(rects),
+                    text,
+                    depth_m,
+                    cam,
+                )
                 n["detector"] += len(rects)
 
 
@@ -316,8 +370,9 @@ def _log_pair(rr, rec, base: str, pairs: pd.DataFrame, key, root: Path, verdict:
             img = cv2.imread(str(root / path), cv2.IMREAD_GRAYSCALE)
             if img is None:
                 raise BadInput(f"{root / path}: missing or unreadable {entity} PNG")
-            rec.log(f"{base}/camera/{entity}", rr.SegmentationImage(np.where(img > 0, cls, 0).astype(np.uint8),
-                                                                   opacity=0.5))
+            rec.log(
+                f"{base}/camera/{entity}", rr.SegmentationImage(np.where(img > 0, cls, 0).astype(np.uint8), opacity=0.5)
+            )
         else:
             rec.log(f"{base}/camera/{entity}", rr.Clear(recursive=False))
     if p is None:

@@ -184,8 +184,7 @@ def safe_path(root: Path, url_path: str) -> Path | None:
 
 def inject_review_ui(page: str) -> str:
     """The QA page with the review stylesheet and script added (before ``</body>``, else at the end)."""
-    extra = (f'<style>{REVIEW_CSS}</style>\n'
-             f'<script src="{ASSET_PREFIX}review.js" defer></script>\n')
+    extra = f'<style>{REVIEW_CSS}</style>\n<script src="{ASSET_PREFIX}review.js" defer></script>\n'
     i = page.lower().rfind("</body>")
     return page[:i] + extra + page[i:] if i >= 0 else page + extra
 
@@ -196,8 +195,9 @@ class ReviewServer(ThreadingHTTPServer):
     daemon_threads = True
     allow_reuse_address = True
 
-    def __init__(self, address, report_dir: Path, rejects_csv: Path, known_pair_ids: frozenset[str],
-                 token: str, family: int):
+    def __init__(
+        self, address, report_dir: Path, rejects_csv: Path, known_pair_ids: frozenset[str], token: str, family: int
+    ):
         self.address_family = family
         self.report_dir = report_dir
         self.rejects_csv = rejects_csv
@@ -226,8 +226,11 @@ class ReviewHandler(BaseHTTPRequestHandler):
         self.send_header("X-Content-Type-Options", "nosniff")
         self.send_header("Referrer-Policy", "no-referrer")
         self.send_header("X-Frame-Options", "DENY")
-        self.send_header("Content-Security-Policy", "default-src 'self'; img-src 'self' data:; "
-                         "style-src 'self' 'unsafe-inline'; script-src 'self'; frame-ancestors 'none'")
+        self.send_header(
+            "Content-Security-Policy",
+            "default-src 'self'; img-src 'self' data:; "
+            "style-src 'self' 'unsafe-inline'; script-src 'self'; frame-ancestors 'none'",
+        )
         for k, v in (extra or {}).items():
             self.send_header(k, v)
         self.end_headers()
@@ -354,8 +357,14 @@ class _HTTPError(Exception):
         self.status, self.message = status, message
 
 
-def make_server(report_dir, rejects_csv, known_pair_ids: Iterable[str], host: str = "127.0.0.1", port: int = 0,
-                token: str | None = None) -> tuple[ReviewServer, str]:
+def make_server(
+    report_dir,
+    rejects_csv,
+    known_pair_ids: Iterable[str],
+    host: str = "127.0.0.1",
+    port: int = 0,
+    token: str | None = None,
+) -> tuple[ReviewServer, str]:
     """Build the review server, bound but not serving yet (call ``serve_forever`` in a thread).
 
     Parameters
@@ -392,8 +401,7 @@ def make_server(report_dir, rejects_csv, known_pair_ids: Iterable[str], host: st
         raise FileNotFoundError(f"{root / 'index.html'}: no QA page to review (run `dvc repro qa` first)")
     token = token or secrets.token_urlsafe(32)
     if not is_loopback(host):
-        log.warning("binding the review server to %s: other machines can reach it (the token still guards it)",
-                    host)
+        log.warning("binding the review server to %s: other machines can reach it (the token still guards it)", host)
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     srv = ReviewServer((host, port), root, Path(rejects_csv).resolve(), frozenset(known_pair_ids), token, family)
     bound_port = srv.server_address[1]
@@ -401,8 +409,16 @@ def make_server(report_dir, rejects_csv, known_pair_ids: Iterable[str], host: st
     return srv, f"http://{url_host}:{bound_port}/?token={token}"
 
 
-def serve(report_dir, rejects_csv, known_pair_ids: Iterable[str], host: str = "127.0.0.1", port: int = 0,
-          token: str | None = None, open_browser: bool = False, echo=print) -> None:
+def serve(
+    report_dir,
+    rejects_csv,
+    known_pair_ids: Iterable[str],
+    host: str = "127.0.0.1",
+    port: int = 0,
+    token: str | None = None,
+    open_browser: bool = False,
+    echo=print,
+) -> None:
     """Serve the review page until interrupted (Ctrl-C); see :func:`make_server` for the arguments.
 
     ``echo`` prints the URL (with the token) and the closing hint; ``open_browser`` opens the URL in the

@@ -67,8 +67,13 @@ def sim_preview(raw_dir, out_png, per_split: int = 3) -> None:
         cam = read_camera(seq / "camera.json")
         frames = sorted((seq / "rgb").glob("*.png"))
         for f in [frames[i] for i in np.linspace(0, len(frames) - 2, per_split).astype(int)]:
-            panels.append((f"{split}/{seq.name}/{f.stem}", read_rgb(f),
-                           depth_to_rgb(read_depth(seq / "depth" / f.name, cam.depth_scale_m, cam.depth_offset_m))))
+            panels.append(
+                (
+                    f"{split}/{seq.name}/{f.stem}",
+                    read_rgb(f),
+                    depth_to_rgb(read_depth(seq / "depth" / f.name, cam.depth_scale_m, cam.depth_offset_m)),
+                )
+            )
     fig, ax = plt.subplots(2, len(panels), figsize=(3.2 * len(panels), 5.2), squeeze=False)
     for i, (title, rgb, dep) in enumerate(panels):
         ax[0, i].imshow(rgb)
@@ -109,9 +114,11 @@ def write_qa_page(out_dir, items: list[dict], note: str = "") -> None:
         write_rgb(out / "thumbs" / name, it["thumb"])
         cls = "keep" if it["keep"] else "reject"
         why = html.escape(it["reasons"].replace(";", ", ")) if it["reasons"] else "kept"
-        cards.append(f'<figure class="{cls}" data-pair-id="{html.escape(it["pair_id"])}"><img src="thumbs/{name}" loading="lazy">'
-                     f'<figcaption><b>{html.escape(it["pair_id"])}</b><br>{why}<br>'
-                     f'<small>{html.escape(it.get("info", ""))}</small></figcaption></figure>')
+        cards.append(
+            f'<figure class="{cls}" data-pair-id="{html.escape(it["pair_id"])}"><img src="thumbs/{name}" loading="lazy">'
+            f"<figcaption><b>{html.escape(it['pair_id'])}</b><br>{why}<br>"
+            f"<small>{html.escape(it.get('info', ''))}</small></figcaption></figure>"
+        )
     page = f"""<!doctype html><meta charset="utf-8"><title>autograsp QA</title>
 <style>body{{font-family:sans-serif;margin:1em}} figure{{display:inline-block;margin:4px;padding:4px;
 width:244px;vertical-align:top;font-size:12px}} .reject{{background:#fdd}} .keep{{background:#dfd}}
@@ -163,4 +170,3 @@ def pipeline_figure(out_png, depth_before, depth_after, change, mask, spine, rec
     Path(out_png).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out_png, dpi=80, metadata={"Software": None})
     plt.close(fig)
-

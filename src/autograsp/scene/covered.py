@@ -33,8 +33,16 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 
-def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: float = 0.03, persist: int = 3,
-               window: int = 9, height: np.ndarray | None = None, end_share: float = 0.5) -> np.ndarray:
+def ridge_rise(
+    depth: np.ndarray,
+    rects: np.ndarray,
+    max_len_px: float,
+    fall_m: float = 0.03,
+    persist: int = 3,
+    window: int = 9,
+    height: np.ndarray | None = None,
+    end_share: float = 0.5,
+) -> np.ndarray:
     """How much nearer than the object's surface the first thing on it lies, per candidate (0: nothing).
 
     Parameters
@@ -88,27 +96,35 @@ def ridge_rise(depth: np.ndarray, rects: np.ndarray, max_len_px: float, fall_m: 
     H, W = z.shape
     t = np.arange(int(np.ceil(max_len_px)) + 1, dtype=float)
     ang = np.deg2rad(rects[:, 2] + 90.0)
-    u = np.stack([np.cos(ang), np.sin(ang)], 1)                      # (N, 2) along the object
+    u = np.stack([np.cos(ang), np.sin(ang)], 1)  # (N, 2) along the object
     out = np.zeros(len(rects))
     for sign in (1.0, -1.0):
-        xi = np.round(rects[:, 0:1] + sign * u[:, 0:1] * t[None]).astype(int)   # (N, S)
+        xi = np.round(rects[:, 0:1] + sign * u[:, 0:1] * t[None]).astype(int)  # (N, S)
         yi = np.round(rects[:, 1:2] + sign * u[:, 1:2] * t[None]).astype(int)
         inside = (xi >= 0) & (xi < W) & (yi >= 0) & (yi < H)
         n_in = np.where(inside.all(axis=1), len(t), np.argmin(inside, axis=1))  # until the frame's edge
         vals = z[np.clip(yi, 0, H - 1), np.clip(xi, 0, W - 1)]
         ok = (np.arange(len(t))[None] < n_in[:, None]) & (vals > 0)  # the readings along the way
-        order = np.argsort(~ok, axis=1, kind="stable")               # each row's readings first, in order
+        order = np.argsort(~ok, axis=1, kind="stable")  # each row's readings first, in order
         hv = None
         if height is not None:
             hv = np.asarray(height, float)[np.clip(yi, 0, H - 1), np.clip(xi, 0, W - 1)]
             hv = np.take_along_axis(np.where(ok, hv, np.nan), order, 1)
-        out = np.maximum(out, _rise_rows(np.take_along_axis(vals, order, 1), ok.sum(axis=1), fall_m, persist,
-                                         window, hv, end_share))
+        out = np.maximum(
+            out, _rise_rows(np.take_along_axis(vals, order, 1), ok.sum(axis=1), fall_m, persist, window, hv, end_share)
+        )
     return out
 
 
-def _rise_rows(v: np.ndarray, n: np.ndarray, fall_m: float, persist: int, window: int,
-               hv: np.ndarray | None = None, end_share: float = 0.5) -> np.ndarray:
+def _rise_rows(
+    v: np.ndarray,
+    n: np.ndarray,
+    fall_m: float,
+    persist: int,
+    window: int,
+    hv: np.ndarray | None = None,
+    end_share: float = 0.5,
+) -> np.ndarray:
     """:func:`ridge_rise` on scans of readings (m), one per row of ``v`` (N, S), centre first; row i holds
     ``n[i]`` readings (the rest is ignored); ``hv`` (N, S) their heights above the support (m, NaN unknown)
     or None. Returns (N,) float64."""
@@ -124,16 +140,16 @@ def _rise_rows(v: np.ndarray, n: np.ndarray, fall_m: float, persist: int, window
             h0 = np.nanmedian(hv[:, :window], axis=1)
             run = sliding_window_view(np.nan_to_num(hv, nan=np.inf), persist, axis=1).max(axis=2)
             low = np.zeros((N, S), bool)
-            low[:, :S - persist + 1] = (run < end_share * h0[:, None]) & (h0[:, None] > 0)
+            low[:, : S - persist + 1] = (run < end_share * h0[:, None]) & (h0[:, None] > 0)
         ends |= low & (j < (n - persist + 1)[:, None])
-    stop = np.where(ends.any(axis=1), np.argmax(ends, axis=1), n)   # where the object ends
+    stop = np.where(ends.any(axis=1), np.argmax(ends, axis=1), n)  # where the object ends
     # held over the run j .. j + persist - 1: the reference less the farthest of those readings (a run
     # that would pass the scan's end holds nothing)
     rise = np.full((N, S), -np.inf)
     if S >= persist:
-        rise[:, :S - persist + 1] = ref[:, :S - persist + 1] - sliding_window_view(v, persist, axis=1).max(axis=2)
+        rise[:, : S - persist + 1] = ref[:, : S - persist + 1] - sliding_window_view(v, persist, axis=1).max(axis=2)
     rise[j >= (n - persist + 1)[:, None]] = -np.inf
-    rise[:, 0] = -np.inf                                              # the centre has no reference
+    rise[:, 0] = -np.inf  # the centre has no reference
     best = np.where(j < stop[:, None], rise, -np.inf).max(axis=1)
     return np.where(n >= 2, np.maximum(best, 0.0), 0.0)
 

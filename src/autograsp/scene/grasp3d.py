@@ -15,7 +15,7 @@ def grasp_3d(g: np.ndarray, depth_m: np.ndarray, cam: Camera, win: int = 3) -> d
     x, y, theta, w, h = g
     H, W = depth_m.shape
     xi, yi = int(round(x)), int(round(y))
-    patch = depth_m[max(yi - win, 0):yi + win + 1, max(xi - win, 0):xi + win + 1]
+    patch = depth_m[max(yi - win, 0) : yi + win + 1, max(xi - win, 0) : xi + win + 1]
     v = patch[patch > 0]
     if len(v) == 0:
         return None

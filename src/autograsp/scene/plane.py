@@ -21,8 +21,17 @@ def backproject(depth: np.ndarray, mask: np.ndarray, fx: float, fy: float, cx: f
     return cam.backproject(u, v, depth[v, u].astype(np.float64)).reshape(-1, 3)
 
 
-def fit_plane(depth: np.ndarray, fx: float, fy: float, cx: float, cy: float, inlier_m: float = 0.006,
-              iterations: int = 200, stride: int = 4, seed: int = 0) -> tuple[np.ndarray, float] | None:
+def fit_plane(
+    depth: np.ndarray,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    inlier_m: float = 0.006,
+    iterations: int = 200,
+    stride: int = 4,
+    seed: int = 0,
+) -> tuple[np.ndarray, float] | None:
     """The dominant plane of a depth frame (the support: the ground, a table, a bin's floor), by RANSAC.
 
     Parameters

@@ -23,8 +23,15 @@ INLIER_M = 0.006
 KEEP_SHARE = 0.25
 
 
-def support_footprint(depth_m: np.ndarray, fx: float, fy: float, cx: float, cy: float,
-                      inlier_m: float = INLIER_M, keep_share: float = KEEP_SHARE) -> np.ndarray | None:
+def support_footprint(
+    depth_m: np.ndarray,
+    fx: float,
+    fy: float,
+    cx: float,
+    cy: float,
+    inlier_m: float = INLIER_M,
+    keep_share: float = KEEP_SHARE,
+) -> np.ndarray | None:
     """The support's footprint in the image.
 
     Parameters
@@ -54,8 +61,9 @@ def support_footprint(depth_m: np.ndarray, fx: float, fy: float, cx: float, cy: 
     return footprint_of_height(height_map(depth_m, fx, fy, cx, cy), inlier_m, keep_share)
 
 
-def footprint_of_height(h: np.ndarray | None, inlier_m: float = INLIER_M,
-                        keep_share: float = KEEP_SHARE) -> np.ndarray | None:
+def footprint_of_height(
+    h: np.ndarray | None, inlier_m: float = INLIER_M, keep_share: float = KEEP_SHARE
+) -> np.ndarray | None:
     """:func:`support_footprint` of a height map already computed (:func:`autograsp.scene.height.height_map`'s result,
     m, NaN = no reading; None = no plane: returns None), so that a caller that needs the heights too fits the
     plane once.

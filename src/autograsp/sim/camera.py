@@ -60,12 +60,14 @@ class SimCamera:
         w, h, n, f = self.intr.width, self.intr.height, self.near, self.far
         fx, fy, cx, cy = self.intr.fx, self.intr.fy, self.intr.cx, self.intr.cy
         # pixel centres at integer coordinates: NDC x = (2 (u + 0.5) / w) - 1
-        proj = np.array([
-            [2 * fx / w, 0, 1 - 2 * (cx + 0.5) / w, 0],
-            [0, 2 * fy / h, 2 * (cy + 0.5) / h - 1, 0],
-            [0, 0, -(f + n) / (f - n), -2 * f * n / (f - n)],
-            [0, 0, -1, 0],
-        ])
+        proj = np.array(
+            [
+                [2 * fx / w, 0, 1 - 2 * (cx + 0.5) / w, 0],
+                [0, 2 * fy / h, 2 * (cy + 0.5) / h - 1, 0],
+                [0, 0, -(f + n) / (f - n), -2 * f * n / (f - n)],
+                [0, 0, -1, 0],
+            ]
+        )
         return view.T.reshape(-1).tolist(), proj.T.reshape(-1).tolist()
 
     def linear_depth(self, zbuf: np.ndarray) -> np.ndarray:

@@ -103,9 +103,20 @@ def draw_look(d: DomainParams, spread_m: float, rng: np.random.Generator) -> Loo
     # drawn after all the rest, so that a look drawn before the surroundings existed stays the same
     surround = draw_surround(d, float(hx), float(hy), rng)
     tray = (float(hx), float(hy), float(tray_h))
-    return Look(eye=eye, target=(float(tx), float(ty), 0.0), fx_scale=fx_scale, ground_rgb=ground if plain else None,
-                object_rgb=objects, light_dir=light, ambient=ambient, diffuse=diffuse, gain=gain,
-                tray=tray if has_tray else None, sensor=sensor, surround=surround)
+    return Look(
+        eye=eye,
+        target=(float(tx), float(ty), 0.0),
+        fx_scale=fx_scale,
+        ground_rgb=ground if plain else None,
+        object_rgb=objects,
+        light_dir=light,
+        ambient=ambient,
+        diffuse=diffuse,
+        gain=gain,
+        tray=tray if has_tray else None,
+        sensor=sensor,
+        surround=surround,
+    )
 
 
 def draw_surround(d: DomainParams, half_x: float, half_y: float, rng: np.random.Generator) -> tuple:
@@ -138,8 +149,9 @@ def draw_surround(d: DomainParams, half_x: float, half_y: float, rng: np.random.
         # out along the bearing until the block clears the walls' rectangle, grown by the walls and reach, in x or y
         m = 0.01 + reach[i]
         t = min((half_x + m + hx) / max(abs(c), 1e-9), (half_y + m + hy) / max(abs(s_), 1e-9))
-        out.append((float(t * c), float(t * s_), float(hx), float(hy), float(height[i]),
-                    *hsv_rgb(hue[i], sat[i], val[i])))
+        out.append(
+            (float(t * c), float(t * s_), float(hx), float(hy), float(height[i]), *hsv_rgb(hue[i], sat[i], val[i]))
+        )
     return tuple(out)
 
 
@@ -151,8 +163,14 @@ def randomised(d: DomainParams, split: str) -> bool:
 
 def apply_camera(cfg, look: Look):
     """``cfg`` (a ``SimConfig``) seen with ``look``'s camera (its eye, target and focal length) and sensor."""
-    return dataclasses.replace(cfg, eye=tuple(look.eye), target=tuple(look.target), fx=cfg.fx * look.fx_scale,
-                               fy=cfg.fy * look.fx_scale, sensor=look.sensor or cfg.sensor)
+    return dataclasses.replace(
+        cfg,
+        eye=tuple(look.eye),
+        target=tuple(look.target),
+        fx=cfg.fx * look.fx_scale,
+        fy=cfg.fy * look.fx_scale,
+        sensor=look.sensor or cfg.sensor,
+    )
 
 
 def look_dict(look: Look) -> dict:

@@ -121,24 +121,31 @@ def gripper_urdf(spec: GripperSpec) -> str:
     def inertial(mass, size, xyz=(0, 0, 0)):
         a, b, c = size
         o = " ".join(f"{v:.6f}" for v in xyz)
-        return (f'<inertial><origin xyz="{o}" rpy="0 0 0"/><mass value="{mass}"/>'
-                f'<inertia ixx="{mass * (b * b + c * c) / 12:.8f}" ixy="0" ixz="0" '
-                f'iyy="{mass * (a * a + c * c) / 12:.8f}" iyz="0" izz="{mass * (a * a + b * b) / 12:.8f}"/>'
-                '</inertial>')
+        return (
+            f'<inertial><origin xyz="{o}" rpy="0 0 0"/><mass value="{mass}"/>'
+            f'<inertia ixx="{mass * (b * b + c * c) / 12:.8f}" ixy="0" ixz="0" '
+            f'iyy="{mass * (a * a + c * c) / 12:.8f}" iyz="0" izz="{mass * (a * a + b * b) / 12:.8f}"/>'
+            "</inertial>"
+        )
 
     finger = (t, wd, L)
-    links = [f'<link name="palm">{inertial(0.5, (palm_x, wd, ph))}'
-             f'<visual>{box((palm_x, wd, ph))}</visual><collision>{box((palm_x, wd, ph))}</collision></link>']
+    links = [
+        f'<link name="palm">{inertial(0.5, (palm_x, wd, ph))}'
+        f"<visual>{box((palm_x, wd, ph))}</visual><collision>{box((palm_x, wd, ph))}</collision></link>"
+    ]
     joints = []
     for name, sign in (("left", -1.0), ("right", 1.0)):
         xyz = (sign * t / 2, 0.0, L / 2)
-        links.append(f'<link name="{name}_finger">{inertial(0.05, finger, xyz)}'
-                     f'<visual>{box(finger, xyz)}</visual><collision>{box(finger, xyz)}</collision></link>')
+        links.append(
+            f'<link name="{name}_finger">{inertial(0.05, finger, xyz)}'
+            f"<visual>{box(finger, xyz)}</visual><collision>{box(finger, xyz)}</collision></link>"
+        )
         joints.append(
             f'<joint name="{name}" type="prismatic"><parent link="palm"/><child link="{name}_finger"/>'
             f'<origin xyz="0 0 {ph / 2:.6f}" rpy="0 0 0"/><axis xyz="{sign:.1f} 0 0"/>'
             f'<limit lower="0" upper="{half:.6f}" effort="{spec.force_n}" '
-            f'velocity="{spec.close_speed_m_s}"/></joint>')
+            f'velocity="{spec.close_speed_m_s}"/></joint>'
+        )
     return '<?xml version="1.0"?>\n<robot name="parallel_jaw">' + "".join(links + joints) + "</robot>\n"
 
 
@@ -213,34 +220,59 @@ class _Hand:
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "parallel_jaw.urdf"
             path.write_text(gripper_urdf(spec))
-            self.body = pb.loadURDF(str(path), basePosition=base_pos.tolist(), baseOrientation=orn,
-                                    useFixedBase=False, physicsClientId=client)
+            self.body = pb.loadURDF(
+                str(path),
+                basePosition=base_pos.tolist(),
+                baseOrientation=orn,
+                useFixedBase=False,
+                physicsClientId=client,
+            )
         for j in (-1, 0, 1):
             pb.changeDynamics(self.body, j, lateralFriction=spec.finger_friction, physicsClientId=client)
         for j in (0, 1):
             pb.resetJointState(self.body, j, half_gap, physicsClientId=client)
         self.drive(half_gap)
-        self.cid = pb.createConstraint(self.body, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0],
-                                       base_pos.tolist(), childFrameOrientation=orn, physicsClientId=client)
+        self.cid = pb.createConstraint(
+            self.body,
+            -1,
+            -1,
+            -1,
+            pb.JOINT_FIXED,
+            [0, 0, 0],
+            [0, 0, 0],
+            base_pos.tolist(),
+            childFrameOrientation=orn,
+            physicsClientId=client,
+        )
         pb.changeConstraint(self.cid, base_pos.tolist(), orn, maxForce=spec.arm_force_n, physicsClientId=client)
 
     def drive(self, half_gap: float) -> None:
         for j in (0, 1):
-            pb.setJointMotorControl2(self.body, j, pb.POSITION_CONTROL, targetPosition=half_gap,
-                                     force=self.spec.force_n, maxVelocity=self.spec.close_speed_m_s,
-                                     physicsClientId=self.c)
+            pb.setJointMotorControl2(
+                self.body,
+                j,
+                pb.POSITION_CONTROL,
+                targetPosition=half_gap,
+                force=self.spec.force_n,
+                maxVelocity=self.spec.close_speed_m_s,
+                physicsClientId=self.c,
+            )
 
     def move_to(self, base_pos: np.ndarray) -> None:
-        pb.changeConstraint(self.cid, base_pos.tolist(), self.orn, maxForce=self.spec.arm_force_n,
-                            physicsClientId=self.c)
+        pb.changeConstraint(
+            self.cid, base_pos.tolist(), self.orn, maxForce=self.spec.arm_force_n, physicsClientId=self.c
+        )
 
     def base(self) -> np.ndarray:
         return np.array(pb.getBasePositionAndOrientation(self.body, physicsClientId=self.c)[0])
 
     def touched(self) -> int:
         """Body id of the first thing the hand touches (lowest id), -1 when none."""
-        hit = [cp[2] for cp in pb.getContactPoints(bodyA=self.body, physicsClientId=self.c)
-               if cp[2] != self.body and cp[8] < _TOUCH_M]
+        hit = [
+            cp[2]
+            for cp in pb.getContactPoints(bodyA=self.body, physicsClientId=self.c)
+            if cp[2] != self.body and cp[8] < _TOUCH_M
+        ]
         return min(hit) if hit else -1
 
     def pressing(self) -> tuple[int, float]:
@@ -263,8 +295,15 @@ class _Hand:
         pb.removeBody(self.body, physicsClientId=self.c)
 
 
-def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_world, opening_m: float,
-                  approach_dir_world, bodies: dict[int, int]) -> TrialOutcome:
+def execute_grasp(
+    client: int,
+    spec: GripperSpec,
+    center_world,
+    closing_axis_world,
+    opening_m: float,
+    approach_dir_world,
+    bodies: dict[int, int],
+) -> TrialOutcome:
     """Run one grasp trial in ``client`` and return its outcome; the hand is removed afterwards.
 
     Parameters
@@ -304,18 +343,26 @@ def execute_grasp(client: int, spec: GripperSpec, center_world, closing_axis_wor
         run.close(hand)
         lifted_id, slipped = run.lift_and_hold(hand)
         if lifted_id == -1:
-            reason = ("collision on approach; " if hit >= 0 else "") + \
-                ("slipped during hold" if slipped else "nothing lifted")
+            reason = ("collision on approach; " if hit >= 0 else "") + (
+                "slipped during hold" if slipped else "nothing lifted"
+            )
     except _Timeout:
         lifted_id, reason = -1, "timeout"
         hit = run.hit
     moved = run.moved()
     hand.remove()
     return TrialOutcome(
-        success=lifted_id != -1, lifted_id=lifted_id, collision_on_approach=hit >= 0,
-        collided_with=-1 if hit < 0 else run.log_of.get(hit, 0), slipped=slipped,
+        success=lifted_id != -1,
+        lifted_id=lifted_id,
+        collision_on_approach=hit >= 0,
+        collided_with=-1 if hit < 0 else run.log_of.get(hit, 0),
+        slipped=slipped,
         disturbed=tuple(int(i) for i, d in zip(run.ids, moved) if d > spec.disturb_m and i != lifted_id),
-        n_steps=run.steps, reason=reason, opening_m=opening, opening_clipped=bool(opening_m > spec.max_opening_m))
+        n_steps=run.steps,
+        reason=reason,
+        opening_m=opening,
+        opening_clipped=bool(opening_m > spec.max_opening_m),
+    )
 
 
 def _checked_inputs(center_world, opening_m: float, approach_dir_world) -> tuple[np.ndarray, np.ndarray]:
@@ -331,8 +378,9 @@ def _checked_inputs(center_world, opening_m: float, approach_dir_world) -> tuple
     return surface, ray / np.linalg.norm(ray)
 
 
-def _hand_path(spec: GripperSpec, surface: np.ndarray, ray: np.ndarray, closing_axis_world,
-               opening: float) -> tuple[np.ndarray, np.ndarray, list]:
+def _hand_path(
+    spec: GripperSpec, surface: np.ndarray, ray: np.ndarray, closing_axis_world, opening: float
+) -> tuple[np.ndarray, np.ndarray, list]:
     """Palm start and goal positions (m, world) of the guarded descent and the hand's quaternion [x, y, z, w].
 
     The grasp centre lies ``centre_depth_frac * opening`` beyond the surface point along the ray; the
@@ -359,8 +407,9 @@ class _Run:
 
     def positions(self) -> np.ndarray:
         """(n, 3) base positions of the objects (m, world), in ``self.ids`` order."""
-        return np.array([pb.getBasePositionAndOrientation(self.bodies[i], physicsClientId=self.client)[0]
-                         for i in self.ids])
+        return np.array(
+            [pb.getBasePositionAndOrientation(self.bodies[i], physicsClientId=self.client)[0] for i in self.ids]
+        )
 
     def moved(self) -> np.ndarray:
         """(n,) distance each object moved since the trial began (m)."""

@@ -35,9 +35,21 @@ def config_from_params(sim: SimParams | None = None, seed: int = 0, split: str =
     sim = SimParams() if sim is None else sim
     train, f = split == "train", sim.faults
     cfg = SimConfig(
-        seed=seed, pile=sim.pile, heap=sim.heap, objects=sim.objects, mixed=sim.mixed, domain=sim.domain, logs_min=sim.logs_min, logs_max=sim.logs_max,
-        radius_m=tuple(sim.radius_m), length_m=tuple(sim.length_m), taper=sim.taper, spread_m=sim.spread_m,
-        depth_scale_m=sim.depth_scale_m, jaw_width_m=sim.jaw_width_m, manual_open_factor=sim.manual_open_factor,
+        seed=seed,
+        pile=sim.pile,
+        heap=sim.heap,
+        objects=sim.objects,
+        mixed=sim.mixed,
+        domain=sim.domain,
+        logs_min=sim.logs_min,
+        logs_max=sim.logs_max,
+        radius_m=tuple(sim.radius_m),
+        length_m=tuple(sim.length_m),
+        taper=sim.taper,
+        spread_m=sim.spread_m,
+        depth_scale_m=sim.depth_scale_m,
+        jaw_width_m=sim.jaw_width_m,
+        manual_open_factor=sim.manual_open_factor,
         eye=tuple(sim.train_eye if train else sim.test_eye),
         manual_logs=sim.manual_logs if train else "next",
         p_two_removed=f.two_removed if train else 0.0,
@@ -45,7 +57,8 @@ def config_from_params(sim: SimParams | None = None, seed: int = 0, split: str =
         p_camera_bumped=f.camera_bumped if train else 0.0,
         sensor=sim.sensor,
         noise=NoiseModel(sigma0_m=sim.noise_sigma0_m, k_per_m=sim.noise_k_per_m, random_dropout=sim.random_dropout),
-        rgb_drift=sim.rgb_drift, **{f.name: getattr(sim, f.name) for f in dataclasses.fields(SensorBlocks)},
+        rgb_drift=sim.rgb_drift,
+        **{f.name: getattr(sim, f.name) for f in dataclasses.fields(SensorBlocks)},
     )
     return dataclasses.replace(cfg, **override) if override else cfg
 

@@ -36,12 +36,19 @@ def spec_of(r) -> LogSpec:
     kind = str(getattr(r, "kind", "log") or "log")
     if kind == "log":
         return LogSpec(int(r.log_id), float(r.radius0_m), float(r.radius1_m), float(r.length_m))
-    return LogSpec(int(r.log_id), float(r.shape_radius0_m), float(r.shape_radius1_m), float(r.shape_length_m),
-                   kind=kind, size_m=(float(r.size_x_m), float(r.size_y_m), float(r.size_z_m)),
-                   wall_m=float(r.wall_m), upright=bool(r.upright))
+    return LogSpec(
+        int(r.log_id),
+        float(r.shape_radius0_m),
+        float(r.shape_radius1_m),
+        float(r.shape_length_m),
+        kind=kind,
+        size_m=(float(r.size_x_m), float(r.size_y_m), float(r.size_z_m)),
+        wall_m=float(r.wall_m),
+        upright=bool(r.upright),
+    )
 
-POSE_COLUMNS = ("frame", "log_id", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "radius0_m", "radius1_m",
-                "length_m")
+
+POSE_COLUMNS = ("frame", "log_id", "x_m", "y_m", "z_m", "qx", "qy", "qz", "qw", "radius0_m", "radius1_m", "length_m")
 
 
 @dataclass(frozen=True)
@@ -124,18 +131,31 @@ def rebuild_scene(rows: pd.DataFrame, dyn: PileDynamics) -> tuple[int, dict[int,
     pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
     # the ground of scene.LogPile: a 3 m x 3 m slab whose top face is z = 0
     ground_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], physicsClientId=c)
-    ground_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], rgbaColor=[1, 1, 1, 1],
-                                      physicsClientId=c)
+    ground_vis = pb.createVisualShape(
+        pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], rgbaColor=[1, 1, 1, 1], physicsClientId=c
+    )
     ground = pb.createMultiBody(0, ground_col, ground_vis, basePosition=[0, 0, -0.05], physicsClientId=c)
     pb.changeDynamics(ground, -1, lateralFriction=dyn.ground_friction, physicsClientId=c)
     bodies: dict[int, int] = {}
     for r in rows.itertuples(index=False):
         spec = spec_of(r)
-        b = create_body(c, spec, [r.x_m, r.y_m, r.z_m], [r.qx, r.qy, r.qz, r.qw],
-                        density=dyn.density_kg_m3 if spec.kind == "log" else None)
-        pb.changeDynamics(b, -1, lateralFriction=dyn.log_friction, rollingFriction=dyn.rolling_friction,
-                          spinningFriction=dyn.spinning_friction, linearDamping=dyn.linear_damping,
-                          angularDamping=dyn.angular_damping, physicsClientId=c)
+        b = create_body(
+            c,
+            spec,
+            [r.x_m, r.y_m, r.z_m],
+            [r.qx, r.qy, r.qz, r.qw],
+            density=dyn.density_kg_m3 if spec.kind == "log" else None,
+        )
+        pb.changeDynamics(
+            b,
+            -1,
+            lateralFriction=dyn.log_friction,
+            rollingFriction=dyn.rolling_friction,
+            spinningFriction=dyn.spinning_friction,
+            linearDamping=dyn.linear_damping,
+            angularDamping=dyn.angular_damping,
+            physicsClientId=c,
+        )
         bodies[int(r.log_id)] = b
     for _ in range(int(round(dyn.settle_s / dyn.time_step_s))):
         pb.stepSimulation(physicsClientId=c)
@@ -149,8 +169,9 @@ def render_ids(client: int, camera: SimCamera, bodies: dict[int, int]) -> np.nda
     """
     view, proj = camera.gl_matrices()
     W, H = camera.intr.width, camera.intr.height
-    _, _, _, _, seg = pb.getCameraImage(W, H, viewMatrix=view, projectionMatrix=proj, renderer=pb.ER_TINY_RENDERER,
-                                        shadow=0, physicsClientId=client)
+    _, _, _, _, seg = pb.getCameraImage(
+        W, H, viewMatrix=view, projectionMatrix=proj, renderer=pb.ER_TINY_RENDERER, shadow=0, physicsClientId=client
+    )
     seg = np.asarray(seg, np.int64).reshape(H, W)
     # without the ER_SEGMENTATION_MASK_OBJECT_AND_LINKINDEX flag the mask holds body ids, -1 for background
     ids = np.zeros((H, W), np.uint16)
@@ -236,8 +257,9 @@ def rebuild_iou(seq_dir, frame: int, dyn: PileDynamics) -> dict[int, float]:
         pb.disconnect(client)
 
 
-def pile_textures(seed: int, split: str, sequence: str, n_logs: int, kinds: dict[int, str] | None = None
-                  ) -> tuple[GroundTexture, dict[int, BarkTexture]]:
+def pile_textures(
+    seed: int, split: str, sequence: str, n_logs: int, kinds: dict[int, str] | None = None
+) -> tuple[GroundTexture, dict[int, BarkTexture]]:
     """The textures ``sim.record.simulate_sequence`` drew for a pile: the ground, then logs 1..n_logs.
 
     ``LogPile`` draws them from ``rng_for(seed, split, sequence, "texture")`` in that order, so with the
@@ -259,8 +281,10 @@ def pile_textures(seed: int, split: str, sequence: str, n_logs: int, kinds: dict
     trng = rng_for(seed, split, sequence, "texture")
     ground = GroundTexture(trng)
     kinds = kinds or {}
-    return ground, {i: BarkTexture(trng) if kinds.get(i, "log") == "log" else PlainTexture(trng, kinds[i])
-                    for i in range(1, n_logs + 1)}
+    return ground, {
+        i: BarkTexture(trng) if kinds.get(i, "log") == "log" else PlainTexture(trng, kinds[i])
+        for i in range(1, n_logs + 1)
+    }
 
 
 class RebuiltPile(LogPile):
@@ -280,8 +304,9 @@ class RebuiltPile(LogPile):
     bodies, as ``execute_grasp`` takes them.
     """
 
-    def __init__(self, rows: pd.DataFrame, dyn: PileDynamics, ground_texture: GroundTexture,
-                 textures: dict[int, BarkTexture]):
+    def __init__(
+        self, rows: pd.DataFrame, dyn: PileDynamics, ground_texture: GroundTexture, textures: dict[int, BarkTexture]
+    ):
         missing = sorted(set(int(i) for i in rows["log_id"]) - set(textures))
         if missing:
             raise ValueError(f"no texture for log(s) {missing}")

@@ -105,13 +105,20 @@ class SimConfig(SensorBlocks):
         return S.depth_encoding(self)
 
     def camera(self) -> SimCamera:
-        intr = Camera(self.width, self.height, self.fx, self.fy, (self.width - 1) / 2, (self.height - 1) / 2,
-                      self.depth_scale_m)
+        intr = Camera(
+            self.width, self.height, self.fx, self.fy, (self.width - 1) / 2, (self.height - 1) / 2, self.depth_scale_m
+        )
         return SimCamera(intr, look_at(self.eye, self.target))
 
 
-def sense_frame(cfg: SimConfig, rgb: np.ndarray, clean_m: np.ndarray, fx: float,
-                rng: np.random.Generator, rgb_rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def sense_frame(
+    cfg: SimConfig,
+    rgb: np.ndarray,
+    clean_m: np.ndarray,
+    fx: float,
+    rng: np.random.Generator,
+    rgb_rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
     """One rendered frame through the configured sensor -> (RGB uint8 (H, W, 3), stored depth uint16 (H, W)).
 
     ``rng`` draws the depth noise and holes, ``rgb_rng`` the colour drift; both seeded per frame. The stored
@@ -144,8 +151,6 @@ def draw_fault(u: float, cfg: SimConfig, n_candidates: int) -> str:
     if u < p2 + p0:
         return "nothing_removed"
     return "camera_bumped" if u < p2 + p0 + pb else "none"
-
-
 
 
 def write_camera_poses(seq_dir, poses: list) -> None:
@@ -201,24 +206,57 @@ def _log_rows(pile: LogPile, cam: SimCamera, ids: np.ndarray, frame: int, free: 
     for lid in pile.present:
         pos, q = pile.pose(lid)
         s = pile.specs[lid]
-        axis, r0, r1, length = grasp_axis(pile, lid) if kinds else (pile.rotation(lid)[:, 2], s.radius0, s.radius1,
-                                                                   s.length)
+        axis, r0, r1, length = (
+            grasp_axis(pile, lid) if kinds else (pile.rotation(lid)[:, 2], s.radius0, s.radius1, s.length)
+        )
         ends = np.stack([pos - axis * length / 2, pos + axis * length / 2])
         uv, z = cam.project(np.vstack([pos[None], ends]))
         d = uv[2] - uv[1]
         row = dict(
-            frame=frame, log_id=lid, x_m=pos[0], y_m=pos[1], z_m=pos[2], qx=q[0], qy=q[1], qz=q[2], qw=q[3],
-            axis_x=axis[0], axis_y=axis[1], axis_z=axis[2], radius_m=(r0 + r1) / 2, radius0_m=r0,
-            radius1_m=r1, length_m=length, u_px=uv[0, 0], v_px=uv[0, 1], z_cam_m=z[0],
-            u0_px=uv[1, 0], v0_px=uv[1, 1], u1_px=uv[2, 0], v1_px=uv[2, 1], z0_cam_m=z[1], z1_cam_m=z[2],
+            frame=frame,
+            log_id=lid,
+            x_m=pos[0],
+            y_m=pos[1],
+            z_m=pos[2],
+            qx=q[0],
+            qy=q[1],
+            qz=q[2],
+            qw=q[3],
+            axis_x=axis[0],
+            axis_y=axis[1],
+            axis_z=axis[2],
+            radius_m=(r0 + r1) / 2,
+            radius0_m=r0,
+            radius1_m=r1,
+            length_m=length,
+            u_px=uv[0, 0],
+            v_px=uv[0, 1],
+            z_cam_m=z[0],
+            u0_px=uv[1, 0],
+            v0_px=uv[1, 1],
+            u1_px=uv[2, 0],
+            v1_px=uv[2, 1],
+            z0_cam_m=z[1],
+            z1_cam_m=z[2],
             axis_angle_deg=float(R.wrap_angle(np.rad2deg(np.arctan2(d[1], d[0])))),
-            diameter_px=2 * (r0 + r1) / 2 * cam.intr.fx / z[0], visible_px=int(counts[lid]), free=lid in free,
+            diameter_px=2 * (r0 + r1) / 2 * cam.intr.fx / z[0],
+            visible_px=int(counts[lid]),
+            free=lid in free,
         )
         if kinds:
-            row.update(kind=s.kind, size_x_m=float(s.size_m[0]), size_y_m=float(s.size_m[1]),
-                       size_z_m=float(s.size_m[2]), wall_m=float(s.wall_m), upright=bool(s.upright),
-                       shape_radius0_m=float(s.radius0), shape_radius1_m=float(s.radius1),
-                       shape_length_m=float(s.length), mesh_id=-1, mesh_scale=0.0)
+            row.update(
+                kind=s.kind,
+                size_x_m=float(s.size_m[0]),
+                size_y_m=float(s.size_m[1]),
+                size_z_m=float(s.size_m[2]),
+                wall_m=float(s.wall_m),
+                upright=bool(s.upright),
+                shape_radius0_m=float(s.radius0),
+                shape_radius1_m=float(s.radius1),
+                shape_length_m=float(s.length),
+                mesh_id=-1,
+                mesh_scale=0.0,
+            )
         rows.append(row)
     return rows
 
@@ -237,8 +275,10 @@ def manual_rects(row: dict, ids: np.ndarray, cam: SimCamera, cfg: SimConfig) -> 
         return np.zeros((0, 5))
     centres = p0[None] + pick[:, None] * (p1 - p0)[None]
     # depth of the axis point under each centre, for the apparent diameter and jaw width there
-    axis_pts = np.array([row["x_m"], row["y_m"], row["z_m"]])[None] + (pick - 0.5)[:, None] * row["length_m"] * \
-        np.array([row["axis_x"], row["axis_y"], row["axis_z"]])[None]
+    axis_pts = (
+        np.array([row["x_m"], row["y_m"], row["z_m"]])[None]
+        + (pick - 0.5)[:, None] * row["length_m"] * np.array([row["axis_x"], row["axis_y"], row["axis_z"]])[None]
+    )
     _, z = cam.project(axis_pts)
     taper = row["radius0_m"] + (row["radius1_m"] - row["radius0_m"]) * pick
     diam = 2 * taper * cam.intr.fx / z
@@ -252,7 +292,9 @@ def top_rects(row, ids: np.ndarray, cam: SimCamera, n: int, jaw_width_m: float, 
     return reference.top_rects(row, ids, cam.project, cam.intr.fx, n, jaw_width_m, open_factor)
 
 
-def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, rng: np.random.Generator) -> list[LogSpec]:
+def mixed_specs(
+    m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, rng: np.random.Generator
+) -> list[LogSpec]:
     """The objects of one mixed pile drawn from ``rng``: their count, then per object its kind (by the
     ``share_*`` of ``sim.mixed``) and its sizes (``sim.mixed`` ranges; a log as the log piles draw one
     from ``radius_m``, ``length_m``, ``taper``)."""
@@ -267,12 +309,28 @@ def mixed_specs(m: MixedParams, radius_m: tuple, length_m: tuple, taper: float, 
             specs.append(LogSpec(i + 1, 0.0, 0.0, 0.0, kind="box", size_m=tuple(float(v) for v in size)))
         elif kind == "cylinder":
             r = float(rng.uniform(*m.cylinder_radius_m))
-            specs.append(LogSpec(i + 1, r, r, float(rng.uniform(*m.cylinder_length_m)), kind="cylinder",
-                                 upright=bool(rng.random() < m.upright_share)))
+            specs.append(
+                LogSpec(
+                    i + 1,
+                    r,
+                    r,
+                    float(rng.uniform(*m.cylinder_length_m)),
+                    kind="cylinder",
+                    upright=bool(rng.random() < m.upright_share),
+                )
+            )
         elif kind == "bowl":
             r1 = float(rng.uniform(*m.bowl_rim_radius_m))
-            specs.append(LogSpec(i + 1, r1 * float(rng.uniform(*m.bowl_flare)), r1, float(rng.uniform(*m.bowl_height_m)),
-                                 kind="bowl", wall_m=float(rng.uniform(*m.wall_m))))
+            specs.append(
+                LogSpec(
+                    i + 1,
+                    r1 * float(rng.uniform(*m.bowl_flare)),
+                    r1,
+                    float(rng.uniform(*m.bowl_height_m)),
+                    kind="bowl",
+                    wall_m=float(rng.uniform(*m.wall_m)),
+                )
+            )
         else:
             r = rng.uniform(*radius_m)
             t = 1 - rng.uniform(0, taper)
@@ -303,8 +361,9 @@ def build_pile(cfg: SimConfig, split: str, seq: str, look=None) -> LogPile:
     rng = rng_for(cfg.seed, split, seq, "pile")
     if cfg.objects == "mixed":
         specs = mixed_specs(cfg.mixed, cfg.radius_m, cfg.length_m, cfg.taper, rng)
-        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"),
-                       look=look)
+        return LogPile(
+            specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"), look=look
+        )
     heap = cfg.pile == "heap"
     lo, hi = (cfg.heap.logs_min, cfg.heap.logs_max) if heap else (cfg.logs_min, cfg.logs_max)
     n = int(rng.integers(lo, hi + 1))
@@ -315,8 +374,9 @@ def build_pile(cfg: SimConfig, split: str, seq: str, look=None) -> LogPile:
         r0, r1 = (r, r * t) if rng.random() < 0.5 else (r * t, r)
         specs.append(LogSpec(i + 1, r0, r1, rng.uniform(*cfg.length_m)))
     if not heap:
-        return LogPile(specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"),
-                       look=look)
+        return LogPile(
+            specs, rng, spread_m=cfg.spread_m, texture_rng=rng_for(cfg.seed, split, seq, "texture"), look=look
+        )
     best, best_share = None, -1.0
     for attempt in range(1, cfg.heap.attempts + 1):
         pile = LogPile(specs, rng, texture_rng=rng_for(cfg.seed, split, seq, "texture"), heap=cfg.heap, look=look)
@@ -342,8 +402,10 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
     pile = build_pile(cfg, split, seq, look)
     n = len(pile.present)
     cam = cfg.camera()
-    _write_json(out / "camera.json", {**cam.intr.to_dict(), **cfg.depth_encoding(),
-                                       "T_world_camera": cam.T_world_camera.round(6).tolist()})
+    _write_json(
+        out / "camera.json",
+        {**cam.intr.to_dict(), **cfg.depth_encoding(), "T_world_camera": cam.T_world_camera.round(6).tolist()},
+    )
     if look is not None:  # what the pile was drawn with (sim.domain), beside the truth it explains
         _write_json(out / "truth" / "look.json", {**look_dict(look), "sensor": cfg.sensor})
     poses = []  # T_world_camera of every frame: camera.json holds frame 0's, a bump moves the camera after it
@@ -356,8 +418,14 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
             free = set(pile.free_logs())
             rgb, clean, ids = pile.render(cam)
             poses.append(cam.T_world_camera)
-            rgb_out, depth_raw = sense_frame(cfg, rgb, clean, cam.intr.fx, rng_for(cfg.seed, split, seq, "noise", frame),
-                                             rng_for(cfg.seed, split, seq, "rgb", frame))
+            rgb_out, depth_raw = sense_frame(
+                cfg,
+                rgb,
+                clean,
+                cam.intr.fx,
+                rng_for(cfg.seed, split, seq, "noise", frame),
+                rng_for(cfg.seed, split, seq, "rgb", frame),
+            )
             name = f"{frame:04d}.png"
             write_rgb(out / "rgb" / name, rgb_out)
             write_png(out / "depth" / name, depth_raw)
@@ -394,5 +462,10 @@ def simulate_sequence(out_dir, cfg: SimConfig, split: str, seq: str, faults: boo
     write_table(out / "truth" / "objects.parquet", obj)
     write_table(out / "truth" / "steps.parquet", st)
     write_camera_poses(out, poses)
-    return dict(split=split, sequence=seq, logs=n, frames=frame + 1,
-                faults={f: int((st["fault"] == f).sum()) for f in FAULTS[1:]})
+    return dict(
+        split=split,
+        sequence=seq,
+        logs=n,
+        frames=frame + 1,
+        faults={f: int((st["fault"] == f).sum()) for f in FAULTS[1:]},
+    )

@@ -64,9 +64,15 @@ def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = No
     if spec.kind in ("log", "cylinder"):
         verts, idx, normals = frustum_mesh(spec.radius0, spec.radius1, spec.length)
         col = pb.createCollisionShape(pb.GEOM_MESH, vertices=verts.tolist(), physicsClientId=c)
-        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx,
-                                   normals=normals.tolist(), rgbaColor=[1, 1, 1, 1], physicsClientId=c)
-        mass = float(np.pi * spec.radius ** 2 * spec.length * rho)
+        vis = pb.createVisualShape(
+            pb.GEOM_MESH,
+            vertices=verts.tolist(),
+            indices=idx,
+            normals=normals.tolist(),
+            rgbaColor=[1, 1, 1, 1],
+            physicsClientId=c,
+        )
+        mass = float(np.pi * spec.radius**2 * spec.length * rho)
     elif spec.kind == "box":
         half = [v / 2 for v in spec.size_m]
         col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=c)
@@ -75,14 +81,26 @@ def create_body(client: int, spec: LogSpec, pos, orn, density: float | None = No
     else:
         parts = bowl_parts(spec.shape)
         types = [pb.GEOM_BOX if p["type"] == "box" else pb.GEOM_CYLINDER for p in parts]
-        kw = dict(halfExtents=[list(p["half"]) for p in parts], radii=[p["radius"] for p in parts],
-                  lengths=[p["length"] for p in parts])
-        col = pb.createCollisionShapeArray(types, **kw, collisionFramePositions=[list(p["pos"]) for p in parts],
-                                           collisionFrameOrientations=[list(p["quat"]) for p in parts],
-                                           physicsClientId=c)
+        kw = dict(
+            halfExtents=[list(p["half"]) for p in parts],
+            radii=[p["radius"] for p in parts],
+            lengths=[p["length"] for p in parts],
+        )
+        col = pb.createCollisionShapeArray(
+            types,
+            **kw,
+            collisionFramePositions=[list(p["pos"]) for p in parts],
+            collisionFrameOrientations=[list(p["quat"]) for p in parts],
+            physicsClientId=c,
+        )
         # (createVisualShapeArray takes no colours: passing rgbaColors crashes pybullet 3.2.x)
-        vis = pb.createVisualShapeArray(types, **kw, visualFramePositions=[list(p["pos"]) for p in parts],
-                                        visualFrameOrientations=[list(p["quat"]) for p in parts], physicsClientId=c)
+        vis = pb.createVisualShapeArray(
+            types,
+            **kw,
+            visualFramePositions=[list(p["pos"]) for p in parts],
+            visualFrameOrientations=[list(p["quat"]) for p in parts],
+            physicsClientId=c,
+        )
         mass = float(spec.shape.volume_m3() * rho)
         b = pb.createMultiBody(mass, col, vis, basePosition=list(pos), baseOrientation=list(orn), physicsClientId=c)
         pb.changeVisualShape(b, -1, rgbaColor=[1, 1, 1, 1], physicsClientId=c)
@@ -107,14 +125,16 @@ def frustum_mesh(r0: float, r1: float, length: float, segments: int = 20):
     slope = (r0 - r1) / length
     side_n = np.stack([c, s, np.full_like(c, slope)], 1)
     side_n /= np.linalg.norm(side_n, axis=1, keepdims=True)
-    v_side = np.concatenate([np.stack([r0 * c, r0 * s, np.full_like(c, z0)], 1),
-                             np.stack([r1 * c, r1 * s, np.full_like(c, z1)], 1)])
+    v_side = np.concatenate(
+        [np.stack([r0 * c, r0 * s, np.full_like(c, z0)], 1), np.stack([r1 * c, r1 * s, np.full_like(c, z1)], 1)]
+    )
     n_side = np.concatenate([side_n, side_n])
     v_cap0 = np.concatenate([[[0, 0, z0]], np.stack([r0 * c, r0 * s, np.full_like(c, z0)], 1)])
     v_cap1 = np.concatenate([[[0, 0, z1]], np.stack([r1 * c, r1 * s, np.full_like(c, z1)], 1)])
     verts = np.concatenate([v_side, v_cap0, v_cap1])
-    normals = np.concatenate([n_side, np.tile([0, 0, -1.0], (segments + 1, 1)),
-                              np.tile([0, 0, 1.0], (segments + 1, 1))])
+    normals = np.concatenate(
+        [n_side, np.tile([0, 0, -1.0], (segments + 1, 1)), np.tile([0, 0, 1.0], (segments + 1, 1))]
+    )
     idx = []
     S = segments
     for i in range(S):
@@ -179,9 +199,15 @@ class LogPile:
 
     look = None  # sim.domain's Look of the pile (None: the fixed look; a rebuilt pile renders with it)
 
-    def __init__(self, specs: list[LogSpec], rng: np.random.Generator, spread_m: float = 0.12,
-                 texture_rng: np.random.Generator | None = None, heap: HeapParams | None = None,
-                 look=None):
+    def __init__(
+        self,
+        specs: list[LogSpec],
+        rng: np.random.Generator,
+        spread_m: float = 0.12,
+        texture_rng: np.random.Generator | None = None,
+        heap: HeapParams | None = None,
+        look=None,
+    ):
         """Drop ``specs`` one at a time at poses drawn from ``rng``, settle, lay down logs left on their ends.
 
         ``heap=None`` (a scatter): each log at a uniform yaw and a uniform point of the square of half-width
@@ -199,21 +225,21 @@ class LogPile:
         pb.setTimeStep(1 / 240, physicsClientId=c)
         pb.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=c)
         ground_col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], physicsClientId=c)
-        ground_vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], rgbaColor=[1, 1, 1, 1],
-                                          physicsClientId=c)
+        ground_vis = pb.createVisualShape(
+            pb.GEOM_BOX, halfExtents=[1.5, 1.5, 0.05], rgbaColor=[1, 1, 1, 1], physicsClientId=c
+        )
         self.ground = pb.createMultiBody(0, ground_col, ground_vis, basePosition=[0, 0, -0.05], physicsClientId=c)
         pb.changeDynamics(self.ground, -1, lateralFriction=0.9, physicsClientId=c)
         self.look = look
         if look is not None and look.tray is not None:
             self._tray(*look.tray)
         self.surround: dict[int, np.ndarray] = {}  # static block body -> its albedo (sim.domain.surround_share)
-        for cx, cy, hx, hy, h, *rgb in (look.surround if look is not None else ()):
+        for cx, cy, hx, hy, h, *rgb in look.surround if look is not None else ():
             self.surround[self._block(cx, cy, hx, hy, h)] = np.asarray(rgb, np.float32)
         trng = texture_rng or rng
         self.ground_texture = GroundTexture(trng)
         self.specs = {s.log_id: s for s in specs}
-        self.textures = {s.log_id: BarkTexture(trng) if s.kind == "log" else PlainTexture(trng, s.kind)
-                         for s in specs}
+        self.textures = {s.log_id: BarkTexture(trng) if s.kind == "log" else PlainTexture(trng, s.kind) for s in specs}
         if look is not None:
             if look.ground_rgb is not None:
                 self.ground_texture = PlainGround(trng, look.ground_rgb)
@@ -236,8 +262,16 @@ class LogPile:
             orn = drop_orientation(s, yaw, tilt)
             b = create_body(c, s, pos, orn)
             friction = 0.8 if s.kind == "log" else 0.7
-            pb.changeDynamics(b, -1, lateralFriction=friction, rollingFriction=0.002, spinningFriction=0.002,
-                              linearDamping=0.1, angularDamping=0.3, physicsClientId=c)
+            pb.changeDynamics(
+                b,
+                -1,
+                lateralFriction=friction,
+                rollingFriction=0.002,
+                spinningFriction=0.002,
+                linearDamping=0.1,
+                angularDamping=0.3,
+                physicsClientId=c,
+            )
             self.body_of[s.log_id] = b
             self.log_of[b] = s.log_id
             if heap:
@@ -248,8 +282,7 @@ class LogPile:
         # a log that landed on its end is laid down again where it stands (people do not pile logs upright);
         # in a heap, where a new log would go
         for _ in range(3):
-            standing = [i for i in self.present
-                        if self.specs[i].kind == "log" and abs(self.rotation(i)[2, 2]) > 0.5]
+            standing = [i for i in self.present if self.specs[i].kind == "log" and abs(self.rotation(i)[2, 2]) > 0.5]
             if not standing:
                 break
             for i in standing:
@@ -265,8 +298,12 @@ class LogPile:
     def _tray(self, half_x: float, half_y: float, height: float, wall_m: float = 0.01) -> None:
         """Four static upright walls ``height`` high whose inner faces stand ``half_x`` / ``half_y`` (m) from the
         origin."""
-        for sx, sy, ex, ey in ((1, 0, wall_m / 2, half_y + wall_m), (-1, 0, wall_m / 2, half_y + wall_m),
-                               (0, 1, half_x + wall_m, wall_m / 2), (0, -1, half_x + wall_m, wall_m / 2)):
+        for sx, sy, ex, ey in (
+            (1, 0, wall_m / 2, half_y + wall_m),
+            (-1, 0, wall_m / 2, half_y + wall_m),
+            (0, 1, half_x + wall_m, wall_m / 2),
+            (0, -1, half_x + wall_m, wall_m / 2),
+        ):
             self._block(sx * (half_x + wall_m / 2), sy * (half_y + wall_m / 2), ex, ey, height)
 
     def _block(self, cx: float, cy: float, half_x: float, half_y: float, height: float) -> int:
@@ -296,8 +333,9 @@ class LogPile:
             if t >= max_seconds:
                 return
             if t >= seconds:
-                speeds = [np.linalg.norm(pb.getBaseVelocity(b, physicsClientId=self.client)[0])
-                          for b in self.body_of.values()]
+                speeds = [
+                    np.linalg.norm(pb.getBaseVelocity(b, physicsClientId=self.client)[0]) for b in self.body_of.values()
+                ]
                 if not speeds or max(speeds) < v_tol:
                     return
 
@@ -345,14 +383,15 @@ class LogPile:
             for _ in range(round(TRIAL_S * 240)):
                 pb.stepSimulation(physicsClientId=self.client)
             # how far things moved, and how far they would go on at their present speed
-            moved = max([np.linalg.norm(self.pose(i)[0] - p) for i, p in before.items()] +
-                        [np.linalg.norm(self.pose(log_id)[0][:2] - [x, y])] +
-                        [np.linalg.norm(pb.getBaseVelocity(b, physicsClientId=self.client)[0]) * TRIAL_S
-                         for b in self.log_of])
+            moved = max(
+                [np.linalg.norm(self.pose(i)[0] - p) for i, p in before.items()]
+                + [np.linalg.norm(self.pose(log_id)[0][:2] - [x, y])]
+                + [np.linalg.norm(pb.getBaseVelocity(b, physicsClientId=self.client)[0]) * TRIAL_S for b in self.log_of]
+            )
             return (far or moved >= STILL_M, moved, [x, y, z + 0.003], yaw)
 
         results = []
-        for spot in above[:heap.trials]:
+        for spot in above[: heap.trials]:
             results.append(trial(*spot))
             if not results[-1][0]:
                 break
@@ -375,10 +414,14 @@ class LogPile:
         px, py = x + a * ax + b * ay, y + a * ay - b * ax
         frm = np.stack([px, py, np.full_like(px, 2.0)], 1).tolist()
         to = np.stack([px, py, np.full_like(px, -0.01)], 1).tolist()
-        z = np.array([h[3][2] if h[0] >= 0 and h[0] != ignore else 0.0
-                      for h in pb.rayTestBatch(frm, to, physicsClientId=self.client)])
+        z = np.array(
+            [
+                h[3][2] if h[0] >= 0 and h[0] != ignore else 0.0
+                for h in pb.rayTestBatch(frm, to, physicsClientId=self.client)
+            ]
+        )
         # the log's underside lies sqrt(r^2 - b^2) below its axis at offset b across it
-        return float((z + np.sqrt(np.maximum(spec.radius ** 2 - b ** 2, 0.0))).max())
+        return float((z + np.sqrt(np.maximum(spec.radius**2 - b**2, 0.0))).max())
 
     def rests_on(self) -> dict[int, set[int]]:
         """{log: set of logs resting on it}: a contact between A and B whose normal points up into A
@@ -418,13 +461,27 @@ class LogPile:
         view, proj = cam.gl_matrices()
         W, H = cam.intr.width, cam.intr.height
         lk = self.look
-        light = FIXED_LIGHT if lk is None else dict(light_dir=lk.light_dir, ambient=lk.ambient, diffuse=lk.diffuse,
-                                                    gain=lk.gain)
+        light = (
+            FIXED_LIGHT
+            if lk is None
+            else dict(light_dir=lk.light_dir, ambient=lk.ambient, diffuse=lk.diffuse, gain=lk.gain)
+        )
         _, _, rgba, zbuf, seg = pb.getCameraImage(
-            W, H, viewMatrix=view, projectionMatrix=proj, renderer=pb.ER_TINY_RENDERER,
-            lightDirection=list(light["light_dir"]), lightColor=[1, 1, 1], lightDistance=3.0, shadow=1,
-            lightAmbientCoeff=light["ambient"], lightDiffuseCoeff=light["diffuse"], lightSpecularCoeff=0.05,
-            flags=pb.ER_NO_SEGMENTATION_MASK * 0, physicsClientId=self.client)
+            W,
+            H,
+            viewMatrix=view,
+            projectionMatrix=proj,
+            renderer=pb.ER_TINY_RENDERER,
+            lightDirection=list(light["light_dir"]),
+            lightColor=[1, 1, 1],
+            lightDistance=3.0,
+            shadow=1,
+            lightAmbientCoeff=light["ambient"],
+            lightDiffuseCoeff=light["diffuse"],
+            lightSpecularCoeff=0.05,
+            flags=pb.ER_NO_SEGMENTATION_MASK * 0,
+            physicsClientId=self.client,
+        )
         rgba = np.asarray(rgba, np.uint8).reshape(H, W, 4)
         zbuf = np.asarray(zbuf, np.float32).reshape(H, W)
         seg = np.asarray(seg, np.int64).reshape(H, W)

@@ -135,8 +135,7 @@ def occlusion_band(z: np.ndarray, fx: float, baseline_m: float, jump_m: float) -
     return band
 
 
-def apply_d435(depth_m: np.ndarray, rgb: np.ndarray, fx: float, p: D435Params,
-               rng: np.random.Generator) -> np.ndarray:
+def apply_d435(depth_m: np.ndarray, rgb: np.ndarray, fx: float, p: D435Params, rng: np.random.Generator) -> np.ndarray:
     """Active stereo (RealSense D435-like) depth from a clean render.
 
     Parameters
@@ -303,12 +302,15 @@ def _ideal(clean_m, rgb, fx, p, rng):
 
 #: Every simulated sensor profile, by ``sim.sensor`` name. A new profile: its model above, its entry here,
 #: its params block (``config/sensor.py`` and params.yaml).
-PROFILES: dict[str, SensorProfile] = {p.name: p for p in (
-    SensorProfile("d435", _d435, "d435"),
-    SensorProfile("tof", _tof, "tof"),
-    SensorProfile("normalised8", _d435, "d435", encoding=linear8_encoding, encoding_params="normalised8"),
-    SensorProfile("ideal", _ideal, "noise", drift_rgb=False),
-)}
+PROFILES: dict[str, SensorProfile] = {
+    p.name: p
+    for p in (
+        SensorProfile("d435", _d435, "d435"),
+        SensorProfile("tof", _tof, "tof"),
+        SensorProfile("normalised8", _d435, "d435", encoding=linear8_encoding, encoding_params="normalised8"),
+        SensorProfile("ideal", _ideal, "noise", drift_rgb=False),
+    )
+}
 SENSORS = tuple(PROFILES)
 if SENSORS != _CONFIG_SENSORS:  # the params' list (config/sensor.py) and this registry are one list
     raise ImportError(f"sim.sensor.PROFILES {SENSORS} and config.sensor.SENSORS {_CONFIG_SENSORS} differ")
@@ -327,8 +329,9 @@ def depth_encoding(cfg) -> dict:
     return p.encoding(getattr(cfg, p.encoding_params) if p.encoding_params else None, cfg.depth_scale_m)
 
 
-def sense(cfg, rgb: np.ndarray, clean_m: np.ndarray, fx: float, rng: np.random.Generator,
-          rgb_rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def sense(
+    cfg, rgb: np.ndarray, clean_m: np.ndarray, fx: float, rng: np.random.Generator, rgb_rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """One rendered frame through ``cfg.sensor`` -> (RGB (H, W, 3) uint8, depth (H, W) float32 m, 0 = none).
 
     ``rng`` draws the depth noise and holes, ``rgb_rng`` the colour drift (``cfg.rgb_drift``); both seeded

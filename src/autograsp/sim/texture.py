@@ -66,7 +66,7 @@ class BarkTexture:
         i = (np.abs(axial_m) * 120).astype(np.int64) % 64
         j = (np.abs(arc_m) * 120).astype(np.int64) % 64
         patch = self.patch[i, j]
-        shade = 0.55 + 0.35 * furrow ** 3 + 0.3 * patch
+        shade = 0.55 + 0.35 * furrow**3 + 0.3 * patch
         return np.clip(self.bark[None] * shade[:, None], 0, 1)
 
     def cut_end(self, radial_m: np.ndarray) -> np.ndarray:

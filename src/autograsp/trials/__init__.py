@@ -32,14 +32,51 @@ The package: :mod:`~autograsp.trials.policies` (what a policy sees and picks),
 :mod:`~autograsp.trials.summary` (reports/trials.json, the figure). Every public name is re-exported here.
 """
 
-from autograsp.trials.execution import (attempt, clear_pile, clearing_policies, failure_kind, frame_trials,
-                                        read_depth_m, run_trials, select_frames, target_of, why_no_trials)
-from autograsp.trials.policies import (POLICIES, Policy, View, detector_policy, height_map, make_policies,
-                                       naive_grasp, oracle_grasp)
+from autograsp.trials.execution import (
+    attempt,
+    clear_pile,
+    clearing_policies,
+    failure_kind,
+    frame_trials,
+    read_depth_m,
+    run_trials,
+    select_frames,
+    target_of,
+    why_no_trials,
+)
+from autograsp.trials.policies import (
+    POLICIES,
+    Policy,
+    View,
+    detector_policy,
+    height_map,
+    make_policies,
+    naive_grasp,
+    oracle_grasp,
+)
 from autograsp.trials.summary import FAILURES, summarise, trials_figure, write_summary_json
 
-__all__ = ["POLICIES", "FAILURES", "View", "Policy", "oracle_grasp", "height_map", "naive_grasp",
-           "detector_policy", "make_policies", "clearing_policies", "failure_kind", "target_of", "attempt", "read_depth_m",
-           "why_no_trials", "select_frames", "frame_trials", "clear_pile", "run_trials", "summarise", "trials_figure",
-           "write_summary_json"]
-
+__all__ = [
+    "POLICIES",
+    "FAILURES",
+    "View",
+    "Policy",
+    "oracle_grasp",
+    "height_map",
+    "naive_grasp",
+    "detector_policy",
+    "make_policies",
+    "clearing_policies",
+    "failure_kind",
+    "target_of",
+    "attempt",
+    "read_depth_m",
+    "why_no_trials",
+    "select_frames",
+    "frame_trials",
+    "clear_pile",
+    "run_trials",
+    "summarise",
+    "trials_figure",
+    "write_summary_json",
+]

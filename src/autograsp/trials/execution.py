@@ -19,8 +19,7 @@ from autograsp.io.schemas import TRIAL_OUTCOMES, empty
 from autograsp.core.keys import frame_key, keys_of
 from autograsp.scene.grasp3d import grasp_3d
 from autograsp.sim.gripper import TrialOutcome, camera_grasp_to_world, execute_grasp
-from autograsp.sim.rebuild import (PileDynamics, RebuiltPile, instance_iou, load_frame, pile_textures,
-                                   render_ids)
+from autograsp.sim.rebuild import PileDynamics, RebuiltPile, instance_iou, load_frame, pile_textures, render_ids
 from autograsp.trials.policies import POLICIES, Policy, View, make_policies
 from autograsp.trials.summary import summarise
 
@@ -40,14 +39,38 @@ def _row(rect, score, target_id: int, o: TrialOutcome | None, failure: str, reas
     r = np.full(5, np.nan) if rect is None else np.asarray(rect, float)
     row = dict(zip(R.COLUMNS, map(float, r)), score=float(score), target_id=int(target_id))
     if o is None:
-        return {**row, "success": False, "intended": False, "lifted_id": -1, "collision_on_approach": False,
-                "collided_with": -1, "slipped": False, "n_disturbed": 0, "disturbed": "", "n_steps": 0,
-                "failure": failure, "reason": reason, "opening_m": float("nan"), "opening_clipped": False}
-    return {**row, "success": bool(o.success), "intended": bool(o.success and o.lifted_id == target_id),
-            "lifted_id": int(o.lifted_id), "collision_on_approach": bool(o.collision_on_approach),
-            "collided_with": int(o.collided_with), "slipped": bool(o.slipped), "n_disturbed": len(o.disturbed),
-            "disturbed": ",".join(map(str, o.disturbed)), "n_steps": int(o.n_steps), "failure": failure_kind(o),
-            "reason": o.reason, "opening_m": float(o.opening_m), "opening_clipped": bool(o.opening_clipped)}
+        return {
+            **row,
+            "success": False,
+            "intended": False,
+            "lifted_id": -1,
+            "collision_on_approach": False,
+            "collided_with": -1,
+            "slipped": False,
+            "n_disturbed": 0,
+            "disturbed": "",
+            "n_steps": 0,
+            "failure": failure,
+            "reason": reason,
+            "opening_m": float("nan"),
+            "opening_clipped": False,
+        }
+    return {
+        **row,
+        "success": bool(o.success),
+        "intended": bool(o.success and o.lifted_id == target_id),
+        "lifted_id": int(o.lifted_id),
+        "collision_on_approach": bool(o.collision_on_approach),
+        "collided_with": int(o.collided_with),
+        "slipped": bool(o.slipped),
+        "n_disturbed": len(o.disturbed),
+        "disturbed": ",".join(map(str, o.disturbed)),
+        "n_steps": int(o.n_steps),
+        "failure": failure_kind(o),
+        "reason": o.reason,
+        "opening_m": float(o.opening_m),
+        "opening_clipped": bool(o.opening_clipped),
+    }
 
 
 def target_of(rect, ids: np.ndarray) -> int:
@@ -59,8 +82,9 @@ def target_of(rect, ids: np.ndarray) -> int:
     return int(ids[y, x]) if 0 <= x < W and 0 <= y < H else 0
 
 
-def attempt(pile: RebuiltPile, rect, score: float, view: View, spec: GripperParams, target_id: int
-            ) -> tuple[dict, TrialOutcome | None]:
+def attempt(
+    pile: RebuiltPile, rect, score: float, view: View, spec: GripperParams, target_id: int
+) -> tuple[dict, TrialOutcome | None]:
     """Execute ``rect`` in ``pile`` (px -> camera 3-D -> world -> gripper); the outcome row (``TRIAL_OUTCOMES``
     columns from x to opening_clipped) and the gripper's outcome (None when no trial could run)."""
     if rect is None:
@@ -93,10 +117,20 @@ def why_no_trials(frames: pd.DataFrame, manual: pd.DataFrame, tp: TrialsParams) 
         both = "no simulation truth (truth/ absent): the trials rebuild the test scenes from it"
         return both, both
     labelled = set(keys_of(manual)) if len(manual) else set()
-    frame_why = ("trials.max_frames is 0" if tp.max_frames == 0 else
-                 "" if set(keys_of(truth)) & labelled else "no test frame with truth has a manual label (the oracle's)")
-    pile_why = ("trials.clearing_piles is 0" if tp.clearing_piles == 0 else
-                "" if (truth["frame"] == 0).any() else "no test frame 0 with truth (a pile is cleared from it)")
+    frame_why = (
+        "trials.max_frames is 0"
+        if tp.max_frames == 0
+        else ""
+        if set(keys_of(truth)) & labelled
+        else "no test frame with truth has a manual label (the oracle's)"
+    )
+    pile_why = (
+        "trials.clearing_piles is 0"
+        if tp.clearing_piles == 0
+        else ""
+        if (truth["frame"] == 0).any()
+        else "no test frame 0 with truth (a pile is cleared from it)"
+    )
     return frame_why, pile_why
 
 
@@ -127,9 +161,17 @@ class _Textures:
         return self._cache[(split, seq)]
 
 
-def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: dict[str, Policy],
-                 tp: TrialsParams, seed: int, dyn: PileDynamics, log=lambda *_: None, workers: int = 1
-                 ) -> tuple[pd.DataFrame, list[dict]]:
+def frame_trials(
+    selected: pd.DataFrame,
+    manual: pd.DataFrame,
+    root,
+    policies: dict[str, Policy],
+    tp: TrialsParams,
+    seed: int,
+    dyn: PileDynamics,
+    log=lambda *_: None,
+    workers: int = 1,
+) -> tuple[pd.DataFrame, list[dict]]:
     """One trial per policy and selected frame, each on a fresh rebuild of the frame.
 
     The policies choose their grasps in this process, frame by frame (the detector's predictions do not
@@ -171,19 +213,48 @@ def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: d
         seq_dir = (root / fr.rgb_path).parent.parent
         objs, cam, seg = load_frame(seq_dir, int(fr.frame))
         free = dict(zip(objs["log_id"].astype(int), objs["free"].astype(bool))) if "free" in objs else {}
-        view = View(read_rgb(root / fr.rgb_path), read_depth_m(root / fr.depth_path, seq_dir / "camera.json"),
-                    cam.intr, np.asarray(cam.T_world_camera, float), R.from_frame(man.get(key, manual.iloc[:0])))
+        view = View(
+            read_rgb(root / fr.rgb_path),
+            read_depth_m(root / fr.depth_path, seq_dir / "camera.json"),
+            cam.intr,
+            np.asarray(cam.T_world_camera, float),
+            R.from_frame(man.get(key, manual.iloc[:0])),
+        )
         for i, (name, policy) in enumerate(policies.items()):
             rect, score = policy(view)
             target = target_of(rect, seg)
             figure = name == "detector" and n_figure < tp.figure_trials
             n_figure += figure
-            jobs.append(dict(seq_dir=str(seq_dir), split=fr.split, sequence=fr.sequence, frame=int(fr.frame),
-                             rect=rect, score=score, depth_m=view.depth_m, camera=view.camera,
-                             T=view.T_world_camera, gripper=tp.gripper, target=target, seed=seed, dyn=dyn,
-                             iou=i == 0, figure=figure))
-            meta.append(dict(key=key, name=name, n=len(objs), target=target, free=bool(free.get(target, False)),
-                             rgb=view.rgb if figure else None, rect=rect))
+            jobs.append(
+                dict(
+                    seq_dir=str(seq_dir),
+                    split=fr.split,
+                    sequence=fr.sequence,
+                    frame=int(fr.frame),
+                    rect=rect,
+                    score=score,
+                    depth_m=view.depth_m,
+                    camera=view.camera,
+                    T=view.T_world_camera,
+                    gripper=tp.gripper,
+                    target=target,
+                    seed=seed,
+                    dyn=dyn,
+                    iou=i == 0,
+                    figure=figure,
+                )
+            )
+            meta.append(
+                dict(
+                    key=key,
+                    name=name,
+                    n=len(objs),
+                    target=target,
+                    free=bool(free.get(target, False)),
+                    rgb=view.rgb if figure else None,
+                    rect=rect,
+                )
+            )
     if workers > 1 and len(jobs) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
@@ -198,11 +269,23 @@ def frame_trials(selected: pd.DataFrame, manual: pd.DataFrame, root, policies: d
             iou = iou_k  # the frame's first trial measures the rebuild
         if after is not None:
             figure.append(dict(key=m["key"], before=m["rgb"], after=after, rect=m["rect"], success=row["success"]))
-        rows.append(dict(mode="frame", policy=m["name"], frame_key=m["key"], pick=-1, n_logs=m["n"], **row,
-                         target_free=m["free"], rebuild_iou=iou))
+        rows.append(
+            dict(
+                mode="frame",
+                policy=m["name"],
+                frame_key=m["key"],
+                pick=-1,
+                n_logs=m["n"],
+                **row,
+                target_free=m["free"],
+                rebuild_iou=iou,
+            )
+        )
         if m["name"] == list(policies)[-1]:
-            log(f"{m['key']}: " + ", ".join(f"{r['policy']} {'ok' if r['success'] else r['failure']}"
-                                            for r in rows[-len(policies):]))
+            log(
+                f"{m['key']}: "
+                + ", ".join(f"{r['policy']} {'ok' if r['success'] else r['failure']}" for r in rows[-len(policies) :])
+            )
     return _table(rows), figure
 
 
@@ -233,8 +316,9 @@ def _trial_job(job: dict) -> tuple[dict, float, np.ndarray | None]:
     return row, iou, after
 
 
-def clear_pile(seq_dir, split: str, seq: str, policy_name: str, policy: Policy, tp: TrialsParams, seed: int,
-               dyn: PileDynamics) -> pd.DataFrame:
+def clear_pile(
+    seq_dir, split: str, seq: str, policy_name: str, policy: Policy, tp: TrialsParams, seed: int, dyn: PileDynamics
+) -> pd.DataFrame:
     """Clear one recorded pile from its frame 0 with ``policy``: pick -> re-render -> predict -> pick.
 
     Stops when the scene is empty, after ``tp.max_failures`` failed picks in a row, or after
@@ -257,8 +341,18 @@ def clear_pile(seq_dir, split: str, seq: str, policy_name: str, policy: Policy, 
             rect, score = policy(view)
             n = len(pile.present)
             row, o = attempt(pile, rect, score, view, tp.gripper, target_of(rect, ids))
-            rows.append(dict(mode="clearing", policy=policy_name, frame_key=key, pick=len(rows), n_logs=n, **row,
-                             target_free=False, rebuild_iou=float("nan")))
+            rows.append(
+                dict(
+                    mode="clearing",
+                    policy=policy_name,
+                    frame_key=key,
+                    pick=len(rows),
+                    n_logs=n,
+                    **row,
+                    target_free=False,
+                    rebuild_iou=float("nan"),
+                )
+            )
             if o is not None and o.success:
                 pile.remove(o.lifted_id)
                 fails = 0
@@ -291,13 +385,23 @@ def _clear_job(job: dict) -> pd.DataFrame:
     torch.set_num_threads(job["threads"])
     det = Detector.load(job["detector_path"]) if job["name"] == "detector" else None
     policy = make_policies([job["name"]], job["tp"], det)[job["name"]]
-    return clear_pile(job["seq_dir"], job["split"], job["sequence"], job["name"], policy, job["tp"], job["seed"],
-                      PileDynamics())
+    return clear_pile(
+        job["seq_dir"], job["split"], job["sequence"], job["name"], policy, job["tp"], job["seed"], PileDynamics()
+    )
 
 
-def run_trials(frames: pd.DataFrame, manual: pd.DataFrame, root, tp: TrialsParams, seed: int, detector=None,
-               log=lambda *_: None, policies=POLICIES, detector_path=None, workers: int = 1
-               ) -> tuple[pd.DataFrame, dict, list[dict]]:
+def run_trials(
+    frames: pd.DataFrame,
+    manual: pd.DataFrame,
+    root,
+    tp: TrialsParams,
+    seed: int,
+    detector=None,
+    log=lambda *_: None,
+    policies=POLICIES,
+    detector_path=None,
+    workers: int = 1,
+) -> tuple[pd.DataFrame, dict, list[dict]]:
     """Frame trials of ``policies`` (each test frame tried) and clearing runs (``clearing_policies``).
 
     Parameters
@@ -333,9 +437,20 @@ def run_trials(frames: pd.DataFrame, manual: pd.DataFrame, root, tp: TrialsParam
     names = [c for c in clearing_policies(tp) if c in policies]
     test0 = frames[(frames["split"] == "test") & (frames["frame"] == 0) & (frames["objects_path"] != "")]
     test0 = test0.sort_values("sequence").head(tp.clearing_piles)
-    jobs = [dict(seq_dir=str((Path(root) / fr.rgb_path).parent.parent), split=fr.split, sequence=fr.sequence,
-                 name=name, tp=tp, seed=seed, threads=tp.threads, detector_path=str(detector_path))
-            for fr in test0.itertuples(index=False) for name in names]
+    jobs = [
+        dict(
+            seq_dir=str((Path(root) / fr.rgb_path).parent.parent),
+            split=fr.split,
+            sequence=fr.sequence,
+            name=name,
+            tp=tp,
+            seed=seed,
+            threads=tp.threads,
+            detector_path=str(detector_path),
+        )
+        for fr in test0.itertuples(index=False)
+        for name in names
+    ]
     if workers > 1 and detector_path is not None and len(jobs) > 1:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
@@ -345,16 +460,34 @@ def run_trials(frames: pd.DataFrame, manual: pd.DataFrame, root, tp: TrialsParam
             cleared = list(ex.map(_clear_job, jobs, chunksize=1))
     else:
         cpols = make_policies(names, tp, detector)
-        cleared = [clear_pile(j["seq_dir"], j["split"], j["sequence"], j["name"], cpols[j["name"]], tp, seed, dyn)
-                   for j in jobs]
+        cleared = [
+            clear_pile(j["seq_dir"], j["split"], j["sequence"], j["name"], cpols[j["name"]], tp, seed, dyn)
+            for j in jobs
+        ]
     for j, c in zip(jobs, cleared):
-        log(f"clearing {j['split']}/{j['sequence']} with {j['name']}: {int(c['success'].sum())} of "
-            f"{int(c['n_logs'].iloc[0]) if len(c) else 0} logs in {len(c)} picks")
+        log(
+            f"clearing {j['split']}/{j['sequence']} with {j['name']}: {int(c['success'].sum())} of "
+            f"{int(c['n_logs'].iloc[0]) if len(c) else 0} logs in {len(c)} picks"
+        )
         parts.append(c)
     table = pd.concat([p for p in parts if len(p)], ignore_index=True) if any(len(p) for p in parts) else ft
     frame_why, pile_why = why_no_trials(frames, manual, tp)
-    return table, summarise(table, policies, tuple(names), frame_why or "no frame trials",
-                            pile_why or "no clearing runs"), figure
+    return (
+        table,
+        summarise(table, policies, tuple(names), frame_why or "no frame trials", pile_why or "no clearing runs"),
+        figure,
+    )
 
 
-__all__ = ["failure_kind", "target_of", "attempt", "read_depth_m", "why_no_trials", "select_frames", "frame_trials", "clear_pile", "clearing_policies", "run_trials"]
+__all__ = [
+    "failure_kind",
+    "target_of",
+    "attempt",
+    "read_depth_m",
+    "why_no_trials",
+    "select_frames",
+    "frame_trials",
+    "clear_pile",
+    "clearing_policies",
+    "run_trials",
+]

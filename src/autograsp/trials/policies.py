@@ -84,8 +84,15 @@ def height_map(depth_m: np.ndarray, camera: Camera, T_world_camera: np.ndarray) 
     return np.where(d > 0, z, -np.inf)
 
 
-def naive_grasp(depth_m: np.ndarray, camera: Camera, T_world_camera: np.ndarray, opening_m: float,
-                jaw_m: float, window_px: int, band_m: float) -> np.ndarray | None:
+def naive_grasp(
+    depth_m: np.ndarray,
+    camera: Camera,
+    T_world_camera: np.ndarray,
+    opening_m: float,
+    jaw_m: float,
+    window_px: int,
+    band_m: float,
+) -> np.ndarray | None:
     """The naive baseline's rectangle: at the highest point, closing across the high region's long axis.
 
     Parameters
@@ -115,10 +122,15 @@ def naive_grasp(depth_m: np.ndarray, camera: Camera, T_world_camera: np.ndarray,
         return None
     iy, ix = np.unravel_index(int(np.argmax(hm)), hm.shape)
     H, W = hm.shape
-    y0, y1, x0, x1 = max(iy - window_px, 0), min(iy + window_px + 1, H), max(ix - window_px, 0), min(ix + window_px + 1, W)
+    y0, y1, x0, x1 = (
+        max(iy - window_px, 0),
+        min(iy + window_px + 1, H),
+        max(ix - window_px, 0),
+        min(ix + window_px + 1, W),
+    )
     sub = hm[y0:y1, x0:x1]
     yy, xx = np.mgrid[y0:y1, x0:x1]
-    near = (sub >= hm[iy, ix] - band_m) & ((yy - iy) ** 2 + (xx - ix) ** 2 <= window_px ** 2)
+    near = (sub >= hm[iy, ix] - band_m) & ((yy - iy) ** 2 + (xx - ix) ** 2 <= window_px**2)
     _, lab = cv2.connectedComponents(near.astype(np.uint8), connectivity=8)
     region = lab == lab[iy - y0, ix - x0]
     xs, ys = xx[region].astype(float), yy[region].astype(float)
@@ -140,8 +152,9 @@ BLOB_MIN_AREA_M2 = 4e-4
 """m²: a blob of at least 2 x 2 cm seen from above (smaller: noise, a flying-pixel seam, a marker's cap)."""
 
 
-def blob_grasps(depth_m: np.ndarray, camera: Camera, jaw_m: float, open_margin: float = 0.3,
-                top_k: int = 10) -> np.ndarray:
+def blob_grasps(
+    depth_m: np.ndarray, camera: Camera, jaw_m: float, open_margin: float = 0.3, top_k: int = 10
+) -> np.ndarray:
     """A detector-free baseline: one grasp across the shorter extent of each blob standing on the support.
 
     The support is the plane fitted to the frame (:func:`autograsp.scene.height.height_map`) and its footprint
@@ -185,8 +198,12 @@ def blob_grasps(depth_m: np.ndarray, camera: Camera, jaw_m: float, open_margin: 
             continue  # cut by the frame: its extent is not seen
         (cx, cy), (a, b), ang = cv2.minAreaRect(np.stack([xs, ys], 1).astype(np.float32))
         axis = ang if a <= b else ang + 90.0  # OpenCV: side ``a`` runs along ``ang``; close along the shorter
-        found.append((float(np.nanmax(h[ys, xs])), [cx, cy, float(R.wrap_angle(axis)), jaw_m * camera.fx / z,
-                                                    min(a, b) * (1 + open_margin)]))
+        found.append(
+            (
+                float(np.nanmax(h[ys, xs])),
+                [cx, cy, float(R.wrap_angle(axis)), jaw_m * camera.fx / z, min(a, b) * (1 + open_margin)],
+            )
+        )
     found.sort(key=lambda t: -t[0])
     return np.array([g for _, g in found[:top_k]], float).reshape(-1, 5)
 
@@ -201,8 +218,9 @@ def detector_policy(detector, score_threshold: float) -> Policy:
 
     def policy(view: View):
         cam = view.camera if frame else None
-        dets = detector.predict(view.rgb, view.depth_m, cam, score_threshold=score_threshold, top_k=1,
-                                workspace=None if frame else "frame")
+        dets = detector.predict(
+            view.rgb, view.depth_m, cam, score_threshold=score_threshold, top_k=1, workspace=None if frame else "frame"
+        )
         if not dets:
             return None, float("nan")
         g = dets[0]
@@ -223,13 +241,31 @@ def make_policies(names, tp: TrialsParams, detector=None) -> dict[str, Policy]:
         elif name == "oracle":
             out[name] = lambda v: (oracle_grasp(v.manual), float("nan"))
         elif name == "naive":
-            out[name] = lambda v: (naive_grasp(v.depth_m, v.camera, v.T_world_camera,
-                                               tp.naive_open_frac * g.max_opening_m, g.finger_width_m,
-                                               tp.naive_window_px, tp.naive_band_m), float("nan"))
+            out[name] = lambda v: (
+                naive_grasp(
+                    v.depth_m,
+                    v.camera,
+                    v.T_world_camera,
+                    tp.naive_open_frac * g.max_opening_m,
+                    g.finger_width_m,
+                    tp.naive_window_px,
+                    tp.naive_band_m,
+                ),
+                float("nan"),
+            )
         else:
             raise ValueError(f"unknown policy {name!r} (known: {', '.join(POLICIES)})")
     return out
 
 
-__all__ = ["POLICIES", "View", "Policy", "oracle_grasp", "height_map", "naive_grasp", "blob_grasps", "detector_policy",
-           "make_policies"]
+__all__ = [
+    "POLICIES",
+    "View",
+    "Policy",
+    "oracle_grasp",
+    "height_map",
+    "naive_grasp",
+    "blob_grasps",
+    "detector_policy",
+    "make_policies",
+]

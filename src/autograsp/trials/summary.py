@@ -43,8 +43,13 @@ def _with_ci(out: dict, key: str, hits, n: int) -> None:
     out[f"{key}_ci"] = wilson_ci(int(hits), n)
 
 
-def summarise(table: pd.DataFrame, policies, clearing_policies, why_no_frames: str = "no frame trials",
-              why_no_piles: str = "no clearing runs") -> dict:
+def summarise(
+    table: pd.DataFrame,
+    policies,
+    clearing_policies,
+    why_no_frames: str = "no frame trials",
+    why_no_piles: str = "no clearing runs",
+) -> dict:
     """reports/trials.json: success rates, failure shares, clearance. None where there were no trials,
     with a sibling ``<key>_reason``: ``why_no_frames`` / ``why_no_piles`` (:func:`why_no_trials`) when
     there were no frame trials / clearing runs at all, else what was missing for that key.
@@ -89,8 +94,13 @@ def _with_reasons(out: dict, ft: pd.DataFrame, ct: pd.DataFrame, why_no_frames: 
             continue
         if k in clearing:
             p = "detector" if k in ("clearance_rate", "picks_per_log") else k.split("_")[0]
-            why = (why_no_piles if not len(ct) else f"no clearing run of {p}" if not (ct["policy"] == p).any()
-                   else "no log removed")
+            why = (
+                why_no_piles
+                if not len(ct)
+                else f"no clearing run of {p}"
+                if not (ct["policy"] == p).any()
+                else "no log removed"
+            )
         else:
             why = why_no_frames if not len(ft) else "no frame trials of this policy"
         out[f"{k}_reason"] = why

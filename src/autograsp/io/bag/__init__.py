@@ -46,15 +46,38 @@ from __future__ import annotations
 
 import numpy as np  # noqa: F401  (the examples above)
 
-from autograsp.io.bag.decode import (CAMERA_INFO, COLOR_ENCODINGS, COMPRESSED, DEPTH_ENCODINGS, IMAGE, TRANSFORM,
-                                     decode_color, decode_depth)
+from autograsp.io.bag.decode import (
+    CAMERA_INFO,
+    COLOR_ENCODINGS,
+    COMPRESSED,
+    DEPTH_ENCODINGS,
+    IMAGE,
+    TRANSFORM,
+    decode_color,
+    decode_depth,
+)
 from autograsp.io.bag.pairing import MAX_PAIR_DT_S, pair_by_time
 from autograsp.io.bag.realsense import REALSENSE_DEFAULT_DEPTH_UNITS_M, quaternion_matrix, register_depth_to_color
 from autograsp.io.bag.streams import BagStreams, read_bag_streams
 from autograsp.io.bag.topics import RS_IMAGE_RE
 from autograsp.io.bag.write import import_bag
 
-__all__ = ["BagStreams", "CAMERA_INFO", "COLOR_ENCODINGS", "COMPRESSED", "DEPTH_ENCODINGS", "IMAGE",
-           "MAX_PAIR_DT_S", "REALSENSE_DEFAULT_DEPTH_UNITS_M", "RS_IMAGE_RE", "TRANSFORM", "decode_color",
-           "decode_depth", "import_bag", "pair_by_time", "quaternion_matrix", "read_bag_streams",
-           "register_depth_to_color"]
+__all__ = [
+    "BagStreams",
+    "CAMERA_INFO",
+    "COLOR_ENCODINGS",
+    "COMPRESSED",
+    "DEPTH_ENCODINGS",
+    "IMAGE",
+    "MAX_PAIR_DT_S",
+    "REALSENSE_DEFAULT_DEPTH_UNITS_M",
+    "RS_IMAGE_RE",
+    "TRANSFORM",
+    "decode_color",
+    "decode_depth",
+    "import_bag",
+    "pair_by_time",
+    "quaternion_matrix",
+    "read_bag_streams",
+    "register_depth_to_color",
+]

@@ -24,8 +24,7 @@ CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
 TRANSFORM = "geometry_msgs/msg/Transform"
 
 #: Colour encodings understood, with the OpenCV conversion to RGB (None = already RGB).
-COLOR_ENCODINGS = {"rgb8": None, "bgr8": cv2.COLOR_BGR2RGB, "rgba8": cv2.COLOR_RGBA2RGB,
-                   "bgra8": cv2.COLOR_BGRA2RGB}
+COLOR_ENCODINGS = {"rgb8": None, "bgr8": cv2.COLOR_BGR2RGB, "rgba8": cv2.COLOR_RGBA2RGB, "bgra8": cv2.COLOR_BGRA2RGB}
 #: Registered-depth encodings of ROS bags and their unit in metres (ROS REP 118).
 DEPTH_ENCODINGS = {"16UC1": 0.001, "32FC1": 1.0}
 #: Bytes of the ``compressed_depth_image_transport`` header before the PNG of a compressedDepth message.
@@ -127,8 +126,10 @@ def camera_from_info(info, size: tuple[int, int], where: str, images: str) -> Ca
     w, h = size
     K = info_K(info)
     if (int(info.width), int(info.height)) not in ((w, h), (0, 0)):
-        raise BadInput(f"{where} is for {info.width}x{info.height} images, {images} has {w}x{h}; "
-                       f"pass --info-topic of the colour stream")
+        raise BadInput(
+            f"{where} is for {info.width}x{info.height} images, {images} has {w}x{h}; "
+            f"pass --info-topic of the colour stream"
+        )
     if K[0, 0] <= 0 or K[1, 1] <= 0:
         raise BadInput(f"{where} has no intrinsics (fx, fy must be positive)")
     return Camera(w, h, float(K[0, 0]), float(K[1, 1]), float(K[0, 2]), float(K[1, 2]))

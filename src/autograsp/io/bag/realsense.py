@@ -36,8 +36,13 @@ def _pixel_span(lo_f: np.ndarray, hi_f: np.ndarray, centre: np.ndarray) -> tuple
     return lo.astype(np.int64), (hi - lo).astype(np.int64)
 
 
-def register_depth_to_color(depth_m: np.ndarray, K_depth: np.ndarray, K_color: np.ndarray,
-                            T_color_depth: np.ndarray, color_size: tuple[int, int]) -> np.ndarray:
+def register_depth_to_color(
+    depth_m: np.ndarray,
+    K_depth: np.ndarray,
+    K_color: np.ndarray,
+    T_color_depth: np.ndarray,
+    color_size: tuple[int, int],
+) -> np.ndarray:
     """Register a depth image to the colour camera: depth seen from the colour camera's pixels.
 
     Each valid depth pixel is back-projected with ``K_depth``, moved into the colour camera's frame
@@ -100,8 +105,9 @@ def register_depth_to_color(depth_m: np.ndarray, K_depth: np.ndarray, K_color: n
     xa, xb, ya, yb, xc, yc, zc = (a[ok] for a in (xa, xb, ya, yb, xc, yc, zc))
     out = np.full(hc * wc, np.inf)
     if zc.size:
-        (x0, nx), (y0, ny) = (_pixel_span(np.minimum(a, b), np.maximum(a, b), c)
-                              for a, b, c in ((xa, xb, xc), (ya, yb, yc)))
+        (x0, nx), (y0, ny) = (
+            _pixel_span(np.minimum(a, b), np.maximum(a, b), c) for a, b, c in ((xa, xb, xc), (ya, yb, yc))
+        )
         for dy in range(int(ny.max()) + 1):
             for dx in range(int(nx.max()) + 1):
                 x = x0 + dx
@@ -148,8 +154,10 @@ def depth_units(path: Path, topics, first: First, depth_topic: str) -> float:
     if units_t in topics:
         units = float(first(units_t)[1].data)
     else:
-        warnings.warn(f"{path}: no {units_t}; using librealsense's default depth unit "
-                      f"{REALSENSE_DEFAULT_DEPTH_UNITS_M} m", stacklevel=4)
+        warnings.warn(
+            f"{path}: no {units_t}; using librealsense's default depth unit {REALSENSE_DEFAULT_DEPTH_UNITS_M} m",
+            stacklevel=4,
+        )
         units = REALSENSE_DEFAULT_DEPTH_UNITS_M
     if not units > 0:
         raise BadInput(f"{path}: {units_t} = {units}, must be positive")

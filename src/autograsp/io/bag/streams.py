@@ -115,13 +115,20 @@ def _find(path: Path, reader, rgb_topic, depth_topic, info_topic) -> tuple[str, 
     else:
         d0 = decode_depth(dmsg, dmt, f"{path}:{depth_topic}")
         if d0.shape != (h, w):
-            raise BadInput(f"{path}: depth {depth_topic} is {d0.shape[1]}x{d0.shape[0]} but colour {rgb_topic} "
-                           f"is {w}x{h}; record depth registered to colour (aligned_depth_to_color)")
+            raise BadInput(
+                f"{path}: depth {depth_topic} is {d0.shape[1]}x{d0.shape[0]} but colour {rgb_topic} "
+                f"is {w}x{h}; record depth registered to colour (aligned_depth_to_color)"
+            )
     return rgb_topic, depth_topic, info_topic, camera, plan
 
 
-def read_bag_streams(bag_path, rgb_topic: str | None = None, depth_topic: str | None = None,
-                     info_topic: str | None = None, max_pair_dt_s: float = MAX_PAIR_DT_S) -> BagStreams:
+def read_bag_streams(
+    bag_path,
+    rgb_topic: str | None = None,
+    depth_topic: str | None = None,
+    info_topic: str | None = None,
+    max_pair_dt_s: float = MAX_PAIR_DT_S,
+) -> BagStreams:
     """Find the colour, depth and camera-info streams of a bag and pair colour with depth by time.
 
     Parameters
@@ -155,8 +162,9 @@ def read_bag_streams(bag_path, rgb_topic: str | None = None, depth_topic: str | 
         tc, td = frame_times([_stamps(reader, rgb_topic), _stamps(reader, depth_topic)])
         pairs = pair_by_time(tc, td, max_pair_dt_s * 1e9)
         if not pairs:
-            raise BadInput(f"{path}: no colour frame of {rgb_topic} has a depth frame of {depth_topic} "
-                           f"within {max_pair_dt_s} s")
+            raise BadInput(
+                f"{path}: no colour frame of {rgb_topic} has a depth frame of {depth_topic} within {max_pair_dt_s} s"
+            )
         plan.update(t_color=tc)
     except bag_errors() as e:
         raise BadInput(f"{path}: corrupt bag ({e})") from e
@@ -170,8 +178,9 @@ def _depth_frame(s: BagStreams, msg, msgtype: str, where: str) -> np.ndarray:
     plan = s._plan
     d = decode_depth(msg, msgtype, where, plan.get("units"))
     if plan["realsense"]:
-        return register_depth_to_color(d, plan["K_depth"], s.camera.K(), plan["T_color_depth"],
-                                       (s.camera.width, s.camera.height))
+        return register_depth_to_color(
+            d, plan["K_depth"], s.camera.K(), plan["T_color_depth"], (s.camera.width, s.camera.height)
+        )
     if d.shape != (s.camera.height, s.camera.width):
         raise BadInput(f"{where}: size {d.shape[1]}x{d.shape[0]} differs from the colour frames'")
     return d

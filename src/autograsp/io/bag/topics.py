@@ -62,8 +62,9 @@ def check_given(path: Path, topics: Mapping[str, str], **given: str | None) -> N
             raise BadInput(f"{path}: {flag} {t} is not in the bag (topics: {', '.join(sorted(topics))})")
 
 
-def image_topics(path: Path, topics: Mapping[str, str], first: First, rgb_topic: str | None = None,
-                 depth_topic: str | None = None) -> tuple[str, str]:
+def image_topics(
+    path: Path, topics: Mapping[str, str], first: First, rgb_topic: str | None = None, depth_topic: str | None = None
+) -> tuple[str, str]:
     """The ``(colour, depth)`` image topics: the ones given, else found by type and encoding."""
     rs = {t: m for t in topics if (m := RS_IMAGE_RE.match(t))}
     kinds: dict[str, str | None] = {}

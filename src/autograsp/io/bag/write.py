@@ -17,11 +17,21 @@ from autograsp.io.outguard import check_out
 from autograsp.io.keyframes import CHANGE_THRESH_M, MIN_CHANGED_SHARE, NOISE_K, KeyframeSelector
 
 
-def import_bag(bag_path, out_seq_dir, settle_s: float | None, rgb_topic: str | None = None,
-               depth_topic: str | None = None, info_topic: str | None = None, depth_scale_m: float = 0.001,
-               force: bool = False, *, change_thresh_m: float = CHANGE_THRESH_M,
-               min_changed_share: float = MIN_CHANGED_SHARE, noise_k: float = NOISE_K,
-               max_pair_dt_s: float = MAX_PAIR_DT_S) -> int:
+def import_bag(
+    bag_path,
+    out_seq_dir,
+    settle_s: float | None,
+    rgb_topic: str | None = None,
+    depth_topic: str | None = None,
+    info_topic: str | None = None,
+    depth_scale_m: float = 0.001,
+    force: bool = False,
+    *,
+    change_thresh_m: float = CHANGE_THRESH_M,
+    min_changed_share: float = MIN_CHANGED_SHARE,
+    noise_k: float = NOISE_K,
+    max_pair_dt_s: float = MAX_PAIR_DT_S,
+) -> int:
     """Convert a bag into ``out_seq_dir/{camera.json, rgb/NNNN.png, depth/NNNN.png}``.
 
     With ``settle_s`` only the keyframes are written (one per stable state of the pile, see
@@ -59,8 +69,7 @@ def import_bag(bag_path, out_seq_dir, settle_s: float | None, rgb_topic: str | N
     check_out_dir(out_seq_dir, force)
     check_out(out_seq_dir, inputs=[bag_path], may_be_recording=True)
     try:
-        sel = (KeyframeSelector(settle_s, change_thresh_m, min_changed_share, noise_k)
-               if settle_s is not None else None)
+        sel = KeyframeSelector(settle_s, change_thresh_m, min_changed_share, noise_k) if settle_s is not None else None
     except ValueError as e:
         raise BadInput(str(e)) from e
     streams = read_bag_streams(bag_path, rgb_topic, depth_topic, info_topic, max_pair_dt_s)
@@ -75,8 +84,10 @@ def import_bag(bag_path, out_seq_dir, settle_s: float | None, rgb_topic: str | N
             lost.add(depth)
             n += 1
         if n == 0:
-            raise BadInput(f"{streams.path}: the depth never stayed unchanged for {settle_s} s; "
-                           f"no keyframe (try a shorter --settle)")
+            raise BadInput(
+                f"{streams.path}: the depth never stayed unchanged for {settle_s} s; "
+                f"no keyframe (try a shorter --settle)"
+            )
         write_camera(tmp / "camera.json", replace(streams.camera, depth_scale_m=float(depth_scale_m)))
     lost.warn(out_seq_dir)
     return n
@@ -106,8 +117,14 @@ class DepthLoss:
         """Warn naming ``where`` when more than :data:`LOST_DEPTH_WARN_SHARE` of the readings were lost."""
         if not self.valid:
             return
-        for n, what in ((self.zero, "written as 0 (no reading): the scale is too coarse"),
-                        (self.saturated, "clipped to 65535 (saturated): the scale is too fine")):
+        for n, what in (
+            (self.zero, "written as 0 (no reading): the scale is too coarse"),
+            (self.saturated, "clipped to 65535 (saturated): the scale is too fine"),
+        ):
             if n / self.valid > LOST_DEPTH_WARN_SHARE:
-                warnings.warn(f"{where}: --depth-scale {self.scale_m:g} m per unit: {100 * n / self.valid:.0f} % "
-                              f"of the depth readings {what}", UserWarning, stacklevel=3)
+                warnings.warn(
+                    f"{where}: --depth-scale {self.scale_m:g} m per unit: {100 * n / self.valid:.0f} % "
+                    f"of the depth readings {what}",
+                    UserWarning,
+                    stacklevel=3,
+                )

@@ -183,5 +183,4 @@ def from_tool_boxes(boxes) -> np.ndarray:
     [[320.0, 240.0, -30.0, 50.0, 100.0]]
     """
     b = R.as_rects(boxes)
-    return np.stack([b[:, 0] - TOOL_SHIFT_PX, b[:, 1] - TOOL_SHIFT_PX, R.wrap_angle(b[:, 4]), b[:, 3],
-                     b[:, 2]], axis=1)
+    return np.stack([b[:, 0] - TOOL_SHIFT_PX, b[:, 1] - TOOL_SHIFT_PX, R.wrap_angle(b[:, 4]), b[:, 3], b[:, 2]], axis=1)

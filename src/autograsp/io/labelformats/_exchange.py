@@ -80,8 +80,11 @@ def kept_frames(grasps_df: pd.DataFrame, qa_df: pd.DataFrame) -> list[FrameLabel
         paths = df["rgb_path"].unique()
         if len(paths) != 1:
             raise BadInput(f"grasps table: frame {split}/{seq}/{int(frame)} has several rgb_path values")
-        frames.append(FrameLabels(_safe_part(split, "split"), _safe_part(seq, "sequence"), int(frame),
-                                  str(paths[0]), R.from_frame(df)))
+        frames.append(
+            FrameLabels(
+                _safe_part(split, "split"), _safe_part(seq, "sequence"), int(frame), str(paths[0]), R.from_frame(df)
+            )
+        )
     frames.sort(key=lambda f: (natural_key(f.split), natural_key(f.sequence), f.frame))
     return frames
 
@@ -91,8 +94,7 @@ def _recordings(frames: list[FrameLabels], root) -> list[str]:
     return sorted({str((Path(root) / fr.rgb_path).parent.parent) for fr in frames})
 
 
-def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: str, root,
-                  force: bool = False) -> dict:
+def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: str, root, force: bool = False) -> dict:
     """Export the rectangles of the pairs QA kept in format ``fmt``.
 
     Parameters
@@ -135,8 +137,10 @@ def export_labels(grasps_df: pd.DataFrame, qa_df: pd.DataFrame, out_dir, fmt: st
         check_out(out, recordings=_recordings(frames, root), replaces=False)
         if target.exists() and not force:
             raise BadInput(f"{target}: exists; use --force (force=True) to overwrite it")
-        sized = [replace(fr, width=s[0], height=s[1])
-                 for fr, s in ((fr, _image_size(Path(root) / fr.rgb_path)) for fr in frames)]
+        sized = [
+            replace(fr, width=s[0], height=s[1])
+            for fr, s in ((fr, _image_size(Path(root) / fr.rgb_path)) for fr in frames)
+        ]
         write_text_atomic(target, f.dumps(sized))
         return {"frames": len(frames), "rectangles": n_rects, "path": str(target)}
     check_out(out, recordings=_recordings(frames, root))
@@ -206,8 +210,9 @@ def _one_file(f: DatasetFormat, src) -> Path:
     if not isinstance(src, (str, Path)):
         src = list(src)
         if len(src) != 1:
-            raise BadInput(f"the {f.name} format reads one file (a {f.filename} or the tool's export), "
-                           f"got {len(src)} paths")
+            raise BadInput(
+                f"the {f.name} format reads one file (a {f.filename} or the tool's export), got {len(src)} paths"
+            )
         src = src[0]
     p = Path(src)
     if p.is_dir():
@@ -223,8 +228,10 @@ def _dataset_frames(f: DatasetFormat, src, seq: Path, cam) -> dict[int, tuple[st
     mine = [im for im in images if in_recording(im.name, seq)]
     if not mine:
         example = f", e.g. {images[0].name!r}" if images else ""
-        raise BadInput(f"{path}: no image of {seq.parent.name}/{seq.name} in it ({len(images)} image(s)"
-                       f"{example}; names must end in <split>/<sequence>/rgb/NNNN.png or be a bare NNNN.png)")
+        raise BadInput(
+            f"{path}: no image of {seq.parent.name}/{seq.name} in it ({len(images)} image(s)"
+            f"{example}; names must end in <split>/<sequence>/rgb/NNNN.png or be a bare NNNN.png)"
+        )
     by_frame: dict[int, tuple[str, np.ndarray]] = {}
     for im in mine:
         if not len(im.rects):
@@ -238,8 +245,9 @@ def _dataset_frames(f: DatasetFormat, src, seq: Path, cam) -> dict[int, tuple[st
         if not (seq / "rgb" / f"{k:04d}.png").is_file():
             raise BadInput(f"{im.where}: frame {k} is not in {seq} (no rgb/{k:04d}.png)")
         if im.width is not None and (im.width, im.height) != (cam.width, cam.height):
-            raise BadInput(f"{im.where}: the image is {im.width}x{im.height}, {seq}/camera.json says "
-                           f"{cam.width}x{cam.height}")
+            raise BadInput(
+                f"{im.where}: the image is {im.width}x{im.height}, {seq}/camera.json says {cam.width}x{cam.height}"
+            )
         by_frame[k] = (im.where, im.rects)
     return by_frame
 
@@ -263,21 +271,31 @@ def _checked_texts(by_frame: dict, cam, seq: Path) -> dict[int, str]:
             rects = np.asarray(rects, dtype=np.float64).reshape(-1, 5)
             bad = ~np.isfinite(rects).all(axis=1)
             if bad.any():
-                raise BadInput(f"{where}: rectangle {int(np.argmax(bad)) + 1} has NaN or infinite values "
-                               "(a coordinate beyond the float range?)")
-            outside = (rects[:, 0] < -0.5) | (rects[:, 0] > cam.width - 0.5) | \
-                      (rects[:, 1] < -0.5) | (rects[:, 1] > cam.height - 0.5)
+                raise BadInput(
+                    f"{where}: rectangle {int(np.argmax(bad)) + 1} has NaN or infinite values "
+                    "(a coordinate beyond the float range?)"
+                )
+            outside = (
+                (rects[:, 0] < -0.5)
+                | (rects[:, 0] > cam.width - 0.5)
+                | (rects[:, 1] < -0.5)
+                | (rects[:, 1] > cam.height - 0.5)
+            )
             if outside.any():
                 x, y = rects[int(np.argmax(outside)), :2]
-                raise BadInput(f"{where}: rectangle centre ({x:.1f}, {y:.1f}) lies outside the "
-                               f"{cam.width}x{cam.height} image of {seq}")
+                raise BadInput(
+                    f"{where}: rectangle centre ({x:.1f}, {y:.1f}) lies outside the "
+                    f"{cam.width}x{cam.height} image of {seq}"
+                )
             sides = rects[:, 3:5]
             big = ((sides <= 0) | (sides > MAX_SIDE_DIAGONALS * diag)).any(axis=1)
             if big.any():
                 w, h = sides[int(np.argmax(big))]
-                raise BadInput(f"{where}: rectangle {int(np.argmax(big)) + 1} has sides {w:.4g} x {h:.4g} px; "
-                               f"expected > 0 and at most {MAX_SIDE_DIAGONALS:g} x the image's {diag:.0f} px "
-                               "diagonal")
+                raise BadInput(
+                    f"{where}: rectangle {int(np.argmax(big)) + 1} has sides {w:.4g} x {h:.4g} px; "
+                    f"expected > 0 and at most {MAX_SIDE_DIAGONALS:g} x the image's {diag:.0f} px "
+                    "diagonal"
+                )
             text = format_cornell(rects)
             probe = Path(tmp) / f"{k:04d}.txt"
             probe.write_text(text, encoding="utf-8")

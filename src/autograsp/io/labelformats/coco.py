@@ -43,21 +43,31 @@ def coco_dataset(images: list[dict], rects: list[np.ndarray]) -> dict:
         raise ValueError(f"{len(images)} images but {len(rects)} rectangle sets")
     imgs, anns = [], []
     for i, (im, rs) in enumerate(zip(images, rects), 1):
-        imgs.append({"id": i, "file_name": str(im["file_name"]), "width": int(im["width"]),
-                     "height": int(im["height"])})
+        imgs.append(
+            {"id": i, "file_name": str(im["file_name"]), "width": int(im["width"]), "height": int(im["height"])}
+        )
         r = finite_rects(rs, str(im["file_name"]))
         for rect, quad in zip(r, R.to_corners(r)):
             x0, y0 = quad.min(axis=0)
             x1, y1 = quad.max(axis=0)
-            anns.append({
-                "id": len(anns) + 1, "image_id": i, "category_id": 1,
-                "bbox": [float(x0), float(y0), float(x1 - x0), float(y1 - y0)],
-                "area": float(rect[3] * rect[4]),
-                "segmentation": [[float(v) for v in quad.reshape(-1)]],
-                "iscrowd": 0,
-                "rbox": [float(rect[0]), float(rect[1]), float(rect[4]), float(rect[3]),
-                         float(R.wrap_angle(rect[2]))],
-            })
+            anns.append(
+                {
+                    "id": len(anns) + 1,
+                    "image_id": i,
+                    "category_id": 1,
+                    "bbox": [float(x0), float(y0), float(x1 - x0), float(y1 - y0)],
+                    "area": float(rect[3] * rect[4]),
+                    "segmentation": [[float(v) for v in quad.reshape(-1)]],
+                    "iscrowd": 0,
+                    "rbox": [
+                        float(rect[0]),
+                        float(rect[1]),
+                        float(rect[4]),
+                        float(rect[3]),
+                        float(R.wrap_angle(rect[2])),
+                    ],
+                }
+            )
     return {"images": imgs, "annotations": anns, "categories": [{"id": 1, "name": "grasp"}]}
 
 

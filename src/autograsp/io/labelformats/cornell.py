@@ -32,8 +32,9 @@ ANGLE_TOL_DEG = 5.0
 ABS_TOL_PX = 1.5
 
 
-def rectangle_defect(quad, side_tol: float = SIDE_TOL, angle_tol_deg: float = ANGLE_TOL_DEG,
-                     abs_tol_px: float = ABS_TOL_PX) -> str | None:
+def rectangle_defect(
+    quad, side_tol: float = SIDE_TOL, angle_tol_deg: float = ANGLE_TOL_DEG, abs_tol_px: float = ABS_TOL_PX
+) -> str | None:
     """Why 4 points are not a rectangle, or None when they are one.
 
     Parameters
@@ -81,8 +82,9 @@ def rectangle_defect(quad, side_tol: float = SIDE_TOL, angle_tol_deg: float = AN
     return None
 
 
-def read_cornell(path, side_tol: float = SIDE_TOL, angle_tol_deg: float = ANGLE_TOL_DEG,
-                 abs_tol_px: float = ABS_TOL_PX) -> np.ndarray:
+def read_cornell(
+    path, side_tol: float = SIDE_TOL, angle_tol_deg: float = ANGLE_TOL_DEG, abs_tol_px: float = ABS_TOL_PX
+) -> np.ndarray:
     """Read a Cornell 4-corner file into rectangles, strictly.
 
     Parameters
@@ -120,12 +122,15 @@ def read_cornell(path, side_tol: float = SIDE_TOL, angle_tol_deg: float = ANGLE_
         pts.append((number(parts[0], f"{path}:{n}", True), number(parts[1], f"{path}:{n}", True)))
         lines.append(n)
     extra = len(pts) % 4
-    hint = (f" (the file has {len(pts)} points, not a multiple of 4: a line is missing or extra at or "
-            f"before this group)") if extra else ""
+    hint = (
+        (f" (the file has {len(pts)} points, not a multiple of 4: a line is missing or extra at or before this group)")
+        if extra
+        else ""
+    )
     quads, skipped = [], 0
     for g in range(len(pts) // 4):
-        q = np.asarray(pts[4 * g: 4 * g + 4])
-        ln = lines[4 * g: 4 * g + 4]
+        q = np.asarray(pts[4 * g : 4 * g + 4])
+        ln = lines[4 * g : 4 * g + 4]
         if np.isnan(q).any():
             skipped += 1
             continue
@@ -134,8 +139,10 @@ def read_cornell(path, side_tol: float = SIDE_TOL, angle_tol_deg: float = ANGLE_
             raise BadInput(f"{path}:{ln[0]}: lines {ln[0]}-{ln[3]} are not a rectangle: {why}{hint}")
         quads.append(q)
     if extra:
-        raise BadInput(f"{path}:{lines[-extra]}: {len(pts)} points is not a multiple of 4 "
-                       f"(the last {extra} point(s), from line {lines[-extra]}, make no rectangle)")
+        raise BadInput(
+            f"{path}:{lines[-extra]}: {len(pts)} points is not a multiple of 4 "
+            f"(the last {extra} point(s), from line {lines[-extra]}, make no rectangle)"
+        )
     if skipped:
         warnings.warn(f"{path}: skipped {skipped} rectangle(s) with NaN coordinates", stacklevel=2)
     return R.from_corners(np.asarray(quads)) if quads else np.zeros((0, 5))

@@ -47,8 +47,15 @@ from pathlib import Path
 import numpy as np
 
 from autograsp.io.images import BadInput
-from autograsp.io.labelformats._base import (DatasetFormat, FrameLabels, ImageLabels, fmt_num,
-                                             from_tool_boxes, number, to_tool_boxes)
+from autograsp.io.labelformats._base import (
+    DatasetFormat,
+    FrameLabels,
+    ImageLabels,
+    fmt_num,
+    from_tool_boxes,
+    number,
+    to_tool_boxes,
+)
 
 LABEL = "grasp"
 _SHAPES = ("polygon", "polyline", "points", "cuboid", "ellipse", "mask", "skeleton", "tag")
@@ -73,12 +80,23 @@ def cvat_xml(frames: list[FrameLabels]) -> str:
     ET.SubElement(root, "version").text = "1.1"
     root.append(_meta(len(frames)))
     for i, fr in enumerate(frames):
-        im = ET.SubElement(root, "image", id=str(i), name=fr.rgb_path, width=str(int(fr.width)),
-                           height=str(int(fr.height)))
+        im = ET.SubElement(
+            root, "image", id=str(i), name=fr.rgb_path, width=str(int(fr.width)), height=str(int(fr.height))
+        )
         for cx, cy, bw, bh, rot in to_tool_boxes(fr.rects):
-            ET.SubElement(im, "box", label=LABEL, source="auto", occluded="0",
-                          xtl=fmt_num(cx - bw / 2), ytl=fmt_num(cy - bh / 2), xbr=fmt_num(cx + bw / 2),
-                          ybr=fmt_num(cy + bh / 2), rotation=fmt_num(rot), z_order="0")
+            ET.SubElement(
+                im,
+                "box",
+                label=LABEL,
+                source="auto",
+                occluded="0",
+                xtl=fmt_num(cx - bw / 2),
+                ytl=fmt_num(cy - bh / 2),
+                xbr=fmt_num(cx + bw / 2),
+                ybr=fmt_num(cy + bh / 2),
+                rotation=fmt_num(rot),
+                z_order="0",
+            )
     ET.indent(root, space="  ")
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
@@ -93,10 +111,14 @@ def _box(el: ET.Element, where: str) -> list[float]:
             raise BadInput(f"{where}: a <box> without {k}")
         v[k] = number(tok, f"{where}: box {k}")
     if v["xbr"] <= v["xtl"] or v["ybr"] <= v["ytl"]:
-        raise BadInput(f"{where}: an empty box (xtl={v['xtl']:g} xbr={v['xbr']:g} ytl={v['ytl']:g} "
-                       f"ybr={v['ybr']:g})")
-    return [(v["xtl"] + v["xbr"]) / 2, (v["ytl"] + v["ybr"]) / 2, v["xbr"] - v["xtl"], v["ybr"] - v["ytl"],
-            v["rotation"]]
+        raise BadInput(f"{where}: an empty box (xtl={v['xtl']:g} xbr={v['xbr']:g} ytl={v['ytl']:g} ybr={v['ybr']:g})")
+    return [
+        (v["xtl"] + v["xbr"]) / 2,
+        (v["ytl"] + v["ybr"]) / 2,
+        v["xbr"] - v["xtl"],
+        v["ybr"] - v["ytl"],
+        v["rotation"],
+    ]
 
 
 def _image(el: ET.Element, path: Path) -> ImageLabels:

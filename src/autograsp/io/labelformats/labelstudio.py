@@ -62,8 +62,15 @@ import numpy as np
 
 from autograsp.io.images import BadInput
 from autograsp.io.jsonsafe import check_size, loads
-from autograsp.io.labelformats._base import (DatasetFormat, FrameLabels, ImageLabels, from_tool_boxes,
-                                             json_number, read_text, to_tool_boxes)
+from autograsp.io.labelformats._base import (
+    DatasetFormat,
+    FrameLabels,
+    ImageLabels,
+    from_tool_boxes,
+    json_number,
+    read_text,
+    to_tool_boxes,
+)
 
 LABEL = "grasp"
 FROM_NAME, TO_NAME = "label", "image"
@@ -77,10 +84,23 @@ def ls_result(rect_box, width: int, height: int, rid: str) -> dict:
     cx, cy, bw, bh, rot = (float(v) for v in rect_box)
     c, s = math.cos(math.radians(rot)), math.sin(math.radians(rot))
     px, py = cx - bw / 2 * c + bh / 2 * s, cy - bw / 2 * s - bh / 2 * c
-    return {"id": rid, "type": "rectanglelabels", "from_name": FROM_NAME, "to_name": TO_NAME,
-            "original_width": int(width), "original_height": int(height), "image_rotation": 0,
-            "value": {"x": 100 * px / width, "y": 100 * py / height, "width": 100 * bw / width,
-                      "height": 100 * bh / height, "rotation": rot, "rectanglelabels": [LABEL]}}
+    return {
+        "id": rid,
+        "type": "rectanglelabels",
+        "from_name": FROM_NAME,
+        "to_name": TO_NAME,
+        "original_width": int(width),
+        "original_height": int(height),
+        "image_rotation": 0,
+        "value": {
+            "x": 100 * px / width,
+            "y": 100 * py / height,
+            "width": 100 * bw / width,
+            "height": 100 * bh / height,
+            "rotation": rot,
+            "rectanglelabels": [LABEL],
+        },
+    }
 
 
 def ls_tasks(frames: list[FrameLabels]) -> list[dict]:
@@ -88,9 +108,17 @@ def ls_tasks(frames: list[FrameLabels]) -> list[dict]:
     tasks = []
     for fr in frames:
         result = [ls_result(b, fr.width, fr.height, f"g{i}") for i, b in enumerate(to_tool_boxes(fr.rects))]
-        tasks.append({"data": {"image": IMAGE_URL_PREFIX + quote(fr.rgb_path), "split": fr.split,
-                               "sequence": fr.sequence, "frame": int(fr.frame)},
-                      "predictions": [{"model_version": "autograsp auto labels", "result": result}]})
+        tasks.append(
+            {
+                "data": {
+                    "image": IMAGE_URL_PREFIX + quote(fr.rgb_path),
+                    "split": fr.split,
+                    "sequence": fr.sequence,
+                    "frame": int(fr.frame),
+                },
+                "predictions": [{"model_version": "autograsp auto labels", "result": result}],
+            }
+        )
     return tasks
 
 
@@ -175,8 +203,7 @@ def read_labelstudio(path) -> list[ImageLabels]:
         check_size(path)
     tasks = loads(read_text(path), path)  # BadInput: not JSON, nested too deep, a number of too many digits
     if not isinstance(tasks, list):
-        raise BadInput(f"{path}: expected Label Studio's JSON export, a list of tasks, got a "
-                       f"{type(tasks).__name__}")
+        raise BadInput(f"{path}: expected Label Studio's JSON export, a list of tasks, got a {type(tasks).__name__}")
     return [_task(t, i, path) for i, t in enumerate(tasks)]
 
 
