@@ -332,7 +332,8 @@ class _Oracle:
 
 
 def test_evaluate_counts_a_grasp_on_another_free_log(sim_raw, tmp_path):
-    from autograsp.augment import Transform, augment_jobs, read_shards, warp_rects, write_shards
+    from autograsp.augment import augment_jobs, read_shards, write_shards
+    from autograsp.core.views import Transform, warp_rects
     from autograsp.config import AugmentParams, EvaluateParams, ValidityParams
     from autograsp.evaluate import evaluate, free_log_rects
     from autograsp.io import schemas

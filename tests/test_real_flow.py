@@ -169,7 +169,8 @@ def _null_keys_have_reasons(m: dict) -> None:
 
 @pytest.mark.slow  # augmentation shards, then evaluate twice (its threshold curve: seconds a call)
 def test_evaluate_without_truth_or_manual_labels(tmp_path):
-    from autograsp.augment import Transform, augment_jobs, read_shards, warp_rects, write_shards
+    from autograsp.augment import augment_jobs, read_shards, write_shards
+    from autograsp.core.views import Transform, warp_rects
     from autograsp.config import AugmentParams, EvaluateParams, ValidityParams
     from autograsp.evaluate import evaluate, kept_auto_rects
     from autograsp.io import schemas

@@ -245,8 +245,9 @@ def calibrate_pairs(
     return dataclasses.replace(cal, checks=tuple(_checks(cal)))
 
 
-def _checks(cal: Calibration) -> list[Check]:
-    z, q, mc = cal.median_depth_m, cal.noise.quantum_m, cal.min_change_m
+def _noise_check(cal: Calibration) -> Check:
+    """The noise check: the sensor's noise at the median depth against the smallest change that must be seen."""
+    z, mc = cal.median_depth_m, cal.min_change_m
     sig = float(cal.noise.sigma(z))
     s0, s2 = cal.noise.fit_quadratic()
     thr = float(cal.noise.threshold(z, cal.k))
@@ -259,16 +260,40 @@ def _checks(cal: Calibration) -> list[Check]:
         "bad": f" - a {mc * 1000:.0f} mm change is below it even at {k_note}: move the camera closer or use a "
         "less noisy sensor",
     }[v]
-    out = [
-        Check(
-            "noise",
-            sig,
-            "m",
-            v,
-            f"noise at {z:.2f} m: {sig * 1000:.1f} mm per frame (fit: {s0 * 1000:.2f} mm "
-            f"+ {s2 * 1000:.2f} mm/m^2 z^2), change threshold {thr * 1000:.1f} mm{tail}",
-        )
-    ]
+    return Check(
+        "noise",
+        sig,
+        "m",
+        v,
+        f"noise at {z:.2f} m: {sig * 1000:.1f} mm per frame (fit: {s0 * 1000:.2f} mm "
+        f"+ {s2 * 1000:.2f} mm/m^2 z^2), change threshold {thr * 1000:.1f} mm{tail}",
+    )
+
+
+def _motion_check(cal: Calibration) -> Check:
+    """The camera-motion check: the largest registered motion over the pairs and how many moved."""
+    mot = np.asarray(cal.motion_px, float)
+    worst = float(mot.max())
+    vm = _verdict(worst, MOTION_LIMITS_PX)
+    moved = int((mot >= MOTION_LIMITS_PX[0]).sum())
+    fit = (
+        f" (registration before the depth check: largest {max(cal.motion_fit_px):.2f} px)" if cal.motion_fit_px else ""
+    )
+    return Check(
+        "motion",
+        worst,
+        "px",
+        vm,
+        f"camera motion: largest {worst:.2f} px over {len(mot)} pair(s), "
+        f"{moved} moved by {MOTION_LIMITS_PX[0]:g} px or more{fit} (noise measured on {cal.n_steady} "
+        "steady pair(s))",
+    )
+
+
+def _checks(cal: Calibration) -> list[Check]:
+    """Every check of a calibration, in the report's order: noise, quantum, holes, flicker, motion, static change."""
+    q, mc = cal.noise.quantum_m, cal.min_change_m
+    out = [_noise_check(cal)]
     vq = "ok" if q < 0.25 * mc else "warn" if q < 0.5 * mc else "bad"
     kind = "coarse steps, as 8-bit depth" if q > 0.003 else "fine steps" if q > 1e-5 else "continuous values"
     out.append(
@@ -304,24 +329,7 @@ def _checks(cal: Calibration) -> list[Check]:
             + ("" if vf == "ok" else " - holes come and go between frames; refine.open_px removes the specks"),
         )
     )
-    mot = np.asarray(cal.motion_px, float)
-    worst = float(mot.max())
-    vm = _verdict(worst, MOTION_LIMITS_PX)
-    moved = int((mot >= MOTION_LIMITS_PX[0]).sum())
-    fit = (
-        f" (registration before the depth check: largest {max(cal.motion_fit_px):.2f} px)" if cal.motion_fit_px else ""
-    )
-    out.append(
-        Check(
-            "motion",
-            worst,
-            "px",
-            vm,
-            f"camera motion: largest {worst:.2f} px over {len(mot)} pair(s), "
-            f"{moved} moved by {MOTION_LIMITS_PX[0]:g} px or more{fit} (noise measured on {cal.n_steady} "
-            "steady pair(s))",
-        )
-    )
+    out.append(_motion_check(cal))
     p95 = float(np.percentile(cal.static_change_share, 95))
     out.append(
         Check(

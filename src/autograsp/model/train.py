@@ -360,27 +360,7 @@ def _quiet(*_):
 def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist, io: RunIO) -> dict:
     """:func:`train`'s body, in the process group when there is one."""
     torch.manual_seed(seed)
-    pin = dev.type == "cuda"
-    if run.data == "stream":
-        src = _stream_data(
-            table, run.labels, cfg, run.batch_size, seed, d, run.loader_workers, pin, run.shuffle_buffer, io.background
-        )
-    else:
-        src = _memory_data(
-            table, run.labels, cfg, run.iterations, run.batch_size, seed, d, run.loader_workers, pin, io.background
-        )
-    train_cfg = dict(
-        labels=run.labels,
-        iterations=run.iterations,
-        batch_size=run.batch_size,
-        lr=run.lr,
-        seed=seed,
-        schedule=run.schedule,
-        warmup_steps=run.warmup_steps,
-        data=src.fingerprint,
-    )
-    if src.stream is not None:
-        train_cfg["stream"] = src.stream
+    src, train_cfg = _data(table, cfg, run, seed, dev, d, io)
     model = build_detector(cfg, pretrained=io.init_state is None, log=io.log).to(dev)
     if io.init_state is not None:
         model.load_state_dict(io.init_state)
@@ -425,13 +405,7 @@ def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist
                 )
     del batches
     dt = time.perf_counter() - t0
-    rng = D.gather_rng(d, dev) if io.resume_path else None
-    if d.main:
-        save_checkpoint(io.out_path, model, None, run.iterations, cfg, train_cfg, losses)
-        if io.resume_path:
-            save_checkpoint(
-                io.resume_path, model, opt, run.iterations, cfg, train_cfg, losses, rng, records if complete else None
-            )
+    _save_final(io, d, dev, model, opt, run, cfg, train_cfg, losses, records if complete else None)
     if live is not None:
         live.end()
     first = float(np.mean(losses[: max(len(losses) // 10, 1)])) if losses else float("nan")
@@ -449,6 +423,44 @@ def _run(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist
             steps_run=run.iterations - start,
         ),
     )
+
+
+def _data(table, cfg: DetectorConfig, run: TrainParams, seed: int, dev, d: D.Dist, io: RunIO):
+    """The run's data source (in memory or streamed) and the training facts every checkpoint records."""
+    pin = dev.type == "cuda"
+    if run.data == "stream":
+        src = _stream_data(
+            table, run.labels, cfg, run.batch_size, seed, d, run.loader_workers, pin, run.shuffle_buffer, io.background
+        )
+    else:
+        src = _memory_data(
+            table, run.labels, cfg, run.iterations, run.batch_size, seed, d, run.loader_workers, pin, io.background
+        )
+    train_cfg = dict(
+        labels=run.labels,
+        iterations=run.iterations,
+        batch_size=run.batch_size,
+        lr=run.lr,
+        seed=seed,
+        schedule=run.schedule,
+        warmup_steps=run.warmup_steps,
+        data=src.fingerprint,
+    )
+    if src.stream is not None:
+        train_cfg["stream"] = src.stream
+    return src, train_cfg
+
+
+def _save_final(
+    io: RunIO, d: D.Dist, dev, model, opt, run: TrainParams, cfg, train_cfg: dict, losses: list, records: dict | None
+) -> None:
+    """The final model file and, with a resume path, the finished run's checkpoint (every rank gathers its
+    generator state; rank 0 writes)."""
+    rng = D.gather_rng(d, dev) if io.resume_path else None
+    if d.main:
+        save_checkpoint(io.out_path, model, None, run.iterations, cfg, train_cfg, losses)
+        if io.resume_path:
+            save_checkpoint(io.resume_path, model, opt, run.iterations, cfg, train_cfg, losses, rng, records)
 
 
 def _live_log(io: RunIO, d: D.Dist, start: int, records: dict | None):

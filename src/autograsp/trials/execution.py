@@ -161,50 +161,9 @@ class _Textures:
         return self._cache[(split, seq)]
 
 
-def frame_trials(
-    selected: pd.DataFrame,
-    manual: pd.DataFrame,
-    root,
-    policies: dict[str, Policy],
-    tp: TrialsParams,
-    seed: int,
-    dyn: PileDynamics,
-    log=lambda *_: None,
-    workers: int = 1,
-) -> tuple[pd.DataFrame, list[dict]]:
-    """One trial per policy and selected frame, each on a fresh rebuild of the frame.
-
-    The policies choose their grasps in this process, frame by frame (the detector's predictions do not
-    depend on ``workers``); the physics of the trials (rebuild, descent, close, lift, hold: about 3 s a
-    trial here) runs in ``workers`` processes, each trial on its own rebuild, so the table is the same
-    for any number of workers (``tests/test_trials.py``).
-
-    Parameters
-    ----------
-    selected : DataFrame
-        Rows of data/frames.parquet (``select_frames``), paths relative to ``root``.
-    manual : DataFrame
-        data/manual.parquet (the oracle's rectangles).
-    root : path
-        Where the frames' paths start.
-    policies : dict
-        ``make_policies``.
-    tp : TrialsParams
-    seed : int
-        The simulation seed (textures of the re-rendered figure frames).
-    dyn : PileDynamics
-    workers : int
-        Processes for the physics (``trials.workers``); 1 runs them here.
-
-    Returns
-    -------
-    table : DataFrame
-        ``TRIAL_OUTCOMES`` rows with ``mode = "frame"``.
-    figure : list of dict
-        For the first ``tp.figure_trials`` detector trials: ``key``, ``before`` (recorded RGB), ``after``
-        (the rebuilt scene rendered at the end of the hold), ``rect``, ``success``.
-    """
-    root = Path(root)
+def _frame_jobs(selected, manual, root: Path, policies, tp: TrialsParams, seed: int, dyn) -> tuple[list, list]:
+    """:func:`frame_trials`' physics jobs (one per policy and frame, the grasp chosen here) and what each row
+    of the table needs beside the job's outcome."""
     man = dict(list(manual.groupby(np.array(keys_of(manual), dtype=object)))) if len(manual) else {}
     jobs, meta = [], []
     n_figure = 0
@@ -255,6 +214,53 @@ def frame_trials(
                     rect=rect,
                 )
             )
+    return jobs, meta
+
+
+def frame_trials(
+    selected: pd.DataFrame,
+    manual: pd.DataFrame,
+    root,
+    policies: dict[str, Policy],
+    tp: TrialsParams,
+    seed: int,
+    dyn: PileDynamics,
+    log=lambda *_: None,
+    workers: int = 1,
+) -> tuple[pd.DataFrame, list[dict]]:
+    """One trial per policy and selected frame, each on a fresh rebuild of the frame.
+
+    The policies choose their grasps in this process, frame by frame (the detector's predictions do not
+    depend on ``workers``); the physics of the trials (rebuild, descent, close, lift, hold: about 3 s a
+    trial here) runs in ``workers`` processes, each trial on its own rebuild, so the table is the same
+    for any number of workers (``tests/test_trials.py``).
+
+    Parameters
+    ----------
+    selected : DataFrame
+        Rows of data/frames.parquet (``select_frames``), paths relative to ``root``.
+    manual : DataFrame
+        data/manual.parquet (the oracle's rectangles).
+    root : path
+        Where the frames' paths start.
+    policies : dict
+        ``make_policies``.
+    tp : TrialsParams
+    seed : int
+        The simulation seed (textures of the re-rendered figure frames).
+    dyn : PileDynamics
+    workers : int
+        Processes for the physics (``trials.workers``); 1 runs them here.
+
+    Returns
+    -------
+    table : DataFrame
+        ``TRIAL_OUTCOMES`` rows with ``mode = "frame"``.
+    figure : list of dict
+        For the first ``tp.figure_trials`` detector trials: ``key``, ``before`` (recorded RGB), ``after``
+        (the rebuilt scene rendered at the end of the hold), ``rect``, ``success``.
+    """
+    jobs, meta = _frame_jobs(selected, manual, Path(root), policies, tp, seed, dyn)
     if workers > 1 and len(jobs) > 1:
         from concurrent.futures import ProcessPoolExecutor
 
